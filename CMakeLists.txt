@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.25)
+project(unfurl VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Hidden symbols by default: every library is built position independent with hidden
+# visibility; only the C API (lib/include/unfurl/unfurl.h, UNFURL_API) is exported from the
+# shared library. The module targets are static libraries linked into the CLI and that library.
+set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+set(CMAKE_C_VISIBILITY_PRESET hidden)
+set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(UNFURL_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(UNFURL_BUILD_BENCH "Build the benchmarks" ON)
+option(UNFURL_WERROR "Treat warnings as errors" OFF)
+
+add_compile_options(-Wall -Wextra)
+if(UNFURL_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+include(cmake/Dependencies.cmake)
+include(cmake/UnfurlModule.cmake)
+
+add_subdirectory(lib)
+add_subdirectory(volume)
+add_subdirectory(segment)
+add_subdirectory(flatten)
+add_subdirectory(texture)
+add_subdirectory(apps)
+if(UNFURL_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(UNFURL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,13 @@
+unfurl_module(NAME unfurl_core
+  SOURCES
+    src/atomic_file.cpp
+    src/dependency_info.cpp
+    src/error.cpp
+    src/image_png.cpp
+    src/log.cpp
+    src/progress.cpp
+    src/stream_reader.cpp
+    src/version.cpp
+  PUBLIC_DEPS Threads::Threads
+  PRIVATE_DEPS PNG::PNG TBB::tbb)
+target_compile_definitions(unfurl_core PRIVATE UNFURL_VERSION_STRING="${PROJECT_VERSION}")

@@ -1,0 +1,96 @@
+#pragma once
+// Geometry of the synthetic scroll phantom: the mid-surface of a rolled sheet (an Archimedean
+// spiral of N turns with a small deterministic radial waviness, extruded along z) and its cut into
+// overlapping rectangular segments with ground-truth sheet coordinates at every vertex.
+//
+// Sheet coordinates: s = arc length along the spiral from its inner end (voxels), h = height above
+// the sheet's bottom edge (voxels). The surface is a generalized cylinder, hence developable: the
+// map (s, h) → 3D is an isometry, and every grid quad of a segment mesh is a planar rectangle.
+// The later phantom volume is built around this same geometry.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "unfurl/core/math.hpp"
+#include "unfurl/segment/mesh.hpp"
+
+namespace unfurl::segment {
+
+struct SpiralSheetParams {
+  double turns = 3.0;               ///< number of turns of the spiral
+  double innerRadius = 40.0;        ///< radius at the inner end (voxels)
+  double outerRadius = 180.0;       ///< radius at the outer end (voxels)
+  double height = 200.0;            ///< extent along z (voxels)
+  Vec3d center{200.0, 200.0, 8.0};  ///< spiral axis (x, y) and z of the bottom edge
+  /// Peak amplitude of the radial waviness (voxels); 0 gives a pure Archimedean spiral. Must be
+  /// below a quarter of the wrap spacing so neighbouring wraps never touch.
+  double waviness = 1.5;
+  int wavinessHarmonics = 3;  ///< number of sinusoids summed for the waviness
+  std::uint64_t seed = 1;     ///< phases and frequencies of the waviness
+};
+
+/// The analytic sheet. Stateful only for its arc-length table (built once in the constructor).
+/// Thread safety: const member functions are safe to call from several threads.
+class SpiralSheet {
+public:
+  /// \throw InvalidInputError for non-positive or inconsistent parameters.
+  explicit SpiralSheet(const SpiralSheetParams& params);
+
+  const SpiralSheetParams& params() const noexcept { return m_params; }
+  /// Total arc length (voxels).
+  double length() const noexcept { return m_length; }
+  /// Distance between consecutive wraps of the pure spiral (voxels).
+  double wrapSpacing() const noexcept;
+
+  /// Spiral angle at arc length s ∈ [0, length()] (clamped).
+  double angleAt(double s) const;
+  /// Radius of the spiral at angle θ (including waviness).
+  double radiusAtAngle(double theta) const;
+  /// 3D point at sheet coordinates (s, h).
+  Vec3d point(double s, double h) const;
+  /// Unit normal at arc length s (horizontal, pointing away from the axis side: the recto).
+  Vec3d normal(double s) const;
+
+private:
+  double arcLengthAt(double theta) const;  // table + Gauss-Legendre
+  double speed(double theta) const;        // |dP/dθ|
+  Vec3d curvePoint(double theta) const;
+
+  SpiralSheetParams m_params;
+  double m_thetaMax = 0.0;
+  double m_pitch = 0.0;  // dr/dθ of the pure spiral
+  std::vector<double> m_amplitudes, m_frequencies, m_phases;
+  std::vector<double> m_tableS;  // arc length at θ = i · m_dTheta
+  double m_dTheta = 0.0;
+  double m_length = 0.0;
+};
+
+/// A grid mesh of the sheet over [s0, s1] × [h0, h1] with `columns` × `rows` vertices (≥ 2 each).
+/// Vertex k sits at column k % columns, row k / columns; faces are counter-clockwise seen from
+/// the recto (normals point along SpiralSheet::normal). `sheetCoords` (if given) receives (s, h)
+/// of every vertex.
+Mesh makeSheetMesh(const SpiralSheet& sheet, double s0, double s1, double h0, double h1, int columns, int rows,
+                   std::vector<Vec2d>* sheetCoords = nullptr);
+
+struct PhantomSegmentOptions {
+  double segmentWidth = 360.0;  ///< arc length covered by one segment (voxels)
+  double overlap = 60.0;        ///< arc length shared by neighbouring segments (voxels)
+  double marginTop = 8.0;       ///< height left out at the top and bottom edges (voxels)
+  double marginBottom = 8.0;
+  double edgeLength = 2.0;  ///< target grid spacing (voxels)
+};
+
+struct PhantomSegment {
+  std::string name;  ///< "segment_00", ...
+  Mesh mesh;
+  std::vector<Vec2d> sheetCoords;  ///< ground truth (s, h) per vertex
+  double s0 = 0, s1 = 0, h0 = 0, h1 = 0;
+  int columns = 0, rows = 0;
+};
+
+/// Cuts the sheet into overlapping segments along s. Deterministic.
+/// \throw InvalidInputError if overlap ≥ segmentWidth or the margins leave no height.
+std::vector<PhantomSegment> makePhantomSegments(const SpiralSheet& sheet, const PhantomSegmentOptions& options = {});
+
+}  // namespace unfurl::segment

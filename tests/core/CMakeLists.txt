@@ -1,0 +1,5 @@
+unfurl_test(core_error_test LABEL core SOURCES error_test.cpp LIBS unfurl_core)
+unfurl_test(core_progress_test LABEL core SOURCES progress_test.cpp LIBS unfurl_core)
+unfurl_test(core_stream_reader_test LABEL core SOURCES stream_reader_test.cpp LIBS unfurl_core)
+unfurl_test(core_atomic_file_test LABEL core SOURCES atomic_file_test.cpp LIBS unfurl_core)
+unfurl_test(core_image_png_test LABEL core SOURCES image_png_test.cpp LIBS unfurl_core)

@@ -1,0 +1,1 @@
+unfurl_test(flatten_dependency_info_test LABEL flatten SOURCES dependency_info_test.cpp LIBS unfurl_flatten)

@@ -1,0 +1,46 @@
+#pragma once
+// Helpers shared by the test suites.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "unfurl/segment/mesh.hpp"
+
+namespace unfurl::test {
+
+/// ../shared/data when it exists, otherwise nullopt (tests then GTEST_SKIP with a message).
+std::optional<std::filesystem::path> sharedDataDir();
+
+/// Skips the current test with a visible message when ../shared/data is missing.
+#define UNFURL_REQUIRE_SHARED_DATA(var)                                                  \
+  const auto var##_opt = ::unfurl::test::sharedDataDir();                                \
+  if (!var##_opt) GTEST_SKIP() << "../shared/data not found: skipping shared-data test"; \
+  const std::filesystem::path var = *var##_opt
+
+/// A fresh temporary folder, removed with everything in it on destruction.
+class TempDir {
+public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return m_path; }
+  std::filesystem::path operator/(std::string_view name) const { return m_path / name; }
+
+private:
+  std::filesystem::path m_path;
+};
+
+/// Writes bytes to a file (overwrites).
+void writeFile(const std::filesystem::path& path, std::string_view bytes);
+std::string readFile(const std::filesystem::path& path);
+
+/// A planar grid in z = 0 over [0, nx·h] × [0, ny·h] with (nx+1)(ny+1) vertices, 2·nx·ny
+/// counter-clockwise faces (normal +z). Vertex (i, j) has index j·(nx+1) + i.
+segment::Mesh makeGrid(int nx, int ny, double h = 1.0);
+/// A closed tetrahedron (4 vertices, 4 consistently oriented faces).
+segment::Mesh makeTetrahedron();
+
+}  // namespace unfurl::test

@@ -1,0 +1,1 @@
+unfurl_test(texture_dependency_info_test LABEL texture SOURCES dependency_info_test.cpp LIBS unfurl_texture)

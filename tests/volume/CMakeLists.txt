@@ -1,0 +1,1 @@
+unfurl_test(volume_dependency_info_test LABEL volume SOURCES dependency_info_test.cpp LIBS unfurl_volume)

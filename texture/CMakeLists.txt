@@ -1,0 +1,5 @@
+unfurl_module(NAME unfurl_texture
+  SOURCES
+    src/dependency_info.cpp
+  PUBLIC_DEPS unfurl_flatten unfurl_volume
+  PRIVATE_DEPS embree OpenEXR::OpenEXR TBB::tbb)
