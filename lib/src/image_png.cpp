@@ -36,9 +36,31 @@ void pngError(png_structp png, png_const_charp message) {
 }
 void pngWarning(png_structp, png_const_charp) {}
 
+// The libpng calls live in functions without C++ objects, so that longjmp (libpng's error path)
+// skips no destructors. They return false with state.message set on failure.
+bool pngWriteRows(std::FILE* fp, int width, int height, int bitDepth, int colorType, const png_byte* const* rows,
+                  png_text* text, int textCount, PngErrorState* state) {
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, state, pngError, pngWarning);
+  if (!png) return false;
+  png_infop info = png_create_info_struct(png);
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    return false;
+  }
+  png_init_io(png, fp);
+  png_set_IHDR(png, info, png_uint_32(width), png_uint_32(height), bitDepth, colorType, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  if (textCount > 0) png_set_text(png, info, text, textCount);
+  png_write_info(png, info);
+  if (bitDepth == 16) png_set_swap(png);  // our samples are little-endian in memory
+  for (int y = 0; y < height; ++y) png_write_row(png, const_cast<png_bytep>(rows[y]));
+  png_write_end(png, info);
+  png_destroy_write_struct(&png, &info);
+  return true;
+}
+
 template <typename T>
 void writePngImpl(const std::filesystem::path& path, const Image<T>& image, const std::vector<PngText>& text) {
-  constexpr int bitDepth = sizeof(T) * 8;
   if (image.empty()) throw InvalidInputError(fileMessage(path, "cannot write an empty image"));
   static const int colorTypes[] = {0, PNG_COLOR_TYPE_GRAY, PNG_COLOR_TYPE_GRAY_ALPHA, PNG_COLOR_TYPE_RGB,
                                    PNG_COLOR_TYPE_RGB_ALPHA};
@@ -46,12 +68,8 @@ void writePngImpl(const std::filesystem::path& path, const Image<T>& image, cons
     throw InvalidInputError(
         fileMessage(path, "PNG needs 1 to 4 channels, image has " + std::to_string(image.channels())));
   }
-  AtomicFile file(path);
-  PngErrorState state;
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &state, pngError, pngWarning);
-  if (!png) throw OutOfMemoryError(fileMessage(path, "cannot create PNG writer"));
-  png_infop info = png_create_info_struct(png);
-  std::vector<T> rowBuffer(std::size_t(image.width()) * image.channels());
+  std::vector<const png_byte*> rows(std::size_t(image.height()));
+  for (int y = 0; y < image.height(); ++y) rows[std::size_t(y)] = reinterpret_cast<const png_byte*>(image.row(y));
   std::vector<png_text> chunks(text.size());
   for (std::size_t i = 0; i < text.size(); ++i) {
     chunks[i].compression = PNG_TEXT_COMPRESSION_NONE;
@@ -59,24 +77,52 @@ void writePngImpl(const std::filesystem::path& path, const Image<T>& image, cons
     chunks[i].text = const_cast<char*>(text[i].value.c_str());
     chunks[i].text_length = text[i].value.size();
   }
-  // No C++ objects with destructors may be created between setjmp and the end of the writes.
-  if (setjmp(png_jmpbuf(png))) {
-    png_destroy_write_struct(&png, &info);
+  AtomicFile file(path);
+  PngErrorState state;
+  if (!pngWriteRows(file.stream(), image.width(), image.height(), int(sizeof(T) * 8), colorTypes[image.channels()],
+                    rows.data(), chunks.data(), int(chunks.size()), &state)) {
     throw IoError(fileMessage(path, "PNG write failed: " + state.message));
   }
-  png_init_io(png, file.stream());
-  png_set_IHDR(png, info, png_uint_32(image.width()), png_uint_32(image.height()), bitDepth,
-               colorTypes[image.channels()], PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  if (!chunks.empty()) png_set_text(png, info, chunks.data(), int(chunks.size()));
-  png_write_info(png, info);
-  if (bitDepth == 16) png_set_swap(png);  // our samples are little-endian in memory
-  for (int y = 0; y < image.height(); ++y) {
-    std::memcpy(rowBuffer.data(), image.row(y), rowBuffer.size() * sizeof(T));
-    png_write_row(png, reinterpret_cast<png_bytep>(rowBuffer.data()));
-  }
-  png_write_end(png, info);
-  png_destroy_write_struct(&png, &info);
   file.commit();
+}
+
+struct PngReader {
+  png_structp png = nullptr;
+  png_infop info = nullptr;
+  ~PngReader() {
+    if (png) png_destroy_read_struct(&png, &info, nullptr);
+  }
+};
+
+// Reads the header and sets up the transformations; returns false on error.
+bool pngReadHeader(PngReader* r, std::FILE* fp, bool sixteenBit, PngErrorState* state, int* width, int* height,
+                   int* channels) {
+  r->png = png_create_read_struct(PNG_LIBPNG_VER_STRING, state, pngError, pngWarning);
+  if (!r->png) return false;
+  r->info = png_create_info_struct(r->png);
+  if (setjmp(png_jmpbuf(r->png))) return false;
+  png_init_io(r->png, fp);
+  png_set_sig_bytes(r->png, 8);
+  png_read_info(r->png, r->info);
+  png_set_expand(r->png);  // palette → RGB, grey < 8 bit → 8 bit, tRNS → alpha
+  if (sixteenBit) {
+    png_set_expand_16(r->png);
+    png_set_swap(r->png);
+  } else {
+    png_set_strip_16(r->png);
+  }
+  png_read_update_info(r->png, r->info);
+  *width = int(png_get_image_width(r->png, r->info));
+  *height = int(png_get_image_height(r->png, r->info));
+  *channels = int(png_get_channels(r->png, r->info));
+  return true;
+}
+
+bool pngReadRows(PngReader* r, png_byte* const* rows, int height) {
+  if (setjmp(png_jmpbuf(r->png))) return false;
+  for (int y = 0; y < height; ++y) png_read_row(r->png, rows[y], nullptr);
+  png_read_end(r->png, nullptr);
+  return true;
 }
 
 template <typename T>
@@ -89,32 +135,17 @@ Image<T> readPngImpl(const std::filesystem::path& path) {
     throw InvalidInputError(fileMessage(path, "not a PNG file"));
   }
   PngErrorState state;
-  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &state, pngError, pngWarning);
-  if (!png) throw OutOfMemoryError(fileMessage(path, "cannot create PNG reader"));
-  png_infop info = png_create_info_struct(png);
-  Image<T> image;
-  if (setjmp(png_jmpbuf(png))) {
-    png_destroy_read_struct(&png, &info, nullptr);
+  PngReader reader;
+  int width = 0, height = 0, channels = 0;
+  if (!pngReadHeader(&reader, fp, sizeof(T) == 2, &state, &width, &height, &channels)) {
     throw InvalidInputError(fileMessage(path, "invalid PNG: " + state.message));
   }
-  png_init_io(png, fp);
-  png_set_sig_bytes(png, 8);
-  png_read_info(png, info);
-  png_set_expand(png);  // palette → RGB, grey < 8 bit → 8 bit, tRNS → alpha
-  if constexpr (sizeof(T) == 1) {
-    png_set_strip_16(png);
-  } else {
-    png_set_expand_16(png);
-    png_set_swap(png);
+  Image<T> image(width, height, channels);
+  std::vector<png_byte*> rows(static_cast<std::size_t>(height));
+  for (int y = 0; y < height; ++y) rows[std::size_t(y)] = reinterpret_cast<png_byte*>(image.row(y));
+  if (!pngReadRows(&reader, rows.data(), height)) {
+    throw InvalidInputError(fileMessage(path, "invalid PNG: " + state.message));
   }
-  png_read_update_info(png, info);
-  const int width = int(png_get_image_width(png, info));
-  const int height = int(png_get_image_height(png, info));
-  const int channels = int(png_get_channels(png, info));
-  image = Image<T>(width, height, channels);
-  for (int y = 0; y < height; ++y) png_read_row(png, reinterpret_cast<png_bytep>(image.row(y)), nullptr);
-  png_read_end(png, nullptr);
-  png_destroy_read_struct(&png, &info, nullptr);
   return image;
 }
 
