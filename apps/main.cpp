@@ -1,1 +1,74 @@
-int main() { return 0; }
+// The unfurl command-line tool.
+
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+#include "unfurl/core/dependency_info.hpp"
+#include "unfurl/core/version.hpp"
+#include "unfurl/flatten/dependency_info.hpp"
+#include "unfurl/texture/dependency_info.hpp"
+#include "unfurl/volume/dependency_info.hpp"
+
+namespace {
+
+const char* kUsage =
+    "usage: unfurl <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  demo      run the pipeline on the built-in scroll phantom (default output ./unfurl-demo)\n"
+    "  phantom   generate the synthetic scroll phantom's segment meshes\n"
+    "  info      diagnostics of a segment mesh (OBJ, PLY, OFF, STL, tifxyz folder)\n"
+    "  version   versions of unfurl and the libraries it uses\n"
+    "\n"
+    "Every command takes -o/--output, --threads N, --json, --quiet and -h/--help.\n"
+    "Exit codes: 0 ok, 2 usage, 3 invalid input, 4 I/O, 5 solver, 6 cancelled, 1 other.\n";
+
+int printVersions() {
+  std::printf("unfurl %s\n", unfurl::versionString());
+  std::vector<unfurl::DependencyVersion> all = unfurl::coreDependencyVersions();
+  for (const auto& list : {unfurl::volume::dependencyVersions(), unfurl::flatten::dependencyVersions(),
+                           unfurl::texture::dependencyVersions()}) {
+    all.insert(all.end(), list.begin(), list.end());
+  }
+  for (const auto& d : all) std::printf("  %-10s %s\n", d.name.c_str(), d.version.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace unfurl::cli;
+  if (argc < 2) {
+    std::fprintf(stderr, "%s", kUsage);
+    return kExitUsage;
+  }
+  const std::string command = argv[1];
+  const std::vector<std::string> arguments(argv + 2, argv + argc);
+  installInterruptHandler();
+  try {
+    if (command == "-h" || command == "--help" || command == "help") {
+      std::printf("%s", kUsage);
+      return kExitOk;
+    }
+    if (command == "--version" || command == "version") return printVersions();
+    if (command == "info") return runInfo(arguments);
+    if (command == "phantom") return runPhantom(arguments);
+    if (command == "demo") return runDemo(arguments);
+    std::fprintf(stderr, "unfurl: error: unknown command '%s'\n%s", command.c_str(), kUsage);
+    return kExitUsage;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "unfurl: error: %s (see 'unfurl %s --help')\n", e.what(), command.c_str());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "unfurl: error: %s\n", e.what());
+    return exitCodeFor(unfurl::statusOf(e));
+  } catch (...) {
+    std::fprintf(stderr, "unfurl: error: unknown failure\n");
+    return kExitOther;
+  }
+}

@@ -1,1 +1,2 @@
-
+add_executable(bench_mesh_io mesh_io_bench.cpp)
+target_link_libraries(bench_mesh_io PRIVATE unfurl_segment)

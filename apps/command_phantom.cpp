@@ -1,0 +1,206 @@
+// unfurl phantom -o DIR and unfurl demo [-o DIR]: the synthetic scroll phantom.
+
+#include <cstdio>
+#include <filesystem>
+
+#include "cli.hpp"
+#include "unfurl/core/atomic_file.hpp"
+#include "unfurl/core/version.hpp"
+#include "unfurl/segment/diagnostics.hpp"
+#include "unfurl/segment/io.hpp"
+#include "unfurl/segment/phantom.hpp"
+
+namespace unfurl::cli {
+namespace {
+
+std::vector<OptionSpec> phantomOptions() {
+  return {
+      {"turns", 0, "N", "turns of the spiral (default 3)"},
+      {"inner-radius", 0, "R", "inner radius in voxels (default 40)"},
+      {"outer-radius", 0, "R", "outer radius in voxels (default 180)"},
+      {"height", 0, "H", "sheet height in voxels (default 200)"},
+      {"waviness", 0, "A", "radial waviness amplitude in voxels (default 1.5)"},
+      {"seed", 0, "S", "seed of the waviness (default 1)"},
+      {"segment-width", 0, "W", "arc length of one segment in voxels (default 360)"},
+      {"overlap", 0, "W", "arc length shared by neighbouring segments (default 60)"},
+      {"edge-length", 0, "L", "mesh grid spacing in voxels (default 2)"},
+  };
+}
+
+struct PhantomSetup {
+  segment::SpiralSheetParams sheet;
+  segment::PhantomSegmentOptions segments;
+};
+
+PhantomSetup setupFromArgs(const Args& args) {
+  PhantomSetup s;
+  s.sheet.turns = args.number("turns", s.sheet.turns);
+  s.sheet.innerRadius = args.number("inner-radius", s.sheet.innerRadius);
+  s.sheet.outerRadius = args.number("outer-radius", s.sheet.outerRadius);
+  s.sheet.height = args.number("height", s.sheet.height);
+  s.sheet.waviness = args.number("waviness", s.sheet.waviness);
+  const long long seed = args.integer("seed", 1);
+  if (seed < 0) throw UsageError("--seed must be ≥ 0");
+  s.sheet.seed = std::uint64_t(seed);
+  s.segments.segmentWidth = args.number("segment-width", s.segments.segmentWidth);
+  s.segments.overlap = args.number("overlap", s.segments.overlap);
+  s.segments.edgeLength = args.number("edge-length", s.segments.edgeLength);
+  // The sheet must fit in positive index space with a margin (the volume is built around it).
+  const double extent = s.sheet.outerRadius + s.sheet.waviness + 20.0;
+  s.sheet.center = {extent, extent, s.segments.marginBottom};
+  return s;
+}
+
+struct WrittenSegment {
+  std::string name;
+  std::filesystem::path path;
+  segment::MeshDiagnostics diagnostics;
+};
+
+struct PhantomRun {
+  std::vector<WrittenSegment> segments;
+  double sheetLength = 0, wrapSpacing = 0;
+};
+
+// Generates the phantom geometry into dir: segments/<name>.obj and phantom.json. Each written
+// OBJ is read back and diagnosed (so what is reported is what is on disk).
+PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& setup, const Progress& progress) {
+  namespace fs = std::filesystem;
+  progress.report(0.0, "phantom geometry");
+  const segment::SpiralSheet sheet(setup.sheet);
+  const auto segments = segment::makePhantomSegments(sheet, setup.segments);
+  std::error_code ec;
+  fs::create_directories(dir / "segments", ec);
+  if (ec) throw IoError(fileMessage(dir / "segments", "cannot create the output folder: " + ec.message()));
+
+  PhantomRun run;
+  run.sheetLength = sheet.length();
+  run.wrapSpacing = sheet.wrapSpacing();
+  Json segmentsJson = Json::array();
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    const auto& seg = segments[i];
+    progress.report(double(i) / double(segments.size()), "writing " + seg.name);
+    const fs::path path = dir / "segments" / (seg.name + ".obj");
+    segment::ObjWriteOptions obj;
+    char range[160];
+    std::snprintf(range, sizeof range, "sheet coordinates s in [%.17g, %.17g], h in [%.17g, %.17g] (voxels)", seg.s0,
+                  seg.s1, seg.h0, seg.h1);
+    obj.headerComments = {"unfurl phantom segment " + seg.name, range,
+                          "grid " + std::to_string(seg.columns) + " x " + std::to_string(seg.rows) +
+                              ": vertex k at column k % columns, row k / columns"};
+    segment::writeObj(path, seg.mesh, obj);
+    run.segments.push_back({seg.name, path, segment::diagnose(segment::readObj(path).mesh)});
+    segmentsJson.push_back({{"name", seg.name},
+                            {"file", "segments/" + seg.name + ".obj"},
+                            {"s_range", {seg.s0, seg.s1}},
+                            {"h_range", {seg.h0, seg.h1}},
+                            {"columns", seg.columns},
+                            {"rows", seg.rows},
+                            {"vertices", seg.mesh.vertexCount()},
+                            {"faces", seg.mesh.faceCount()}});
+  }
+  const auto& p = setup.sheet;
+  Json meta;
+  meta["generator"] = std::string("unfurl ") + versionString();
+  meta["sheet"] = {{"turns", p.turns},
+                   {"inner_radius", p.innerRadius},
+                   {"outer_radius", p.outerRadius},
+                   {"height", p.height},
+                   {"center", {p.center.x, p.center.y, p.center.z}},
+                   {"waviness", p.waviness},
+                   {"waviness_harmonics", p.wavinessHarmonics},
+                   {"seed", p.seed},
+                   {"length", sheet.length()},
+                   {"wrap_spacing", sheet.wrapSpacing()}};
+  meta["segment_options"] = {{"segment_width", setup.segments.segmentWidth},
+                             {"overlap", setup.segments.overlap},
+                             {"margin_top", setup.segments.marginTop},
+                             {"margin_bottom", setup.segments.marginBottom},
+                             {"edge_length", setup.segments.edgeLength}};
+  meta["gt_mapping"] =
+      "vertex k of a segment: column i = k % columns, row j = k / columns; sheet coordinates "
+      "s = s0 + (s1 - s0) * i / (columns - 1), h = h0 + (h1 - h0) * j / (rows - 1) (voxels); 3D point = "
+      "spiral(s) + (0, 0, center.z + h), spiral r(theta) = inner_radius + (outer_radius - inner_radius) * theta / "
+      "(2 pi turns) + waviness terms";
+  meta["segments"] = segmentsJson;
+  writeTextFile(dir / "phantom.json", meta.dump(2) + "\n");
+  progress.report(1.0, "done");
+  return run;
+}
+
+Json runJson(const std::filesystem::path& dir, const PhantomRun& run, double seconds) {
+  Json j;
+  j["output"] = dir.string();
+  j["sheet_length"] = run.sheetLength;
+  j["wrap_spacing"] = run.wrapSpacing;
+  Json segs = Json::array();
+  for (const auto& s : run.segments) {
+    Json e;
+    e["name"] = s.name;
+    e["path"] = s.path.string();
+    for (auto& [key, value] : diagnosticsJson(s.diagnostics).items()) e[key] = value;
+    segs.push_back(e);
+  }
+  j["segments"] = segs;
+  j["seconds"] = seconds;
+  j["peak_rss_mb"] = peakRssMb();
+  return j;
+}
+
+void printTable(const Output& out, const PhantomRun& run) {
+  char line[256];
+  std::snprintf(line, sizeof line, "%-12s %9s %9s %12s %7s %9s  %s", "segment", "vertices", "faces", "area (vx²)",
+                "loops", "longest", "verdict");
+  out.say(line);
+  for (const auto& s : run.segments) {
+    const auto& d = s.diagnostics;
+    std::snprintf(line, sizeof line, "%-12s %9zu %9zu %12.1f %7zu %9zu  %s", s.name.c_str(), d.vertices, d.faces,
+                  d.area, d.boundaryLoops, d.boundaryLoopLengths.empty() ? std::size_t(0) : d.boundaryLoopLengths[0],
+                  segment::verdictName(d.verdict));
+    out.say(line);
+  }
+}
+
+int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
+  Args args(demo ? "demo" : "phantom", demo ? "[-o DIR] [phantom options]" : "-o DIR [phantom options]",
+            phantomOptions());
+  args.parse(arguments, 0, 0);
+  if (args.helpRequested()) {
+    std::printf("%s", args.usage().c_str());
+    return kExitOk;
+  }
+  if (!demo && !args.has("output")) throw UsageError("missing -o DIR");
+  applyThreads(args);
+  const Output out{args.json(), args.quiet()};
+  const std::filesystem::path dir = args.value("output", "unfurl-demo");
+  const PhantomSetup setup = setupFromArgs(args);
+  const double start = nowSeconds();
+  ProgressBar bar(!args.quiet());
+  const PhantomRun run = writePhantom(dir, setup, bar.progress());
+  bar.finish();
+  const double seconds = nowSeconds() - start;
+  if (args.json()) {
+    printJson(runJson(dir, run, seconds));
+    return kExitOk;
+  }
+  char line[200];
+  std::snprintf(line, sizeof line, "phantom sheet: %.1f voxels long, wraps %.1f voxels apart; %zu segments in %s",
+                run.sheetLength, run.wrapSpacing, run.segments.size(), (dir / "segments").c_str());
+  out.say(line);
+  printTable(out, run);
+  if (demo) {
+    out.say("");
+    out.say("The demo runs what exists so far: phantom segment geometry (written as OBJ, read back and");
+    out.say("diagnosed). Volume, flattening, rendering and merging join it as they land.");
+  }
+  std::snprintf(line, sizeof line, "done in %.2f s, wrote %s", seconds, (dir / "phantom.json").c_str());
+  out.say(line);
+  return kExitOk;
+}
+
+}  // namespace
+
+int runPhantom(const std::vector<std::string>& arguments) { return runPhantomLike(arguments, false); }
+int runDemo(const std::vector<std::string>& arguments) { return runPhantomLike(arguments, true); }
+
+}  // namespace unfurl::cli

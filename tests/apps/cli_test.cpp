@@ -1,0 +1,159 @@
+// End-to-end tests of the unfurl executable: exit codes, the --json contract, error lines.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "test_support.hpp"
+#include "unfurl/segment/io.hpp"
+
+using namespace unfurl;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct RunResult {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+RunResult runCli(const std::string& arguments) {
+  test::TempDir io;
+  const std::string command = shellQuote(UNFURL_CLI) + " " + arguments + " >" + shellQuote((io / "out").string()) +
+                              " 2>" + shellQuote((io / "err").string()) + " </dev/null";
+  const int status = std::system(command.c_str());
+  RunResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = test::readFile(io / "out");
+  r.err = test::readFile(io / "err");
+  return r;
+}
+
+std::size_t lineCount(const std::string& s) { return std::size_t(std::count(s.begin(), s.end(), '\n')); }
+
+}  // namespace
+
+TEST(CliInfo, JsonHasEveryContractKey) {
+  test::TempDir dir;
+  segment::writeObj(dir / "grid.obj", test::makeGrid(4, 3));
+  const RunResult r = runCli("info " + shellQuote((dir / "grid.obj").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");  // not a terminal: no progress bar
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"kind", "path", "vertices", "faces", "components", "boundary_loops", "boundary_loop_lengths",
+                          "euler_characteristic", "genus", "non_manifold_edges", "non_manifold_vertices",
+                          "inconsistent_edges", "degenerate_faces", "duplicate_faces", "unreferenced_vertices",
+                          "nonfinite_vertices", "area", "bbox", "verdict"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["kind"], "mesh");
+  EXPECT_EQ(j["vertices"], 20);
+  EXPECT_EQ(j["faces"], 24);
+  EXPECT_EQ(j["boundary_loop_lengths"], nlohmann::json::array({14}));
+  EXPECT_EQ(j["euler_characteristic"], 1);
+  EXPECT_EQ(j["verdict"], "disk");
+  EXPECT_DOUBLE_EQ(j["area"].get<double>(), 12.0);
+  EXPECT_EQ(j["bbox"], nlohmann::json::parse("[[0,0,0],[4,3,0]]"));
+}
+
+TEST(CliInfo, HumanOutputNamesTheVerdict) {
+  test::TempDir dir;
+  segment::writeOff(dir / "tet.off", test::makeTetrahedron());
+  const RunResult r = runCli("info " + shellQuote((dir / "tet.off").string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("closed"), std::string::npos) << r.out;
+}
+
+TEST(CliInfo, MissingFileExitsWithIoCodeAndOneErrorLine) {
+  const RunResult r = runCli("info /nonexistent/mesh.obj");
+  EXPECT_EQ(r.code, 4);
+  EXPECT_EQ(lineCount(r.err), 1u) << r.err;
+  EXPECT_EQ(r.err.rfind("unfurl: error: /nonexistent/mesh.obj: ", 0), 0u) << r.err;
+  EXPECT_EQ(r.out, "");
+}
+
+TEST(CliInfo, MalformedFileExitsWithInvalidInputNamingTheLine) {
+  test::TempDir dir;
+  test::writeFile(dir / "bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+  const RunResult r = runCli("info " + shellQuote((dir / "bad.obj").string()) + " --json");
+  EXPECT_EQ(r.code, 3);
+  EXPECT_EQ(lineCount(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("bad.obj: line 4"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out, "");
+}
+
+TEST(CliInfo, UnknownFormatIsInvalidInput) {
+  test::TempDir dir;
+  test::writeFile(dir / "mesh.xyz", "1 2 3\n");
+  const RunResult r = runCli("info " + shellQuote((dir / "mesh.xyz").string()));
+  EXPECT_EQ(r.code, 3);
+  EXPECT_NE(r.err.find("unknown mesh format"), std::string::npos) << r.err;
+}
+
+TEST(Cli, UsageErrorsExitWith2) {
+  EXPECT_EQ(runCli("").code, 2);
+  EXPECT_EQ(runCli("frobnicate").code, 2);
+  EXPECT_EQ(runCli("info").code, 2);
+  const RunResult r = runCli("info a.obj --no-such-flag");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("unknown option '--no-such-flag'"), std::string::npos) << r.err;
+  EXPECT_EQ(runCli("phantom").code, 2);  // needs -o
+  EXPECT_EQ(runCli("phantom -o x --turns abc").code, 2);
+}
+
+TEST(Cli, HelpAndVersionSucceed) {
+  EXPECT_EQ(runCli("--help").code, 0);
+  EXPECT_EQ(runCli("info --help").code, 0);
+  const RunResult v = runCli("version");
+  EXPECT_EQ(v.code, 0);
+  for (const char* lib : {"OpenVDB", "Embree", "CHOLMOD", "oneTBB", "OpenEXR", "Eigen"}) {
+    EXPECT_NE(v.out.find(lib), std::string::npos) << lib;
+  }
+}
+
+TEST(CliDemo, WritesTheDiagnosedPhantomSegments) {
+  test::TempDir dir;
+  const RunResult r = runCli("demo -o " + shellQuote((dir / "demo").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_GE(j["segments"].size(), 3u);
+  for (const auto& s : j["segments"]) {
+    EXPECT_EQ(s["verdict"], "disk") << s["name"];
+    EXPECT_EQ(s["boundary_loops"], 1);
+    EXPECT_TRUE(fs::exists(s["path"].get<std::string>()));
+  }
+  EXPECT_TRUE(fs::exists(dir / "demo" / "phantom.json"));
+  const auto meta = nlohmann::json::parse(test::readFile(dir / "demo" / "phantom.json"));
+  EXPECT_EQ(meta["segments"].size(), j["segments"].size());
+}
+
+TEST(CliPhantom, InvalidParametersExitWith3AndWriteNothing) {
+  test::TempDir dir;
+  const RunResult r = runCli("phantom -o " + shellQuote((dir / "p").string()) + " --inner-radius 200");
+  EXPECT_EQ(r.code, 3);
+  EXPECT_EQ(r.err.rfind("unfurl: error: phantom: ", 0), 0u) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "p"));
+}
+
+TEST(CliInfo, ReadsEverySharedMesh) {
+  UNFURL_REQUIRE_SHARED_DATA(data);
+  std::size_t n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(data / "meshes")) {
+    if (!e.is_regular_file()) continue;
+    const RunResult r = runCli("info --json " + shellQuote(e.path().string()));
+    ASSERT_EQ(r.code, 0) << e.path() << ": " << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    const bool diskFolder = e.path().parent_path().filename() == "disk";
+    if (diskFolder) EXPECT_EQ(j["verdict"], "disk") << e.path();
+    ++n;
+  }
+  EXPECT_GE(n, 38u);
+}
