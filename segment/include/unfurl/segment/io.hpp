@@ -38,6 +38,8 @@ struct ReadOptions {
 struct ReadResult {
   Mesh mesh;
   MeshFormat format = MeshFormat::Auto;
+  /// Faces as the file stores them (polygons before fan triangulation; STL and tifxyz: triangles).
+  std::size_t sourceFaces = 0;
   /// Things that were accepted but worth knowing (e.g. "dropped inconsistent per-corner UVs").
   std::vector<std::string> warnings;
 };
