@@ -2,3 +2,4 @@ set(_seg_tests mesh io obj_io off_io stl_io ply_io tifxyz_io diagnostics cleanup
 foreach(t ${_seg_tests})
   unfurl_test(segment_${t}_test LABEL segment SOURCES ${t}_test.cpp LIBS unfurl_segment)
 endforeach()
+target_link_libraries(segment_tifxyz_io_test PRIVATE TIFF::TIFF nlohmann_json::nlohmann_json)
