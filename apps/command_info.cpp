@@ -60,13 +60,19 @@ int runInfo(const std::vector<std::string>& arguments) {
     j["kind"] = "mesh";
     j["path"] = path.string();
     j["format"] = segment::formatName(read.format);
-    for (auto& [key, value] : diagnosticsJson(d).items()) j[key] = value;
+    const Json diagnostics = diagnosticsJson(d);
+    for (const auto& [key, value] : diagnostics.items()) j[key] = value;
+    j["source_faces"] = read.sourceFaces;
     j["has_normals"] = read.mesh.hasNormals();
     j["has_uvs"] = read.mesh.hasUvs();
     j["warnings"] = read.warnings;
     printJson(j);
   } else {
-    out.say(path.string() + " (" + segment::formatName(read.format) + ")");
+    std::string title = path.string() + " (" + segment::formatName(read.format) + ")";
+    if (read.sourceFaces != read.mesh.faceCount()) {
+      title += ": " + std::to_string(read.sourceFaces) + " polygons in the file, fan-triangulated";
+    }
+    out.say(title);
     out.say(segment::describe(d));
   }
   return kExitOk;

@@ -138,7 +138,8 @@ Json runJson(const std::filesystem::path& dir, const PhantomRun& run, double sec
     Json e;
     e["name"] = s.name;
     e["path"] = s.path.string();
-    for (auto& [key, value] : diagnosticsJson(s.diagnostics).items()) e[key] = value;
+    const Json diagnostics = diagnosticsJson(s.diagnostics);
+    for (const auto& [key, value] : diagnostics.items()) e[key] = value;
     segs.push_back(e);
   }
   j["segments"] = segs;
