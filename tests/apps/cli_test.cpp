@@ -152,7 +152,9 @@ TEST(CliInfo, ReadsEverySharedMesh) {
     ASSERT_EQ(r.code, 0) << e.path() << ": " << r.err;
     const auto j = nlohmann::json::parse(r.out);
     const bool diskFolder = e.path().parent_path().filename() == "disk";
-    if (diskFolder) EXPECT_EQ(j["verdict"], "disk") << e.path();
+    if (diskFolder) {
+      EXPECT_EQ(j["verdict"], "disk") << e.path();
+    }
     ++n;
   }
   EXPECT_GE(n, 38u);
