@@ -29,8 +29,13 @@ AtomicFile::AtomicFile(std::filesystem::path target) : m_target(std::move(target
   if (fs::is_directory(m_target, ec)) {
     throw IoError(fileMessage(m_target, "output path is a folder"));
   }
-  m_temporary = dir / ("." + m_target.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                       std::to_string(g_counter++));
+  std::string name = ".";
+  name += m_target.filename().string();
+  name += ".tmp-";
+  name += std::to_string(::getpid());
+  name += '-';
+  name += std::to_string(g_counter++);
+  m_temporary = dir / name;
   m_file = std::fopen(m_temporary.c_str(), "wb");
   if (!m_file) throw IoError(fileMessage(m_target, "cannot create output file: " + errnoText()));
   std::setvbuf(m_file, nullptr, _IOFBF, std::size_t(1) << 20);

@@ -75,6 +75,9 @@ const TableRow kTable[] = {
     {"meshes/negative/igl_halftunnel.off", 831, 784, 1568, 1, 3, 48, -1, 0, 0, 0, false},
 };
 
+// gtest prints parameters in test listings: name the file instead of dumping the struct's bytes.
+void PrintTo(const TableRow& row, std::ostream* os) { *os << row.file; }
+
 class SharedData : public ::testing::TestWithParam<TableRow> {};
 
 TEST_P(SharedData, DiagnosticsMatchTheDataTable) {
@@ -84,6 +87,7 @@ TEST_P(SharedData, DiagnosticsMatchTheDataTable) {
   const MeshDiagnostics d = diagnose(read.mesh);
   EXPECT_EQ(d.vertices, row.vertices);
   EXPECT_EQ(d.faces, row.triangles);
+  EXPECT_EQ(read.sourceFaces, row.faces);  // the table's F: polygons as stored
   EXPECT_EQ(d.components, row.components);
   EXPECT_EQ(d.boundaryLoops, row.boundaryLoops);
   EXPECT_EQ(d.boundaryLoopLengths.size(), row.boundaryLoops);
