@@ -48,6 +48,9 @@ SpiralSheet::SpiralSheet(const SpiralSheetParams& params) : m_params(params) {
   require(std::isfinite(p.waviness) && p.waviness >= 0 && p.waviness < 0.25 * wrapSpacing(),
           "waviness must be in [0, wrap spacing / 4) = [0, " + std::to_string(0.25 * wrapSpacing()) + ")");
   require(p.waviness < 0.5 * p.innerRadius, "waviness must be below half the inner radius");
+  require(std::isfinite(p.bumpAmplitude) && p.bumpAmplitude >= 0 && p.waviness + p.bumpAmplitude < 0.25 * wrapSpacing(),
+          "bump amplitude must be ≥ 0 and waviness + bumps below a quarter of the wrap spacing");
+  require(std::isfinite(p.bumpWavelength) && p.bumpWavelength > 0, "bump wavelength must be positive");
 
   if (p.waviness > 0 && p.wavinessHarmonics > 0) {
     SplitMix64 rng{p.seed};
@@ -124,9 +127,16 @@ Vec3d SpiralSheet::curvePoint(double theta) const {
   return {m_params.center.x + r * std::cos(theta), m_params.center.y + r * std::sin(theta), 0.0};
 }
 
+double SpiralSheet::bump(double s, double h) const {
+  if (m_params.bumpAmplitude == 0.0) return 0.0;
+  const double k = 2.0 * kPi / m_params.bumpWavelength;
+  return m_params.bumpAmplitude * std::sin(k * s) * std::sin(k * h);
+}
+
 Vec3d SpiralSheet::point(double s, double h) const {
   Vec3d p = curvePoint(angleAt(s));
   p.z = m_params.center.z + h;
+  if (m_params.bumpAmplitude > 0.0) p += normal(s) * bump(s, h);
   return p;
 }
 
@@ -151,18 +161,22 @@ Mesh makeSheetMesh(const SpiralSheet& sheet, double s0, double s1, double h0, do
   Mesh mesh;
   mesh.positions.resize(std::size_t(columns) * std::size_t(rows));
   if (sheetCoords) sheetCoords->resize(mesh.positions.size());
-  // The curve point only depends on s: evaluate it once per column.
-  std::vector<Vec3d> column(static_cast<std::size_t>(columns));
+  // The curve point and normal only depend on s: evaluate them once per column (point(s, 0)
+  // carries no bump, sin 0 = 0).
+  std::vector<Vec3d> column(static_cast<std::size_t>(columns)), columnNormal(static_cast<std::size_t>(columns));
   std::vector<double> columnS(static_cast<std::size_t>(columns));
+  const bool bumpy = sheet.params().bumpAmplitude > 0.0;
   for (int i = 0; i < columns; ++i) {
     columnS[std::size_t(i)] = s0 + (s1 - s0) * double(i) / double(columns - 1);
     column[std::size_t(i)] = sheet.point(columnS[std::size_t(i)], 0.0);
+    if (bumpy) columnNormal[std::size_t(i)] = sheet.normal(columnS[std::size_t(i)]);
   }
   for (int j = 0; j < rows; ++j) {
     const double h = h0 + (h1 - h0) * double(j) / double(rows - 1);
     for (int i = 0; i < columns; ++i) {
       const std::size_t k = std::size_t(j) * std::size_t(columns) + std::size_t(i);
       mesh.positions[k] = column[std::size_t(i)] + Vec3d{0.0, 0.0, h};
+      if (bumpy) mesh.positions[k] += columnNormal[std::size_t(i)] * sheet.bump(columnS[std::size_t(i)], h);
       if (sheetCoords) (*sheetCoords)[k] = {columnS[std::size_t(i)], h};
     }
   }

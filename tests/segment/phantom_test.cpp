@@ -154,3 +154,35 @@ TEST(PhantomSegments, RejectOverlapWiderThanTheSegment) {
   options.overlap = options.segmentWidth;
   EXPECT_THROW(makePhantomSegments(sheet, options), InvalidInputError);
 }
+
+TEST(SheetMesh, BumpsMakeTheSheetDoublyCurvedAndFollowPoint) {
+  SpiralSheetParams p;
+  p.bumpAmplitude = 2.0;
+  const SpiralSheet sheet(p);
+  const Mesh mesh = makeSheetMesh(sheet, 0.0, 120.0, 0.0, 60.0, 61, 31);
+  // Grid vertices equal point(s, h) exactly as the analytic sheet defines it.
+  EXPECT_NEAR(norm(mesh.positions[5 * 61 + 7] - sheet.point(7 * 2.0, 5 * 2.0)), 0.0, 1e-12);
+  // The angle sum at an interior vertex differs from 2π (Gaussian curvature), unlike the flat sheet.
+  double worst = 0.0;
+  for (std::size_t v = 62; v < mesh.vertexCount() - 62; ++v) {
+    if (v % 61 == 0 || v % 61 == 60) continue;
+    double sum = 0.0;
+    for (const auto& t : mesh.faces) {
+      for (int k = 0; k < 3; ++k) {
+        if (t[k] != v) continue;
+        const Vec3d a = mesh.positions[t[(k + 1) % 3]] - mesh.positions[v],
+                    b = mesh.positions[t[(k + 2) % 3]] - mesh.positions[v];
+        sum += std::atan2(norm(cross(a, b)), dot(a, b));
+      }
+    }
+    worst = std::max(worst, std::abs(sum - 2 * kPi));
+  }
+  EXPECT_GT(worst, 1e-4);
+  EXPECT_THROW(
+      [] {
+        SpiralSheetParams bad;
+        bad.bumpAmplitude = 50.0;
+        return SpiralSheet(bad);
+      }(),
+      InvalidInputError);
+}

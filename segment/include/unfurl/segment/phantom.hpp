@@ -27,7 +27,12 @@ struct SpiralSheetParams {
   /// below a quarter of the wrap spacing so neighbouring wraps never touch.
   double waviness = 1.5;
   int wavinessHarmonics = 3;  ///< number of sinusoids summed for the waviness
-  std::uint64_t seed = 1;     ///< phases and frequencies of the waviness
+  /// Amplitude (voxels) of bumps along the sheet normal, sin(2π s/λ)·sin(2π h/λ): 0 keeps the
+  /// sheet developable; > 0 makes it doubly curved like a real, cockled sheet (the sheet
+  /// coordinates then no longer form an isometry: they are the parameters of the bumps).
+  double bumpAmplitude = 0.0;
+  double bumpWavelength = 60.0;  ///< λ of the bumps (voxels)
+  std::uint64_t seed = 1;        ///< phases and frequencies of the waviness
 };
 
 /// The analytic sheet. Stateful only for its arc-length table (built once in the constructor).
@@ -49,6 +54,8 @@ public:
   double radiusAtAngle(double theta) const;
   /// 3D point at sheet coordinates (s, h).
   Vec3d point(double s, double h) const;
+  /// Offset along the normal at (s, h) from the bumps (0 without bumps).
+  double bump(double s, double h) const;
   /// Unit normal at arc length s (horizontal, pointing away from the axis side: the recto).
   Vec3d normal(double s) const;
 
