@@ -1,5 +1,14 @@
 unfurl_module(NAME unfurl_flatten
   SOURCES
+    src/abf.cpp
+    src/abf_plus_plus.cpp
+    src/abf_system.cpp
     src/dependency_info.cpp
+    src/error_images.cpp
+    src/flatten.cpp
+    src/lscm.cpp
+    src/metrics.cpp
+    src/sparse_cholesky.cpp
+    src/uv_map.cpp
   PUBLIC_DEPS unfurl_segment
-  PRIVATE_DEPS unfurl_cholmod Eigen3::Eigen TBB::tbb)
+  PRIVATE_DEPS unfurl_cholmod Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json)

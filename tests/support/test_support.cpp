@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -54,6 +55,24 @@ segment::Mesh makeGrid(int nx, int ny, double h) {
       mesh.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
       mesh.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
     }
+  }
+  return mesh;
+}
+
+segment::Mesh makeCylinderPatch(int nu, int nv, double radius, double angle, double height) {
+  segment::Mesh mesh = makeGrid(nu, nv, 1.0);
+  for (auto& p : mesh.positions) {
+    const double theta = angle * p.x / nu, y = height * p.y / nv;
+    p = {radius * std::sin(theta), y, radius * (1.0 - std::cos(theta))};
+  }
+  return mesh;
+}
+
+segment::Mesh makeSphericalCap(int n, double radius, double extent) {
+  segment::Mesh mesh = makeGrid(n, n, 1.0);
+  for (auto& p : mesh.positions) {
+    const double x = -extent + 2.0 * extent * p.x / n, y = -extent + 2.0 * extent * p.y / n;
+    p = {x, y, std::sqrt(radius * radius - x * x - y * y)};
   }
   return mesh;
 }

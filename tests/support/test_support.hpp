@@ -40,6 +40,12 @@ std::string readFile(const std::filesystem::path& path);
 /// A planar grid in z = 0 over [0, nx·h] × [0, ny·h] with (nx+1)(ny+1) vertices, 2·nx·ny
 /// counter-clockwise faces (normal +z). Vertex (i, j) has index j·(nx+1) + i.
 segment::Mesh makeGrid(int nx, int ny, double h = 1.0);
+/// A grid on z = curvature-free cylinder x = r sin θ, z = r (1 − cos θ) over θ ∈ [0, angle],
+/// y ∈ [0, height]: developable. nu × nv quads, counter-clockwise seen from outside.
+segment::Mesh makeCylinderPatch(int nu, int nv, double radius, double angle, double height);
+/// A grid on the sphere of radius r over the square [−e, e]² (z = sqrt(r² − x² − y²)): not
+/// developable. n × n quads.
+segment::Mesh makeSphericalCap(int n, double radius, double extent);
 /// A closed tetrahedron (4 vertices, 4 consistently oriented faces).
 segment::Mesh makeTetrahedron();
 

@@ -1,0 +1,70 @@
+#pragma once
+// One entry point for every flattening method: checks the topology, flattens each connected
+// component, falls back to LSCM when an angle-based method does not converge, and normalizes the
+// result (area-preserving scale, orientation, main axis horizontal).
+
+#include <string>
+#include <vector>
+
+#include "unfurl/core/progress.hpp"
+#include "unfurl/flatten/abf.hpp"
+#include "unfurl/flatten/lscm.hpp"
+#include "unfurl/flatten/uv_map.hpp"
+#include "unfurl/segment/mesh.hpp"
+
+namespace unfurl::flatten {
+
+enum class Method { Abf, AbfPlusPlus, Lscm };
+
+/// "abf", "abfpp", "lscm".
+const char* methodName(Method method) noexcept;
+/// \throw InvalidInputError for an unknown name (the message lists the valid ones).
+Method methodFromName(const std::string& name);
+
+struct FlattenOptions {
+  Method method = Method::AbfPlusPlus;
+  AbfOptions abf;    ///< for Abf and AbfPlusPlus (its progress is ignored; use `progress`)
+  LscmOptions lscm;  ///< pins for Lscm and for the angle-based reconstruction (one component only)
+  /// If ABF/ABF++ does not converge (or its solver fails), flatten with LSCM instead and say so
+  /// in the result. An unconverged map that is already flip-free is kept (converged = false,
+  /// with a note), since it is still better than LSCM's.
+  bool fallbackToLscm = true;
+  /// Inconsistently oriented faces are reoriented on a copy (majority kept) instead of refused.
+  bool orientConsistently = true;
+  NormalizeOptions normalize;
+  double componentGap = 10.0;  ///< gap between packed components (UV units = voxels)
+  /// Holes (every boundary loop but the longest) are filled with a virtual fan while flattening,
+  /// so they cannot overlap the rest of the map; the fill is dropped from the result.
+  bool fillHoles = true;
+  /// Refuse components whose longest boundary loop L is too short for their area A:
+  /// L²/(4πA) below this means a nearly closed surface (a pinhole) that cannot flatten sensibly.
+  /// (A disk has 1, a hemisphere 0.5, a scroll segment ≈ 1.4.)
+  double minBoundaryRatio = 0.01;
+  Progress progress;
+};
+
+struct FlattenResult {
+  UvMap map;                                ///< one uv per vertex of the input (unreferenced vertices: (0, 0))
+  Method method = Method::AbfPlusPlus;      ///< requested
+  Method usedMethod = Method::AbfPlusPlus;  ///< actually used (differs after a fallback)
+  bool fellBack = false;
+  std::string fallbackReason;
+  bool converged = true;      ///< the method's own convergence (LSCM: always true)
+  int iterations = 0;         ///< Newton iterations (ABF/ABF++), summed over components
+  double gradientNorm = 0.0;  ///< largest final ‖∇L‖∞ over components
+  double energy = 0.0;        ///< ABF energy or LSCM conformal energy, summed over components
+  std::size_t components = 1;
+  std::size_t reorientedFaces = 0;
+  /// When faces were reoriented: all faces as flattened (measure and write the map with these);
+  /// empty otherwise.
+  std::vector<segment::Face> orientedFaces;
+  double seconds = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
+  std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
+  std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing...)
+};
+
+/// \throw TopologyError for closed, non-manifold, non-orientable or higher-genus input (naming
+/// the counts); InvalidInputError for empty input or degenerate faces; CancelledError.
+FlattenResult flatten(const segment::Mesh& mesh, const FlattenOptions& options = {});
+
+}  // namespace unfurl::flatten

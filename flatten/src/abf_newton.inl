@@ -1,0 +1,87 @@
+// Internal: the Newton loop of ABF/ABF++ (included by abf_system.hpp).
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+#include "unfurl/core/error.hpp"
+
+namespace unfurl::flatten::detail {
+
+template <typename SolveStep>
+AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, const char* stage, SolveStep&& solveStep) {
+  if (options.maxIterations < 0) throw InvalidInputError("ABF: maxIterations must be ≥ 0");
+  if (!(options.gradientTolerance > 0)) throw InvalidInputError("ABF: gradientTolerance must be positive");
+  if (!(options.minAngle > 0 && options.minAngle < 0.1)) throw InvalidInputError("ABF: minAngle must be in (0, 0.1)");
+  if (!(options.exactHessianBelow >= 0)) throw InvalidInputError("ABF: exactHessianBelow must be ≥ 0");
+  if (!(options.hessianFloor > 0 && options.hessianFloor <= 1)) throw InvalidInputError("ABF: hessianFloor must be in (0, 1]");
+  const auto start = std::chrono::steady_clock::now();
+  AbfResult result;
+  AbfSystem system = buildAbfSystem(mesh, options);
+  std::vector<double> hessian, dAlpha, dLambdaTri, dLambda2;
+  AbfTimings timings;
+  double gradient = evaluateAbf(system);
+  options.progress.report(0.0, stage);
+  struct Iterate {
+    std::vector<double> alpha, lambdaTri, lambda2;
+  };
+  const auto restore = [&system](const Iterate& it) {
+    system.alpha = it.alpha;
+    system.lambdaTri = it.lambdaTri;
+    system.lambda2 = it.lambda2;
+  };
+  const auto isTiny = [](double h) { return !(std::abs(h) > 1e-12); };
+  for (int iteration = 0; iteration < options.maxIterations && !(gradient < options.gradientTolerance); ++iteration) {
+    const Iterate before{system.alpha, system.lambdaTri, system.lambda2};
+    const double previous = gradient;
+    // 1. Near the solution, the exact Newton step (the Lagrangian's Hessian in α is diagonal):
+    //    quadratic convergence. Accepted only if it lowers the residual ‖F‖∞ (and, for ABF++, its
+    //    reduced system is positive definite). Far from it the exact step can diverge.
+    bool accepted = false;
+    if (options.exactHessian && previous < options.exactHessianBelow) {
+      abfHessianDiagonal(system, 0.0, hessian);
+      if (std::none_of(hessian.begin(), hessian.end(), isTiny)) {
+        try {
+          solveStep(system, hessian, dAlpha, dLambdaTri, dLambda2, timings);
+          applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
+          gradient = evaluateAbf(system);
+          accepted = std::isfinite(gradient) && gradient < previous;
+        } catch (const SolverError&) {
+          accepted = false;
+        }
+        if (!accepted) {
+          restore(before);
+          gradient = evaluateAbf(system);
+        }
+      }
+    }
+    // 2. Otherwise a full step of the positive definite approximation (entries ≥ hessianFloor ·
+    //    2w): robust, linear convergence. (A line search on the residual was tried and hurt: the
+    //    residual norm is no merit function for these iterations.)
+    if (!accepted) {
+      abfHessianDiagonal(system, options.hessianFloor, hessian);
+      solveStep(system, hessian, dAlpha, dLambdaTri, dLambda2, timings);
+      applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
+      gradient = evaluateAbf(system);
+    }
+    if (!std::isfinite(gradient)) {
+      throw SolverError(std::string(stage) + ": the Newton iteration diverged (non-finite residual)");
+    }
+    result.iterations = iteration + 1;
+    result.energyHistory.push_back(abfEnergy(system));
+    result.gradientHistory.push_back(gradient);
+    options.progress.report(double(iteration + 1) / double(options.maxIterations), stage);
+  }
+  result.gradientNorm = gradient;
+  result.converged = gradient < options.gradientTolerance;
+  result.energy = abfEnergy(system);
+  result.assemblySeconds = timings.assembly;
+  result.factorizationSeconds = timings.factorization;
+  finishAbfResult(system, result);
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace unfurl::flatten::detail

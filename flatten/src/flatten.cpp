@@ -1,0 +1,374 @@
+#include "unfurl/flatten/flatten.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <numeric>
+#include <string>
+
+#include "unfurl/core/error.hpp"
+#include "unfurl/segment/cleanup.hpp"
+#include "unfurl/segment/diagnostics.hpp"
+
+namespace unfurl::flatten {
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+struct Component {
+  segment::Mesh mesh;
+  std::vector<std::uint32_t> vertices;  // component vertex → input vertex
+};
+
+std::vector<Component> splitComponents(const segment::Mesh& mesh) {
+  std::vector<std::uint32_t> parent(mesh.positions.size());
+  std::iota(parent.begin(), parent.end(), 0u);
+  const auto find = [&](std::uint32_t v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (const auto& t : mesh.faces) {
+    for (int k = 1; k < 3; ++k) {
+      const auto a = find(t[0]), b = find(t[k]);
+      if (a != b) parent[std::max(a, b)] = std::min(a, b);
+    }
+  }
+  std::vector<std::int64_t> componentOf(mesh.positions.size(), -1), local(mesh.positions.size(), -1);
+  std::vector<Component> components;
+  for (const auto& t : mesh.faces) {
+    const auto root = find(t[0]);
+    if (componentOf[root] < 0) {
+      componentOf[root] = std::int64_t(components.size());
+      components.emplace_back();
+    }
+    Component& c = components[std::size_t(componentOf[root])];
+    segment::Face face{};
+    for (int k = 0; k < 3; ++k) {
+      if (local[t[k]] < 0) {
+        local[t[k]] = std::int64_t(c.vertices.size());
+        c.vertices.push_back(t[k]);
+        c.mesh.positions.push_back(mesh.positions[t[k]]);
+      }
+      face[k] = std::uint32_t(local[t[k]]);
+    }
+    c.mesh.faces.push_back(face);
+  }
+  return components;
+}
+
+void checkTopology(const segment::MeshDiagnostics& d) {
+  using segment::Verdict;
+  if (d.verdict == Verdict::Empty) throw InvalidInputError("cannot flatten: the mesh has no faces");
+  if (d.nonfiniteVertices > 0) {
+    throw InvalidInputError("cannot flatten: " + std::to_string(d.nonfiniteVertices) + " vertices are not finite");
+  }
+  if (d.verdict == Verdict::NonManifold) {
+    throw TopologyError("cannot flatten a non-manifold mesh: " + std::to_string(d.nonManifoldEdges) +
+                        " non-manifold edges, " + std::to_string(d.nonManifoldVertices) +
+                        " non-manifold vertices (split or clean it first)");
+  }
+  if (!d.orientable) {
+    throw TopologyError("cannot flatten a non-orientable mesh (Möbius-like: no consistent face orientation exists)");
+  }
+  if (d.degenerateFaces > 0) {
+    throw InvalidInputError("cannot flatten: " + std::to_string(d.degenerateFaces) +
+                            " degenerate faces (zero area or repeated vertex); run cleanup first");
+  }
+  if (d.duplicateFaces > 0) {
+    throw InvalidInputError("cannot flatten: " + std::to_string(d.duplicateFaces) +
+                            " duplicate faces; run cleanup first");
+  }
+}
+
+void checkComponentTopology(const segment::MeshDiagnostics& d, std::size_t index, std::size_t count) {
+  const std::string which = count > 1 ? "component " + std::to_string(index) + " of the mesh" : "the mesh";
+  if (d.boundaryLoops == 0) {
+    throw TopologyError("cannot flatten: " + which + " is closed (genus " + std::to_string(d.genus) +
+                        ", no boundary); cut it open first");
+  }
+  if (d.genus > 0) {
+    throw TopologyError("cannot flatten: " + which + " has genus " + std::to_string(d.genus) + " (" +
+                        std::to_string(d.boundaryLoops) + " boundary loops, Euler characteristic " +
+                        std::to_string(d.eulerCharacteristic) + "); cut its handles first");
+  }
+}
+
+// Boundary loops of a manifold, consistently oriented component, as vertex cycles following the
+// faces' orientation, longest (in 3D length) first.
+struct BoundaryLoop {
+  std::vector<std::uint32_t> vertices;
+  double length = 0.0;
+};
+
+std::vector<BoundaryLoop> boundaryLoops(const segment::Mesh& mesh) {
+  std::vector<std::uint64_t> directed;
+  directed.reserve(3 * mesh.faces.size());
+  for (const auto& t : mesh.faces) {
+    for (int k = 0; k < 3; ++k) directed.push_back((std::uint64_t(t[k]) << 32) | t[(k + 1) % 3]);
+  }
+  std::sort(directed.begin(), directed.end());
+  std::vector<std::int64_t> next(mesh.positions.size(), -1);
+  for (const std::uint64_t e : directed) {
+    const std::uint64_t twin = (e << 32) | (e >> 32);
+    if (!std::binary_search(directed.begin(), directed.end(), twin)) next[e >> 32] = std::int64_t(e & 0xffffffffu);
+  }
+  std::vector<BoundaryLoop> loops;
+  std::vector<std::uint8_t> seen(mesh.positions.size(), 0);
+  for (std::size_t start = 0; start < next.size(); ++start) {
+    if (next[start] < 0 || seen[start]) continue;
+    BoundaryLoop loop;
+    for (auto v = std::uint32_t(start); !seen[v]; v = std::uint32_t(next[v])) {
+      seen[v] = 1;
+      loop.vertices.push_back(v);
+      loop.length += norm(mesh.positions[std::size_t(next[v])] - mesh.positions[v]);
+    }
+    loops.push_back(std::move(loop));
+  }
+  std::stable_sort(loops.begin(), loops.end(), [](const auto& a, const auto& b) { return a.length > b.length; });
+  return loops;
+}
+
+// A closed surface with a pinhole has no usable flattening: any planar map of area A whose
+// boundary is as short as L needs L² ≥ 4πA (isoperimetric inequality), so L²/(4πA) ≪ 1 forces
+// extreme distortion. Refuse it with the numbers instead of producing a crumpled map.
+void checkNotNearlyClosed(const segment::Mesh& mesh, const BoundaryLoop& outer, double minRatio,
+                          const std::string& which) {
+  const double area = segment::totalArea(mesh);
+  const double ratio = outer.length * outer.length / (4.0 * kPi * area);
+  if (ratio < minRatio) {
+    char text[400];
+    std::snprintf(text, sizeof text,
+                  "cannot flatten: %s is nearly closed: its longest boundary loop (%zu edges, length %.4g) is tiny "
+                  "for its area %.4g (L²/(4πA) = %.3g < %.3g); cut it open first",
+                  which.c_str(), outer.vertices.size(), outer.length, area, ratio, minRatio);
+    throw TopologyError(text);
+  }
+}
+
+// Fills every boundary loop but the outer one with a fan around a new vertex at the loop's
+// centroid (Blender's "fill holes"): the hole's rim then gets interior-vertex constraints, so the
+// flattened holes cannot overlap the rest. Returns how many vertices were added (appended last).
+std::size_t fillHoles(segment::Mesh& mesh, const std::vector<BoundaryLoop>& loops) {
+  const std::size_t before = mesh.positions.size();
+  for (std::size_t l = 1; l < loops.size(); ++l) {
+    Vec3d centroid;
+    for (auto v : loops[l].vertices) centroid += mesh.positions[v];
+    const auto center = std::uint32_t(mesh.positions.size());
+    mesh.positions.push_back(centroid / double(loops[l].vertices.size()));
+    const auto& ring = loops[l].vertices;
+    for (std::size_t k = 0; k < ring.size(); ++k) {
+      // The rim edge a → b belongs to a face; the fill face runs b → a.
+      mesh.faces.push_back({ring[(k + 1) % ring.size()], ring[k], center});
+    }
+  }
+  return mesh.positions.size() - before;
+}
+
+// Faces with non-positive signed UV area, or any non-finite UV.
+std::size_t countFlips(const segment::Mesh& mesh, const std::vector<Vec2d>& uv) {
+  std::size_t flips = 0;
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    const double a = signedUvArea(mesh, uv, f);
+    flips += !(a > 0.0);
+  }
+  return flips;
+}
+
+struct ComponentResult {
+  std::vector<Vec2d> uv;
+  Method used;
+  bool fellBack = false;
+  std::string fallbackReason;
+  std::string note;
+  bool converged = true;
+  int iterations = 0;
+  double gradientNorm = 0.0, energy = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
+  std::vector<double> energyHistory;
+};
+
+ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions& options,
+                                 const LscmOptions& lscmOptions, const Progress& progress) {
+  ComponentResult r;
+  r.used = options.method;
+  LscmOptions lscmOpts = lscmOptions;
+  if (options.method != Method::Lscm) {
+    AbfOptions abfOpts = options.abf;
+    abfOpts.progress = progress.sub(0.0, 0.8);
+    const auto start = std::chrono::steady_clock::now();
+    try {
+      const AbfResult angles =
+          options.method == Method::Abf ? solveAnglesAbf(mesh, abfOpts) : solveAnglesAbfPlusPlus(mesh, abfOpts);
+      r.angleSeconds = secondsSince(start);
+      r.converged = angles.converged;
+      r.iterations = angles.iterations;
+      r.gradientNorm = angles.gradientNorm;
+      r.energy = angles.energy;
+      r.energyHistory = angles.energyHistory;
+      lscmOpts.progress = progress.sub(0.8, 1.0);
+      const auto t0 = std::chrono::steady_clock::now();
+      r.uv = lscmFromAngles(mesh, angles.angles, lscmOpts).uv;
+      r.reconstructionSeconds = secondsSince(t0);
+      if (angles.converged || !options.fallbackToLscm) return r;
+      // Not converged: the map is kept only if it is usable (flip-free, finite); else LSCM.
+      char reason[240];
+      const std::size_t flips = countFlips(mesh, r.uv);
+      std::snprintf(reason, sizeof reason, "%s did not converge in %d iterations (gradient %.3g > tolerance %.3g)%s",
+                    methodName(options.method), angles.iterations, angles.gradientNorm, options.abf.gradientTolerance,
+                    flips == 0 ? "; its map is flip-free and was kept" : "");
+      if (flips == 0) {
+        r.note = reason;
+        return r;
+      }
+      r.fallbackReason = std::string(reason) + "; its map has " + std::to_string(flips) + " flipped faces";
+    } catch (const SolverError& e) {
+      if (!options.fallbackToLscm) throw;
+      r.angleSeconds = secondsSince(start);
+      r.fallbackReason = std::string(methodName(options.method)) + " failed: " + e.what();
+    }
+    r.fellBack = true;
+    r.used = Method::Lscm;
+  }
+  lscmOpts.progress = progress.sub(options.method == Method::Lscm ? 0.0 : 0.8, 1.0);
+  const auto t0 = std::chrono::steady_clock::now();
+  const LscmResult l = lscm(mesh, lscmOpts);
+  r.reconstructionSeconds = secondsSince(t0);
+  r.uv = l.uv;
+  if (options.method == Method::Lscm) r.energy = l.energy;
+  return r;
+}
+
+}  // namespace
+
+const char* methodName(Method method) noexcept {
+  switch (method) {
+    case Method::Abf: return "abf";
+    case Method::AbfPlusPlus: return "abfpp";
+    case Method::Lscm: return "lscm";
+  }
+  return "unknown";
+}
+
+Method methodFromName(const std::string& name) {
+  for (Method m : {Method::Abf, Method::AbfPlusPlus, Method::Lscm}) {
+    if (name == methodName(m)) return m;
+  }
+  if (name == "abf++") return Method::AbfPlusPlus;
+  throw InvalidInputError("unknown flattening method '" + name + "' (expected abf, abfpp or lscm)");
+}
+
+FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  input.validate();
+  FlattenResult result;
+  result.method = options.method;
+  result.usedMethod = options.method;
+  options.progress.report(0.0, "checking topology");
+  segment::MeshDiagnostics d = segment::diagnose(input);
+  checkTopology(d);
+
+  const segment::Mesh* mesh = &input;
+  segment::Mesh oriented;
+  if (d.inconsistentEdges > 0) {
+    if (!options.orientConsistently) {
+      throw TopologyError("cannot flatten: " + std::to_string(d.inconsistentEdges) +
+                          " edges are inconsistently oriented (enable reorientation or run cleanup)");
+    }
+    oriented = input;
+    segment::CleanupOptions only;
+    only.weldVertices = only.dropDegenerateFaces = only.dropDuplicateFaces = only.dropUnreferencedVertices = false;
+    only.orientConsistently = true;
+    result.reorientedFaces = segment::cleanup(oriented, only).flippedFaces;
+    result.orientedFaces = oriented.faces;
+    result.notes.push_back("reoriented " + std::to_string(result.reorientedFaces) +
+                           " faces to a consistent orientation");
+    mesh = &oriented;
+  }
+
+  std::vector<Component> components = splitComponents(*mesh);
+  result.components = components.size();
+  if (components.size() > 1 && options.lscm.pins) {
+    throw InvalidInputError("LSCM pins cannot be given for a mesh with " + std::to_string(components.size()) +
+                            " components");
+  }
+  std::vector<Vec2d> uv(input.positions.size(), Vec2d{});
+  double offsetX = 0.0;
+  for (std::size_t i = 0; i < components.size(); ++i) {
+    Component& c = components[i];
+    const segment::MeshDiagnostics cd = components.size() == 1 ? d : segment::diagnose(c.mesh);
+    checkComponentTopology(cd, i, components.size());
+    const std::string which = components.size() > 1 ? "component " + std::to_string(i) + " of the mesh" : "the mesh";
+    const std::vector<BoundaryLoop> loops = boundaryLoops(c.mesh);
+    checkNotNearlyClosed(c.mesh, loops.front(), options.minBoundaryRatio, which);
+    const std::size_t realFaces = c.mesh.faces.size(), realVertices = c.mesh.positions.size();
+    std::size_t filled = 0;
+    if (options.fillHoles && loops.size() > 1) {
+      filled = fillHoles(c.mesh, loops);
+      result.notes.push_back("filled " + std::to_string(filled) + " holes of " + which +
+                             " virtually while flattening (as Blender does)");
+    }
+    LscmOptions lscmOptions = options.lscm;
+    if (lscmOptions.pins) {
+      // Pins are given in input vertex numbers; map them into the component.
+      auto& pins = *lscmOptions.pins;
+      for (auto& p : pins) {
+        const auto it = std::find(c.vertices.begin(), c.vertices.end(), p);
+        if (it == c.vertices.end())
+          throw InvalidInputError("LSCM pin vertex " + std::to_string(p) + " is not on a face");
+        p = std::uint32_t(it - c.vertices.begin());
+      }
+    }
+    const double lo = double(i) / double(components.size()), hi = double(i + 1) / double(components.size());
+    ComponentResult cr = flattenComponent(c.mesh, options, lscmOptions, options.progress.sub(lo, hi));
+    if (filled > 0) {  // drop the virtual fill again
+      c.mesh.faces.resize(realFaces);
+      c.mesh.positions.resize(realVertices);
+      cr.uv.resize(realVertices);
+    }
+    NormalizeOptions normalize = options.normalize;
+    if (components.size() > 1) normalize.moveToOrigin = true;
+    UvMap part = normalizeUvMap(c.mesh, std::move(cr.uv), normalize);
+    for (std::size_t v = 0; v < c.vertices.size(); ++v) uv[c.vertices[v]] = part.uv[v] + Vec2d{offsetX, 0.0};
+    offsetX += (part.max.x - part.min.x) + options.componentGap;
+    if (cr.fellBack) {
+      result.fellBack = true;
+      result.usedMethod = Method::Lscm;
+      result.fallbackReason += (result.fallbackReason.empty() ? "" : "; ") +
+                               (components.size() > 1 ? "component " + std::to_string(i) + ": " : std::string()) +
+                               cr.fallbackReason;
+    }
+    result.converged = result.converged && cr.converged;
+    if (!cr.note.empty()) result.notes.push_back(cr.note);
+    result.iterations += cr.iterations;
+    result.gradientNorm = std::max(result.gradientNorm, cr.gradientNorm);
+    result.energy += cr.energy;
+    result.angleSeconds += cr.angleSeconds;
+    result.reconstructionSeconds += cr.reconstructionSeconds;
+    if (i == 0) result.energyHistory = cr.energyHistory;
+    if (components.size() == 1) {
+      result.map.scale = part.scale;
+      result.map.rotation = part.rotation;
+    }
+  }
+  if (components.size() > 1) {
+    result.notes.push_back("flattened " + std::to_string(components.size()) +
+                           " components separately, packed side by side");
+  }
+  // Final bookkeeping over the whole map (each component was already normalized on its own).
+  result.map.uv = std::move(uv);
+  result.map.min = {INFINITY, INFINITY};
+  result.map.max = {-INFINITY, -INFINITY};
+  for (const auto& t : input.faces) {
+    for (auto v : t) {
+      const Vec2d p = result.map.uv[v];
+      result.map.min = {std::min(result.map.min.x, p.x), std::min(result.map.min.y, p.y)};
+      result.map.max = {std::max(result.map.max.x, p.x), std::max(result.map.max.y, p.y)};
+    }
+  }
+  result.seconds = secondsSince(start);
+  options.progress.report(1.0, "flattened");
+  return result;
+}
+
+}  // namespace unfurl::flatten

@@ -1,0 +1,338 @@
+// Sparse SPD factorization with CHOLMOD (SuiteSparse). The Eigen matrix is handed to CHOLMOD as
+// a view (no copy): its column pointers, row indices and values become a cholmod_sparse with
+// stype = -1 (lower triangle used). Every CHOLMOD object is owned by an RAII holder, so nothing
+// leaks when an exception leaves a member function.
+//
+// Ordering: CHOLMOD's default strategy (nmethods = 0): AMD, and METIS as well when AMD's fill is
+// high (fl/lnz >= 500 and lnz/anz >= 5); the better of the two is kept.
+//
+// Supernodal or simplicial (FactorizationKind::Auto): CHOLMOD's own rule, which compares the flop
+// count of the factorization with nnz(L) after the ordering (Common.supernodal = CHOLMOD_AUTO,
+// supernodal above Common.supernodal_switch flops per entry), with a switch point that depends on
+// the BLAS the process runs with. The supernodal method does its work in dense BLAS/LAPACK kernels
+// on blocks of columns; it pays off early with an optimized BLAS and late with the reference one.
+// Measured on the (complex) LSCM systems of sheets of 10 k to 1 M faces on this machine (2 shared
+// cores), factorization times supernodal vs simplicial:
+//   - Debian's reference BLAS: simplicial is 2.4× faster at 32 flops/entry (10 k faces), 1.9× at 58,
+//     1.6× at 93, 1.2× at 158 (300 k faces), and supernodal 1.05× faster at 294 (1 M faces: 7.6 s vs
+//     8.0 s, but 776 vs 706 MB peak): the crossover is near 250;
+//   - OpenBLAS: supernodal is 2× faster at 294 flops/entry (1 M faces: 3.8 s vs 7.7 s).
+// So the switch is CHOLMOD's default, 40, when an optimized BLAS is loaded (OpenBLAS, MKL, BLIS or
+// ATLAS, recognized by a symbol only they export), and 250 otherwise. The choice is deterministic
+// for a given installation (no timing involved).
+
+#include "sparse_cholesky.hpp"
+
+#include <cholmod.h>
+#include <dlfcn.h>
+
+#include <chrono>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <type_traits>
+
+#include "unfurl/core/error.hpp"
+
+namespace unfurl::flatten::detail {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// CHOLMOD's flop count per entry of L above which Auto chooses the supernodal factorization,
+/// with an optimized BLAS and with the reference BLAS (see the top of the file).
+constexpr double kSupernodalSwitchOptimizedBlas = 40.0;
+constexpr double kSupernodalSwitchReferenceBlas = 250.0;
+
+/// Whether the process runs with an optimized BLAS: one of them exports its own query functions.
+bool optimizedBlasLoaded() {
+  static const bool loaded = [] {
+    for (const char* symbol :
+         {"openblas_get_config", "mkl_get_version", "MKL_Get_Version", "bli_info_get_version_str", "ATL_buildinfo"}) {
+      if (dlsym(RTLD_DEFAULT, symbol) != nullptr) return true;
+    }
+    return false;
+  }();
+  return loaded;
+}
+
+double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+/// Owns a cholmod_common: cholmod_start on construction, cholmod_finish on destruction.
+class CholmodCommon {
+public:
+  CholmodCommon() {
+    if (!cholmod_start(&m_common)) throw SolverError("CHOLMOD: cholmod_start failed");
+    m_common.print = 0;  // report through exceptions, never on stdout
+    m_common.error_handler = nullptr;
+  }
+  ~CholmodCommon() { cholmod_finish(&m_common); }
+  CholmodCommon(const CholmodCommon&) = delete;
+  CholmodCommon& operator=(const CholmodCommon&) = delete;
+  cholmod_common* get() noexcept { return &m_common; }
+
+private:
+  cholmod_common m_common{};
+};
+
+struct FactorDeleter {
+  cholmod_common* common = nullptr;
+  void operator()(cholmod_factor* factor) const noexcept { cholmod_free_factor(&factor, common); }
+};
+using FactorPtr = std::unique_ptr<cholmod_factor, FactorDeleter>;
+
+struct DenseDeleter {
+  cholmod_common* common = nullptr;
+  void operator()(cholmod_dense* dense) const noexcept { cholmod_free_dense(&dense, common); }
+};
+using DensePtr = std::unique_ptr<cholmod_dense, DenseDeleter>;
+
+/// Throws the exception matching a failed CHOLMOD call.
+[[noreturn]] void throwCholmodFailure(const cholmod_common& common, const char* what) {
+  if (common.status == CHOLMOD_OUT_OF_MEMORY) {
+    throw OutOfMemoryError(std::string("CHOLMOD: out of memory in ") + what);
+  }
+  throw SolverError(std::string("CHOLMOD: ") + what + " failed (status " + std::to_string(common.status) + ")");
+}
+
+template <typename Scalar>
+constexpr int xtypeOf() {
+  return std::is_same_v<Scalar, double> ? CHOLMOD_REAL : CHOLMOD_COMPLEX;
+}
+
+/// A compressed column-major Eigen matrix seen as a CHOLMOD symmetric (real) or Hermitian
+/// (complex, interleaved real/imaginary parts as std::complex stores them) matrix, lower part used.
+template <typename Scalar>
+cholmod_sparse viewLower(const Eigen::SparseMatrix<Scalar>& m) {
+  cholmod_sparse a{};
+  a.nrow = static_cast<std::size_t>(m.rows());
+  a.ncol = static_cast<std::size_t>(m.cols());
+  a.nzmax = static_cast<std::size_t>(m.nonZeros());
+  a.p = const_cast<int*>(m.outerIndexPtr());
+  a.i = const_cast<int*>(m.innerIndexPtr());
+  a.nz = nullptr;
+  a.x = const_cast<Scalar*>(m.valuePtr());
+  a.z = nullptr;
+  a.stype = -1;
+  a.itype = CHOLMOD_INT;
+  a.xtype = xtypeOf<Scalar>();
+  a.dtype = CHOLMOD_DOUBLE;
+  a.sorted = 1;
+  a.packed = 1;
+  return a;
+}
+
+/// A column-major dense Eigen block seen as a cholmod_dense (no copy).
+template <typename Scalar>
+cholmod_dense viewDense(const Scalar* data, Eigen::Index rows, Eigen::Index cols) {
+  cholmod_dense d{};
+  d.nrow = static_cast<std::size_t>(rows);
+  d.ncol = static_cast<std::size_t>(cols);
+  d.nzmax = d.nrow * d.ncol;
+  d.d = d.nrow;
+  d.x = const_cast<Scalar*>(data);
+  d.z = nullptr;
+  d.xtype = xtypeOf<Scalar>();
+  d.dtype = CHOLMOD_DOUBLE;
+  return d;
+}
+
+/// 64-bit FNV-1a style hash of a sparsity pattern (size, column pointers, row indices).
+template <typename Scalar>
+std::uint64_t patternHash(const Eigen::SparseMatrix<Scalar>& m) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto mix = [&h](std::uint64_t v) {
+    h ^= v + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+    h *= 1099511628211ull;
+  };
+  mix(static_cast<std::uint64_t>(m.rows()));
+  mix(static_cast<std::uint64_t>(m.cols()));
+  const int* outer = m.outerIndexPtr();
+  for (Eigen::Index j = 0; j <= m.cols(); ++j) mix(static_cast<std::uint32_t>(outer[j]));
+  const int* inner = m.innerIndexPtr();
+  const Eigen::Index nnz = m.nonZeros();
+  for (Eigen::Index k = 0; k < nnz; ++k) mix(static_cast<std::uint32_t>(inner[k]));
+  return h;
+}
+
+template <typename Scalar>
+void requireSquare(const Eigen::SparseMatrix<Scalar>& m, const char* what) {
+  if (m.rows() != m.cols()) {
+    throw SolverError(std::string("sparse Cholesky: ") + what + ": matrix is " + std::to_string(m.rows()) + " x " +
+                      std::to_string(m.cols()) + ", not square");
+  }
+}
+
+}  // namespace
+
+struct SparseCholesky::Impl {
+  explicit Impl(FactorizationKind k) : kind(k) {}
+
+  FactorizationKind kind;
+  CholmodCommon common;  // declared before the factor: destroyed after it, which needs it
+  FactorPtr factor{nullptr, FactorDeleter{nullptr}};
+  int xtype = CHOLMOD_REAL;  // of the analyzed matrix
+  bool factored = false;     // the factor holds a successful numeric factorization
+  Eigen::Index size = 0;     // of the analyzed pattern
+  Eigen::Index patternNonzeros = 0;
+  std::uint64_t pattern = 0;  // patternHash of the analyzed pattern
+  double analyzeSeconds = 0.0, factorizeSeconds = 0.0;
+  std::size_t analyses = 0;
+  std::size_t factorEntries = 0;
+
+  /// Eigen matrices must be compressed to be viewed; returns `m` or a compressed copy in `copy`.
+  template <typename Scalar>
+  static const Eigen::SparseMatrix<Scalar>& compressed(const Eigen::SparseMatrix<Scalar>& m,
+                                                       Eigen::SparseMatrix<Scalar>& copy) {
+    if (m.isCompressed()) return m;
+    copy = m;
+    copy.makeCompressed();
+    return copy;
+  }
+
+  template <typename Scalar>
+  bool samePattern(const Eigen::SparseMatrix<Scalar>& m) const {
+    return factor && xtype == xtypeOf<Scalar>() && m.rows() == size && m.nonZeros() == patternNonzeros &&
+           patternHash(m) == pattern;
+  }
+
+  template <typename Scalar>
+  void analyze(const Eigen::SparseMatrix<Scalar>& m) {
+    const Clock::time_point start = Clock::now();
+    cholmod_common* c = common.get();
+    factor.reset();
+    factored = false;
+    c->nmethods = 0;  // AMD, then METIS too when AMD's fill is high; the best is kept
+    c->postorder = 1;
+    c->final_ll = 1;  // simplicial LL' (not LDL'): a non-positive pivot is reported as CHOLMOD_NOT_POSDEF
+    switch (kind) {
+      case FactorizationKind::Auto:
+        c->supernodal = CHOLMOD_AUTO;
+        c->supernodal_switch = optimizedBlasLoaded() ? kSupernodalSwitchOptimizedBlas : kSupernodalSwitchReferenceBlas;
+        break;
+      case FactorizationKind::Supernodal: c->supernodal = CHOLMOD_SUPERNODAL; break;
+      case FactorizationKind::Simplicial: c->supernodal = CHOLMOD_SIMPLICIAL; break;
+    }
+    cholmod_sparse a = viewLower(m);
+    cholmod_factor* l = cholmod_analyze(&a, c);
+    if (!l || c->status < CHOLMOD_OK) {
+      if (l) cholmod_free_factor(&l, c);
+      throwCholmodFailure(*c, "symbolic analysis");
+    }
+    factor = FactorPtr(l, FactorDeleter{c});
+    xtype = xtypeOf<Scalar>();
+    size = m.rows();
+    patternNonzeros = m.nonZeros();
+    pattern = patternHash(m);
+    ++analyses;
+    analyzeSeconds = secondsSince(start);
+  }
+
+  template <typename Scalar>
+  void factorize(const Eigen::SparseMatrix<Scalar>& m) {
+    if (!samePattern(m)) analyze(m);
+    const Clock::time_point start = Clock::now();
+    cholmod_common* c = common.get();
+    factored = false;
+    cholmod_sparse a = viewLower(m);
+    const int ok = cholmod_factorize(&a, factor.get(), c);
+    if (c->status == CHOLMOD_NOT_POSDEF) {
+      const cholmod_factor* l = factor.get();
+      const std::size_t pivot = l->minor;
+      // L->minor counts pivots in the fill-reducing order; Perm maps it back to A's column.
+      const std::size_t column =
+          (l->Perm && pivot < l->n) ? static_cast<std::size_t>(static_cast<const int*>(l->Perm)[pivot]) : pivot;
+      factorizeSeconds = secondsSince(start);
+      throw SolverError("sparse Cholesky: matrix is not positive definite at column " + std::to_string(column) +
+                        " (pivot " + std::to_string(pivot) + " of " + std::to_string(l->n) + ")");
+    }
+    if (!ok || c->status < CHOLMOD_OK) throwCholmodFailure(*c, "numeric factorization");
+    const cholmod_factor* l = factor.get();
+    if (l->is_super) {
+      factorEntries = l->xsize;
+    } else {
+      const int* nz = static_cast<const int*>(l->nz);
+      std::size_t total = 0;
+      for (std::size_t j = 0; j < l->n; ++j) total += static_cast<std::size_t>(nz[j]);
+      factorEntries = total;
+    }
+    factored = true;
+    factorizeSeconds = secondsSince(start);
+  }
+
+  template <typename Scalar>
+  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> solve(const Scalar* data, Eigen::Index rows,
+                                                              Eigen::Index cols) {
+    if (!factored) throw SolverError("sparse Cholesky: solve() called without a successful factorization");
+    if (xtype != xtypeOf<Scalar>()) {
+      throw SolverError(std::string("sparse Cholesky: ") + (xtype == CHOLMOD_REAL ? "real" : "complex") +
+                        " factorization used with a " + (xtype == CHOLMOD_REAL ? "complex" : "real") +
+                        " right-hand side");
+    }
+    if (rows != size) {
+      throw SolverError("sparse Cholesky: right-hand side has " + std::to_string(rows) + " rows, the matrix " +
+                        std::to_string(size));
+    }
+    cholmod_common* c = common.get();
+    Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x(rows, cols);
+    if (rows == 0 || cols == 0) return x;
+    cholmod_dense b = viewDense(data, rows, cols);
+    DensePtr result(cholmod_solve(CHOLMOD_A, factor.get(), &b, c), DenseDeleter{c});
+    if (!result || c->status < CHOLMOD_OK) throwCholmodFailure(*c, "solve");
+    const Scalar* r = static_cast<const Scalar*>(result->x);
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      const Scalar* column = r + static_cast<std::size_t>(j) * result->d;
+      for (Eigen::Index i = 0; i < rows; ++i) x(i, j) = column[i];
+    }
+    return x;
+  }
+};
+
+SparseCholesky::SparseCholesky() : SparseCholesky(FactorizationKind::Auto) {}
+SparseCholesky::SparseCholesky(FactorizationKind kind) : m_impl(std::make_unique<Impl>(kind)) {}
+SparseCholesky::~SparseCholesky() = default;
+
+void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& lower) {
+  requireSquare(lower, "analyze");
+  Eigen::SparseMatrix<double> copy;
+  m_impl->analyze(Impl::compressed(lower, copy));
+}
+
+void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& lower) {
+  requireSquare(lower, "factorize");
+  Eigen::SparseMatrix<double> copy;
+  m_impl->factorize(Impl::compressed(lower, copy));
+}
+
+Eigen::VectorXd SparseCholesky::solve(const Eigen::VectorXd& b) const { return m_impl->solve(b.data(), b.rows(), 1); }
+
+Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& b) const {
+  return m_impl->solve(b.data(), b.rows(), b.cols());
+}
+
+void SparseCholesky::analyze(const Eigen::SparseMatrix<std::complex<double>>& lower) {
+  requireSquare(lower, "analyze");
+  Eigen::SparseMatrix<std::complex<double>> copy;
+  m_impl->analyze(Impl::compressed(lower, copy));
+}
+
+void SparseCholesky::factorize(const Eigen::SparseMatrix<std::complex<double>>& lower) {
+  requireSquare(lower, "factorize");
+  Eigen::SparseMatrix<std::complex<double>> copy;
+  m_impl->factorize(Impl::compressed(lower, copy));
+}
+
+Eigen::VectorXcd SparseCholesky::solve(const Eigen::VectorXcd& b) const { return m_impl->solve(b.data(), b.rows(), 1); }
+
+Eigen::MatrixXcd SparseCholesky::solve(const Eigen::MatrixXcd& b) const {
+  return m_impl->solve(b.data(), b.rows(), b.cols());
+}
+
+bool SparseCholesky::analyzed() const noexcept { return m_impl->factor != nullptr; }
+double SparseCholesky::analyzeSeconds() const noexcept { return m_impl->analyzeSeconds; }
+double SparseCholesky::factorizeSeconds() const noexcept { return m_impl->factorizeSeconds; }
+std::size_t SparseCholesky::factorNonzeros() const noexcept { return m_impl->factorEntries; }
+std::size_t SparseCholesky::analyzeCount() const noexcept { return m_impl->analyses; }
+bool SparseCholesky::supernodal() const noexcept { return m_impl->factor && m_impl->factor->is_super; }
+
+}  // namespace unfurl::flatten::detail

@@ -1,0 +1,59 @@
+#pragma once
+// Internal: sparse symmetric positive definite factorization with CHOLMOD (supernodal, the best of
+// AMD and METIS orderings). The symbolic analysis of a sparsity pattern is computed once and reused
+// by every numeric factorization with the same pattern (ABF++ iterations, repeated solves).
+//
+// Real symmetric and complex Hermitian matrices are both accepted (the complex form halves the
+// unknowns of problems that are complex-linear, like LSCM); an instance solves with the kind of
+// matrix it factored last.
+//
+// Not thread-safe: one instance per thread. CHOLMOD itself may use BLAS threads.
+
+#include <Eigen/SparseCore>
+#include <complex>
+#include <cstddef>
+#include <memory>
+
+namespace unfurl::flatten::detail {
+
+/// How the numeric factorization is organized. Auto picks per matrix from the symbolic analysis
+/// (see sparse_cholesky.cpp for the rule); the others force one kind.
+enum class FactorizationKind { Auto, Supernodal, Simplicial };
+
+class SparseCholesky {
+public:
+  SparseCholesky();  ///< FactorizationKind::Auto
+  explicit SparseCholesky(FactorizationKind kind);
+  ~SparseCholesky();
+  SparseCholesky(const SparseCholesky&) = delete;
+  SparseCholesky& operator=(const SparseCholesky&) = delete;
+
+  /// Symbolic analysis of the pattern of `lower` (compressed column-major, lower triangle incl.
+  /// diagonal, square). \throw SolverError on failure.
+  void analyze(const Eigen::SparseMatrix<double>& lower);
+  /// Numeric factorization; `lower` must have the analyzed pattern (analyze() first, or it is
+  /// called). \throw SolverError("not positive definite at column k") if it is not SPD.
+  void factorize(const Eigen::SparseMatrix<double>& lower);
+  /// Solves A x = b with the last factorization (one or several right-hand sides as columns).
+  Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& b) const;
+
+  /// The same for a complex Hermitian positive definite matrix (lower triangle, real diagonal).
+  void analyze(const Eigen::SparseMatrix<std::complex<double>>& lower);
+  void factorize(const Eigen::SparseMatrix<std::complex<double>>& lower);
+  Eigen::VectorXcd solve(const Eigen::VectorXcd& b) const;
+  Eigen::MatrixXcd solve(const Eigen::MatrixXcd& b) const;
+
+  bool analyzed() const noexcept;
+  double analyzeSeconds() const noexcept;       ///< of the last analyze()
+  double factorizeSeconds() const noexcept;     ///< of the last factorize()
+  std::size_t factorNonzeros() const noexcept;  ///< nnz(L) of the last factorization
+  std::size_t analyzeCount() const noexcept;    ///< symbolic analyses done so far
+  bool supernodal() const noexcept;             ///< whether the current analysis is supernodal
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
+}  // namespace unfurl::flatten::detail

@@ -1,0 +1,226 @@
+// UV map normalizations (area scale, orientation, main axis, placement) and the UV OBJ output with
+// its physical size in the header and a JSON sidecar.
+
+#include "unfurl/flatten/uv_map.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+#include <system_error>
+
+#include "unfurl/core/atomic_file.hpp"
+#include "unfurl/core/error.hpp"
+#include "unfurl/core/stream_reader.hpp"
+#include "unfurl/segment/io.hpp"
+
+namespace unfurl::flatten {
+namespace {
+
+using segment::Mesh;
+
+/// The header line physicalUvs() reads back: "uv normalization: origin X Y extent E".
+constexpr std::string_view kNormalizationKey = "uv normalization:";
+
+/// Shortest round-trip text of a double.
+std::string formatNumber(double value) {
+  char buffer[32];
+  const auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  return ec == std::errc() ? std::string(buffer, end) : std::string("nan");
+}
+
+void requireUvCount(const Mesh& mesh, const std::vector<Vec2d>& uv, std::string_view what) {
+  if (uv.size() != mesh.vertexCount()) {
+    throw InvalidInputError(std::string(what) + ": " + std::to_string(uv.size()) + " uvs for a mesh with " +
+                            std::to_string(mesh.vertexCount()) + " vertices");
+  }
+}
+
+struct Bounds {
+  Vec2d min{INFINITY, INFINITY}, max{-INFINITY, -INFINITY};
+};
+
+Bounds boundsOf(const std::vector<Vec2d>& uv) {
+  Bounds b;
+  for (const Vec2d& p : uv) {
+    b.min = {std::min(b.min.x, p.x), std::min(b.min.y, p.y)};
+    b.max = {std::max(b.max.x, p.x), std::max(b.max.y, p.y)};
+  }
+  return b;
+}
+
+}  // namespace
+
+double signedUvArea(const Mesh& mesh, const std::vector<Vec2d>& uv, std::size_t f) {
+  if (f >= mesh.faceCount()) {
+    throw InvalidInputError("signedUvArea: face " + std::to_string(f) + " out of range (the mesh has " +
+                            std::to_string(mesh.faceCount()) + " faces)");
+  }
+  const segment::Face& face = mesh.faces[f];
+  if (face[0] >= uv.size() || face[1] >= uv.size() || face[2] >= uv.size()) {
+    throw InvalidInputError("signedUvArea: face " + std::to_string(f) + " references a vertex without a uv");
+  }
+  return 0.5 * cross(uv[face[1]] - uv[face[0]], uv[face[2]] - uv[face[0]]);
+}
+
+UvMap normalizeUvMap(const Mesh& mesh, std::vector<Vec2d> uv, const NormalizeOptions& options) {
+  requireUvCount(mesh, uv, "normalizeUvMap");
+  for (std::size_t v = 0; v < uv.size(); ++v) {
+    if (!isFinite(uv[v]))
+      throw InvalidInputError("normalizeUvMap: uv of vertex " + std::to_string(v) + " is not finite");
+  }
+  double signedTotal = 0.0, absoluteTotal = 0.0;
+  for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
+    const double a = signedUvArea(mesh, uv, f);
+    signedTotal += a;
+    absoluteTotal += std::abs(a);
+  }
+  if (!(absoluteTotal > 0.0) || !std::isfinite(absoluteTotal)) {
+    throw InvalidInputError("normalizeUvMap: the uv map has zero area");
+  }
+
+  UvMap map;
+  if (options.scaleToArea) {
+    const double area3 = segment::totalArea(mesh);
+    if (!(area3 > 0.0) || !std::isfinite(area3)) throw InvalidInputError("normalizeUvMap: the mesh has zero area");
+    map.scale = std::sqrt(area3 / absoluteTotal);
+    for (Vec2d& p : uv) p = p * map.scale;
+  }
+  if (options.preserveOrientation && signedTotal < 0.0) {
+    for (Vec2d& p : uv) p.x = -p.x;  // most area is clockwise: mirror it back
+  }
+  if (options.alignMainAxis) {
+    // Covariance of the area-weighted UV point distribution: the centroids weighted by area plus
+    // each triangle's own spread, (A/12) Σ_i (v_i − c)(v_i − c)ᵀ, so that it is the exact second
+    // moment of the UV area and does not depend on how the area is triangulated (with centroids
+    // alone, a rectangle split along parallel diagonals would come out a few mrad off its sides).
+    // Its principal axis at angle θ is turned to the u axis by a rotation of −θ about the mean.
+    double weight = 0.0;
+    Vec2d mean{};
+    std::vector<Vec2d> centroids(mesh.faceCount());
+    std::vector<double> weights(mesh.faceCount());
+    for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
+      const segment::Face& face = mesh.faces[f];
+      centroids[f] = (uv[face[0]] + uv[face[1]] + uv[face[2]]) / 3.0;
+      weights[f] = std::abs(signedUvArea(mesh, uv, f));
+      weight += weights[f];
+      mean += centroids[f] * weights[f];
+    }
+    mean = mean / weight;
+    double cxx = 0.0, cxy = 0.0, cyy = 0.0;
+    for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
+      const segment::Face& face = mesh.faces[f];
+      const Vec2d d = centroids[f] - mean;
+      double sxx = 0.0, sxy = 0.0, syy = 0.0;
+      for (const std::uint32_t v : face) {
+        const Vec2d e = uv[v] - centroids[f];
+        sxx += e.x * e.x;
+        sxy += e.x * e.y;
+        syy += e.y * e.y;
+      }
+      cxx += weights[f] * (d.x * d.x + sxx / 12.0);
+      cxy += weights[f] * (d.x * d.y + sxy / 12.0);
+      cyy += weights[f] * (d.y * d.y + syy / 12.0);
+    }
+    const double theta = 0.5 * std::atan2(2.0 * cxy, cxx - cyy);  // in [−π/2, π/2]
+    map.rotation = -theta;
+    const double c = std::cos(map.rotation), s = std::sin(map.rotation);
+    for (Vec2d& p : uv) {
+      const Vec2d d = p - mean;
+      p = mean + Vec2d{c * d.x - s * d.y, s * d.x + c * d.y};
+    }
+  }
+  Bounds b = boundsOf(uv);
+  if (options.moveToOrigin) {
+    const Vec2d shift = b.min;
+    for (Vec2d& p : uv) p -= shift;
+    b = boundsOf(uv);
+  }
+  map.min = b.min;
+  map.max = b.max;
+  map.uv = std::move(uv);
+  return map;
+}
+
+void writeUvObj(const std::filesystem::path& path, const Mesh& mesh, const UvMap& map, const UvObjOptions& options,
+                const std::string& extraJson) {
+  requireUvCount(mesh, map.uv, "writeUvObj");
+  nlohmann::json sidecar;
+  try {
+    sidecar = nlohmann::json::parse(extraJson.empty() ? std::string("{}") : extraJson);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw InvalidInputError(fileMessage(path, std::string("extra JSON for the sidecar is malformed: ") + e.what()));
+  }
+  if (!sidecar.is_object()) throw InvalidInputError(fileMessage(path, "extra JSON for the sidecar is not an object"));
+
+  const Bounds b = boundsOf(map.uv);
+  const double width = b.max.x - b.min.x, height = b.max.y - b.min.y;
+  const double extent = std::max(width, height);
+  if (!(extent > 0.0) || !std::isfinite(extent)) {
+    throw InvalidInputError(fileMessage(path, "the uv map has no extent (empty, a point, or not finite)"));
+  }
+
+  Mesh out = mesh;
+  out.uvs.resize(map.uv.size());
+  for (std::size_t v = 0; v < map.uv.size(); ++v) out.uvs[v] = (map.uv[v] - b.min) / extent;
+
+  segment::ObjWriteOptions objOptions;
+  objOptions.textureFile = options.textureFile;
+  objOptions.headerComments = {
+      "unfurl uv map (1 uv unit = 1 voxel): vt = (uv - origin) / extent",
+      "physical size: width " + formatNumber(width) + " height " + formatNumber(height) + " voxels",
+      std::string(kNormalizationKey) + " origin " + formatNumber(b.min.x) + " " + formatNumber(b.min.y) + " extent " +
+          formatNumber(extent),
+  };
+  objOptions.headerComments.insert(objOptions.headerComments.end(), options.headerComments.begin(),
+                                   options.headerComments.end());
+  segment::writeObj(path, out, objOptions);
+
+  // The sidecar: the caller's keys, then ours (which describe this file and take precedence).
+  sidecar["obj"] = path.filename().string();
+  sidecar["units"] = "voxels";
+  sidecar["width"] = width;
+  sidecar["height"] = height;
+  sidecar["scale"] = map.scale;
+  sidecar["rotation"] = map.rotation;
+  sidecar["uv_origin"] = {b.min.x, b.min.y};
+  sidecar["uv_extent"] = extent;
+  if (!options.textureFile.empty()) sidecar["texture"] = options.textureFile;
+  writeTextFile(std::filesystem::path(path.string() + ".json"), sidecar.dump(2) + "\n");
+}
+
+std::vector<Vec2d> physicalUvs(const std::filesystem::path& objPath, const Mesh& meshWithUvs) {
+  if (!meshWithUvs.hasUvs()) {
+    throw InvalidInputError(fileMessage(objPath, "the mesh has no per-vertex texture coordinates (vt)"));
+  }
+  StreamReader reader(objPath);
+  std::string_view line;
+  while (reader.nextLine(line)) {
+    const std::size_t first = line.find_first_not_of(" \t\r");
+    if (first == std::string_view::npos) continue;  // blank line
+    if (line[first] != '#') break;                  // the header ends at the first statement
+    std::string_view text = line.substr(first + 1);
+    const std::size_t start = text.find_first_not_of(" \t");
+    if (start == std::string_view::npos) continue;
+    text = text.substr(start);
+    if (text.substr(0, kNormalizationKey.size()) != kNormalizationKey) continue;
+    text.remove_prefix(kNormalizationKey.size());
+    double ox = 0.0, oy = 0.0, extent = 0.0;
+    const bool ok = nextToken(text) == "origin" && parseNumber(nextToken(text), ox) &&
+                    parseNumber(nextToken(text), oy) && nextToken(text) == "extent" &&
+                    parseNumber(nextToken(text), extent) && nextToken(text).empty();
+    if (!ok || !std::isfinite(ox) || !std::isfinite(oy) || !std::isfinite(extent) || !(extent > 0.0)) {
+      reader.failAtLine(
+          "malformed uv normalization comment (expected \"uv normalization: origin X Y extent E\", "
+          "E > 0)");
+    }
+    std::vector<Vec2d> uv(meshWithUvs.uvs.size());
+    for (std::size_t v = 0; v < uv.size(); ++v) uv[v] = meshWithUvs.uvs[v] * extent + Vec2d{ox, oy};
+    return uv;
+  }
+  return meshWithUvs.uvs;
+}
+
+}  // namespace unfurl::flatten

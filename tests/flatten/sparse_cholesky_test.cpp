@@ -1,0 +1,200 @@
+#include "sparse_cholesky.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/SparseCholesky>
+#include <vector>
+
+#include "unfurl/core/error.hpp"
+
+namespace {
+
+using unfurl::flatten::detail::FactorizationKind;
+using unfurl::flatten::detail::SparseCholesky;
+using SpMat = Eigen::SparseMatrix<double>;
+
+/// shift·I + the 5-point Laplacian of an nx × ny grid (full symmetric matrix).
+SpMat gridLaplacian(int nx, int ny, double shift) {
+  std::vector<Eigen::Triplet<double>> t;
+  const auto id = [nx](int i, int j) { return j * nx + i; };
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx; ++i) {
+      double degree = 0.0;
+      const auto link = [&](int i2, int j2) {
+        if (i2 < 0 || j2 < 0 || i2 >= nx || j2 >= ny) return;
+        t.emplace_back(id(i, j), id(i2, j2), -1.0);
+        degree += 1.0;
+      };
+      link(i - 1, j);
+      link(i + 1, j);
+      link(i, j - 1);
+      link(i, j + 1);
+      t.emplace_back(id(i, j), id(i, j), degree + shift);
+    }
+  }
+  SpMat a(nx * ny, nx * ny);
+  a.setFromTriplets(t.begin(), t.end());
+  return a;
+}
+
+SpMat lowerOf(const SpMat& a) {
+  SpMat lower = a.triangularView<Eigen::Lower>();
+  lower.makeCompressed();
+  return lower;
+}
+
+Eigen::VectorXd testVector(Eigen::Index n, double phase) {
+  Eigen::VectorXd b(n);
+  for (Eigen::Index i = 0; i < n; ++i) b[i] = std::sin(0.37 * double(i) + phase) + 0.1 * double(i % 7);
+  return b;
+}
+
+/// Relative max-norm difference.
+double relativeDifference(const Eigen::MatrixXd& x, const Eigen::MatrixXd& reference) {
+  return (x - reference).cwiseAbs().maxCoeff() / reference.cwiseAbs().maxCoeff();
+}
+
+class SparseCholeskyKinds : public ::testing::TestWithParam<FactorizationKind> {};
+
+TEST_P(SparseCholeskyKinds, SolvesLaplacianPlusIdentityLikeEigenLdlt) {
+  const SpMat a = gridLaplacian(30, 25, 1.0);
+  const Eigen::VectorXd b = testVector(a.rows(), 0.0);
+  Eigen::SimplicialLDLT<SpMat> reference(a);
+  ASSERT_EQ(reference.info(), Eigen::Success);
+  const Eigen::VectorXd expected = reference.solve(b);
+
+  SparseCholesky solver(GetParam());
+  EXPECT_FALSE(solver.analyzed());
+  solver.analyze(lowerOf(a));
+  EXPECT_TRUE(solver.analyzed());
+  solver.factorize(lowerOf(a));
+  const Eigen::VectorXd x = solver.solve(b);
+  EXPECT_LT(relativeDifference(x, expected), 1e-10);
+  EXPECT_LT((a * x - b).norm() / b.norm(), 1e-12);
+  EXPECT_GE(solver.factorNonzeros(), std::size_t(lowerOf(a).nonZeros()));
+  if (GetParam() == FactorizationKind::Supernodal) {
+    EXPECT_TRUE(solver.supernodal());
+  }
+  if (GetParam() == FactorizationKind::Simplicial) {
+    EXPECT_FALSE(solver.supernodal());
+  }
+}
+
+TEST_P(SparseCholeskyKinds, RefactorizationWithNewValuesReusesTheAnalysis) {
+  SparseCholesky solver(GetParam());
+  const SpMat a1 = gridLaplacian(20, 20, 1.0);
+  solver.factorize(lowerOf(a1));  // analyzes on first use
+  EXPECT_EQ(solver.analyzeCount(), 1u);
+  const double analyzeSeconds = solver.analyzeSeconds();
+
+  const SpMat a2 = gridLaplacian(20, 20, 3.5);  // same pattern, other values
+  solver.factorize(lowerOf(a2));
+  EXPECT_EQ(solver.analyzeCount(), 1u);
+  EXPECT_EQ(solver.analyzeSeconds(), analyzeSeconds);
+  const Eigen::VectorXd b = testVector(a2.rows(), 1.0);
+  Eigen::SimplicialLDLT<SpMat> reference(a2);
+  EXPECT_LT(relativeDifference(solver.solve(b), reference.solve(b)), 1e-10);
+
+  // A different pattern is analyzed again rather than factorized with a stale analysis.
+  const SpMat a3 = gridLaplacian(21, 20, 1.0);
+  solver.factorize(lowerOf(a3));
+  EXPECT_EQ(solver.analyzeCount(), 2u);
+  const Eigen::VectorXd b3 = testVector(a3.rows(), 2.0);
+  Eigen::SimplicialLDLT<SpMat> reference3(a3);
+  EXPECT_LT(relativeDifference(solver.solve(b3), reference3.solve(b3)), 1e-10);
+}
+
+TEST_P(SparseCholeskyKinds, NonPositiveDefiniteMatrixThrowsSolverErrorNamingTheColumn) {
+  // The Laplacian shifted by -1.5 is indefinite (its smallest eigenvalue is close to -1.5).
+  const SpMat indefinite = gridLaplacian(12, 10, -1.5);
+  SparseCholesky solver(GetParam());
+  try {
+    solver.factorize(lowerOf(indefinite));
+    FAIL() << "expected SolverError";
+  } catch (const unfurl::SolverError& e) {
+    EXPECT_EQ(e.status(), unfurl::Status::Solver);
+    EXPECT_NE(std::string(e.what()).find("not positive definite at column "), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(solver.solve(testVector(indefinite.rows(), 0.0)), unfurl::SolverError);
+
+  // The same object recovers with SPD values on the same pattern.
+  const SpMat spd = gridLaplacian(12, 10, 0.5);
+  solver.factorize(lowerOf(spd));
+  const Eigen::VectorXd b = testVector(spd.rows(), 0.5);
+  Eigen::SimplicialLDLT<SpMat> reference(spd);
+  EXPECT_LT(relativeDifference(solver.solve(b), reference.solve(b)), 1e-10);
+}
+
+TEST(SparseCholesky, ZeroPivotColumnIsTheOneNamed) {
+  // Diagonal matrix, SPD except column 3, which is negative: whatever the ordering, the failing
+  // pivot maps back to column 3 of A.
+  SpMat a(6, 6);
+  for (int i = 0; i < 6; ++i) a.insert(i, i) = (i == 3) ? -2.0 : 1.0 + i;
+  a.makeCompressed();
+  SparseCholesky solver;
+  try {
+    solver.factorize(a);
+    FAIL() << "expected SolverError";
+  } catch (const unfurl::SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("not positive definite at column 3 "), std::string::npos) << e.what();
+  }
+}
+
+TEST_P(SparseCholeskyKinds, SolvesSeveralRightHandSidesAtOnce) {
+  const SpMat a = gridLaplacian(16, 18, 0.25);
+  Eigen::MatrixXd b(a.rows(), 3);
+  for (int k = 0; k < 3; ++k) b.col(k) = testVector(a.rows(), 0.7 * k);
+  SparseCholesky solver(GetParam());
+  solver.factorize(lowerOf(a));
+  const Eigen::MatrixXd x = solver.solve(b);
+  ASSERT_EQ(x.rows(), a.rows());
+  ASSERT_EQ(x.cols(), 3);
+  Eigen::SimplicialLDLT<SpMat> reference(a);
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::VectorXd expected = reference.solve(Eigen::VectorXd(b.col(k)));
+    EXPECT_LT(relativeDifference(x.col(k), expected), 1e-10) << "column " << k;
+    // Each column equals the single right-hand-side solve.
+    EXPECT_LT(relativeDifference(x.col(k), solver.solve(Eigen::VectorXd(b.col(k)))), 1e-14);
+  }
+}
+
+TEST(SparseCholesky, UncompressedInputAndFullSymmetricInputAreAccepted) {
+  const SpMat a = gridLaplacian(9, 7, 1.0);
+  SpMat uncompressed = lowerOf(a);
+  uncompressed.uncompress();
+  ASSERT_FALSE(uncompressed.isCompressed());
+  const Eigen::VectorXd b = testVector(a.rows(), 0.3);
+  Eigen::SimplicialLDLT<SpMat> reference(a);
+  SparseCholesky s1;
+  s1.factorize(uncompressed);
+  EXPECT_LT(relativeDifference(s1.solve(b), reference.solve(b)), 1e-10);
+  // Only the lower triangle is read: the full matrix gives the same solution.
+  SparseCholesky s2;
+  s2.factorize(a);
+  EXPECT_LT(relativeDifference(s2.solve(b), reference.solve(b)), 1e-10);
+}
+
+TEST(SparseCholesky, MisuseThrowsSolverError) {
+  SparseCholesky solver;
+  const Eigen::VectorXd ones4 = Eigen::VectorXd::Ones(4);
+  EXPECT_THROW(solver.solve(ones4), unfurl::SolverError);
+  SpMat rectangular(4, 3);
+  EXPECT_THROW(solver.analyze(rectangular), unfurl::SolverError);
+  solver.factorize(lowerOf(gridLaplacian(2, 2, 1.0)));
+  const Eigen::VectorXd ones5 = Eigen::VectorXd::Ones(5);
+  EXPECT_THROW(solver.solve(ones5), unfurl::SolverError);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllKinds, SparseCholeskyKinds,
+                         ::testing::Values(FactorizationKind::Auto, FactorizationKind::Supernodal,
+                                           FactorizationKind::Simplicial),
+                         [](const ::testing::TestParamInfo<FactorizationKind>& info) {
+                           switch (info.param) {
+                             case FactorizationKind::Auto: return std::string("Auto");
+                             case FactorizationKind::Supernodal: return std::string("Supernodal");
+                             case FactorizationKind::Simplicial: return std::string("Simplicial");
+                           }
+                           return std::string("Unknown");
+                         });
+
+}  // namespace

@@ -1,0 +1,257 @@
+#include "unfurl/flatten/uv_map.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "test_support.hpp"
+#include "unfurl/core/error.hpp"
+#include "unfurl/segment/io.hpp"
+
+namespace {
+
+using unfurl::Vec2d;
+using unfurl::Vec3d;
+using unfurl::flatten::NormalizeOptions;
+using unfurl::flatten::normalizeUvMap;
+using unfurl::flatten::physicalUvs;
+using unfurl::flatten::signedUvArea;
+using unfurl::flatten::UvMap;
+using unfurl::flatten::writeUvObj;
+using unfurl::segment::Mesh;
+
+constexpr double kWidth = 12.0, kHeight = 5.0;
+
+/// A 12 × 5 rectangle grid in 3D (z = 0) and its exact development (x, y).
+Mesh rectangle() { return unfurl::test::makeGrid(12, 5, 1.0); }
+
+std::vector<Vec2d> development(const Mesh& mesh) {
+  std::vector<Vec2d> uv;
+  for (const Vec3d& p : mesh.positions) uv.push_back({p.x, p.y});
+  return uv;
+}
+
+/// Mirror (u → −u), rotate by `angle`, scale by `scale`, then translate.
+std::vector<Vec2d> distort(std::vector<Vec2d> uv, double angle, double scale, Vec2d shift) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  for (Vec2d& p : uv) {
+    const Vec2d m{-p.x, p.y};
+    p = Vec2d{c * m.x - s * m.y, s * m.x + c * m.y} * scale + shift;
+  }
+  return uv;
+}
+
+double maxDifference(const std::vector<Vec2d>& a, const std::vector<Vec2d>& b) {
+  double d = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) d = std::max(d, unfurl::norm(a[i] - b[i]));
+  return d;
+}
+
+TEST(UvMap, SignedUvAreaIsPositiveForCounterClockwiseFaces) {
+  const Mesh mesh = rectangle();
+  const std::vector<Vec2d> uv = development(mesh);
+  for (std::size_t f = 0; f < mesh.faceCount(); ++f) EXPECT_DOUBLE_EQ(signedUvArea(mesh, uv, f), 0.5);
+  std::vector<Vec2d> mirrored = uv;
+  for (Vec2d& p : mirrored) p.x = -p.x;
+  EXPECT_DOUBLE_EQ(signedUvArea(mesh, mirrored, 3), -0.5);
+  EXPECT_THROW(signedUvArea(mesh, uv, mesh.faceCount()), unfurl::InvalidInputError);
+}
+
+TEST(UvMap, NormalizeRestoresARotatedMirroredScaledRectangle) {
+  const Mesh mesh = rectangle();
+  const std::vector<Vec2d> truth = development(mesh);
+  const UvMap map = normalizeUvMap(mesh, distort(truth, 0.6, 0.37, {5.0, -3.0}));
+  EXPECT_NEAR(map.scale, 1.0 / 0.37, 1e-12);
+  EXPECT_NEAR(map.min.x, 0.0, 1e-12);
+  EXPECT_NEAR(map.min.y, 0.0, 1e-12);
+  EXPECT_NEAR(map.max.x, kWidth, 1e-9);
+  EXPECT_NEAR(map.max.y, kHeight, 1e-9);
+  // Axis-aligned and of the right size, not mirrored: the rectangle itself or turned by 180°
+  // (a principal axis has no preferred direction).
+  std::vector<Vec2d> turned = truth;
+  for (Vec2d& p : turned) p = Vec2d{kWidth, kHeight} - p;
+  const double d = std::min(maxDifference(map.uv, truth), maxDifference(map.uv, turned));
+  EXPECT_LT(d, 1e-9);
+  for (std::size_t f = 0; f < mesh.faceCount(); ++f) EXPECT_GT(signedUvArea(mesh, map.uv, f), 0.0);
+  // After un-mirroring, the input was turned by −0.6: the alignment turns it back (mod π).
+  const double r = std::remainder(map.rotation - 0.6, unfurl::kPi);
+  EXPECT_NEAR(r, 0.0, 1e-9) << map.rotation;
+}
+
+TEST(UvMap, NormalizationStepsCanBeSwitchedOff) {
+  const Mesh mesh = rectangle();
+  const std::vector<Vec2d> input = distort(development(mesh), 0.6, 0.37, {5.0, -3.0});
+  NormalizeOptions none;
+  none.scaleToArea = false;
+  none.preserveOrientation = false;
+  none.alignMainAxis = false;
+  none.moveToOrigin = false;
+  const UvMap same = normalizeUvMap(mesh, input, none);
+  EXPECT_EQ(same.uv, input);
+  EXPECT_EQ(same.scale, 1.0);
+  EXPECT_EQ(same.rotation, 0.0);
+  EXPECT_LT(signedUvArea(mesh, same.uv, 0), 0.0);  // still mirrored
+
+  NormalizeOptions scaleOnly = none;
+  scaleOnly.scaleToArea = true;
+  const UvMap scaled = normalizeUvMap(mesh, input, scaleOnly);
+  double area = 0.0;
+  for (std::size_t f = 0; f < mesh.faceCount(); ++f) area += std::abs(signedUvArea(mesh, scaled.uv, f));
+  EXPECT_NEAR(area, kWidth * kHeight, 1e-9);
+
+  NormalizeOptions placeOnly = none;
+  placeOnly.moveToOrigin = true;
+  const UvMap placed = normalizeUvMap(mesh, input, placeOnly);
+  EXPECT_EQ(placed.min.x, 0.0);
+  EXPECT_EQ(placed.min.y, 0.0);
+  EXPECT_GT(placed.max.x, 0.0);
+}
+
+TEST(UvMap, NormalizeRejectsBadUvs) {
+  const Mesh mesh = rectangle();
+  EXPECT_THROW(normalizeUvMap(mesh, std::vector<Vec2d>(3)), unfurl::InvalidInputError);
+  EXPECT_THROW(normalizeUvMap(mesh, std::vector<Vec2d>(mesh.vertexCount(), Vec2d{1.0, 2.0})),
+               unfurl::InvalidInputError);
+  std::vector<Vec2d> nonFinite = development(mesh);
+  nonFinite[7].y = std::nan("");
+  try {
+    normalizeUvMap(mesh, nonFinite);
+    FAIL() << "expected InvalidInputError";
+  } catch (const unfurl::InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("vertex 7"), std::string::npos) << e.what();
+  }
+}
+
+TEST(UvMap, WriteUvObjThenPhysicalUvsRoundTripsExactly) {
+  unfurl::test::TempDir dir;
+  const Mesh mesh = rectangle();
+  // A map that is not at the origin and not axis-aligned, with awkward numbers.
+  const std::vector<Vec2d> uv = distort(development(mesh), 0.3, 1.0 / 3.0, {0.1, 7.7});
+  NormalizeOptions keep;
+  keep.alignMainAxis = false;
+  keep.moveToOrigin = false;
+  keep.preserveOrientation = false;
+  const UvMap map = normalizeUvMap(mesh, uv, keep);
+  const auto path = dir / "flat.obj";
+  writeUvObj(path, mesh, map);
+
+  const unfurl::segment::ReadResult read = unfurl::segment::readObj(path);
+  ASSERT_TRUE(read.mesh.hasUvs());
+  double lo = INFINITY, hi = -INFINITY, uMax = 0.0, vMax = 0.0;
+  for (const Vec2d& t : read.mesh.uvs) {
+    lo = std::min({lo, t.x, t.y});
+    hi = std::max({hi, t.x, t.y});
+    uMax = std::max(uMax, t.x);
+    vMax = std::max(vMax, t.y);
+  }
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LE(hi, 1.0);
+  EXPECT_EQ(std::max(uMax, vMax), 1.0);  // the larger extent becomes exactly 1
+
+  const std::vector<Vec2d> back = physicalUvs(path, read.mesh);
+  ASSERT_EQ(back.size(), map.uv.size());
+  EXPECT_LT(maxDifference(back, map.uv), 1e-12);
+  // Positions and faces survive too.
+  EXPECT_EQ(read.mesh.positions, mesh.positions);
+  EXPECT_EQ(read.mesh.faces, mesh.faces);
+}
+
+TEST(UvMap, WriteUvObjPutsThePhysicalSizeInTheHeader) {
+  unfurl::test::TempDir dir;
+  const Mesh mesh = rectangle();
+  const UvMap map = normalizeUvMap(mesh, distort(development(mesh), 0.2, 2.0, {1.0, 1.0}));
+  unfurl::flatten::UvObjOptions options;
+  options.headerComments = {"segment: test"};
+  options.textureFile = "texture.tif";
+  writeUvObj(dir / "flat.obj", mesh, map, options);
+  const std::string text = unfurl::test::readFile(dir / "flat.obj");
+  const std::string w = std::to_string(map.max.x - map.min.x);
+  EXPECT_NE(text.find("# physical size: width "), std::string::npos) << text.substr(0, 400);
+  EXPECT_NE(text.find("# uv normalization: origin 0 0 extent "), std::string::npos) << text.substr(0, 400);
+  EXPECT_NE(text.find("# segment: test"), std::string::npos);
+  EXPECT_NE(text.find("mtllib flat.mtl"), std::string::npos);
+  EXPECT_NE(unfurl::test::readFile(dir / "flat.mtl").find("texture.tif"), std::string::npos);
+}
+
+TEST(UvMap, SidecarJsonHasSizeScaleRotationAndTheExtraKeys) {
+  unfurl::test::TempDir dir;
+  const Mesh mesh = rectangle();
+  const UvMap map = normalizeUvMap(mesh, distort(development(mesh), 0.6, 0.37, {5.0, -3.0}));
+  writeUvObj(dir / "flat.obj", mesh, map, {}, R"({"method": "lscm", "L2": 1.0001, "width": -1})");
+  const nlohmann::json j = nlohmann::json::parse(unfurl::test::readFile(dir / "flat.obj.json"));
+  EXPECT_NEAR(j.at("width").get<double>(), kWidth, 1e-9);  // ours win over the extra "width"
+  EXPECT_NEAR(j.at("height").get<double>(), kHeight, 1e-9);
+  EXPECT_EQ(j.at("scale").get<double>(), map.scale);
+  EXPECT_EQ(j.at("rotation").get<double>(), map.rotation);
+  EXPECT_EQ(j.at("method").get<std::string>(), "lscm");
+  EXPECT_EQ(j.at("L2").get<double>(), 1.0001);
+  EXPECT_EQ(j.at("obj").get<std::string>(), "flat.obj");
+}
+
+TEST(UvMap, BadExtraJsonFailsBeforeWritingAnything) {
+  unfurl::test::TempDir dir;
+  const Mesh mesh = rectangle();
+  const UvMap map = normalizeUvMap(mesh, development(mesh));
+  EXPECT_THROW(writeUvObj(dir / "a.obj", mesh, map, {}, "{not json"), unfurl::InvalidInputError);
+  EXPECT_THROW(writeUvObj(dir / "a.obj", mesh, map, {}, "[1, 2]"), unfurl::InvalidInputError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "a.obj"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "a.obj.json"));
+  UvMap wrongSize = map;
+  wrongSize.uv.pop_back();
+  EXPECT_THROW(writeUvObj(dir / "a.obj", mesh, wrongSize), unfurl::InvalidInputError);
+  try {
+    writeUvObj(dir / "missing" / "a.obj", mesh, map);
+    FAIL() << "expected IoError";
+  } catch (const unfurl::IoError& e) {
+    EXPECT_EQ(e.status(), unfurl::Status::Io);
+  }
+}
+
+TEST(UvMap, PhysicalUvsOfAnOrdinaryObjAreItsVt) {
+  unfurl::test::TempDir dir;
+  const auto path = dir / "plain.obj";
+  unfurl::test::writeFile(path,
+                          "# made by hand\n"
+                          "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+                          "vt 0.25 0.5\nvt 0.75 0.5\nvt 0.25 1\n"
+                          "f 1/1 2/2 3/3\n");
+  const Mesh mesh = unfurl::segment::readObj(path).mesh;
+  ASSERT_TRUE(mesh.hasUvs());
+  const std::vector<Vec2d> uv = physicalUvs(path, mesh);
+  EXPECT_EQ(uv, mesh.uvs);
+
+  Mesh noUvs = mesh;
+  noUvs.uvs.clear();
+  try {
+    physicalUvs(path, noUvs);
+    FAIL() << "expected InvalidInputError";
+  } catch (const unfurl::InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("plain.obj"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(physicalUvs(dir / "absent.obj", mesh), unfurl::IoError);
+}
+
+TEST(UvMap, MalformedNormalizationCommentNamesTheFileAndLine) {
+  unfurl::test::TempDir dir;
+  const auto path = dir / "bad.obj";
+  unfurl::test::writeFile(path,
+                          "# unfurl uv map\n"
+                          "# uv normalization: origin 0 zero extent 5\n"
+                          "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+                          "vt 0 0\nvt 1 0\nvt 0 1\n"
+                          "f 1/1 2/2 3/3\n");
+  const Mesh mesh = unfurl::segment::readObj(path).mesh;
+  try {
+    physicalUvs(path, mesh);
+    FAIL() << "expected InvalidInputError";
+  } catch (const unfurl::InvalidInputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("bad.obj"), std::string::npos) << what;
+    EXPECT_NE(what.find("line 2"), std::string::npos) << what;
+  }
+}
+
+}  // namespace
