@@ -113,6 +113,8 @@ double peakRssMb();
 int runInfo(const std::vector<std::string>& arguments);
 int runPhantom(const std::vector<std::string>& arguments);
 int runDemo(const std::vector<std::string>& arguments);
+int runFlatten(const std::vector<std::string>& arguments);
+int runMetrics(const std::vector<std::string>& arguments);
 
 }  // namespace unfurl::cli
 

@@ -1,11 +1,15 @@
 // unfurl phantom -o DIR and unfurl demo [-o DIR]: the synthetic scroll phantom.
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
 #include "cli.hpp"
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/version.hpp"
+#include "unfurl/flatten/flatten.hpp"
+#include "unfurl/flatten/metrics.hpp"
+#include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/segment/phantom.hpp"
@@ -55,6 +59,16 @@ struct WrittenSegment {
   std::string name;
   std::filesystem::path path;
   segment::MeshDiagnostics diagnostics;
+  segment::Mesh mesh;              // as read back from the OBJ
+  std::vector<Vec2d> sheetCoords;  // ground truth (s, h) per vertex
+};
+
+struct FlattenedSegment {
+  std::string name;
+  std::filesystem::path path;
+  flatten::FlattenResult result;
+  flatten::DistortionMetrics metrics;
+  double groundTruthRms = 0.0;  // voxels, after the best rigid fit to the sheet coordinates
 };
 
 struct PhantomRun {
@@ -89,7 +103,9 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
                           "grid " + std::to_string(seg.columns) + " x " + std::to_string(seg.rows) +
                               ": vertex k at column k % columns, row k / columns"};
     segment::writeObj(path, seg.mesh, obj);
-    run.segments.push_back({seg.name, path, segment::diagnose(segment::readObj(path).mesh)});
+    segment::Mesh back = segment::readObj(path).mesh;
+    const segment::MeshDiagnostics diagnostics = segment::diagnose(back);
+    run.segments.push_back({seg.name, path, diagnostics, std::move(back), seg.sheetCoords});
     segmentsJson.push_back({{"name", seg.name},
                             {"file", "segments/" + seg.name + ".obj"},
                             {"s_range", {seg.s0, seg.s1}},
@@ -128,18 +144,80 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
   return run;
 }
 
-Json runJson(const std::filesystem::path& dir, const PhantomRun& run, double seconds) {
+// RMS distance between uv and the ground truth after the best rigid motion (2D Procrustes).
+double rigidFitRms(const std::vector<Vec2d>& uv, const std::vector<Vec2d>& truth) {
+  Vec2d cu, ct;
+  for (std::size_t i = 0; i < uv.size(); ++i) {
+    cu += uv[i];
+    ct += truth[i];
+  }
+  cu = cu / double(uv.size());
+  ct = ct / double(uv.size());
+  double sDot = 0.0, sCross = 0.0;
+  for (std::size_t i = 0; i < uv.size(); ++i) {
+    const Vec2d a = uv[i] - cu, b = truth[i] - ct;
+    sDot += dot(a, b);
+    sCross += cross(a, b);
+  }
+  const double angle = std::atan2(sCross, sDot), c = std::cos(angle), s = std::sin(angle);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < uv.size(); ++i) {
+    const Vec2d a = uv[i] - cu;
+    const Vec2d d = Vec2d{c * a.x - s * a.y, s * a.x + c * a.y} - (truth[i] - ct);
+    sum += dot(d, d);
+  }
+  return std::sqrt(sum / double(uv.size()));
+}
+
+// The demo's flattening stage: every segment with ABF++, measured against its ground truth.
+std::vector<FlattenedSegment> flattenSegments(const PhantomRun& run, const Progress& progress) {
+  std::vector<FlattenedSegment> out;
+  for (std::size_t i = 0; i < run.segments.size(); ++i) {
+    const auto& seg = run.segments[i];
+    flatten::FlattenOptions options;
+    options.method = flatten::Method::AbfPlusPlus;
+    options.progress =
+        progress.sub(double(i) / double(run.segments.size()), double(i + 1) / double(run.segments.size()));
+    FlattenedSegment f;
+    f.name = seg.name;
+    f.result = flatten::flatten(seg.mesh, options);
+    f.metrics = flatten::computeMetrics(seg.mesh, f.result.map.uv, {false});
+    f.groundTruthRms = rigidFitRms(f.result.map.uv, seg.sheetCoords);
+    f.path = seg.path.parent_path() / (seg.name + "_abfpp.obj");
+    flatten::writeUvObj(f.path, seg.mesh, f.result.map, {}, "{\"method\": \"abfpp\"}");
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+Json runJson(const std::filesystem::path& dir, const PhantomRun& run, const std::vector<FlattenedSegment>& flat,
+             double seconds) {
   Json j;
   j["output"] = dir.string();
   j["sheet_length"] = run.sheetLength;
   j["wrap_spacing"] = run.wrapSpacing;
   Json segs = Json::array();
-  for (const auto& s : run.segments) {
+  for (std::size_t i = 0; i < run.segments.size(); ++i) {
+    const auto& s = run.segments[i];
     Json e;
     e["name"] = s.name;
     e["path"] = s.path.string();
     const Json diagnostics = diagnosticsJson(s.diagnostics);
     for (const auto& [key, value] : diagnostics.items()) e[key] = value;
+    if (i < flat.size()) {
+      const auto& f = flat[i];
+      e["flatten"] = {{"method", flatten::methodName(f.result.usedMethod)},
+                      {"converged", f.result.converged},
+                      {"iterations", f.result.iterations},
+                      {"seconds", f.result.seconds},
+                      {"L2", f.metrics.l2},
+                      {"Linf", f.metrics.linf},
+                      {"F_deg", f.metrics.fDeg},
+                      {"E", f.metrics.e},
+                      {"flips", f.metrics.flips},
+                      {"ground_truth_rms", f.groundTruthRms},
+                      {"output", f.path.string()}};
+    }
     segs.push_back(e);
   }
   j["segments"] = segs;
@@ -162,6 +240,19 @@ void printTable(const Output& out, const PhantomRun& run) {
   }
 }
 
+void printFlattenTable(const Output& out, const std::vector<FlattenedSegment>& flat) {
+  char line[256];
+  std::snprintf(line, sizeof line, "%-12s %6s %5s %8s %10s %10s %11s %10s %5s %12s", "segment", "method", "iter",
+                "seconds", "L2", "Linf", "F(M) deg²", "E(M)", "flips", "vs GT (vx)");
+  out.say(line);
+  for (const auto& f : flat) {
+    std::snprintf(line, sizeof line, "%-12s %6s %5d %8.2f %10.7f %10.7f %11.3g %10.3g %5zu %12.2e", f.name.c_str(),
+                  flatten::methodName(f.result.usedMethod), f.result.iterations, f.result.seconds, f.metrics.l2,
+                  f.metrics.linf, f.metrics.fDeg, f.metrics.e, f.metrics.flips, f.groundTruthRms);
+    out.say(line);
+  }
+}
+
 int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
   Args args(demo ? "demo" : "phantom", demo ? "[-o DIR] [phantom options]" : "-o DIR [phantom options]",
             phantomOptions());
@@ -177,11 +268,14 @@ int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
   const PhantomSetup setup = setupFromArgs(args);
   const double start = nowSeconds();
   ProgressBar bar(!args.quiet());
-  const PhantomRun run = writePhantom(dir, setup, bar.progress());
+  const Progress progress = bar.progress();
+  const PhantomRun run = writePhantom(dir, setup, demo ? progress.sub(0.0, 0.2) : progress);
+  std::vector<FlattenedSegment> flat;
+  if (demo) flat = flattenSegments(run, progress.sub(0.2, 1.0));
   bar.finish();
   const double seconds = nowSeconds() - start;
   if (args.json()) {
-    printJson(runJson(dir, run, seconds));
+    printJson(runJson(dir, run, flat, seconds));
     return kExitOk;
   }
   char line[200];
@@ -191,8 +285,11 @@ int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
   printTable(out, run);
   if (demo) {
     out.say("");
+    out.say("flattened with ABF++ (vs GT: RMS distance to the ground-truth sheet coordinates after a rigid fit):");
+    printFlattenTable(out, flat);
+    out.say("");
     out.say("The demo runs what exists so far: phantom segment geometry (written as OBJ, read back and");
-    out.say("diagnosed). Volume, flattening, rendering and merging join it as they land.");
+    out.say("diagnosed) and ABF++ flattening. Volume, rendering and merging join it as they land.");
   }
   std::snprintf(line, sizeof line, "done in %.2f s, wrote %s", seconds, (dir / "phantom.json").c_str());
   out.say(line);

@@ -1,2 +1,4 @@
 add_executable(bench_mesh_io mesh_io_bench.cpp)
 target_link_libraries(bench_mesh_io PRIVATE unfurl_segment)
+add_executable(bench_flatten flatten_bench.cpp)
+target_link_libraries(bench_flatten PRIVATE unfurl_flatten)

@@ -1,0 +1,206 @@
+// unfurl flatten MESH --method abf|abfpp|lscm -o OUT.obj and unfurl metrics MESH_WITH_UV.
+
+#include <cstdio>
+#include <filesystem>
+
+#include "cli.hpp"
+#include "unfurl/core/stream_reader.hpp"
+#include "unfurl/flatten/error_images.hpp"
+#include "unfurl/flatten/flatten.hpp"
+#include "unfurl/flatten/metrics.hpp"
+#include "unfurl/segment/io.hpp"
+
+namespace unfurl::cli {
+namespace {
+
+Json metricsJson(const flatten::DistortionMetrics& m) {
+  Json j;
+  j["L2"] = m.l2;
+  j["Linf"] = m.linf;
+  j["F_deg"] = m.fDeg;
+  j["F_abf"] = m.fAbf;
+  j["E"] = m.e;
+  j["flips"] = m.flips;
+  j["degenerate"] = m.degenerate;
+  j["angle_error_mean_deg"] = m.angleErrorMeanDeg;
+  j["angle_error_max_deg"] = m.angleErrorMaxDeg;
+  j["area_ratio_p1"] = m.areaRatioP1;
+  j["area_ratio_p50"] = m.areaRatioP50;
+  j["area_ratio_p99"] = m.areaRatioP99;
+  return j;
+}
+
+void sayMetrics(const Output& out, const flatten::DistortionMetrics& m) {
+  char line[200];
+  std::snprintf(line, sizeof line, "L2 %.6f   Linf %.6f   F(M) %.6g deg²   F_abf %.6g   E(M) %.6g", m.l2, m.linf,
+                m.fDeg, m.fAbf, m.e);
+  out.say(line);
+  std::snprintf(line, sizeof line,
+                "flips %zu   degenerate %zu   angle error mean %.4f° max %.4f°   area ratio p1 %.4f p50 %.4f p99 %.4f",
+                m.flips, m.degenerate, m.angleErrorMeanDeg, m.angleErrorMaxDeg, m.areaRatioP1, m.areaRatioP50,
+                m.areaRatioP99);
+  out.say(line);
+}
+
+void writeImages(const Output& out, const std::filesystem::path& dir, const segment::Mesh& mesh,
+                 const std::vector<Vec2d>& uv, const flatten::DistortionMetrics& m, Json& j) {
+  const auto images = flatten::writeErrorImages(dir, mesh, uv, m);
+  Json list = Json::array();
+  for (const auto& i : images) {
+    list.push_back({{"quantity", i.quantity}, {"path", i.path.string()}, {"range", {i.rangeMin, i.rangeMax}}});
+    out.say("wrote " + i.path.string());
+  }
+  j["images"] = list;
+}
+
+}  // namespace
+
+int runFlatten(const std::vector<std::string>& arguments) {
+  Args args("flatten", "MESH --method abf|abfpp|lscm [options] -o OUT.obj",
+            {{"method", 'm', "NAME", "abf, abfpp (default) or lscm"},
+             {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
+             {"tolerance", 0, "T", "ABF/ABF++ gradient tolerance (default 1e-10)"},
+             {"uniform-weights", 0, "", "ABF/ABF++ energy weights 1 instead of the optimal-angle weights"},
+             {"pins", 0, "A,B", "LSCM pinned vertices (0-based), default: farthest boundary pair"},
+             {"no-fallback", 0, "", "fail instead of falling back to LSCM when ABF/ABF++ does not converge"},
+             {"no-align", 0, "", "keep the solver's rotation (default: main axis horizontal)"},
+             {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}});
+  args.parse(arguments, 1, 1);
+  if (args.helpRequested()) {
+    std::printf("%s", args.usage().c_str());
+    return kExitOk;
+  }
+  applyThreads(args);
+  const Output out{args.json(), args.quiet()};
+  const std::filesystem::path input = args.positional()[0];
+  flatten::FlattenOptions options;
+  options.method = flatten::methodFromName(args.value("method", "abfpp"));
+  options.abf.maxIterations = int(args.integer("max-iterations", options.abf.maxIterations));
+  options.abf.gradientTolerance = args.number("tolerance", options.abf.gradientTolerance);
+  options.abf.optimalAngleWeights = !args.has("uniform-weights");
+  options.fallbackToLscm = !args.has("no-fallback");
+  options.normalize.alignMainAxis = !args.has("no-align");
+  if (args.has("pins")) {
+    const std::string pins = args.value("pins");
+    const auto comma = pins.find(',');
+    std::uint64_t a = 0, b = 0;
+    if (comma == std::string::npos || !parseNumber(pins.substr(0, comma), a) ||
+        !parseNumber(pins.substr(comma + 1), b) || a > 0xffffffffu || b > 0xffffffffu) {
+      throw UsageError("--pins needs two vertex indices 'A,B'");
+    }
+    options.lscm.pins = std::array<std::uint32_t, 2>{std::uint32_t(a), std::uint32_t(b)};
+  }
+  std::filesystem::path output = args.value("output");
+  if (output.empty()) output = input.stem().string() + "_" + flatten::methodName(options.method) + ".obj";
+
+  const double start = nowSeconds();
+  ProgressBar bar(!args.quiet());
+  options.progress = bar.progress();
+  segment::ReadOptions readOptions;
+  readOptions.progress = options.progress.sub(0.0, 0.05);
+  segment::ReadResult read = segment::readMesh(input, readOptions);
+  for (const auto& w : read.warnings) out.warn(input.string() + ": " + w);
+  options.progress = bar.progress().sub(0.05, 1.0);
+  flatten::FlattenResult result;
+  try {
+    result = flatten::flatten(read.mesh, options);
+  } catch (const Error& e) {
+    throw Error(e.status(), input.string() + ": " + e.what());
+  }
+  bar.finish();
+  const double seconds = nowSeconds() - start;
+  if (!result.orientedFaces.empty()) read.mesh.faces = result.orientedFaces;  // write and measure as flattened
+  const flatten::DistortionMetrics m = flatten::computeMetrics(read.mesh, result.map.uv);
+
+  Json j;
+  j["method"] = flatten::methodName(result.method);
+  j["converged"] = result.converged;
+  j["iterations"] = result.iterations;
+  j["fallback"] = result.fellBack ? Json(flatten::methodName(result.usedMethod)) : Json(nullptr);
+  j["fallback_reason"] = result.fellBack ? Json(result.fallbackReason) : Json(nullptr);
+  j["seconds"] = seconds;
+  j["peak_rss_mb"] = peakRssMb();
+  j["scale"] = result.map.scale;
+  const Json metrics = metricsJson(m);
+  for (const auto& [key, value] : metrics.items()) j[key] = value;
+  j["output"] = output.string();
+  j["input"] = input.string();
+  j["vertices"] = read.mesh.vertexCount();
+  j["faces"] = read.mesh.faceCount();
+  j["components"] = result.components;
+  j["gradient_norm"] = result.gradientNorm;
+  j["energy"] = result.energy;
+  j["flatten_seconds"] = result.seconds;
+  j["angle_seconds"] = result.angleSeconds;
+  j["reconstruction_seconds"] = result.reconstructionSeconds;
+  j["width"] = result.map.max.x - result.map.min.x;
+  j["height"] = result.map.max.y - result.map.min.y;
+  j["notes"] = result.notes;
+  flatten::writeUvObj(output, read.mesh, result.map, {}, j.dump());
+  if (args.has("images")) writeImages(out, args.value("images"), read.mesh, result.map.uv, m, j);
+
+  if (args.json()) {
+    printJson(j);
+    return kExitOk;
+  }
+  char line[240];
+  std::snprintf(line, sizeof line, "%s: %zu faces flattened with %s in %.2f s (%d iterations, %s)",
+                input.string().c_str(), read.mesh.faceCount(), flatten::methodName(result.usedMethod), seconds,
+                result.iterations, result.converged ? "converged" : "not converged");
+  out.say(line);
+  if (result.fellBack) out.say("fell back to LSCM: " + result.fallbackReason);
+  for (const auto& note : result.notes) out.say(note);
+  sayMetrics(out, m);
+  std::snprintf(line, sizeof line, "wrote %s (%.1f x %.1f voxels)", output.string().c_str(),
+                result.map.max.x - result.map.min.x, result.map.max.y - result.map.min.y);
+  out.say(line);
+  return kExitOk;
+}
+
+int runMetrics(const std::vector<std::string>& arguments) {
+  Args args("metrics", "MESH_WITH_UV [--images DIR] [--json]",
+            {{"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}});
+  args.parse(arguments, 1, 1);
+  if (args.helpRequested()) {
+    std::printf("%s", args.usage().c_str());
+    return kExitOk;
+  }
+  applyThreads(args);
+  const Output out{args.json(), args.quiet()};
+  const std::filesystem::path input = args.positional()[0];
+  const double start = nowSeconds();
+  segment::ReadResult read = segment::readMesh(input);
+  for (const auto& w : read.warnings) out.warn(input.string() + ": " + w);
+  if (!read.mesh.hasUvs()) {
+    throw InvalidInputError(fileMessage(input, "has no per-vertex texture coordinates to measure"));
+  }
+  const std::vector<Vec2d> uv =
+      read.format == segment::MeshFormat::Obj ? flatten::physicalUvs(input, read.mesh) : read.mesh.uvs;
+  const flatten::DistortionMetrics m = flatten::computeMetrics(read.mesh, uv);
+  Json j;
+  j["method"] = nullptr;
+  j["converged"] = nullptr;
+  j["iterations"] = nullptr;
+  j["fallback"] = nullptr;
+  j["fallback_reason"] = nullptr;
+  j["seconds"] = nowSeconds() - start;
+  j["peak_rss_mb"] = peakRssMb();
+  j["scale"] = m.scale;
+  const Json metrics = metricsJson(m);
+  for (const auto& [key, value] : metrics.items()) j[key] = value;
+  j["output"] = args.has("images") ? Json(args.value("images")) : Json(nullptr);
+  j["input"] = input.string();
+  j["vertices"] = read.mesh.vertexCount();
+  j["faces"] = read.mesh.faceCount();
+  if (args.has("images")) writeImages(out, args.value("images"), read.mesh, uv, m, j);
+  if (args.json()) {
+    printJson(j);
+    return kExitOk;
+  }
+  out.say(input.string() + ": " + std::to_string(read.mesh.faceCount()) + " faces, area scale " +
+          std::to_string(m.scale));
+  sayMetrics(out, m);
+  return kExitOk;
+}
+
+}  // namespace unfurl::cli

@@ -1,0 +1,153 @@
+// Flattening benchmark: a scroll-like sheet (1.5 turns of the phantom spiral, gentle waviness) at
+// ~10 k, 100 k and 1 M faces, each method in its own child process (so peak RSS is the method's
+// own), plus the 16.7 k-face lion head from ../shared/data when present. Prints time, peak RSS
+// and the paper's metrics beside the baselines measured on this machine kind (quoted from the
+// flattening issue: those tools are not installed here).
+//
+//   build/bench/bench_flatten [--max-faces N] [--methods abf,abfpp,lscm] [--shared DIR]
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "unfurl/flatten/flatten.hpp"
+#include "unfurl/flatten/metrics.hpp"
+#include "unfurl/segment/io.hpp"
+#include "unfurl/segment/phantom.hpp"
+
+using namespace unfurl;
+
+namespace {
+
+struct Row {
+  double seconds = 0, angleSeconds = 0, reconstructionSeconds = 0, rssMb = 0;
+  double l2 = 0, linf = 0, fDeg = 0, e = 0;
+  long flips = 0;
+  int iterations = 0, converged = 0, fellBack = 0;
+  char error[160] = {0};
+};
+
+segment::Mesh makeSheet(double targetFaces) {
+  segment::SpiralSheetParams params;
+  params.turns = 1.5;
+  const segment::SpiralSheet sheet(params);
+  const double aspect = sheet.length() / params.height;
+  const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
+  const int columns = std::max(2, int(targetFaces / (2.0 * (rows - 1))) + 1);
+  return segment::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, columns, rows);
+}
+
+// Runs one flattening in a child process; the parent gets the row through a pipe and the child's
+// peak RSS from wait4.
+Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
+  int fds[2];
+  if (pipe(fds) != 0) std::abort();
+  const pid_t pid = fork();
+  if (pid == 0) {
+    close(fds[0]);
+    Row row;
+    try {
+      flatten::FlattenOptions options;
+      options.method = method;
+      const auto t0 = std::chrono::steady_clock::now();
+      const flatten::FlattenResult r = flatten::flatten(mesh, options);
+      row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      row.angleSeconds = r.angleSeconds;
+      row.reconstructionSeconds = r.reconstructionSeconds;
+      row.iterations = r.iterations;
+      row.converged = r.converged;
+      row.fellBack = r.fellBack;
+      const flatten::DistortionMetrics m = flatten::computeMetrics(mesh, r.map.uv, {false});
+      row.l2 = m.l2;
+      row.linf = m.linf;
+      row.fDeg = m.fDeg;
+      row.e = m.e;
+      row.flips = long(m.flips);
+    } catch (const std::exception& e) {
+      std::snprintf(row.error, sizeof row.error, "%s", e.what());
+    }
+    if (write(fds[1], &row, sizeof row) != ssize_t(sizeof row)) _exit(2);
+    _exit(0);
+  }
+  close(fds[1]);
+  Row row;
+  if (read(fds[0], &row, sizeof row) != ssize_t(sizeof row)) std::snprintf(row.error, sizeof row.error, "child died");
+  close(fds[0]);
+  int status = 0;
+  rusage usage{};
+  wait4(pid, &status, 0, &usage);
+  row.rssMb = double(usage.ru_maxrss) / 1024.0;
+  return row;
+}
+
+void printHeader() {
+  std::printf("%-26s %-6s %9s %8s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
+              "RSS MB", "angles s", "iter", "L2", "Linf", "F(M) deg²", "E(M)", "flips");
+}
+
+void printRow(const char* name, const char* method, std::size_t faces, const Row& r) {
+  if (r.error[0]) {
+    std::printf("%-26s %-6s %9zu   failed: %s\n", name, method, faces, r.error);
+    return;
+  }
+  std::printf("%-26s %-6s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
+              r.seconds, r.rssMb, r.angleSeconds, r.iterations, r.l2, r.linf, r.fDeg, r.e, r.flips,
+              r.fellBack ? "  (fell back to LSCM)" : (r.converged ? "" : "  (not converged)"));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double maxFaces = 1.0e6;
+  std::string methods = "abf,abfpp,lscm";
+  std::filesystem::path shared = "../shared/data";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--max-faces")) maxFaces = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--methods")) methods = argv[i + 1];
+    if (!std::strcmp(argv[i], "--shared")) shared = argv[i + 1];
+  }
+  std::vector<flatten::Method> list;
+  std::stringstream ss(methods);
+  for (std::string m; std::getline(ss, m, ',');) list.push_back(flatten::methodFromName(m));
+
+  printHeader();
+  for (double faces : {1.0e4, 1.0e5, 1.0e6}) {
+    if (faces > maxFaces) break;
+    const segment::Mesh mesh = makeSheet(faces);
+    char name[64];
+    std::snprintf(name, sizeof name, "sheet 1.5 turns");
+    for (flatten::Method m : list) {
+      if (m == flatten::Method::Abf && faces > 1.5e5) {
+        std::printf("%-26s %-6s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",
+                    name, "abf", mesh.faceCount());
+        continue;
+      }
+      printRow(name, flatten::methodName(m), mesh.faceCount(), runIsolated(mesh, m));
+    }
+  }
+  const auto lion = shared / "meshes" / "disk" / "cgal_lion-head.off";
+  if (std::filesystem::exists(lion)) {
+    const segment::Mesh mesh = segment::readMesh(lion).mesh;
+    for (flatten::Method m : list)
+      printRow("cgal_lion-head.off", flatten::methodName(m), mesh.faceCount(), runIsolated(mesh, m));
+  } else {
+    std::printf("(%s not found: lion-head row skipped)\n", lion.c_str());
+  }
+  std::printf(
+      "\nBaselines measured on this machine kind (quoted from the flattening issue; not installed here):\n"
+      "  1 M-face sheet, ABF++: OpenABF 461 s / 7.0 GB (default solver), 188 s / 3.3 GB (CHOLMOD)\n"
+      "  1 M-face sheet, LSCM:  libigl lscm 37 s / 1.27 GB\n"
+      "  cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
+      "Targets: ABF++ 1 M faces <= 30 s, <= 1.5 GB, L2 <= 1.0001; LSCM 1 M faces <= 6 s, <= 1 GB; lion-head ABF++ <= "
+      "0.3 s\n");
+  return 0;
+}
