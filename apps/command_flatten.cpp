@@ -74,7 +74,11 @@ int runFlatten(const std::vector<std::string>& arguments) {
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path input = args.positional()[0];
   flatten::FlattenOptions options;
-  options.method = flatten::methodFromName(args.value("method", "abfpp"));
+  try {
+    options.method = flatten::methodFromName(args.value("method", "abfpp"));
+  } catch (const InvalidInputError& e) {
+    throw UsageError(e.what());
+  }
   options.abf.maxIterations = int(args.integer("max-iterations", options.abf.maxIterations));
   options.abf.gradientTolerance = args.number("tolerance", options.abf.gradientTolerance);
   options.abf.optimalAngleWeights = !args.has("uniform-weights");

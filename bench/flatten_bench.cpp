@@ -1,4 +1,5 @@
-// Flattening benchmark: a scroll-like sheet (1.5 turns of the phantom spiral, gentle waviness) at
+// Flattening benchmark: a scroll-like sheet (1.5 turns of the phantom spiral, gentle waviness and
+// 1.5-voxel bumps along the normal, so it is not developable) at
 // ~10 k, 100 k and 1 M faces, each method in its own child process (so peak RSS is the method's
 // own), plus the 16.7 k-face lion head from ../shared/data when present. Prints time, peak RSS
 // and the paper's metrics beside the baselines measured on this machine kind (quoted from the
@@ -39,6 +40,9 @@ struct Row {
 segment::Mesh makeSheet(double targetFaces) {
   segment::SpiralSheetParams params;
   params.turns = 1.5;
+  // Gentle cockling along the normal: without it the sheet is developable and ABF++ has nothing
+  // to solve (φ already satisfies every constraint).
+  params.bumpAmplitude = 1.5;
   const segment::SpiralSheet sheet(params);
   const double aspect = sheet.length() / params.height;
   const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
@@ -124,7 +128,7 @@ int main(int argc, char** argv) {
     if (faces > maxFaces) break;
     const segment::Mesh mesh = makeSheet(faces);
     char name[64];
-    std::snprintf(name, sizeof name, "sheet 1.5 turns");
+    std::snprintf(name, sizeof name, "sheet 1.5 turns, bumps");
     for (flatten::Method m : list) {
       if (m == flatten::Method::Abf && faces > 1.5e5) {
         std::printf("%-26s %-6s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",

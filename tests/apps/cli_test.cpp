@@ -159,3 +159,44 @@ TEST(CliInfo, ReadsEverySharedMesh) {
   }
   EXPECT_GE(n, 38u);
 }
+
+TEST(CliFlatten, JsonHasTheContractKeysAndMetricsAgreeOnTheWrittenObj) {
+  test::TempDir dir;
+  segment::writeObj(dir / "cap.obj", test::makeSphericalCap(10, 12.0, 5.0));
+  const RunResult r =
+      runCli("flatten " + shellQuote((dir / "cap.obj").string()) + " --method abfpp -o " +
+             shellQuote((dir / "flat.obj").string()) + " --images " + shellQuote((dir / "img").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key :
+       {"method", "converged", "iterations", "fallback", "seconds", "peak_rss_mb", "scale", "L2", "Linf", "F_deg",
+        "F_abf", "E", "flips", "degenerate", "angle_error_mean_deg", "angle_error_max_deg", "output"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["method"], "abfpp");
+  EXPECT_EQ(j["converged"], true);
+  EXPECT_TRUE(j["fallback"].is_null());
+  EXPECT_EQ(j["flips"], 0);
+  EXPECT_TRUE(fs::exists(dir / "flat.obj.json"));
+  for (const char* png : {"l2_stretch.png", "area_error.png", "angle_error.png"})
+    EXPECT_TRUE(fs::exists(dir / "img" / png));
+  // `unfurl metrics` on the written OBJ measures the same map.
+  const RunResult m = runCli("metrics " + shellQuote((dir / "flat.obj").string()) + " --json");
+  ASSERT_EQ(m.code, 0) << m.err;
+  const auto mj = nlohmann::json::parse(m.out);
+  EXPECT_NEAR(mj["L2"].get<double>(), j["L2"].get<double>(), 1e-9);
+  EXPECT_NEAR(mj["F_deg"].get<double>(), j["F_deg"].get<double>(), 1e-7);
+  EXPECT_NEAR(mj["scale"].get<double>(), 1.0, 1e-9);  // already area-normalized
+}
+
+TEST(CliFlatten, ClosedMeshExitsWith3AndWritesNothing) {
+  test::TempDir dir;
+  segment::writeOff(dir / "tet.off", test::makeTetrahedron());
+  const RunResult r =
+      runCli("flatten " + shellQuote((dir / "tet.off").string()) + " -o " + shellQuote((dir / "out.obj").string()));
+  EXPECT_EQ(r.code, 3);
+  EXPECT_EQ(lineCount(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("tet.off: cannot flatten: the mesh is closed"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "out.obj"));
+  EXPECT_EQ(runCli("flatten " + shellQuote((dir / "tet.off").string()) + " --method nope").code, 2);
+}

@@ -4,6 +4,7 @@
 
 #include "test_support.hpp"
 #include "unfurl/flatten/abf.hpp"
+#include "unfurl/flatten/lscm.hpp"
 
 using namespace unfurl;
 using namespace unfurl::flatten;
@@ -43,4 +44,31 @@ TEST(AbfPlusPlus, UniformWeightsAreAnOption) {
   }
   EXPECT_NEAR(uniform.energy, e, 1e-12 + 1e-9 * e);
   EXPECT_NE(uniform.angles, weighted.angles);
+}
+
+TEST(AbfPlusPlus, EnergyIsBelowThatOfAnyOtherPlanarLayoutsAngles) {
+  // The angles of any valid planar layout satisfy every ABF constraint, so the ABF++ minimum can
+  // only be lower: compare with the LSCM map's angles and with a second, perturbed layout's.
+  const auto mesh = test::makeSphericalCap(14, 15.0, 7.0);
+  const AbfResult abf = solveAnglesAbfPlusPlus(mesh);
+  ASSERT_TRUE(abf.converged);
+  const auto uv = lscm(mesh).uv;
+  for (double jitter : {0.0, 0.05}) {
+    std::vector<Vec2d> layout = uv;
+    for (std::size_t v = 0; v < layout.size(); ++v) layout[v].x += jitter * std::sin(double(v));
+    double energy = 0.0;
+    for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
+      for (int k = 0; k < 3; ++k) {
+        const Vec2d p = layout[mesh.faces[f][k]];
+        const Vec2d a = layout[mesh.faces[f][(k + 1) % 3]] - p, b = layout[mesh.faces[f][(k + 2) % 3]] - p;
+        const double angle = std::atan2(std::abs(cross(a, b)), dot(a, b));
+        const double phi = abf.optimalAngles[3 * f + k];
+        energy += (angle - phi) * (angle - phi) / (phi * phi);
+      }
+    }
+    EXPECT_LT(abf.energy, energy) << "jitter " << jitter;
+  }
+  // And the Newton iterations drive the residual down to the tolerance.
+  ASSERT_FALSE(abf.gradientHistory.empty());
+  EXPECT_LT(abf.gradientHistory.back(), AbfOptions{}.gradientTolerance);
 }
