@@ -47,7 +47,7 @@ const OptionSpec* Args::find(const std::string& name, char shortName) const {
   return nullptr;
 }
 
-void Args::parse(const std::vector<std::string>& arguments, std::size_t minPositional, std::size_t maxPositional) {
+bool Args::parse(const std::vector<std::string>& arguments, std::size_t minPositional, std::size_t maxPositional) {
   for (std::size_t i = 0; i < arguments.size(); ++i) {
     const std::string& a = arguments[i];
     const OptionSpec* spec = nullptr;
@@ -82,10 +82,16 @@ void Args::parse(const std::vector<std::string>& arguments, std::size_t minPosit
     }
     m_values[spec->name] = value;
   }
-  if (helpRequested()) return;
+  if (helpRequested()) {
+    std::printf("%s", usage().c_str());
+    return false;
+  }
   if (m_positional.size() < minPositional) throw UsageError("missing argument");
-  if (m_positional.size() > maxPositional)
+  if (m_positional.size() > maxPositional) {
     throw UsageError("unexpected argument '" + m_positional[maxPositional] + "'");
+  }
+  applyThreads(*this);
+  return true;
 }
 
 std::string Args::value(const std::string& name, const std::string& fallback) const {

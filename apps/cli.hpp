@@ -47,8 +47,10 @@ struct OptionSpec {
 class Args {
 public:
   Args(std::string command, std::string synopsis, std::vector<OptionSpec> options);
+  /// Parses and applies --threads. Returns false when --help was given: the usage is then printed
+  /// on stdout and the command returns kExitOk.
   /// \throw UsageError for unknown options, missing values or (with maxPositional) extra arguments.
-  void parse(const std::vector<std::string>& arguments, std::size_t minPositional, std::size_t maxPositional);
+  bool parse(const std::vector<std::string>& arguments, std::size_t minPositional, std::size_t maxPositional);
 
   bool has(const std::string& name) const { return m_values.count(name) > 0; }
   std::string value(const std::string& name, const std::string& fallback = "") const;

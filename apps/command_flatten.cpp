@@ -65,12 +65,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
              {"no-fallback", 0, "", "fail instead of falling back to LSCM when ABF/ABF++ does not converge"},
              {"no-align", 0, "", "keep the solver's rotation (default: main axis horizontal)"},
              {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}});
-  args.parse(arguments, 1, 1);
-  if (args.helpRequested()) {
-    std::printf("%s", args.usage().c_str());
-    return kExitOk;
-  }
-  applyThreads(args);
+  if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path input = args.positional()[0];
   flatten::FlattenOptions options;
@@ -164,12 +159,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
 int runMetrics(const std::vector<std::string>& arguments) {
   Args args("metrics", "MESH_WITH_UV [--images DIR] [--json]",
             {{"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}});
-  args.parse(arguments, 1, 1);
-  if (args.helpRequested()) {
-    std::printf("%s", args.usage().c_str());
-    return kExitOk;
-  }
-  applyThreads(args);
+  if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path input = args.positional()[0];
   const double start = nowSeconds();

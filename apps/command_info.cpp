@@ -40,12 +40,7 @@ Json diagnosticsJson(const segment::MeshDiagnostics& d) {
 
 int runInfo(const std::vector<std::string>& arguments) {
   Args args("info", "FILE [--json]", {});
-  args.parse(arguments, 1, 1);
-  if (args.helpRequested()) {
-    std::printf("%s", args.usage().c_str());
-    return kExitOk;
-  }
-  applyThreads(args);
+  if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path path = args.positional()[0];
   ProgressBar bar(!args.quiet());

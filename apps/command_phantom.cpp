@@ -256,13 +256,8 @@ void printFlattenTable(const Output& out, const std::vector<FlattenedSegment>& f
 int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
   Args args(demo ? "demo" : "phantom", demo ? "[-o DIR] [phantom options]" : "-o DIR [phantom options]",
             phantomOptions());
-  args.parse(arguments, 0, 0);
-  if (args.helpRequested()) {
-    std::printf("%s", args.usage().c_str());
-    return kExitOk;
-  }
+  if (!args.parse(arguments, 0, 0)) return kExitOk;
   if (!demo && !args.has("output")) throw UsageError("missing -o DIR");
-  applyThreads(args);
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path dir = args.value("output", "unfurl-demo");
   const PhantomSetup setup = setupFromArgs(args);

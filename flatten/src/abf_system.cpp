@@ -98,17 +98,16 @@ double evaluateAbf(AbfSystem& s) {
   const std::size_t corners = 3 * s.faces;
   s.gradAlpha.resize(corners);
   s.cTri.resize(s.faces);
-  s.sinAlpha.resize(corners);
+  s.logSinAlpha.resize(corners);
   s.cotAlpha.resize(corners);
-  std::vector<double> logSin(corners);
   parallelFaces(s.faces, [&](std::size_t f) {
     double sum = 0.0;
     for (int k = 0; k < 3; ++k) {
       const std::size_t c = 3 * f + k;
       const double a = s.alpha[c];
-      s.sinAlpha[c] = std::sin(a);
-      s.cotAlpha[c] = std::cos(a) / s.sinAlpha[c];
-      logSin[c] = std::log(s.sinAlpha[c]);
+      const double sine = std::sin(a);
+      s.cotAlpha[c] = std::cos(a) / sine;
+      s.logSinAlpha[c] = std::log(sine);
       sum += a;
     }
     s.cTri[f] = sum - kPi;
@@ -134,7 +133,7 @@ double evaluateAbf(AbfSystem& s) {
       const std::size_t c = 3 * f + k;
       if (const auto row = s.planarityRow(s.cornerVertex[c]); row >= 0) {
         s.c2[std::size_t(row)] += s.alpha[c];
-        s.c2[std::size_t(row) + 1] += logSin[3 * f + (k + 1) % 3] - logSin[3 * f + (k + 2) % 3];
+        s.c2[std::size_t(row) + 1] += s.logSinAlpha[3 * f + (k + 1) % 3] - s.logSinAlpha[3 * f + (k + 2) % 3];
       }
     }
   }
@@ -163,7 +162,7 @@ void abfHessianDiagonal(const AbfSystem& s, double floor, std::vector<double>& h
     for (int k = 0; k < 3; ++k) {
       const std::size_t c = 3 * f + k;
       const double base = 2.0 * s.weight[c];
-      const double inv2 = 1.0 / (s.sinAlpha[c] * s.sinAlpha[c]);
+      const double inv2 = 1.0 + s.cotAlpha[c] * s.cotAlpha[c];  // 1 / sin²α
       double h = base;
       // d/dα (±λ cot α) = ∓λ / sin²α.
       if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 2) % 3]); row >= 0)

@@ -34,7 +34,7 @@ struct AbfSystem {
   std::vector<double> gradAlpha;  ///< ∂L/∂α per corner
   std::vector<double> cTri;       ///< per face: Σ α − π
   std::vector<double> c2;         ///< per interior vertex: 2i = Σ α − 2π, 2i+1 = wheel
-  std::vector<double> sinAlpha, cotAlpha;
+  std::vector<double> logSinAlpha, cotAlpha;
 
   /// Interior row index of the planarity / wheel constraint of vertex v, or −1.
   std::int64_t planarityRow(std::uint32_t v) const {
@@ -54,7 +54,7 @@ struct AbfTimings {
 /// and weights; α = φ, multipliers 0. \throw InvalidInputError for a degenerate corner angle.
 AbfSystem buildAbfSystem(const segment::Mesh& mesh, const AbfOptions& options);
 
-/// Fills gradAlpha, cTri, c2, sinAlpha, cotAlpha for the current iterate (TBB parallel,
+/// Fills gradAlpha, cTri, c2, logSinAlpha, cotAlpha for the current iterate (TBB parallel,
 /// deterministic). Returns ‖(gradAlpha, cTri, c2)‖∞.
 double evaluateAbf(AbfSystem& system);
 

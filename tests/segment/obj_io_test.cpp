@@ -16,19 +16,7 @@ using namespace std::string_literals;
 
 namespace {
 
-/// Runs `f`, expects an unfurl::Error with `status` whose message contains every part.
-template <typename F>
-void expectError(F&& f, Status status, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception thrown";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.status(), status) << e.what();
-    for (const std::string& part : parts) {
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << "'" << part << "' not in: " << e.what();
-    }
-  }
-}
+using test::expectError;
 
 /// Expects readObj on `text` to fail with InvalidInputError naming the file and `line`.
 void expectInvalidObj(const std::string& text, std::size_t line, const std::string& what) {

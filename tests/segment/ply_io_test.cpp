@@ -14,24 +14,10 @@
 namespace unfurl::segment {
 namespace {
 
+using test::errorOf;
+
 using test::TempDir;
 using test::writeFile;
-
-/// Runs fn, expects an unfurl::Error with `status`, returns its message ("" if nothing was thrown).
-template <typename Fn>
-std::string errorOf(Fn&& fn, Status status = Status::InvalidInput) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    EXPECT_EQ(e.status(), status) << e.what();
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "unexpected exception type: " << e.what();
-    return e.what();
-  }
-  ADD_FAILURE() << "no exception thrown";
-  return "";
-}
 
 /// Reads the PLY text `contents` from a fresh file and returns the error message.
 std::string plyError(const std::string& contents, const std::string& name = "bad.ply",

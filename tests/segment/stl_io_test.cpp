@@ -17,18 +17,7 @@ using namespace unfurl::segment;
 
 namespace {
 
-template <typename F>
-void expectError(F&& f, Status status, std::initializer_list<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no exception thrown";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.status(), status) << e.what();
-    for (const std::string& part : parts) {
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << "'" << part << "' not in: " << e.what();
-    }
-  }
-}
+using test::expectError;
 
 using Triangle = std::array<float, 9>;  // three corners x y z
 

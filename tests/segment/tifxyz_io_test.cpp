@@ -19,20 +19,7 @@ namespace fs = std::filesystem;
 using test::TempDir;
 using test::writeFile;
 
-template <typename Fn>
-std::string errorOf(Fn&& fn, Status status = Status::InvalidInput) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    EXPECT_EQ(e.status(), status) << e.what();
-    return e.what();
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "unexpected exception type: " << e.what();
-    return e.what();
-  }
-  ADD_FAILURE() << "no exception thrown";
-  return "";
-}
+using test::errorOf;
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 

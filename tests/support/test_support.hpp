@@ -1,11 +1,15 @@
 #pragma once
 // Helpers shared by the test suites.
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <string_view>
 
+#include "unfurl/core/error.hpp"
 #include "unfurl/segment/mesh.hpp"
 
 namespace unfurl::test {
@@ -18,6 +22,36 @@ std::optional<std::filesystem::path> sharedDataDir();
   const auto var##_opt = ::unfurl::test::sharedDataDir();                                \
   if (!var##_opt) GTEST_SKIP() << "../shared/data not found: skipping shared-data test"; \
   const std::filesystem::path var = *var##_opt
+
+/// Runs `f`, expects an unfurl::Error with `status` whose message contains every part.
+template <typename F>
+void expectError(F&& f, Status status, std::initializer_list<std::string> parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no exception thrown";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.status(), status) << e.what();
+    for (const std::string& part : parts) {
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << "'" << part << "' not in: " << e.what();
+    }
+  }
+}
+
+/// Runs fn, expects an unfurl::Error with `status`, returns its message ("" if nothing was thrown).
+template <typename Fn>
+std::string errorOf(Fn&& fn, Status status = Status::InvalidInput) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.status(), status) << e.what();
+    return e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "unexpected exception type: " << e.what();
+    return e.what();
+  }
+  ADD_FAILURE() << "no exception thrown";
+  return "";
+}
 
 /// A fresh temporary folder, removed with everything in it on destruction.
 class TempDir {
