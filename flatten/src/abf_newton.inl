@@ -24,17 +24,8 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
   AbfTimings timings;
   double gradient = evaluateAbf(system);
   options.progress.report(0.0, stage);
-  struct Iterate {
-    std::vector<double> alpha, lambdaTri, lambda2;
-  };
-  const auto restore = [&system](const Iterate& it) {
-    system.alpha = it.alpha;
-    system.lambdaTri = it.lambdaTri;
-    system.lambda2 = it.lambda2;
-  };
   const auto isTiny = [](double h) { return !(std::abs(h) > 1e-12); };
   for (int iteration = 0; iteration < options.maxIterations && !(gradient < options.gradientTolerance); ++iteration) {
-    const Iterate before{system.alpha, system.lambdaTri, system.lambda2};
     const double previous = gradient;
     // 1. Near the solution, the exact Newton step (the Lagrangian's Hessian in α is diagonal):
     //    quadratic convergence. Accepted only if it lowers the residual ‖F‖∞ (and, for ABF++, its
@@ -45,15 +36,15 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
       if (std::none_of(hessian.begin(), hessian.end(), isTiny)) {
         try {
           solveStep(system, hessian, dAlpha, dLambdaTri, dLambda2, timings);
-          applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
+          const double applied = applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
           gradient = evaluateAbf(system);
           accepted = std::isfinite(gradient) && gradient < previous;
+          if (!accepted) {  // take the step back (no copy of the iterate: it is large)
+            undoAbfStep(system, dAlpha, dLambdaTri, dLambda2, applied);
+            gradient = evaluateAbf(system);
+          }
         } catch (const SolverError&) {
-          accepted = false;
-        }
-        if (!accepted) {
-          restore(before);
-          gradient = evaluateAbf(system);
+          accepted = false;  // the solve failed before changing the iterate
         }
       }
     }

@@ -189,6 +189,13 @@ double applyAbfStep(AbfSystem& s, const std::vector<double>& dAlpha, const std::
   return t;
 }
 
+void undoAbfStep(AbfSystem& s, const std::vector<double>& dAlpha, const std::vector<double>& dLambdaTri,
+                 const std::vector<double>& dLambda2, double applied) {
+  for (std::size_t c = 0; c < s.alpha.size(); ++c) s.alpha[c] -= applied * dAlpha[c];
+  for (std::size_t f = 0; f < s.faces; ++f) s.lambdaTri[f] -= applied * dLambdaTri[f];
+  for (std::size_t i = 0; i < s.lambda2.size(); ++i) s.lambda2[i] -= applied * dLambda2[i];
+}
+
 void finishAbfResult(const AbfSystem& s, AbfResult& result) {
   result.angles = s.alpha;
   result.optimalAngles = s.phi;

@@ -71,6 +71,10 @@ void abfHessianDiagonal(const AbfSystem& system, double floor, std::vector<doubl
 double applyAbfStep(AbfSystem& system, const std::vector<double>& dAlpha, const std::vector<double>& dLambdaTri,
                     const std::vector<double>& dLambda2, double minAngle, double scale);
 
+/// Takes back a step applyAbfStep applied with factor `applied`.
+void undoAbfStep(AbfSystem& system, const std::vector<double>& dAlpha, const std::vector<double>& dLambdaTri,
+                 const std::vector<double>& dLambda2, double applied);
+
 /// Runs the Newton loop shared by ABF and ABF++; `solveStep` computes (δα, δλ_tri, δλ2) from the
 /// evaluated system and the Hessian diagonal, adding its phases to the timings.
 template <typename SolveStep>

@@ -286,7 +286,9 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
     mesh = &oriented;
   }
 
-  std::vector<Component> components = splitComponents(*mesh);
+  // One component using every vertex (the usual segment) is flattened in place, without a copy.
+  const bool whole = d.components == 1 && d.unreferencedVertices == 0;
+  std::vector<Component> components = whole ? std::vector<Component>(1) : splitComponents(*mesh);
   result.components = components.size();
   if (components.size() > 1 && options.lscm.pins) {
     throw InvalidInputError("LSCM pins cannot be given for a mesh with " + std::to_string(components.size()) +
@@ -296,15 +298,18 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
   double offsetX = 0.0;
   for (std::size_t i = 0; i < components.size(); ++i) {
     Component& c = components[i];
-    const segment::MeshDiagnostics cd = components.size() == 1 ? d : segment::diagnose(c.mesh);
+    const segment::Mesh& part = whole ? *mesh : c.mesh;
+    const segment::MeshDiagnostics cd = components.size() == 1 ? d : segment::diagnose(part);
     checkComponentTopology(cd, i, components.size());
     const std::string which = components.size() > 1 ? "component " + std::to_string(i) + " of the mesh" : "the mesh";
-    const std::vector<BoundaryLoop> loops = boundaryLoops(c.mesh);
-    checkNotNearlyClosed(c.mesh, loops.front(), options.minBoundaryRatio, which);
-    const std::size_t realFaces = c.mesh.faces.size(), realVertices = c.mesh.positions.size();
-    std::size_t filled = 0;
+    const std::vector<BoundaryLoop> loops = boundaryLoops(part);
+    checkNotNearlyClosed(part, loops.front(), options.minBoundaryRatio, which);
+    const segment::Mesh* work = &part;
+    segment::Mesh filledMesh;
     if (options.fillHoles && loops.size() > 1) {
-      filled = fillHoles(c.mesh, loops);
+      filledMesh = part;
+      const std::size_t filled = fillHoles(filledMesh, loops);
+      work = &filledMesh;
       result.notes.push_back("filled " + std::to_string(filled) + " holes of " + which +
                              " virtually while flattening (as Blender does)");
     }
@@ -313,24 +318,27 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
       // Pins are given in input vertex numbers; map them into the component.
       auto& pins = *lscmOptions.pins;
       for (auto& p : pins) {
+        if (whole) continue;
         const auto it = std::find(c.vertices.begin(), c.vertices.end(), p);
-        if (it == c.vertices.end())
+        if (it == c.vertices.end()) {
           throw InvalidInputError("LSCM pin vertex " + std::to_string(p) + " is not on a face");
+        }
         p = std::uint32_t(it - c.vertices.begin());
       }
     }
     const double lo = double(i) / double(components.size()), hi = double(i + 1) / double(components.size());
-    ComponentResult cr = flattenComponent(c.mesh, options, lscmOptions, options.progress.sub(lo, hi));
-    if (filled > 0) {  // drop the virtual fill again
-      c.mesh.faces.resize(realFaces);
-      c.mesh.positions.resize(realVertices);
-      cr.uv.resize(realVertices);
-    }
+    ComponentResult cr = flattenComponent(*work, options, lscmOptions, options.progress.sub(lo, hi));
+    filledMesh = segment::Mesh{};
+    cr.uv.resize(part.positions.size());  // drops the virtual fill vertices, if any
     NormalizeOptions normalize = options.normalize;
     if (components.size() > 1) normalize.moveToOrigin = true;
-    UvMap part = normalizeUvMap(c.mesh, std::move(cr.uv), normalize);
-    for (std::size_t v = 0; v < c.vertices.size(); ++v) uv[c.vertices[v]] = part.uv[v] + Vec2d{offsetX, 0.0};
-    offsetX += (part.max.x - part.min.x) + options.componentGap;
+    UvMap placed = normalizeUvMap(part, std::move(cr.uv), normalize);
+    if (whole) {
+      uv = std::move(placed.uv);
+    } else {
+      for (std::size_t v = 0; v < c.vertices.size(); ++v) uv[c.vertices[v]] = placed.uv[v] + Vec2d{offsetX, 0.0};
+    }
+    offsetX += (placed.max.x - placed.min.x) + options.componentGap;
     if (cr.fellBack) {
       result.fellBack = true;
       result.usedMethod = Method::Lscm;
@@ -347,8 +355,8 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
     result.reconstructionSeconds += cr.reconstructionSeconds;
     if (i == 0) result.energyHistory = cr.energyHistory;
     if (components.size() == 1) {
-      result.map.scale = part.scale;
-      result.map.rotation = part.rotation;
+      result.map.scale = placed.scale;
+      result.map.rotation = placed.rotation;
     }
   }
   if (components.size() > 1) {

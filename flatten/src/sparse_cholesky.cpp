@@ -16,9 +16,12 @@
 //   - Debian's reference BLAS: simplicial is 2.4× faster at 32 flops/entry (10 k faces), 1.9× at 58,
 //     1.6× at 93, 1.2× at 158 (300 k faces), and supernodal 1.05× faster at 294 (1 M faces: 7.6 s vs
 //     8.0 s, but 776 vs 706 MB peak): the crossover is near 250;
-//   - OpenBLAS: supernodal is 2× faster at 294 flops/entry (1 M faces: 3.8 s vs 7.7 s).
-// So the switch is CHOLMOD's default, 40, when an optimized BLAS is loaded (OpenBLAS, MKL, BLIS or
-// ATLAS, recognized by a symbol only they export), and 250 otherwise. The choice is deterministic
+//   - OpenBLAS: supernodal is 2× faster at 294 flops/entry (1 M faces: 3.8 s vs 7.7 s). On the
+//     ABF++ reduced systems (real, 2 unknowns per interior vertex): simplicial is faster at 114
+//     flops/entry (lion head, 16.6 k unknowns: 32 vs 50 ms) and 103 (30 k faces: 0.39 vs 0.53 s
+//     for the solve), supernodal at 177 (100 k faces: 0.45 vs 0.59 s per factorization).
+// So the switch is 150 when an optimized BLAS is loaded (OpenBLAS, MKL, BLIS or ATLAS, recognized
+// by a symbol only they export), and 250 otherwise. The choice is deterministic
 // for a given installation (no timing involved).
 
 #include "sparse_cholesky.hpp"
@@ -41,7 +44,7 @@ using Clock = std::chrono::steady_clock;
 
 /// CHOLMOD's flop count per entry of L above which Auto chooses the supernodal factorization,
 /// with an optimized BLAS and with the reference BLAS (see the top of the file).
-constexpr double kSupernodalSwitchOptimizedBlas = 40.0;
+constexpr double kSupernodalSwitchOptimizedBlas = 150.0;
 constexpr double kSupernodalSwitchReferenceBlas = 250.0;
 
 /// Whether the process runs with an optimized BLAS: one of them exports its own query functions.
