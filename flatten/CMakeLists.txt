@@ -6,7 +6,9 @@ unfurl_module(NAME unfurl_flatten
     src/dependency_info.cpp
     src/error_images.cpp
     src/flatten.cpp
+    src/isometric.cpp
     src/lscm.cpp
+    src/mass_spring.cpp
     src/metrics.cpp
     src/sparse_cholesky.cpp
     src/uv_map.cpp
