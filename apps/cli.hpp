@@ -117,6 +117,7 @@ int runPhantom(const std::vector<std::string>& arguments);
 int runDemo(const std::vector<std::string>& arguments);
 int runFlatten(const std::vector<std::string>& arguments);
 int runMetrics(const std::vector<std::string>& arguments);
+int runCompare(const std::vector<std::string>& arguments);
 
 }  // namespace unfurl::cli
 

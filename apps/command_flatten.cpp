@@ -56,8 +56,9 @@ void writeImages(const Output& out, const std::filesystem::path& dir, const segm
 }  // namespace
 
 int runFlatten(const std::vector<std::string>& arguments) {
-  Args args("flatten", "MESH --method abf|abfpp|lscm [options] -o OUT.obj",
-            {{"method", 'm', "NAME", "abf, abfpp (default) or lscm"},
+  Args args("flatten", "MESH --method abf|abfpp|lscm|mm|isometric [options] -o OUT.obj",
+            {{"method", 'm', "NAME",
+              "abf, abfpp (default), lscm, mm (mass-spring) or isometric (ABF++ then symmetric Dirichlet)"},
              {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
              {"tolerance", 0, "T", "ABF/ABF++ gradient tolerance (default 1e-10)"},
              {"uniform-weights", 0, "", "ABF/ABF++ energy weights 1 instead of the optimal-angle weights"},

@@ -23,8 +23,9 @@ const char* kUsage =
     "  demo      run the pipeline on the built-in scroll phantom (default output ./unfurl-demo)\n"
     "  phantom   generate the synthetic scroll phantom's segment meshes\n"
     "  info      diagnostics of a segment mesh (OBJ, PLY, OFF, STL, tifxyz folder)\n"
-    "  flatten   flatten a segment with ABF, ABF++ or LSCM; writes an OBJ with vt + JSON sidecar\n"
+    "  flatten   flatten a segment (ABF, ABF++, LSCM, MM, isometric); writes an OBJ with vt + JSON sidecar\n"
     "  metrics   distortion metrics (and error images) of a mesh with texture coordinates\n"
+    "  compare   every method on every mesh: the paper's tables, OBJs, error images, wireframes\n"
     "  version   versions of unfurl and the libraries it uses\n"
     "\n"
     "Every command takes -o/--output, --threads N, --json, --quiet and -h/--help.\n"
@@ -63,6 +64,7 @@ int main(int argc, char** argv) {
     if (command == "demo") return runDemo(arguments);
     if (command == "flatten") return runFlatten(arguments);
     if (command == "metrics") return runMetrics(arguments);
+    if (command == "compare") return runCompare(arguments);
     std::fprintf(stderr, "unfurl: error: unknown command '%s'\n%s", command.c_str(), kUsage);
     return kExitUsage;
   } catch (const UsageError& e) {

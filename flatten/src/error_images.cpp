@@ -244,6 +244,9 @@ Layout computeLayout(const segment::Mesh& mesh, const std::vector<Vec2d>& uv, co
   const double extentU = (uMax - uMin) * layout.scale, extentV = (vMax - vMin) * layout.scale;
   const double longer = std::max(extentU, extentV);
   layout.pixelsPerUnit = options.pixelsPerUnit > 0.0 ? options.pixelsPerUnit : 1.0;
+  if (options.pixelsPerUnit == 0.0 && longer * layout.pixelsPerUnit < double(options.minSize)) {
+    layout.pixelsPerUnit = double(std::min(options.minSize, options.maxSize)) / longer;
+  }
   if (longer * layout.pixelsPerUnit > double(options.maxSize)) layout.pixelsPerUnit = double(options.maxSize) / longer;
   const auto side = [&](double extent) {
     return std::clamp(int(std::ceil(extent * layout.pixelsPerUnit)), 1, options.maxSize);

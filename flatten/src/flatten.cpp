@@ -192,6 +192,40 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
                                  const LscmOptions& lscmOptions, const Progress& progress) {
   ComponentResult r;
   r.used = options.method;
+  if (options.method == Method::Mm) {
+    MassSpringOptions mm = options.massSpring;
+    mm.progress = progress;
+    MassSpringResult m = flattenMassSpring(mesh, mm);
+    r.uv = std::move(m.uv);
+    r.converged = m.converged;
+    r.iterations = m.relaxIterations;
+    r.energy = m.energy;
+    r.angleSeconds = m.unfurlSeconds + m.collideSeconds;
+    r.reconstructionSeconds = m.relaxSeconds;
+    if (m.flippedFaces > 0) r.note = "mm: " + std::to_string(m.flippedFaces) + " faces fold (negative area)";
+    return r;
+  }
+  if (options.method == Method::Isometric) {
+    // ABF++ (with its fallback) as the flip-free start, then the isometric iterations.
+    FlattenOptions start = options;
+    start.method = Method::AbfPlusPlus;
+    r = flattenComponent(mesh, start, lscmOptions, progress.sub(0.0, 0.5));
+    if (const std::size_t flips = countFlips(mesh, r.uv); flips > 0) {
+      r.note = "isometric skipped: its starting map has " + std::to_string(flips) + " flipped faces";
+      return r;
+    }
+    IsometricOptions iso = options.isometric;
+    iso.progress = progress.sub(0.5, 1.0);
+    const auto t0 = std::chrono::steady_clock::now();
+    IsometricResult i = flattenIsometric(mesh, r.uv, iso);
+    r.reconstructionSeconds += secondsSince(t0);
+    r.uv = std::move(i.uv);
+    r.converged = r.converged && i.converged;
+    r.iterations += i.iterations;
+    r.energy = i.energy;
+    if (!r.fellBack) r.used = Method::Isometric;
+    return r;
+  }
   LscmOptions lscmOpts = lscmOptions;
   if (options.method != Method::Lscm) {
     AbfOptions abfOpts = options.abf;
@@ -246,16 +280,18 @@ const char* methodName(Method method) noexcept {
     case Method::Abf: return "abf";
     case Method::AbfPlusPlus: return "abfpp";
     case Method::Lscm: return "lscm";
+    case Method::Mm: return "mm";
+    case Method::Isometric: return "isometric";
   }
   return "unknown";
 }
 
 Method methodFromName(const std::string& name) {
-  for (Method m : {Method::Abf, Method::AbfPlusPlus, Method::Lscm}) {
+  for (Method m : {Method::Abf, Method::AbfPlusPlus, Method::Lscm, Method::Mm, Method::Isometric}) {
     if (name == methodName(m)) return m;
   }
   if (name == "abf++") return Method::AbfPlusPlus;
-  throw InvalidInputError("unknown flattening method '" + name + "' (expected abf, abfpp or lscm)");
+  throw InvalidInputError("unknown flattening method '" + name + "' (expected abf, abfpp, lscm, mm or isometric)");
 }
 
 FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options) {

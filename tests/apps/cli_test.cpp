@@ -200,3 +200,39 @@ TEST(CliFlatten, ClosedMeshExitsWith3AndWritesNothing) {
   EXPECT_FALSE(fs::exists(dir / "out.obj"));
   EXPECT_EQ(runCli("flatten " + shellQuote((dir / "tet.off").string()) + " --method nope").code, 2);
 }
+
+TEST(CliCompare, WritesThePaperTablesWhoseNumbersMatchTheWrittenObjs) {
+  test::TempDir dir;
+  segment::writeObj(dir / "cap.obj", test::makeSphericalCap(8, 12.0, 5.0));
+  segment::writeOff(dir / "closed.off", test::makeTetrahedron());
+  const RunResult r =
+      runCli("compare " + shellQuote((dir / "cap.obj").string()) + " " + shellQuote((dir / "closed.off").string()) +
+             " --methods abfpp,lscm,isometric -o " + shellQuote((dir / "out").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"tables.md", "tables.csv", "report.json"}) EXPECT_TRUE(fs::exists(dir / "out" / f)) << f;
+  const std::string md = test::readFile(dir / "out" / "tables.md");
+  EXPECT_NE(md.find("| mesh | abfpp | lscm | isometric |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| closed.off | — | — | — |"), std::string::npos) << md;
+  EXPECT_NE(md.find("closed.off, abfpp: cannot flatten: the mesh is closed"), std::string::npos) << md;
+  const auto report = nlohmann::json::parse(test::readFile(dir / "out" / "report.json"));
+  ASSERT_EQ(report["meshes"].size(), 2u);
+  for (const char* method : {"abfpp", "lscm", "isometric"}) {
+    SCOPED_TRACE(method);
+    const auto& cell = report["meshes"][0]["results"][method];
+    const fs::path obj = cell["output"].get<std::string>();
+    for (const char* png : {"l2_stretch.png", "area_error.png", "angle_error.png", "wireframe.png"}) {
+      EXPECT_TRUE(fs::exists(obj.parent_path() / png)) << png;
+    }
+    // The table's numbers are the metrics of the OBJ on disk.
+    const RunResult m = runCli("metrics --json " + shellQuote(obj.string()));
+    ASSERT_EQ(m.code, 0) << m.err;
+    const auto mj = nlohmann::json::parse(m.out);
+    EXPECT_NEAR(mj["L2"].get<double>(), cell["L2"].get<double>(), 1e-9);
+    EXPECT_NEAR(mj["Linf"].get<double>(), cell["Linf"].get<double>(), 1e-8);
+    EXPECT_NEAR(mj["E"].get<double>(), cell["E"].get<double>(), 1e-9);
+    EXPECT_NEAR(mj["F_deg"].get<double>(), cell["F_deg"].get<double>(), 1e-6);
+    EXPECT_TRUE(report["meshes"][1]["results"][method].contains("error"));
+  }
+  const std::string csv = test::readFile(dir / "out" / "tables.csv");
+  EXPECT_EQ(csv.rfind("quantity,mesh,abfpp,lscm,isometric\n", 0), 0u) << csv;
+}

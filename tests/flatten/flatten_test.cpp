@@ -243,3 +243,38 @@ TEST(Flatten, EverySharedNegativeMeshGivesItsPreciseOutcome) {
     }
   }
 }
+
+TEST(Flatten, IsometricBeatsAbfPlusPlusOnStretchOnEverySharedDiskMesh) {
+  UNFURL_REQUIRE_SHARED_DATA(data);
+  for (const auto& e : fs::directory_iterator(data / "meshes" / "disk")) {
+    SCOPED_TRACE(e.path().filename().string());
+    const auto mesh = segment::readMesh(e.path()).mesh;
+    const DistortionMetrics abf = computeMetrics(mesh, run(mesh, Method::AbfPlusPlus).map.uv);
+    const FlattenResult r = run(mesh, Method::Isometric);
+    const DistortionMetrics iso = computeMetrics(mesh, r.map.uv);
+    EXPECT_EQ(iso.flips, 0u);
+    if (abf.l2 > 1.0 + 1e-9) {  // not already an isometry
+      EXPECT_LT(iso.l2, abf.l2);
+      EXPECT_LT(iso.linf, abf.linf);
+    } else {
+      EXPECT_LE(iso.l2, abf.l2 + 1e-12);
+    }
+  }
+}
+
+TEST(Flatten, IsometricKeepsADevelopableSheetIsometric) {
+  const segment::SpiralSheet sheet(segment::SpiralSheetParams{});
+  const auto spiral = segment::makeSheetMesh(sheet, 0.0, 400.0, 0.0, 60.0, 120, 16);
+  expectIsometric(spiral, run(spiral, Method::Isometric).map.uv, 1e-6);
+}
+
+TEST(Flatten, MassSpringUnrollsACylinderPatchThroughTheDriver) {
+  const auto cylinder = test::makeCylinderPatch(24, 8, 10.0, kPi / 2, 8.0);
+  const FlattenResult r = run(cylinder, Method::Mm);
+  EXPECT_EQ(r.usedMethod, Method::Mm);
+  const DistortionMetrics m = computeMetrics(cylinder, r.map.uv);
+  EXPECT_LT(m.l2, 1.01);
+  EXPECT_EQ(m.flips, 0u);
+  EXPECT_EQ(methodFromName("mm"), Method::Mm);
+  EXPECT_EQ(methodFromName("isometric"), Method::Isometric);
+}

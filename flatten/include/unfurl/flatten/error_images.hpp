@@ -14,8 +14,10 @@
 namespace unfurl::flatten {
 
 struct ErrorImageOptions {
-  /// Pixels per UV unit; 0 picks one pixel per voxel, reduced so the longer side ≤ maxSize.
+  /// Pixels per UV unit; 0 picks one pixel per voxel, enlarged so the longer side ≥ minSize (meshes
+  /// in small units) and reduced so it is ≤ maxSize.
   double pixelsPerUnit = 0.0;
+  int minSize = 512;   ///< longer side of the painted area at least (pixels), when pixelsPerUnit is 0
   int maxSize = 4096;  ///< longer side of the painted area at most (pixels)
   bool legend = true;  ///< draw a colour bar with min/max labels below the map
   /// Colour range; when min ≥ max it is taken from the data (robust: p1..p99 of the face values,

@@ -8,23 +8,33 @@
 
 #include "unfurl/core/progress.hpp"
 #include "unfurl/flatten/abf.hpp"
+#include "unfurl/flatten/isometric.hpp"
 #include "unfurl/flatten/lscm.hpp"
+#include "unfurl/flatten/mass_spring.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/mesh.hpp"
 
 namespace unfurl::flatten {
 
-enum class Method { Abf, AbfPlusPlus, Lscm };
+enum class Method {
+  Abf,          ///< angle based flattening, full KKT Newton system
+  AbfPlusPlus,  ///< ABF with the reduced SPD system (the default)
+  Lscm,         ///< least squares conformal maps
+  Mm,           ///< the seed paper's material model: a mass-spring sheet unfurled and relaxed
+  Isometric,    ///< ABF++ then flip-free isometric iterations (symmetric Dirichlet; lowest stretch)
+};
 
-/// "abf", "abfpp", "lscm".
+/// "abf", "abfpp", "lscm", "mm", "isometric".
 const char* methodName(Method method) noexcept;
 /// \throw InvalidInputError for an unknown name (the message lists the valid ones).
 Method methodFromName(const std::string& name);
 
 struct FlattenOptions {
   Method method = Method::AbfPlusPlus;
-  AbfOptions abf;    ///< for Abf and AbfPlusPlus (its progress is ignored; use `progress`)
-  LscmOptions lscm;  ///< pins for Lscm and for the angle-based reconstruction (one component only)
+  AbfOptions abf;                ///< for Abf and AbfPlusPlus (its progress is ignored; use `progress`)
+  LscmOptions lscm;              ///< pins for Lscm and for the angle-based reconstruction (one component only)
+  MassSpringOptions massSpring;  ///< for Mm (its progress is ignored; use `progress`)
+  IsometricOptions isometric;    ///< for Isometric (its progress is ignored)
   /// If ABF/ABF++ does not converge (or its solver fails), flatten with LSCM instead and say so
   /// in the result. An unconverged map that is already flip-free is kept (converged = false,
   /// with a note), since it is still better than LSCM's.
@@ -50,7 +60,7 @@ struct FlattenResult {
   bool fellBack = false;
   std::string fallbackReason;
   bool converged = true;      ///< the method's own convergence (LSCM: always true)
-  int iterations = 0;         ///< Newton iterations (ABF/ABF++), summed over components
+  int iterations = 0;         ///< Newton iterations (ABF/ABF++, + isometric iterations; MM: relax iterations), summed
   double gradientNorm = 0.0;  ///< largest final ‖∇L‖∞ over components
   double energy = 0.0;        ///< ABF energy or LSCM conformal energy, summed over components
   std::size_t components = 1;
