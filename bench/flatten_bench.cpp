@@ -5,7 +5,7 @@
 // and the paper's metrics beside the baselines measured on this machine kind (quoted from the
 // flattening issue: those tools are not installed here).
 //
-//   build/bench/bench_flatten [--max-faces N] [--methods abf,abfpp,lscm] [--shared DIR]
+//   build/bench/bench_flatten [--max-faces N] [--methods abf,abfpp,lscm,isometric,mm] [--shared DIR]
 
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -94,16 +94,16 @@ Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
 }
 
 void printHeader() {
-  std::printf("%-26s %-6s %9s %8s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
+  std::printf("%-26s %-9s %9s %8s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
               "RSS MB", "angles s", "iter", "L2", "Linf", "F(M) deg²", "E(M)", "flips");
 }
 
 void printRow(const char* name, const char* method, std::size_t faces, const Row& r) {
   if (r.error[0]) {
-    std::printf("%-26s %-6s %9zu   failed: %s\n", name, method, faces, r.error);
+    std::printf("%-26s %-9s %9zu   failed: %s\n", name, method, faces, r.error);
     return;
   }
-  std::printf("%-26s %-6s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
+  std::printf("%-26s %-9s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
               r.seconds, r.rssMb, r.angleSeconds, r.iterations, r.l2, r.linf, r.fDeg, r.e, r.flips,
               r.fellBack ? "  (fell back to LSCM)" : (r.converged ? "" : "  (not converged)"));
 }
@@ -112,7 +112,7 @@ void printRow(const char* name, const char* method, std::size_t faces, const Row
 
 int main(int argc, char** argv) {
   double maxFaces = 1.0e6;
-  std::string methods = "abf,abfpp,lscm";
+  std::string methods = "abf,abfpp,lscm,isometric,mm";
   std::filesystem::path shared = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--max-faces")) maxFaces = std::atof(argv[i + 1]);
@@ -131,8 +131,13 @@ int main(int argc, char** argv) {
     std::snprintf(name, sizeof name, "sheet 1.5 turns, bumps");
     for (flatten::Method m : list) {
       if (m == flatten::Method::Abf && faces > 1.5e5) {
-        std::printf("%-26s %-6s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",
+        std::printf("%-26s %-9s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",
                     name, "abf", mesh.faceCount());
+        continue;
+      }
+      if (m == flatten::Method::Mm && faces > 1.5e5) {
+        std::printf("%-26s %-9s %9zu   skipped (mass-spring relaxation: ~90 s at 100 k faces already)\n", name, "mm",
+                    mesh.faceCount());
         continue;
       }
       printRow(name, flatten::methodName(m), mesh.faceCount(), runIsolated(mesh, m));
