@@ -136,7 +136,7 @@ int main(int argc, char** argv) {
         continue;
       }
       if (m == flatten::Method::Mm && faces > 1.5e5) {
-        std::printf("%-26s %-9s %9zu   skipped (mass-spring relaxation: ~90 s at 100 k faces already)\n", name, "mm",
+        std::printf("%-26s %-9s %9zu   skipped (mass-spring above 150 k faces: minutes of relaxation)\n", name, "mm",
                     mesh.faceCount());
         continue;
       }
@@ -156,6 +156,7 @@ int main(int argc, char** argv) {
       "  1 M-face sheet, ABF++: OpenABF 461 s / 7.0 GB (default solver), 188 s / 3.3 GB (CHOLMOD)\n"
       "  1 M-face sheet, LSCM:  libigl lscm 37 s / 1.27 GB\n"
       "  cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
+      "  isometric: libigl SLIM (via flatboi) gives NaNs above ~500 k vertices; users decimate first\n"
       "Targets: ABF++ 1 M faces <= 30 s, <= 1.5 GB, L2 <= 1.0001; LSCM 1 M faces <= 6 s, <= 1 GB; lion-head ABF++ <= "
       "0.3 s\n");
   return 0;
