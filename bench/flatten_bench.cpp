@@ -158,6 +158,7 @@ int main(int argc, char** argv) {
       "  cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
       "  isometric: libigl SLIM (via flatboi) gives NaNs above ~500 k vertices; users decimate first\n"
       "Targets: ABF++ 1 M faces <= 30 s, <= 1.5 GB, L2 <= 1.0001; LSCM 1 M faces <= 6 s, <= 1 GB; lion-head ABF++ <= "
-      "0.3 s\n");
+      "0.3 s;\n  isometric 1 M faces <= 60 s, no flips, lower L2 and Linf than ABF++; mm 100 k faces L2 <= 1.05, no "
+      "flips\n");
   return 0;
 }
