@@ -10,6 +10,7 @@ unfurl_module(NAME unfurl_segment
     src/phantom.cpp
     src/ply_io.cpp
     src/stl_io.cpp
+    src/topology.cpp
     src/tifxyz_io.cpp
   PUBLIC_DEPS unfurl_core
   PRIVATE_DEPS TIFF::TIFF nlohmann_json::nlohmann_json TBB::tbb)

@@ -9,6 +9,7 @@
 
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/math.hpp"
+#include "unfurl/segment/topology.hpp"
 
 namespace unfurl::flatten::detail {
 namespace {
@@ -22,40 +23,16 @@ void parallelFaces(std::size_t faces, F&& body) {
   });
 }
 
-// Vertices all of whose edges have two faces (and that are used by a face).
-std::vector<std::int32_t> interiorVertices(const segment::Mesh& mesh, std::size_t& count) {
-  std::vector<std::uint64_t> keys;
-  keys.reserve(mesh.faces.size() * 3);
-  for (const auto& t : mesh.faces) {
-    for (int k = 0; k < 3; ++k) {
-      const std::uint64_t a = t[k], b = t[(k + 1) % 3];
-      keys.push_back(a < b ? (a << 32) | b : (b << 32) | a);
-    }
-  }
-  std::sort(keys.begin(), keys.end());
-  std::vector<std::uint8_t> boundary(mesh.positions.size(), 0), used(mesh.positions.size(), 0);
-  for (std::size_t i = 0; i < keys.size();) {
-    std::size_t j = i;
-    while (j < keys.size() && keys[j] == keys[i]) ++j;
-    const auto a = std::uint32_t(keys[i] >> 32), b = std::uint32_t(keys[i] & 0xffffffffu);
-    used[a] = used[b] = 1;
-    if (j - i == 1) boundary[a] = boundary[b] = 1;
-    i = j;
-  }
-  std::vector<std::int32_t> index(mesh.positions.size(), -1);
-  count = 0;
-  for (std::size_t v = 0; v < index.size(); ++v) {
-    if (used[v] && !boundary[v]) index[v] = std::int32_t(count++);
-  }
-  return index;
-}
-
 }  // namespace
 
 AbfSystem buildAbfSystem(const segment::Mesh& mesh, const AbfOptions& options) {
   AbfSystem s;
   s.faces = mesh.faces.size();
-  s.interiorIndex = interiorVertices(mesh, s.interiorVertices);
+  const std::vector<std::uint8_t> interior = segment::interiorVertexFlags(mesh);
+  s.interiorIndex.assign(mesh.positions.size(), -1);
+  for (std::size_t v = 0; v < interior.size(); ++v) {
+    if (interior[v]) s.interiorIndex[v] = std::int32_t(s.interiorVertices++);
+  }
   const std::size_t corners = 3 * s.faces;
   s.cornerVertex.resize(corners);
   std::vector<double> beta(corners);

@@ -9,6 +9,7 @@
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/cleanup.hpp"
 #include "unfurl/segment/diagnostics.hpp"
+#include "unfurl/segment/topology.hpp"
 
 namespace unfurl::flatten {
 namespace {
@@ -23,35 +24,20 @@ struct Component {
 };
 
 std::vector<Component> splitComponents(const segment::Mesh& mesh) {
-  std::vector<std::uint32_t> parent(mesh.positions.size());
-  std::iota(parent.begin(), parent.end(), 0u);
-  const auto find = [&](std::uint32_t v) {
-    while (parent[v] != v) v = parent[v] = parent[parent[v]];
-    return v;
-  };
-  for (const auto& t : mesh.faces) {
-    for (int k = 1; k < 3; ++k) {
-      const auto a = find(t[0]), b = find(t[k]);
-      if (a != b) parent[std::max(a, b)] = std::min(a, b);
-    }
-  }
-  std::vector<std::int64_t> componentOf(mesh.positions.size(), -1), local(mesh.positions.size(), -1);
-  std::vector<Component> components;
-  for (const auto& t : mesh.faces) {
-    const auto root = find(t[0]);
-    if (componentOf[root] < 0) {
-      componentOf[root] = std::int64_t(components.size());
-      components.emplace_back();
-    }
-    Component& c = components[std::size_t(componentOf[root])];
+  std::vector<std::uint32_t> label;
+  std::vector<Component> components(segment::faceComponents(mesh, &label));
+  std::vector<std::int64_t> local(mesh.positions.size(), -1);  // vertex index within its component
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    Component& c = components[label[f]];
     segment::Face face{};
     for (int k = 0; k < 3; ++k) {
-      if (local[t[k]] < 0) {
-        local[t[k]] = std::int64_t(c.vertices.size());
-        c.vertices.push_back(t[k]);
-        c.mesh.positions.push_back(mesh.positions[t[k]]);
+      const std::uint32_t v = mesh.faces[f][k];
+      if (local[v] < 0) {
+        local[v] = std::int64_t(c.vertices.size());
+        c.vertices.push_back(v);
+        c.mesh.positions.push_back(mesh.positions[v]);
       }
-      face[k] = std::uint32_t(local[t[k]]);
+      face[k] = std::uint32_t(local[v]);
     }
     c.mesh.faces.push_back(face);
   }

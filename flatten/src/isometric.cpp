@@ -43,6 +43,7 @@
 
 #include "sparse_cholesky.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/segment/topology.hpp"
 
 namespace unfurl::flatten {
 namespace {
@@ -184,30 +185,9 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
   }
 
   // Connectivity (a single pin fixes the gauge of one component only).
-  {
-    std::vector<std::uint32_t> parent(n);
-    std::iota(parent.begin(), parent.end(), 0u);
-    const auto find = [&parent](std::uint32_t v) {
-      while (parent[v] != v) {
-        parent[v] = parent[parent[v]];
-        v = parent[v];
-      }
-      return v;
-    };
-    std::size_t components = std::count(referenced.begin(), referenced.end(), char(1));
-    for (const Face& f : mesh.faces) {
-      for (int k = 1; k < 3; ++k) {
-        const std::uint32_t a = find(f[0]), b = find(f[k]);
-        if (a != b) {
-          parent[std::max(a, b)] = std::min(a, b);
-          --components;
-        }
-      }
-    }
-    if (components != 1) {
-      throw TopologyError("isometric: the mesh has " + std::to_string(components) +
-                          " connected components; flatten each one separately");
-    }
+  if (const std::size_t components = segment::faceComponents(mesh); components != 1) {
+    throw TopologyError("isometric: the mesh has " + std::to_string(components) +
+                        " connected components; flatten each one separately");
   }
 
   // Face frames.

@@ -70,6 +70,7 @@
 
 #include "sparse_cholesky.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/segment/topology.hpp"
 
 namespace unfurl::flatten {
 namespace {
@@ -128,64 +129,6 @@ Incidence buildIncidence(const Mesh& mesh) {
     for (int k = 0; k < 3; ++k) inc.corners[fill[mesh.faces[f][k]]++] = static_cast<std::uint32_t>(3 * f + k);
   }
   return inc;
-}
-
-/// Throws TopologyError unless the faces form one connected component (shared vertices).
-void requireConnected(const Mesh& mesh) {
-  std::vector<std::uint32_t> parent(mesh.vertexCount());
-  std::iota(parent.begin(), parent.end(), 0u);
-  const auto find = [&parent](std::uint32_t v) {
-    while (parent[v] != v) {
-      parent[v] = parent[parent[v]];
-      v = parent[v];
-    }
-    return v;
-  };
-  std::size_t components = mesh.vertexCount();
-  for (const Face& f : mesh.faces) {
-    for (int k = 1; k < 3; ++k) {
-      const std::uint32_t a = find(f[0]), b = find(f[k]);
-      if (a != b) {
-        parent[std::max(a, b)] = std::min(a, b);
-        --components;
-      }
-    }
-  }
-  if (components != 1) {
-    throw TopologyError("lscm: the mesh has " + std::to_string(components) +
-                        " connected components; flatten each one separately");
-  }
-}
-
-/// Marks the vertices on a boundary edge (an edge with exactly one incident face).
-std::vector<char> boundaryVertices(const Mesh& mesh, const Incidence& inc, const Progress& progress) {
-  const std::size_t n = mesh.vertexCount();
-  std::vector<char> boundary(n, 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kVertexGrain), [&](const tbb::blocked_range<std::size_t>& r) {
-    if (progress.cancelled()) return;
-    std::vector<std::uint32_t> neighbours;
-    for (std::size_t v = r.begin(); v != r.end(); ++v) {
-      neighbours.clear();
-      for (std::uint32_t c = inc.offsets[v]; c < inc.offsets[v + 1]; ++c) {
-        const Face& f = mesh.faces[inc.corners[c] / 3];
-        const int k = static_cast<int>(inc.corners[c] % 3);
-        neighbours.push_back(f[(k + 1) % 3]);
-        neighbours.push_back(f[(k + 2) % 3]);
-      }
-      std::sort(neighbours.begin(), neighbours.end());
-      for (std::size_t i = 0; i < neighbours.size();) {
-        std::size_t j = i;
-        while (j < neighbours.size() && neighbours[j] == neighbours[i]) ++j;
-        if (j - i == 1) {
-          boundary[v] = 1;
-          break;
-        }
-        i = j;
-      }
-    }
-  });
-  progress.check();
-  return boundary;
 }
 
 /// The pins: the user's (validated) or the farthest pair of boundary vertices by 3D distance,
@@ -405,8 +348,14 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
   const Progress& progress = options.progress;
   LscmResult result;
   Clock::time_point t = Clock::now();
-  requireConnected(mesh);
-  const std::vector<char> boundary = boundaryVertices(mesh, inc, progress);
+  if (const std::size_t components = segment::faceComponents(mesh); components != 1) {
+    throw TopologyError("lscm: the mesh has " + std::to_string(components) +
+                        " connected components; flatten each one separately");
+  }
+  // Every vertex is referenced (buildIncidence checked), so "not interior" means on the boundary.
+  std::vector<char> boundary(mesh.vertexCount());
+  const std::vector<std::uint8_t> interior = segment::interiorVertexFlags(mesh);
+  for (std::size_t v = 0; v < boundary.size(); ++v) boundary[v] = interior[v] ? 0 : 1;
   if (std::find(boundary.begin(), boundary.end(), 1) == boundary.end()) {
     throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
   }

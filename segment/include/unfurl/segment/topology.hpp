@@ -1,0 +1,20 @@
+#pragma once
+// Small topology queries the flatteners share (diagnostics.hpp has the full report).
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "unfurl/segment/mesh.hpp"
+
+namespace unfurl::segment {
+
+/// Connected components of the faces, joined through shared vertices. Returns their number; with
+/// `faceLabels`, fills one label per face, numbered 0, 1, ... in order of each component's first face.
+std::size_t faceComponents(const Mesh& mesh, std::vector<std::uint32_t>* faceLabels = nullptr);
+
+/// Per vertex: 1 if it is used by a face and every edge around it has exactly two faces (so it is
+/// neither on the boundary nor on a non-manifold edge), else 0.
+std::vector<std::uint8_t> interiorVertexFlags(const Mesh& mesh);
+
+}  // namespace unfurl::segment

@@ -1,0 +1,50 @@
+#include "unfurl/segment/topology.hpp"
+
+#include <gtest/gtest.h>
+
+#include "test_support.hpp"
+
+using namespace unfurl;
+using namespace unfurl::segment;
+
+TEST(Topology, LabelsComponentsInOrderOfTheirFirstFace) {
+  Mesh mesh = test::makeGrid(2, 1);  // 4 faces, one component
+  EXPECT_EQ(faceComponents(mesh), 1u);
+  const auto offset = std::uint32_t(mesh.positions.size());
+  for (const Vec3d p : test::makeGrid(1, 1).positions) mesh.positions.push_back(p + Vec3d{10, 0, 0});
+  // Interleave: a face of the second grid before the rest of the first one.
+  mesh.faces.insert(mesh.faces.begin() + 1, Face{offset, offset + 1, offset + 3});
+  mesh.faces.push_back({offset, offset + 3, offset + 2});
+  std::vector<std::uint32_t> labels;
+  EXPECT_EQ(faceComponents(mesh, &labels), 2u);
+  EXPECT_EQ(labels, (std::vector<std::uint32_t>{0, 1, 0, 0, 0, 1}));
+  EXPECT_EQ(faceComponents(Mesh{}), 0u);
+}
+
+TEST(Topology, TouchingAtOneVertexIsOneComponent) {
+  Mesh bowtie;
+  bowtie.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {-1, 0, 0}, {0, -1, 0}};
+  bowtie.faces = {{0, 1, 2}, {0, 3, 4}};
+  EXPECT_EQ(faceComponents(bowtie), 1u);
+}
+
+TEST(Topology, InteriorVerticesHaveOnlyTwoFaceEdges) {
+  const Mesh grid = test::makeGrid(3, 3);  // 16 vertices, the 4 inner ones are interior
+  const auto interior = interiorVertexFlags(grid);
+  for (int j = 0; j <= 3; ++j) {
+    for (int i = 0; i <= 3; ++i) {
+      const bool inner = i > 0 && i < 3 && j > 0 && j < 3;
+      EXPECT_EQ(interior[std::size_t(j * 4 + i)], inner ? 1 : 0) << i << "," << j;
+    }
+  }
+  // Closed: every vertex interior; an unreferenced vertex never is.
+  Mesh tet = test::makeTetrahedron();
+  tet.positions.push_back({5, 5, 5});
+  EXPECT_EQ(interiorVertexFlags(tet), (std::vector<std::uint8_t>{1, 1, 1, 1, 0}));
+  // A third face on an edge makes its ends non-interior.
+  Mesh fan = tet;
+  fan.faces.push_back({0, 1, 4});
+  const auto f = interiorVertexFlags(fan);
+  EXPECT_EQ(f[0], 0);
+  EXPECT_EQ(f[1], 0);
+}
