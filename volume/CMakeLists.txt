@@ -1,5 +1,12 @@
 unfurl_module(NAME unfurl_volume
   SOURCES
     src/dependency_info.cpp
+    src/sampler.cpp
+    src/volume_builder.cpp
+    src/volume_file.cpp
   PUBLIC_DEPS unfurl_core
   PRIVATE_DEPS OpenVDB::openvdb TBB::tbb)
+# OpenVDB's headers define template statics (type names, once-flags) that libopenvdb also holds:
+# with hidden visibility the two copies diverge and openvdb::initialize() crashes. Keep default
+# visibility in this module (it is linked statically; the exported API is filtered at the C library).
+set_target_properties(unfurl_volume PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)

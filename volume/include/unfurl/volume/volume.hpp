@@ -46,9 +46,9 @@ struct IntensityStats {
 struct VolumeInfo {
   std::filesystem::path path;  ///< the .vdb file (empty for a volume built in memory)
   std::string gridName;
-  std::string valueType;       ///< grid value type: "float" or "double"
-  bool storedAsHalf = false;   ///< the file holds 16-bit floats (read back as float)
-  std::string sourceDtype;     ///< dtype of the data the volume came from ("uint16", "float32", ...)
+  std::string valueType;                 ///< grid value type: "float" or "double"
+  bool storedAsHalf = false;             ///< the file holds 16-bit floats (read back as float)
+  std::string sourceDtype;               ///< dtype of the data the volume came from ("uint16", "float32", ...)
   std::array<int, 3> indexMin{0, 0, 0};  ///< first voxel of the volume's extent (inclusive)
   std::array<int, 3> dims{0, 0, 0};      ///< extent in voxels along x, y, z (0 if empty)
   double voxelSizeUm = 1.0;
@@ -57,8 +57,8 @@ struct VolumeInfo {
   bool voxelSizeFromMetadata = false;
   float background = 0.0f;
   std::uint64_t activeVoxels = 0;
-  std::optional<IntensityStats> stats;  ///< from metadata, when the writer stored them
-  std::string source;                   ///< where the data came from (metadata "unfurl:source")
+  std::optional<IntensityStats> stats;          ///< from metadata, when the writer stored them
+  std::string source;                           ///< where the data came from (metadata "unfurl:source")
   std::map<std::string, std::string> metadata;  ///< every grid metadata entry, as text
 };
 
@@ -95,10 +95,10 @@ public:
   };
   Stats stats() const noexcept;
 
-private:
-  friend class Volume;
-  struct Impl;
+  struct Impl;  ///< the module's implementation
   explicit Sampler(std::unique_ptr<Impl> impl);
+
+private:
   std::unique_ptr<Impl> m_impl;
 };
 

@@ -1,0 +1,279 @@
+// The Volume handle, its metadata, and .vdb reading (with delayed loading) and writing.
+
+#include <openvdb/io/File.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+
+#include "unfurl/core/error.hpp"
+#include "unfurl/core/version.hpp"
+#include "volume_impl.hpp"
+
+namespace unfurl::volume {
+
+Volume::Volume() : m_impl(std::make_shared<Impl>()) {}
+Volume::Volume(std::shared_ptr<const Impl> impl) : m_impl(std::move(impl)) {}
+Volume::~Volume() = default;
+Volume::Volume(const Volume&) = default;
+Volume& Volume::operator=(const Volume&) = default;
+Volume::Volume(Volume&&) noexcept = default;
+Volume& Volume::operator=(Volume&&) noexcept = default;
+
+const VolumeInfo& Volume::info() const noexcept { return m_impl->info; }
+
+Box3d Volume::indexBounds() const {
+  Box3d box;
+  const auto& info = m_impl->info;
+  if (info.dims[0] <= 0 || info.dims[1] <= 0 || info.dims[2] <= 0) return box;
+  box.add({double(info.indexMin[0]), double(info.indexMin[1]), double(info.indexMin[2])});
+  box.add({double(info.indexMin[0] + info.dims[0] - 1), double(info.indexMin[1] + info.dims[1] - 1),
+           double(info.indexMin[2] + info.dims[2] - 1)});
+  return box;
+}
+
+namespace {
+
+Vec3d applyAffine(const std::array<double, 12>& m, const Vec3d& p) {
+  return {m[0] * p.x + m[1] * p.y + m[2] * p.z + m[3], m[4] * p.x + m[5] * p.y + m[6] * p.z + m[7],
+          m[8] * p.x + m[9] * p.y + m[10] * p.z + m[11]};
+}
+
+std::array<double, 12> affineOf(const openvdb::Mat4d& m) {
+  // OpenVDB multiplies row vectors: p' = p · M, translation in row 3.
+  return {m(0, 0), m(1, 0), m(2, 0), m(3, 0), m(0, 1), m(1, 1), m(2, 1), m(3, 1), m(0, 2), m(1, 2), m(2, 2), m(3, 2)};
+}
+
+template <typename T>
+std::optional<T> metaValue(const openvdb::GridBase& grid, const char* key) {
+  const auto meta = grid.getMetadata<openvdb::TypedMetadata<T>>(key);
+  if (!meta) return std::nullopt;
+  return meta->value();
+}
+
+std::optional<double> metaNumber(const openvdb::GridBase& grid, const char* key) {
+  if (auto d = metaValue<double>(grid, key)) return d;
+  if (auto f = metaValue<float>(grid, key)) return double(*f);
+  if (auto i = metaValue<openvdb::Int64>(grid, key)) return double(*i);
+  if (auto i = metaValue<openvdb::Int32>(grid, key)) return double(*i);
+  return std::nullopt;
+}
+
+void setNumber(openvdb::GridBase& grid, const std::string& key, double value) {
+  grid.removeMeta(key);
+  grid.insertMeta(key, openvdb::DoubleMetadata(value));
+}
+
+void setText(openvdb::GridBase& grid, const std::string& key, const std::string& value) {
+  grid.removeMeta(key);
+  grid.insertMeta(key, openvdb::StringMetadata(value));
+}
+
+void setVec3i(openvdb::GridBase& grid, const std::string& key, const std::array<int, 3>& v) {
+  grid.removeMeta(key);
+  grid.insertMeta(key, openvdb::Vec3IMetadata(openvdb::Vec3i(v[0], v[1], v[2])));
+}
+
+}  // namespace
+
+Vec3d Volume::indexToWorld(const Vec3d& p) const { return applyAffine(m_impl->indexToWorld, p); }
+Vec3d Volume::worldToIndex(const Vec3d& p) const { return applyAffine(m_impl->worldToIndex, p); }
+
+namespace detail {
+
+std::string percentileKey(double level) {
+  char text[48];
+  std::snprintf(text, sizeof text, "unfurl:percentile_%g", level);
+  return text;
+}
+
+Volume makeVolume(openvdb::GridBase::ConstPtr grid, const std::filesystem::path& path) {
+  auto impl = std::make_shared<Volume::Impl>();
+  VolumeInfo& info = impl->info;
+  info.path = path;
+  info.gridName = grid->getName();
+  if (auto g = openvdb::GridBase::constGrid<openvdb::FloatGrid>(grid)) {
+    impl->floatGrid = g;
+    info.valueType = "float";
+    info.background = g->background();
+  } else if (auto d = openvdb::GridBase::constGrid<openvdb::DoubleGrid>(grid)) {
+    impl->doubleGrid = d;
+    info.valueType = "double";
+    info.background = float(d->background());
+  } else {
+    throw InvalidInputError(fileMessage(path, "grid '" + grid->getName() + "' has value type " + grid->valueType() +
+                                                  "; unfurl reads scalar float or double grids"));
+  }
+  if (!std::isfinite(info.background)) info.background = 0.0f;
+
+  const openvdb::math::Transform& transform = grid->transform();
+  if (!transform.isLinear()) {
+    throw InvalidInputError(fileMessage(path, "grid '" + info.gridName + "' has a non-linear transform (" +
+                                                  transform.mapType() + "); unfurl needs an affine one"));
+  }
+  const openvdb::Mat4d toWorld = transform.baseMap()->getAffineMap()->getMat4();
+  impl->indexToWorld = affineOf(toWorld);
+  impl->worldToIndex = affineOf(toWorld.inverse());
+
+  info.storedAsHalf = grid->saveFloatAsHalf();
+  if (auto v = metaNumber(*grid, kMetaVoxelSize); v && *v > 0.0) {
+    info.voxelSizeUm = *v;
+    info.voxelSizeFromMetadata = true;
+  } else {
+    const openvdb::Vec3d size = transform.voxelSize();
+    info.voxelSizeUm = (size[0] + size[1] + size[2]) / 3.0;
+  }
+  info.sourceDtype =
+      metaValue<std::string>(*grid, kMetaSourceDtype).value_or(info.valueType == "double" ? "float64" : "float32");
+  info.source = metaValue<std::string>(*grid, kMetaSource).value_or("");
+
+  const auto indexMin = metaValue<openvdb::Vec3i>(*grid, kMetaIndexMin);
+  const auto dims = metaValue<openvdb::Vec3i>(*grid, kMetaDims);
+  if (indexMin && dims) {
+    info.indexMin = {(*indexMin)[0], (*indexMin)[1], (*indexMin)[2]};
+    info.dims = {(*dims)[0], (*dims)[1], (*dims)[2]};
+  } else {
+    // Written elsewhere: the bounding box the file records, else the active voxels' (topology
+    // only: no leaf data is loaded).
+    auto lo = metaValue<openvdb::Vec3i>(*grid, openvdb::GridBase::META_FILE_BBOX_MIN);
+    auto hi = metaValue<openvdb::Vec3i>(*grid, openvdb::GridBase::META_FILE_BBOX_MAX);
+    openvdb::CoordBBox box;
+    if (lo && hi) {
+      box = openvdb::CoordBBox(openvdb::Coord(*lo), openvdb::Coord(*hi));
+    } else {
+      box = grid->evalActiveVoxelBoundingBox();
+    }
+    if (!box.empty()) {
+      info.indexMin = {box.min().x(), box.min().y(), box.min().z()};
+      info.dims = {box.dim().x(), box.dim().y(), box.dim().z()};
+    }
+  }
+  if (auto count = metaValue<openvdb::Int64>(*grid, openvdb::GridBase::META_FILE_VOXEL_COUNT)) {
+    info.activeVoxels = std::uint64_t(*count);
+  } else {
+    info.activeVoxels = grid->activeVoxelCount();
+  }
+
+  if (auto count = metaNumber(*grid, kMetaCount)) {
+    IntensityStats s;
+    s.count = std::uint64_t(*count);
+    s.min = metaNumber(*grid, kMetaMin).value_or(0.0);
+    s.max = metaNumber(*grid, kMetaMax).value_or(0.0);
+    s.mean = metaNumber(*grid, kMetaMean).value_or(0.0);
+    for (std::size_t i = 0; i < s.percentiles.size(); ++i) {
+      s.percentiles[i] = metaNumber(*grid, percentileKey(IntensityStats::kPercentileLevels[i]).c_str()).value_or(0.0);
+    }
+    info.stats = s;
+  }
+  for (auto it = grid->beginMeta(); it != grid->endMeta(); ++it) info.metadata[it->first] = it->second->str();
+  return Volume(std::move(impl));
+}
+
+}  // namespace detail
+
+Volume openVolume(const std::filesystem::path& path, const OpenOptions& options) {
+  openvdb::initialize();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    throw IoError(fileMessage(path, std::filesystem::exists(path, ec) ? "not a regular file" : "no such file"));
+  }
+  openvdb::GridBase::Ptr grid;
+  try {
+    openvdb::io::File file(path.string());
+    file.open(options.delayedLoad);
+    std::string names;
+    std::string chosen = options.gridName;
+    for (auto it = file.beginName(); it != file.endName(); ++it) {
+      names += (names.empty() ? "" : ", ") + ("'" + *it + "'");
+    }
+    if (chosen.empty()) {
+      // The first scalar grid.
+      const auto metas = file.readAllGridMetadata();
+      for (const auto& meta : *metas) {
+        const std::string type = meta->valueType();
+        if (type == "float" || type == "double") {
+          chosen = meta->getName();
+          break;
+        }
+      }
+      if (chosen.empty()) {
+        throw InvalidInputError(fileMessage(
+            path, names.empty() ? "holds no grids" : "holds no float or double grid (grids: " + names + ")"));
+      }
+    } else if (!file.hasGrid(chosen)) {
+      throw InvalidInputError(fileMessage(path, "no grid named '" + chosen + "' (grids: " + names + ")"));
+    }
+    grid = file.readGrid(chosen);
+    file.close();
+  } catch (const openvdb::Exception& e) {
+    throw IoError(fileMessage(path, std::string("cannot read as an OpenVDB file: ") + e.what()));
+  }
+  return detail::makeVolume(grid, path);
+}
+
+void writeVolume(const std::filesystem::path& path, const Volume& volume, const WriteOptions& options) {
+  openvdb::initialize();
+  const Volume::Impl& impl = *volume.impl();
+  const VolumeInfo& info = impl.info;
+  openvdb::GridBase::Ptr grid;
+  if (impl.floatGrid) {
+    // A new grid sharing the (unmodified) tree: metadata and flags are the copy's own.
+    grid = std::const_pointer_cast<openvdb::GridBase>(impl.floatGrid->copyGrid());
+  } else if (impl.doubleGrid) {
+    grid = std::const_pointer_cast<openvdb::GridBase>(impl.doubleGrid->copyGrid());
+  } else {
+    grid = openvdb::FloatGrid::create(0.0f);
+    grid->setName("intensity");
+  }
+  if (options.saveAsHalf) {
+    const std::string& d = info.sourceDtype;
+    if (d != "uint8" && d != "int8") {
+      throw InvalidInputError(fileMessage(path, "half-precision storage refused: the source is " + d +
+                                                    " and 16-bit floats cannot hold every such value exactly"));
+    }
+  }
+  grid->setSaveFloatAsHalf(options.saveAsHalf);
+  setNumber(*grid, detail::kMetaVoxelSize, info.voxelSizeUm);
+  setText(*grid, detail::kMetaSource, options.source.empty() ? info.source : options.source);
+  setText(*grid, detail::kMetaSourceDtype, info.sourceDtype);
+  setText(*grid, detail::kMetaVersion, versionString());
+  setVec3i(*grid, detail::kMetaIndexMin, info.indexMin);
+  setVec3i(*grid, detail::kMetaDims, info.dims);
+  if (info.stats) {
+    const IntensityStats& s = *info.stats;
+    setNumber(*grid, detail::kMetaCount, double(s.count));
+    setNumber(*grid, detail::kMetaMin, s.min);
+    setNumber(*grid, detail::kMetaMax, s.max);
+    setNumber(*grid, detail::kMetaMean, s.mean);
+    for (std::size_t i = 0; i < s.percentiles.size(); ++i) {
+      setNumber(*grid, detail::percentileKey(IntensityStats::kPercentileLevels[i]), s.percentiles[i]);
+    }
+  }
+
+  namespace fs = std::filesystem;
+  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw IoError(fileMessage(path, "the output folder does not exist"));
+  static std::atomic<unsigned> counter{0};
+  const fs::path temporary =
+      dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+  try {
+    openvdb::io::File file(temporary.string());
+    file.setCompression(options.compress ? openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK
+                                         : openvdb::io::COMPRESS_NONE);
+    file.write(openvdb::GridCPtrVec{grid});
+    file.close();
+  } catch (const std::exception& e) {
+    fs::remove(temporary, ec);
+    throw IoError(fileMessage(path, std::string("cannot write: ") + e.what()));
+  }
+  fs::rename(temporary, path, ec);
+  if (ec) {
+    const std::string reason = ec.message();
+    fs::remove(temporary, ec);
+    throw IoError(fileMessage(path, "cannot rename the finished file into place: " + reason));
+  }
+}
+
+}  // namespace unfurl::volume
