@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <type_traits>
 #include <vector>
 
 #include "unfurl/core/error.hpp"
@@ -32,15 +33,22 @@ Footprint footprintOf(Interpolation interpolation) {
   return {0, 1};
 }
 
+// floor() without a libm call (the x86-64 baseline has no roundsd); |x| < 2^29 here.
+inline int floorToInt(double x) {
+  const int i = int(x);
+  return i - (x < double(i));
+}
+
 inline float lerp(float a, float b, float t) { return a + t * (b - a); }
 
-// v points at voxel (x0, y0, z0) of a block with strides (1, sy, sz).
-inline float trilinearKernel(const float* v, int sy, int sz, float tx, float ty, float tz) {
-  const float c00 = lerp(v[0], v[1], tx);
-  const float c10 = lerp(v[sy], v[sy + 1], tx);
-  const float c01 = lerp(v[sz], v[sz + 1], tx);
-  const float c11 = lerp(v[sz + sy], v[sz + sy + 1], tx);
-  return lerp(lerp(c00, c10, ty), lerp(c01, c11, ty), tz);
+// Blocks are stored like OpenVDB leaves: z fastest, then y, then x (strides 1, sy, sx).
+// v points at voxel (x0, y0, z0).
+inline float trilinearKernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
+  const float c00 = lerp(v[0], v[1], tz);
+  const float c10 = lerp(v[sy], v[sy + 1], tz);
+  const float c01 = lerp(v[sx], v[sx + 1], tz);
+  const float c11 = lerp(v[sx + sy], v[sx + sy + 1], tz);
+  return lerp(lerp(c00, c10, ty), lerp(c01, c11, ty), tx);
 }
 
 // Catmull-Rom weights for t ∈ [0, 1) over samples at −1, 0, 1, 2. They sum to 1 and reproduce
@@ -54,19 +62,19 @@ inline void catmullRomWeights(float t, float w[4]) {
 }
 
 // v points at voxel (x0 − 1, y0 − 1, z0 − 1).
-inline float tricubicKernel(const float* v, int sy, int sz, float tx, float ty, float tz) {
+inline float tricubicKernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
   float wx[4], wy[4], wz[4];
   catmullRomWeights(tx, wx);
   catmullRomWeights(ty, wy);
   catmullRomWeights(tz, wz);
   float result = 0.0f;
-  for (int k = 0; k < 4; ++k) {
+  for (int i = 0; i < 4; ++i) {
     float plane = 0.0f;
     for (int j = 0; j < 4; ++j) {
-      const float* r = v + k * sz + j * sy;
-      plane += wy[j] * (wx[0] * r[0] + wx[1] * r[1] + wx[2] * r[2] + wx[3] * r[3]);
+      const float* r = v + i * sx + j * sy;
+      plane += wy[j] * (wz[0] * r[0] + wz[1] * r[1] + wz[2] * r[2] + wz[3] * r[3]);
     }
-    result += wz[k] * plane;
+    result += wx[i] * plane;
   }
   return result;
 }
@@ -98,8 +106,12 @@ Interpolation parseInterpolation(std::string_view name) {
 // The grid-independent part of a sampler: the brick cache and the kernels. gather() is the only
 // access to the grid.
 struct Sampler::Impl {
-  Impl(Interpolation interp, int cacheBricks, float backgroundValue, const std::array<double, 12>& w2i)
-      : interpolation(interp), background(backgroundValue), worldToIndex(w2i) {
+  Impl(Interpolation interp, const SamplerOptions& options, float backgroundValue, const std::array<double, 12>& w2i)
+      : interpolation(interp),
+        background(backgroundValue),
+        worldToIndex(w2i),
+        buildAfterVisits(std::max(1, options.buildAfterVisits)) {
+    const int cacheBricks = options.cacheBricks;
     const Footprint f = footprintOf(interp);
     lo = f.lo;
     hi = f.hi;
@@ -110,70 +122,111 @@ struct Sampler::Impl {
       slots = 1;
       while (slots < cacheBricks) slots <<= 1;
       keys.assign(std::size_t(slots), {INT_MIN, INT_MIN, INT_MIN});
-      candidates = keys;
+      candidates.assign(std::size_t(slots), {{INT_MIN, INT_MIN, INT_MIN}, 0});
     }
   }
   virtual ~Impl() = default;
 
-  /// Values of voxels [x0, x0+nx) × [y0, y0+ny) × [z0, z0+nz), x fastest, into out: background
+  /// Values of voxels [x0, x0+nx) × [y0, y0+ny) × [z0, z0+nz), z fastest, into out: background
   /// for inactive or non-finite voxels.
   virtual void gather(int x0, int y0, int z0, int nx, int ny, int nz, float* out) = 0;
+  /// The values of the leaf holding voxel (x, y, z) when it is a float leaf with every voxel
+  /// active, else nullptr.
+  virtual const float* denseLeaf(int x, int y, int z) = 0;
 
-  float kernel(const float* v, int sy, int sz, float tx, float ty, float tz) const {
+  template <Interpolation I>
+  static float kernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
+    if constexpr (I == Interpolation::Nearest) {
+      return v[0];
+    } else if constexpr (I == Interpolation::Trilinear) {
+      return trilinearKernel(v, sy, sx, tx, ty, tz);
+    } else {
+      return tricubicKernel(v, sy, sx, tx, ty, tz);
+    }
+  }
+
+  float sample(const Vec3d& p) {
     switch (interpolation) {
-      case Interpolation::Nearest: return v[0];
-      case Interpolation::Trilinear: return trilinearKernel(v, sy, sz, tx, ty, tz);
-      case Interpolation::Tricubic: return tricubicKernel(v, sy, sz, tx, ty, tz);
+      case Interpolation::Nearest: return sampleWith<Interpolation::Nearest>(p);
+      case Interpolation::Trilinear: return sampleWith<Interpolation::Trilinear>(p);
+      case Interpolation::Tricubic: return sampleWith<Interpolation::Tricubic>(p);
     }
     return background;
   }
 
-  float sample(const Vec3d& p) {
+  template <Interpolation I>
+  void sampleLineWith(const Vec3d& start, const Vec3d& step, int count, float* out) {
+    for (int i = 0; i < count; ++i) out[i] = sampleWith<I>(start + step * double(i));
+  }
+
+  template <Interpolation I>
+  float sampleWith(const Vec3d& p) {
     ++stats.samples;
     if (!(std::fabs(p.x) < kMaxCoordinate && std::fabs(p.y) < kMaxCoordinate && std::fabs(p.z) < kMaxCoordinate)) {
       return background;  // also NaN
     }
-    const bool nearest = interpolation == Interpolation::Nearest;
-    const double fx = std::floor(nearest ? p.x + 0.5 : p.x);
-    const double fy = std::floor(nearest ? p.y + 0.5 : p.y);
-    const double fz = std::floor(nearest ? p.z + 0.5 : p.z);
-    const float tx = float(p.x - fx), ty = float(p.y - fy), tz = float(p.z - fz);
-    const int ix = int(fx), iy = int(fy), iz = int(fz);
+    constexpr bool nearest = I == Interpolation::Nearest;
+    const int ix = floorToInt(nearest ? p.x + 0.5 : p.x);
+    const int iy = floorToInt(nearest ? p.y + 0.5 : p.y);
+    const int iz = floorToInt(nearest ? p.z + 0.5 : p.z);
+    const float tx = float(p.x - ix), ty = float(p.y - iy), tz = float(p.z - iz);
     if (slots > 0) {
-      const int bx = ix >> kLeafLog2, by = iy >> kLeafLog2, bz = iz >> kLeafLog2;
-      const float* brick = findBrick(bx, by, bz);
+      const float* brick = findBrick(ix >> kLeafLog2, iy >> kLeafLog2, iz >> kLeafLog2);
       if (brick != nullptr) {
         // The brick starts at voxel b·8 − lo; the footprint at ix − lo: local index = ix & 7.
         const int lx = ix & (kLeafDim - 1), ly = iy & (kLeafDim - 1), lz = iz & (kLeafDim - 1);
-        const float* v = brick + (std::ptrdiff_t(lz) * brickEdge + ly) * brickEdge + lx;
-        return kernel(v, brickEdge, brickEdge * brickEdge, tx, ty, tz);
+        const float* v = brick + (std::ptrdiff_t(lx) * brickEdge + ly) * brickEdge + lz;
+        return kernel<I>(v, brickEdge, brickEdge * brickEdge, tx, ty, tz);
+      }
+    }
+    // A footprint inside one fully active float leaf is read in place (leaves are stored like
+    // bricks: z fastest), unless a value is non-finite.
+    const int lx = ix & (kLeafDim - 1), ly = iy & (kLeafDim - 1), lz = iz & (kLeafDim - 1);
+    if (lx >= lo && ly >= lo && lz >= lo && lx + hi < kLeafDim && ly + hi < kLeafDim && lz + hi < kLeafDim) {
+      if (const float* leaf = denseLeaf(ix, iy, iz)) {
+        const float* v = leaf + ((lx - lo) * kLeafDim + (ly - lo)) * kLeafDim + (lz - lo);
+        bool finite = true;
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) {
+            for (int k = 0; k < n; ++k) finite &= std::isfinite(v[(i * kLeafDim + j) * kLeafDim + k]);
+          }
+        }
+        if (finite) return kernel<I>(v, kLeafDim, kLeafDim * kLeafDim, tx, ty, tz);
       }
     }
     float local[64];
     gather(ix - lo, iy - lo, iz - lo, n, n, n, local);
-    return kernel(local, n, n * n, tx, ty, tz);
+    return kernel<I>(local, n, n * n, tx, ty, tz);
   }
 
-  // The cached brick (bx, by, bz), built on its second request; nullptr on a first request.
+  // The cached brick (bx, by, bz), or nullptr while it has been visited fewer than
+  // `buildAfterVisits` times (a visit = a run of consecutive samples in the brick). A line
+  // crossing a brick once never pays for building it; neighbouring pixels' lines do.
   const float* findBrick(int bx, int by, int bz) {
     if (lastBrick != nullptr && sameKey(lastKey, bx, by, bz)) {
       ++stats.brickHits;
       return lastBrick;
     }
+    const bool newVisit = !sameKey(previousKey, bx, by, bz);
+    previousKey = {bx, by, bz};
     const std::size_t slot = brickHash(bx, by, bz) & unsigned(slots - 1);
-    float* data = nullptr;
+    float* data = bricks.empty() ? nullptr : bricks.data() + slot * std::size_t(brickVoxels);
     if (sameKey(keys[slot], bx, by, bz)) {
       ++stats.brickHits;
-      data = bricks.data() + slot * std::size_t(brickVoxels);
-    } else if (sameKey(candidates[slot], bx, by, bz)) {
+    } else {
+      Candidate& c = candidates[slot];
+      if (!sameKey(c.key, bx, by, bz)) {
+        c = {{bx, by, bz}, 1};
+        return nullptr;
+      }
+      if (newVisit) ++c.visits;
+      if (c.visits < buildAfterVisits) return nullptr;
       if (bricks.empty()) bricks.resize(std::size_t(slots) * std::size_t(brickVoxels));
       data = bricks.data() + slot * std::size_t(brickVoxels);
       gather(bx * kLeafDim - lo, by * kLeafDim - lo, bz * kLeafDim - lo, brickEdge, brickEdge, brickEdge, data);
       keys[slot] = {bx, by, bz};
+      c.visits = 0;
       ++stats.brickBuilds;
-    } else {
-      candidates[slot] = {bx, by, bz};
-      return nullptr;
     }
     lastKey = {bx, by, bz};
     lastBrick = data;
@@ -191,7 +244,14 @@ struct Sampler::Impl {
   std::array<double, 12> worldToIndex;
   int lo = 0, hi = 1, n = 2, brickEdge = 9, brickVoxels = 729;
   int slots = 0;  // 0: no cache
-  std::vector<std::array<int, 3>> keys, candidates;
+  int buildAfterVisits = 3;
+  struct Candidate {
+    std::array<int, 3> key;
+    int visits;
+  };
+  std::vector<std::array<int, 3>> keys;
+  std::vector<Candidate> candidates;
+  std::array<int, 3> previousKey{INT_MIN, INT_MIN, INT_MIN};  // brick of the previous sample
   std::vector<float> bricks;
   std::array<int, 3> lastKey{INT_MIN, INT_MIN, INT_MIN};
   const float* lastBrick = nullptr;
@@ -202,56 +262,84 @@ namespace {
 
 template <typename GridT>
 struct GridSampler final : Sampler::Impl {
-  GridSampler(const GridT& grid, Interpolation interp, int cacheBricks, float bg, const std::array<double, 12>& w2i)
-      : Sampler::Impl(interp, cacheBricks, bg, w2i), accessor(grid.getConstUnsafeAccessor()) {}
+  GridSampler(const GridT& grid, Interpolation interp, const SamplerOptions& options, float bg,
+              const std::array<double, 12>& w2i)
+      : Sampler::Impl(interp, options, bg, w2i), accessor(grid.getConstUnsafeAccessor()) {}
 
   void gather(int x0, int y0, int z0, int nx, int ny, int nz, float* out) override {
     using LeafT = typename GridT::TreeType::LeafNodeType;
     using ValueT = typename GridT::ValueType;
-    for (int z = z0; z < z0 + nz; ++z) {
-      for (int y = y0; y < y0 + ny; ++y) {
-        int x = x0;
-        while (x < x0 + nx) {
-          // The run of this row inside one leaf-sized cell.
-          const int cellEnd = ((x >> kLeafLog2) + 1) << kLeafLog2;
-          const int end = std::min(cellEnd, x0 + nx);
-          const openvdb::Coord ijk(x, y, z);
-          if (const LeafT* leaf = accessor.probeConstLeaf(ijk)) {
+    // Visit the leaf-sized cells the box touches; copy each one's part in runs along z.
+    for (int cx = x0 >> kLeafLog2; cx <= (x0 + nx - 1) >> kLeafLog2; ++cx) {
+      const int xa = std::max(x0, cx << kLeafLog2), xb = std::min(x0 + nx, (cx + 1) << kLeafLog2);
+      for (int cy = y0 >> kLeafLog2; cy <= (y0 + ny - 1) >> kLeafLog2; ++cy) {
+        const int ya = std::max(y0, cy << kLeafLog2), yb = std::min(y0 + ny, (cy + 1) << kLeafLog2);
+        for (int cz = z0 >> kLeafLog2; cz <= (z0 + nz - 1) >> kLeafLog2; ++cz) {
+          const int za = std::max(z0, cz << kLeafLog2), zb = std::min(z0 + nz, (cz + 1) << kLeafLog2);
+          const int run = zb - za;
+          const openvdb::Coord origin(cx << kLeafLog2, cy << kLeafLog2, cz << kLeafLog2);
+          if (const LeafT* leaf = accessor.probeConstLeaf(origin)) {
             const ValueT* data = leaf->buffer().data();
             const auto& mask = leaf->getValueMask();
-            openvdb::Index offset = LeafT::coordToOffset(ijk);
-            for (; x < end; ++x, offset += LeafT::DIM * LeafT::DIM) {
-              const float v = float(data[offset]);
-              *out++ = mask.isOn(offset) && std::isfinite(v) ? v : background;
+            const bool dense = mask.isOn();
+            for (int x = xa; x < xb; ++x) {
+              for (int y = ya; y < yb; ++y) {
+                const openvdb::Index offset = LeafT::coordToOffset(openvdb::Coord(x, y, za));
+                float* dst = out + (std::ptrdiff_t(x - x0) * ny + (y - y0)) * nz + (za - z0);
+                if (dense) {
+                  for (int k = 0; k < run; ++k) {
+                    const float v = float(data[offset + k]);
+                    dst[k] = std::isfinite(v) ? v : background;
+                  }
+                } else {
+                  for (int k = 0; k < run; ++k) {
+                    const float v = float(data[offset + k]);
+                    dst[k] = mask.isOn(offset + k) && std::isfinite(v) ? v : background;
+                  }
+                }
+              }
             }
           } else {
             // No leaf: a tile (active with its value, or inactive) or nothing (background).
             ValueT value{};
-            const bool active = accessor.probeValue(ijk, value);
+            const bool active = accessor.probeValue(origin, value);
             const float v = active && std::isfinite(float(value)) ? float(value) : background;
-            for (; x < end; ++x) *out++ = v;
+            for (int x = xa; x < xb; ++x) {
+              for (int y = ya; y < yb; ++y) {
+                float* dst = out + (std::ptrdiff_t(x - x0) * ny + (y - y0)) * nz + (za - z0);
+                std::fill(dst, dst + run, v);
+              }
+            }
           }
         }
       }
     }
   }
 
+  const float* denseLeaf(int x, int y, int z) override {
+    if constexpr (std::is_same_v<typename GridT::ValueType, float>) {
+      const auto* leaf = accessor.probeConstLeaf(openvdb::Coord(x, y, z));
+      if (leaf != nullptr && leaf->isDense()) return leaf->buffer().data();
+    }
+    return nullptr;
+  }
+
   typename GridT::ConstUnsafeAccessor accessor;
 };
 
-// OpenVDB's leaf offset is x·64 + y·8 + z: x is the slowest axis. The run above walks x, hence
-// the stride of DIM² per step.
+// OpenVDB's leaf offset is x·64 + y·8 + z (z fastest): the runs above are contiguous.
 static_assert(openvdb::FloatGrid::TreeType::LeafNodeType::DIM == kLeafDim);
 
-std::unique_ptr<Sampler::Impl> makeSamplerImpl(const Volume::Impl* impl, Interpolation interpolation, int cacheBricks) {
+std::unique_ptr<Sampler::Impl> makeSamplerImpl(const Volume::Impl* impl, Interpolation interpolation,
+                                               const SamplerOptions& options) {
   static const openvdb::FloatGrid emptyGrid(0.0f);
   const auto& w2i = impl ? impl->worldToIndex : std::array<double, 12>{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0};
   if (impl && impl->doubleGrid) {
-    return std::make_unique<GridSampler<openvdb::DoubleGrid>>(*impl->doubleGrid, interpolation, cacheBricks,
+    return std::make_unique<GridSampler<openvdb::DoubleGrid>>(*impl->doubleGrid, interpolation, options,
                                                               impl->info.background, w2i);
   }
   const openvdb::FloatGrid& grid = impl && impl->floatGrid ? *impl->floatGrid : emptyGrid;
-  return std::make_unique<GridSampler<openvdb::FloatGrid>>(grid, interpolation, cacheBricks,
+  return std::make_unique<GridSampler<openvdb::FloatGrid>>(grid, interpolation, options,
                                                            impl ? impl->info.background : 0.0f, w2i);
 }
 
@@ -266,8 +354,11 @@ Interpolation Sampler::interpolation() const noexcept { return m_impl->interpola
 float Sampler::sampleIndex(const Vec3d& p) { return m_impl->sample(p); }
 float Sampler::sampleWorld(const Vec3d& p) { return m_impl->sample(m_impl->toIndex(p)); }
 void Sampler::sampleLine(const Vec3d& start, const Vec3d& step, int count, float* out) {
-  Impl& impl = *m_impl;
-  for (int i = 0; i < count; ++i) out[i] = impl.sample(start + step * double(i));
+  switch (m_impl->interpolation) {
+    case Interpolation::Nearest: return m_impl->sampleLineWith<Interpolation::Nearest>(start, step, count, out);
+    case Interpolation::Trilinear: return m_impl->sampleLineWith<Interpolation::Trilinear>(start, step, count, out);
+    case Interpolation::Tricubic: return m_impl->sampleLineWith<Interpolation::Tricubic>(start, step, count, out);
+  }
 }
 Sampler::Stats Sampler::stats() const noexcept { return m_impl->stats; }
 
@@ -276,22 +367,22 @@ Sampler Volume::sampler(Interpolation interpolation, const SamplerOptions& optio
     throw InvalidInputError("SamplerOptions::cacheBricks must be in [0, 2^20], got " +
                             std::to_string(options.cacheBricks));
   }
-  return Sampler(makeSamplerImpl(m_impl.get(), interpolation, options.cacheBricks));
+  return Sampler(makeSamplerImpl(m_impl.get(), interpolation, options));
 }
 
 float Volume::voxel(int i, int j, int k) const {
-  auto impl = makeSamplerImpl(m_impl.get(), Interpolation::Nearest, 0);
+  auto impl = makeSamplerImpl(m_impl.get(), Interpolation::Nearest, {0});
   float v = 0.0f;
   impl->gather(i, j, k, 1, 1, 1, &v);
   return v;
 }
 
 float Volume::sampleIndex(const Vec3d& p, Interpolation interpolation) const {
-  return makeSamplerImpl(m_impl.get(), interpolation, 0)->sample(p);
+  return makeSamplerImpl(m_impl.get(), interpolation, {0})->sample(p);
 }
 
 float Volume::sampleWorld(const Vec3d& p, Interpolation interpolation) const {
-  auto impl = makeSamplerImpl(m_impl.get(), interpolation, 0);
+  auto impl = makeSamplerImpl(m_impl.get(), interpolation, {0});
   return impl->sample(impl->toIndex(p));
 }
 

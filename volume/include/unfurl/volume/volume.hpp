@@ -63,8 +63,9 @@ struct VolumeInfo {
 };
 
 /// Per-thread sampling state: a cache of dense bricks (8³ voxels plus the apron the interpolation
-/// needs) gathered from the grid's leaf nodes on their second use, so that runs of nearby samples
-/// (the rendering pattern: lines along surface normals at neighbouring pixels) read plain arrays.
+/// needs) gathered from the grid's leaf nodes once a brick is visited repeatedly, so that runs of
+/// nearby samples (the rendering pattern: lines along surface normals at neighbouring pixels) read
+/// plain arrays, while a single line or scattered points never pay for building bricks.
 ///
 /// Thread safety: NOT thread-safe — each thread needs its own Sampler (they are cheap to create and
 /// all read the same shared grid). Results do not depend on the cache state: a sample gives the
@@ -72,6 +73,9 @@ struct VolumeInfo {
 struct SamplerOptions {
   /// Bricks kept per sampler (direct-mapped). 1024 trilinear bricks take 2.8 MiB, tricubic 5.2 MiB.
   int cacheBricks = 1024;
+  /// A brick is built on its n-th visit (a visit: consecutive samples inside it); before that,
+  /// samples gather their 2³ / 4³ voxels straight from the grid.
+  int buildAfterVisits = 3;
 };
 
 class Volume;
