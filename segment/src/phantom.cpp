@@ -96,7 +96,7 @@ double SpiralSheet::speed(double theta) const {
   return std::sqrt(r * r + dr * dr);
 }
 
-double SpiralSheet::arcLengthAt(double theta) const {
+double SpiralSheet::arcLengthAtAngle(double theta) const {
   theta = std::clamp(theta, 0.0, m_thetaMax);
   const std::size_t i = std::min(std::size_t(theta / m_dTheta), m_tableS.size() - 2);
   const double t0 = double(i) * m_dTheta;
@@ -115,7 +115,7 @@ double SpiralSheet::angleAt(double s) const {
   // Newton on arcLengthAt(θ) = s inside the bracketing table interval (monotone, smooth).
   double theta = lo + m_dTheta * (s - m_tableS[i]) / (m_tableS[i + 1] - m_tableS[i]);
   for (int iter = 0; iter < 8; ++iter) {
-    const double step = (arcLengthAt(theta) - s) / speed(theta);
+    const double step = (arcLengthAtAngle(theta) - s) / speed(theta);
     theta = std::clamp(theta - step, lo, hi);
     if (std::abs(step) < 1e-15 * std::max(1.0, theta)) break;
   }
@@ -149,6 +149,99 @@ Vec3d SpiralSheet::normal(double s) const {
   const double r = radiusAtAngle(theta), c = std::cos(theta), sn = std::sin(theta);
   const Vec3d tangent = normalized(Vec3d{dr * c - r * sn, dr * sn + r * c, 0.0});
   return {tangent.y, -tangent.x, 0.0};  // tangent × z: away from the axis for a counter-clockwise spiral
+}
+
+SpiralSheet::Radius SpiralSheet::radiusDerivatives(double theta) const {
+  Radius out{m_params.innerRadius + m_pitch * theta, m_pitch, 0.0};
+  for (std::size_t k = 0; k < m_amplitudes.size(); ++k) {
+    const double a = m_amplitudes[k], f = m_frequencies[k], arg = f * theta + m_phases[k];
+    const double sn = std::sin(arg), c = std::cos(arg);
+    out.r += a * sn;
+    out.dr += a * f * c;
+    out.ddr -= a * f * f * sn;
+  }
+  return out;
+}
+
+SheetLocation SpiralSheet::locate(const Vec3d& p) const {
+  const double qx = p.x - m_params.center.x, qy = p.y - m_params.center.y;
+  const double rho = std::hypot(qx, qy);
+  double phi = std::atan2(qy, qx);
+  if (phi < 0.0) phi += 2.0 * kPi;
+
+  // Candidate wraps θ = φ + 2πk: the two whose pure-spiral radius brackets ρ (the waviness moves a
+  // wrap by less than a quarter of the spacing, so the nearest wrap is one of them), kept within
+  // one step of the sheet's ends so that points beyond the innermost or outermost wrap still see
+  // the end point and the last wrap. Angles outside [0, θmax] are clamped to the ends.
+  const double turn = 2.0 * kPi;
+  const double kReal = ((rho - m_params.innerRadius) / m_pitch - phi) / turn;
+  const double kLast = std::floor((m_thetaMax - phi) / turn);  // last k with θ ≤ θmax (−1 if none)
+  const double k0 = std::clamp(std::floor(kReal), -1.0, std::max(kLast, -1.0));
+
+  struct Foot {
+    double theta, ex, ey, dist2;  // e = q − C(θ)
+  };
+  const auto solve = [&](double theta) {
+    theta = std::clamp(theta, 0.0, m_thetaMax);
+    // Newton on f(θ) = (C(θ) − q) · C'(θ) = 0, C(θ) = r(θ) (cos θ, sin θ) (a few steps: the start
+    // is the radial projection, close to the foot for points near the sheet).
+    for (int iter = 0; iter < 32; ++iter) {
+      const Radius r = radiusDerivatives(theta);
+      const double c = std::cos(theta), sn = std::sin(theta);
+      const double cx = r.r * c, cy = r.r * sn;
+      const double d1x = r.dr * c - r.r * sn, d1y = r.dr * sn + r.r * c;
+      const double d2x = (r.ddr - r.r) * c - 2.0 * r.dr * sn, d2y = (r.ddr - r.r) * sn + 2.0 * r.dr * c;
+      const double ex = cx - qx, ey = cy - qy;
+      const double f = ex * d1x + ey * d1y;
+      const double speed2 = d1x * d1x + d1y * d1y;
+      double fp = speed2 + ex * d2x + ey * d2y;
+      // Past the centre of curvature (a maximum of the distance) fall back to a Gauss-Newton step;
+      // the ±0.5 clamp guards the nearly flat minima at the centre of curvature.
+      if (!(fp > 1e-9 * speed2)) fp = speed2;
+      const double step = std::clamp(f / fp, -0.5, 0.5);
+      const double next = std::clamp(theta - step, 0.0, m_thetaMax);
+      const bool done = std::abs(next - theta) <= 1e-14 * std::max(1.0, theta);
+      theta = next;
+      if (done) break;
+    }
+    const double r = radiusAtAngle(theta);
+    const double ex = qx - r * std::cos(theta), ey = qy - r * std::sin(theta);
+    return Foot{theta, ex, ey, ex * ex + ey * ey};
+  };
+  Foot foot = solve(phi + turn * k0);
+  if (const Foot b = solve(phi + turn * (k0 + 1.0)); b.dist2 < foot.dist2) foot = b;
+  if (kReal < 0.0) {
+    // Inside the innermost wrap the distance to the first turn has several local minima (the
+    // point may be farther away than the curve's radius of curvature): start from the best of a
+    // coarse scan of that turn too.
+    constexpr int kScan = 32;
+    const double end = std::min(turn, m_thetaMax);
+    double bestTheta = 0.0, best = INFINITY;
+    for (int i = 0; i <= kScan; ++i) {
+      const double theta = end * i / kScan, r = radiusAtAngle(theta);
+      const double dx = r * std::cos(theta) - qx, dy = r * std::sin(theta) - qy;
+      if (dx * dx + dy * dy < best) best = dx * dx + dy * dy, bestTheta = theta;
+    }
+    if (const Foot c = solve(bestTheta); c.dist2 < foot.dist2) foot = c;
+  }
+
+  const Radius r = radiusDerivatives(foot.theta);
+  const double c = std::cos(foot.theta), sn = std::sin(foot.theta);
+  double tx = r.dr * c - r.r * sn, ty = r.dr * sn + r.r * c;
+  const double tn = std::hypot(tx, ty);
+  tx /= tn;
+  ty /= tn;
+  SheetLocation out;
+  out.s = foot.theta >= m_thetaMax ? m_length : arcLengthAtAngle(foot.theta);
+  out.h = p.z - m_params.center.z;
+  out.offset = foot.ex * ty - foot.ey * tx;  // e · normal, normal = (t.y, −t.x) as in normal()
+  const int lastWrap = std::max(0, int(std::ceil(m_params.turns)) - 1);
+  out.wrap = std::clamp(int(std::floor(foot.theta / turn)), 0, lastWrap);
+  const double along = foot.ex * tx + foot.ey * ty;
+  if (foot.theta <= 0.0) out.beyond = std::max(0.0, -along);
+  if (foot.theta >= m_thetaMax) out.beyond = std::max(0.0, along);
+  if (m_params.bumpAmplitude > 0.0) out.offset -= bump(out.s, out.h);
+  return out;
 }
 
 Mesh makeSheetMesh(const SpiralSheet& sheet, double s0, double s1, double h0, double h1, int columns, int rows,

@@ -186,3 +186,152 @@ TEST(SheetMesh, BumpsMakeTheSheetDoublyCurvedAndFollowPoint) {
       }(),
       InvalidInputError);
 }
+
+TEST(SpiralSheet, ArcLengthAtAngleInvertsAngleAt) {
+  const SpiralSheet sheet(SpiralSheetParams{});
+  EXPECT_EQ(sheet.arcLengthAtAngle(0.0), 0.0);
+  EXPECT_DOUBLE_EQ(sheet.arcLengthAtAngle(sheet.maxAngle()), sheet.length());
+  EXPECT_DOUBLE_EQ(sheet.maxAngle(), 2 * kPi * sheet.params().turns);
+  for (double s = 0.5; s < sheet.length(); s += 77.7) {
+    EXPECT_NEAR(sheet.arcLengthAtAngle(sheet.angleAt(s)), s, 1e-9) << "s = " << s;
+  }
+}
+
+namespace {
+
+// locate(point(s, h) + d · normal(s)) must give back (s, h, d) for points within a third of the
+// wrap spacing, on both sides, over the whole sheet.
+void expectLocateRoundTrips(const SpiralSheet& sheet) {
+  const double reach = sheet.wrapSpacing() / 3.0;
+  int checked = 0;
+  for (double s = 0.25; s < sheet.length() - 0.25; s += 13.37) {
+    for (double h : {-3.0, 0.0, 41.5, 117.25, sheet.params().height}) {
+      for (double d : {-0.999 * reach, -5.5, -0.3, 0.0, 0.7, 3.0, 0.999 * reach}) {
+        const Vec3d p = sheet.point(s, h) + sheet.normal(s) * d;
+        const SheetLocation at = sheet.locate(p);
+        ASSERT_NEAR(at.s, s, 1e-6) << "s = " << s << ", h = " << h << ", d = " << d;
+        ASSERT_NEAR(at.h, h, 1e-6);
+        ASSERT_NEAR(at.offset, d, 1e-6) << "s = " << s << ", h = " << h << ", d = " << d;
+        ASSERT_EQ(at.beyond, 0.0);
+        ASSERT_EQ(at.wrap, int(std::floor(sheet.angleAt(s) / (2 * kPi))));
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 5000);
+}
+
+}  // namespace
+
+TEST(SheetLocate, RoundTripsSheetCoordinatesAndOffsetOnThePureSpiral) {
+  expectLocateRoundTrips(SpiralSheet(pureSpiral()));
+}
+
+TEST(SheetLocate, RoundTripsSheetCoordinatesAndOffsetOnTheWavySheet) {
+  // The default waviness (and twice it): the curve's radius of curvature stays above the reach of
+  // wrapSpacing / 3, so the foot along the normal is the closest point. (Near the maximum
+  // waviness of a quarter of the spacing, the wobble bends the curve more tightly than that and
+  // a point 15 voxels off may be closer to another part of the same wrap.)
+  for (double waviness : {1.5, 3.0}) {
+    for (std::uint64_t seed : {1, 2, 3, 4}) {
+      SpiralSheetParams p;
+      p.seed = seed;
+      p.waviness = waviness;
+      expectLocateRoundTrips(SpiralSheet(p));
+    }
+  }
+}
+
+TEST(SheetLocate, PointsOutsideTheOutermostWrapBelongToIt) {
+  const SpiralSheet sheet(SpiralSheetParams{});
+  const auto& c = sheet.params().center;
+  const int lastWrap = int(std::ceil(sheet.params().turns)) - 1;
+  // Angles away from the outer end (at φ = 0), where the end point itself may be the closest.
+  for (double phi = 1.0; phi < 2 * kPi - 0.5; phi += 0.41) {
+    const double r = sheet.radiusAtAngle(sheet.maxAngle() - 2 * kPi + phi) + 20.0;
+    const Vec3d p{c.x + r * std::cos(phi), c.y + r * std::sin(phi), c.z + 10.0};
+    const SheetLocation at = sheet.locate(p);
+    EXPECT_EQ(at.wrap, lastWrap) << "phi = " << phi;
+    EXPECT_GT(at.offset, 0.0);
+    EXPECT_EQ(at.beyond, 0.0);
+    // The foot is a true closest point: p − point(s) is along the normal.
+    const Vec3d foot = sheet.point(at.s, at.h);
+    EXPECT_NEAR(norm(p - (foot + sheet.normal(at.s) * at.offset)), 0.0, 1e-6);
+    // and no sampled point of the sheet is closer.
+    for (double s = 0.0; s <= sheet.length(); s += 1.0) {
+      ASSERT_GE(norm(sheet.point(s, at.h) - p), at.offset - 1e-6);
+    }
+  }
+}
+
+TEST(SheetLocate, PointsInsideTheInnermostWrapBelongToIt) {
+  const SpiralSheet sheet(SpiralSheetParams{});
+  const auto& c = sheet.params().center;
+  for (double phi = 0.3; phi < 2 * kPi - 0.3; phi += 0.41) {
+    const Vec3d p{c.x + 12.0 * std::cos(phi), c.y + 12.0 * std::sin(phi), c.z};
+    const SheetLocation at = sheet.locate(p);
+    EXPECT_EQ(at.wrap, 0) << "phi = " << phi;
+    EXPECT_LT(at.offset, 0.0);
+    double best = INFINITY;
+    for (double s = 0.0; s <= sheet.length(); s += 0.25) best = std::min(best, norm(sheet.point(s, 0.0) - p));
+    EXPECT_NEAR(std::hypot(at.offset, at.beyond), best, 1e-3) << "phi = " << phi;
+  }
+  // The axis itself: some point of the innermost wrap, on the verso side.
+  const SheetLocation axis = sheet.locate(c);
+  EXPECT_EQ(axis.wrap, 0);
+  EXPECT_LT(axis.offset, -0.9 * sheet.params().innerRadius + sheet.params().waviness);
+}
+
+TEST(SheetLocate, PointsPastTheEndsReportHowFarBeyond) {
+  const SpiralSheet sheet(SpiralSheetParams{});
+  for (const double s : {0.0, sheet.length()}) {
+    const Vec3d n = sheet.normal(s);
+    const Vec3d t{-n.y, n.x, 0.0};  // the tangent: normal = tangent × z
+    const double outward = s == 0.0 ? -1.0 : 1.0;
+    const Vec3d p = sheet.point(s, 20.0) + t * (outward * 4.0) + n * 1.5;
+    const SheetLocation at = sheet.locate(p);
+    EXPECT_DOUBLE_EQ(at.s, s);
+    EXPECT_NEAR(at.beyond, 4.0, 1e-6);
+    EXPECT_NEAR(at.offset, 1.5, 1e-6);
+    EXPECT_NEAR(at.h, 20.0, 1e-12);
+  }
+}
+
+TEST(SheetLocate, BumpedSheetOffsetIsFromTheBumpedSurfaceToFirstOrder) {
+  SpiralSheetParams p;
+  p.bumpAmplitude = 2.0;
+  p.bumpWavelength = 60.0;
+  const SpiralSheet sheet(p);
+  // Exact by construction: p = point(s, h) + offset · normal(s), point() carrying the bump.
+  expectLocateRoundTrips(sheet);
+  // Against the true closest point of the bumped surface (brute force on a 0.05-voxel grid around
+  // the foot): the bumped surface tilts by at most α, tan α = 2πA/λ, so the distance lies in
+  // [|d| cos α − κd²/2, |d|] with κ ≤ (2π/λ)² A the bump's curvature, and the closest point's (s, h)
+  // moves by at most |d| sin α plus the grid step.
+  const double k = 2 * kPi / p.bumpWavelength;
+  const double alpha = std::atan(k * p.bumpAmplitude), kappa = k * k * p.bumpAmplitude;
+  double worstRatio = 1.0;
+  for (double s = 150.0; s < 1500.0; s += 97.0) {
+    for (double h : {15.0, 52.0, 100.0}) {
+      for (double d : {-4.0, -1.5, 1.0, 4.0}) {
+        const Vec3d q = sheet.point(s, h) + sheet.normal(s) * d;
+        const SheetLocation at = sheet.locate(q);
+        double best = INFINITY, bestS = 0, bestH = 0;
+        for (double ss = s - 3.0; ss <= s + 3.0; ss += 0.05) {
+          // point(ss, hh) = point(ss, 0) + hh · z + bump(ss, hh) · normal(ss) (no bump at h = 0).
+          const Vec3d base = sheet.point(ss, 0.0), n = sheet.normal(ss);
+          for (double hh = h - 3.0; hh <= h + 3.0; hh += 0.05) {
+            const double dist = norm(base + Vec3d{0.0, 0.0, hh} + n * sheet.bump(ss, hh) - q);
+            if (dist < best) best = dist, bestS = ss, bestH = hh;
+          }
+        }
+        const double ad = std::abs(at.offset);
+        EXPECT_LE(best, ad + 1e-9);
+        EXPECT_GE(best, ad * std::cos(alpha) - 0.5 * kappa * ad * ad - 1e-3) << "s " << s << " h " << h;
+        EXPECT_LE(std::hypot(bestS - at.s, bestH - at.h), ad * std::sin(alpha) + 0.08);
+        worstRatio = std::min(worstRatio, best / ad);
+      }
+    }
+  }
+  EXPECT_LT(worstRatio, 0.9999);  // the bumps do tilt the surface: the bound is not vacuous
+}

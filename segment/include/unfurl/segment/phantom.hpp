@@ -35,6 +35,31 @@ struct SpiralSheetParams {
   std::uint64_t seed = 1;        ///< phases and frequencies of the waviness
 };
 
+/// Where a point lies relative to the sheet (SpiralSheet::locate).
+///
+/// The sheet is the extrusion along z of a planar curve (the wavy spiral), so the closest point of
+/// the un-bumped mid-surface is found in the (x, y) plane: s is the arc length of the curve point
+/// closest to (p.x, p.y), h = p.z − center.z (not clamped: h < 0 or h > height lie beyond the bottom
+/// or top edge) and offset the signed distance along normal(s), positive on the recto (away from the
+/// axis).
+///
+/// With bumps (bumpAmplitude > 0) the offset is measured from the bumped surface along the flat
+/// sheet's normal: offset = (flat offset) − bump(s, h), so that p = point(s, h) + offset · normal(s)
+/// still holds exactly. This is the closest-point offset to first order in the bump slope: the
+/// bumped surface's normal tilts by at most α with tan α = 2π · bumpAmplitude / bumpWavelength, and
+/// the Euclidean distance to the bumped surface is |offset| · cos α (≥ 0.978 |offset| for the
+/// bench's amplitude 2, wavelength 60) up to curvature terms; (s, h) are the bump's parameters.
+struct SheetLocation {
+  double s = 0.0;       ///< arc length of the closest curve point, in [0, length()]
+  double h = 0.0;       ///< height above the bottom edge: p.z − center.z
+  double offset = 0.0;  ///< signed offset along normal(s) from the mid-surface (+ = recto side)
+  int wrap = 0;         ///< turn the closest point lies on: floor(θ / 2π), 0 = innermost
+  /// Distance of p past the end of the sheet along the curve's tangent at that end (0 when the
+  /// closest point lies strictly inside (0, length())): the sheet's extent along s is
+  /// [0, length()] and a point with beyond > 0 lies outside it by that much.
+  double beyond = 0.0;
+};
+
 /// The analytic sheet. Stateful only for its arc-length table (built once in the constructor).
 /// Thread safety: const member functions are safe to call from several threads.
 class SpiralSheet {
@@ -58,10 +83,28 @@ public:
   double bump(double s, double h) const;
   /// Unit normal at arc length s (horizontal, pointing away from the axis side: the recto).
   Vec3d normal(double s) const;
+  /// Largest spiral angle (2π · turns), the angle of the outer end.
+  double maxAngle() const noexcept { return m_thetaMax; }
+  /// Arc length from the inner end to angle θ (clamped to [0, maxAngle()]): the arc-length table
+  /// plus 5-point Gauss-Legendre inside the table interval; the inverse of angleAt.
+  double arcLengthAtAngle(double theta) const;
+
+  /// The sheet coordinates of the point of the mid-surface closest to p (nearest wrap) and the
+  /// signed offset of p from it: without bumps, p = point(s, h) + offset · normal(s) exactly (when
+  /// the closest point lies inside the sheet's length). See SheetLocation for the bumped sheet
+  /// and the points beyond the ends.
+  ///
+  /// Cost: one atan2, Newton steps on two candidate wraps, one arc-length evaluation (about 1 µs);
+  /// the result depends on p.z only through h and the bump, so callers that scan a box can locate
+  /// each (x, y) column once.
+  SheetLocation locate(const Vec3d& p) const;
 
 private:
-  double arcLengthAt(double theta) const;  // table + Gauss-Legendre
-  double speed(double theta) const;        // |dP/dθ|
+  double speed(double theta) const;  // |dP/dθ|
+  struct Radius {
+    double r, dr, ddr;  // r(θ) and its first two derivatives
+  };
+  Radius radiusDerivatives(double theta) const;
   Vec3d curvePoint(double theta) const;
 
   SpiralSheetParams m_params;
