@@ -1,5 +1,6 @@
 unfurl_module(NAME unfurl_volume
   SOURCES
     src/dependency_info.cpp
-  PUBLIC_DEPS unfurl_core
+    src/glyph_font.cpp
+  PUBLIC_DEPS unfurl_core unfurl_segment
   PRIVATE_DEPS OpenVDB::openvdb TBB::tbb)
