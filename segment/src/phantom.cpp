@@ -164,6 +164,7 @@ SpiralSheet::Radius SpiralSheet::radiusDerivatives(double theta) const {
 }
 
 SheetLocation SpiralSheet::locate(const Vec3d& p) const {
+  if (!isFinite(p)) throw InvalidInputError("phantom: locate needs a finite point");
   const double qx = p.x - m_params.center.x, qy = p.y - m_params.center.y;
   const double rho = std::hypot(qx, qy);
   double phi = std::atan2(qy, qx);

@@ -335,3 +335,9 @@ TEST(SheetLocate, BumpedSheetOffsetIsFromTheBumpedSurfaceToFirstOrder) {
   }
   EXPECT_LT(worstRatio, 0.9999);  // the bumps do tilt the surface: the bound is not vacuous
 }
+
+TEST(SheetLocate, RejectsNonFinitePoints) {
+  const SpiralSheet sheet(SpiralSheetParams{});
+  EXPECT_THROW(sheet.locate({std::nan(""), 0.0, 0.0}), InvalidInputError);
+  EXPECT_THROW(sheet.locate({0.0, INFINITY, 0.0}), InvalidInputError);
+}

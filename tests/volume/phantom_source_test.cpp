@@ -193,6 +193,27 @@ TEST(PhantomSliceSource, GroundTruthPixelsPredictTheVolumeOnTheRecto) {
   EXPECT_GT(voxels, 5000);
 }
 
+// The image convention's claim: seen from outside the roll (looking at the recto against its
+// normal, z up), growing s runs to the viewer's right, so the recto reads like the image: the
+// first character of a line lies left of its last one, and line 0 above line 1.
+TEST(PhantomSliceSource, RectoReadsLeftToRightSeenFromOutsideTheRoll) {
+  PhantomSliceSource source(smallParams());
+  const auto& sheet = source.sheet();
+  int checked = 0;
+  for (const auto& line : source.text().lines()) {
+    if (line.text.size() < 2) continue;
+    const double s = 0.5 * (line.s0 + line.s1);
+    const Vec3d n = sheet.normal(s);
+    const Vec3d forward = -n, up{0.0, 0.0, 1.0};
+    const Vec3d right = cross(forward, up);
+    const Vec3d first = sheet.point(line.s0, line.h0), last = sheet.point(line.s1, line.h0);
+    EXPECT_GT(dot(last - first, right), 0.5 * (line.s1 - line.s0)) << line.text;  // curved: chord < arc
+    EXPECT_GT(dot(sheet.point(s, line.h1) - sheet.point(s, line.h0), up), 0.0);
+    ++checked;
+  }
+  EXPECT_GT(checked, 5);
+}
+
 TEST(PhantomSliceSource, PapyrusAtTheMidSurfaceWithFibreTexture) {
   PhantomSliceSource source(smallParams());
   const auto& p = source.params();

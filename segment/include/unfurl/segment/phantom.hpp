@@ -94,9 +94,10 @@ public:
   /// the closest point lies inside the sheet's length). See SheetLocation for the bumped sheet
   /// and the points beyond the ends.
   ///
-  /// Cost: one atan2, Newton steps on two candidate wraps, one arc-length evaluation (about 1 µs);
-  /// the result depends on p.z only through h and the bump, so callers that scan a box can locate
-  /// each (x, y) column once.
+  /// Cost: one atan2, Newton steps on two candidate wraps (plus a coarse scan of the first turn
+  /// for points inside the innermost wrap), one arc-length evaluation: 1–2 µs. The result depends
+  /// on p.z only through h and the bump, so callers that scan a box can locate each (x, y) column
+  /// once. \throw InvalidInputError for a non-finite point.
   SheetLocation locate(const Vec3d& p) const;
 
 private:
