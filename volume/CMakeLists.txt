@@ -1,10 +1,13 @@
 unfurl_module(NAME unfurl_volume
   SOURCES
     src/dependency_info.cpp
+    src/glyph_font.cpp
+    src/phantom_source.cpp
+    src/phantom_volume.cpp
     src/sampler.cpp
     src/volume_builder.cpp
     src/volume_file.cpp
-  PUBLIC_DEPS unfurl_core
+  PUBLIC_DEPS unfurl_core unfurl_segment
   PRIVATE_DEPS OpenVDB::openvdb TBB::tbb)
 # OpenVDB's headers define template statics (type names, once-flags) that libopenvdb also holds:
 # with hidden visibility the two copies diverge and openvdb::initialize() crashes. Keep default
