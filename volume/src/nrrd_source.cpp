@@ -93,6 +93,8 @@ Header readHeader(const fs::path& path) {
     if (!inserted) {
       in.failAtLine("field \"" + key + "\" given twice (first on line " + std::to_string(it->second.line) + ")");
     }
+    // "data file: LIST" is the header's last field: the lines after it name the data files.
+    if ((key == "data file" || key == "datafile") && value.substr(0, 4) == "LIST") break;
   }
   return header;
 }

@@ -440,11 +440,10 @@ void RawSliceReader::inflateBytes(unsigned char* destination, std::uint64_t size
       failTruncated("the " + streamName() + " data holds " + std::to_string(m_decoded) + " bytes");
     }
     if (s.avail_in == 0 && !refill()) {
-      throw IoError(fileMessage(l.dataPath, "truncated " + streamName() + " stream: the compressed data ends after " +
+      throw IoError(fileMessage(l.dataPath, "truncated " + streamName() + " stream: it ends after " +
                                                 std::to_string(m_decoded) + " of the " + std::to_string(totalBytes) +
-                                                " decoded bytes the header implies (" +
-                                                sizeText(l.width, l.height, l.depth) + " " + sampleTypeName(l.type) +
-                                                ")" + whereFrom()));
+                                                " bytes the header implies (" + sizeText(l.width, l.height, l.depth) +
+                                                " " + sampleTypeName(l.type) + ")" + whereFrom()));
     }
     unsigned char* target = destination;
     std::size_t room = std::size_t(std::min<std::uint64_t>(size - produced, std::uint64_t(1) << 30));
