@@ -212,6 +212,33 @@ TEST(NrrdSource, AcceptsFourDimensionsWithALeadingAxisOfSizeOne) {
               {"v.nrrd", "line 4", "leading axis of size 1"});
 }
 
+TEST(NrrdSource, ConvertsSpacingsToMicronsByTheirUnits) {
+  TempDir dir;
+  const std::pair<const char*, double> cases[] = {
+      {"units: \"mm\" \"mm\" \"mm\"\n", 4000.0},
+      {"space units: \"um\" \"um\" \"um\"\n", 4.0},
+      {"space units: \"cm\" \"cm\" \"cm\"\n", 40000.0},
+      {"space units: mm mm mm\n", 4000.0},
+      {"", 4.0},
+  };
+  for (const auto& [units, microns] : cases) {
+    SCOPED_TRACE(units);
+    writeFile(dir / "v.nrrd", header("uchar", "2 2 2", std::string("encoding: raw\nspacings: 4 4 4\n") + units + "\n") +
+                                  std::string(8, 'a'));
+    const auto source = openNrrdSource(dir / "v.nrrd");
+    ASSERT_TRUE(source->info().voxelSizeUm.has_value());
+    EXPECT_DOUBLE_EQ(*source->info().voxelSizeUm, microns);
+    EXPECT_TRUE(source->info().warnings.empty());
+  }
+  writeFile(dir / "v.nrrd",
+            header("uchar", "2 2 2", "encoding: raw\nspacings: 4 4 4\nunits: \"furlong\" \"furlong\" \"furlong\"\n\n") +
+                std::string(8, 'a'));
+  const auto source = openNrrdSource(dir / "v.nrrd");
+  ASSERT_EQ(source->info().warnings.size(), 1u);
+  EXPECT_TRUE(contains(source->info().warnings[0], "furlong")) << source->info().warnings[0];
+  EXPECT_DOUBLE_EQ(*source->info().voxelSizeUm, 4.0);
+}
+
 TEST(NrrdSource, WarnsAboutAnisotropicVoxelsAndUsesX) {
   TempDir dir;
   writeFile(dir / "v.nrrd", header("uchar", "2 2 2", "encoding: raw\nspacings: 4 4 8\n\n") + std::string(8, '\1'));

@@ -81,6 +81,7 @@ struct TiffLayout {
   std::uint32_t rowsPerStrip = 0;               ///< 0: one strip
   std::uint32_t tileWidth = 0, tileHeight = 0;  ///< both > 0: tiled
   std::uint16_t samplesPerPixel = 1;            ///< 3 writes RGB (the same value in each channel)
+  bool palette = false;                         ///< 8-bit colour-mapped (a grey ramp colormap)
 };
 
 template <typename T>
@@ -99,7 +100,15 @@ void writeTiffImage(TIFF* tiff, const T* values, std::uint32_t width, std::uint3
   ASSERT_TRUE(TIFFSetField(tiff, TIFFTAG_BITSPERSAMPLE, std::uint16_t(8 * sizeof(T))));
   ASSERT_TRUE(TIFFSetField(tiff, TIFFTAG_SAMPLESPERPIXEL, spp));
   ASSERT_TRUE(TIFFSetField(tiff, TIFFTAG_SAMPLEFORMAT, tiffSampleFormat<T>()));
-  ASSERT_TRUE(TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC, spp == 3 ? PHOTOMETRIC_RGB : PHOTOMETRIC_MINISBLACK));
+  ASSERT_TRUE(TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC,
+                           layout.palette ? PHOTOMETRIC_PALETTE
+                           : spp == 3     ? PHOTOMETRIC_RGB
+                                          : PHOTOMETRIC_MINISBLACK));
+  if (layout.palette) {
+    std::vector<std::uint16_t> ramp(std::size_t(1) << (8 * sizeof(T)));
+    for (std::size_t i = 0; i < ramp.size(); ++i) ramp[i] = std::uint16_t(i * 257);
+    ASSERT_TRUE(TIFFSetField(tiff, TIFFTAG_COLORMAP, ramp.data(), ramp.data(), ramp.data()));
+  }
   ASSERT_TRUE(TIFFSetField(tiff, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG));
   ASSERT_TRUE(TIFFSetField(tiff, TIFFTAG_COMPRESSION, layout.compression));
   if (layout.predictor) {

@@ -284,6 +284,16 @@ TEST(TiffSource, RejectsRgbTiff) {
               {"rgb.tif", "3 samples per pixel; need 1 (greyscale)"});
 }
 
+TEST(TiffSource, RejectsPaletteTiff) {
+  TempDir dir;
+  const auto volume = makeVolume<std::uint8_t>(8, 8, 1, pattern8);
+  TiffLayout palette;
+  palette.palette = true;
+  writeTiff(dir / "palette.tif", volume.data(), 8, 8, palette);
+  expectError([&] { openTiffSource(dir / "palette.tif"); }, Status::InvalidInput,
+              {"palette.tif", "palette (colour-mapped) image"});
+}
+
 TEST(TiffSource, ReportsATruncatedTiffAsAnIoErrorWithoutPrintingToStderr) {
   TempDir dir;
   const auto volume = makeVolume<std::uint16_t>(kW, kH, 2, pattern16);

@@ -94,7 +94,7 @@ Header readHeader(const fs::path& path) {
       in.failAtLine("field \"" + key + "\" given twice (first on line " + std::to_string(it->second.line) + ")");
     }
     // "data file: LIST" is the header's last field: the lines after it name the data files.
-    if ((key == "data file" || key == "datafile") && value.substr(0, 4) == "LIST") break;
+    if ((key == "data file" || key == "datafile") && (value == "LIST" || value.substr(0, 5) == "LIST ")) break;
   }
   return header;
 }
@@ -159,7 +159,7 @@ std::optional<double> micronsPer(std::string_view unit) {
   return std::nullopt;
 }
 
-/// The quoted strings of a "space units" / "units" value ("mm" "mm" "mm").
+/// The quoted strings of a "space units" / "units" value ("mm" "mm" "mm"), or its words if unquoted.
 std::vector<std::string> quotedStrings(std::string_view value) {
   std::vector<std::string> out;
   std::size_t pos = 0;
@@ -168,6 +168,10 @@ std::vector<std::string> quotedStrings(std::string_view value) {
     if (end == std::string_view::npos) break;
     out.emplace_back(value.substr(pos + 1, end - pos - 1));
     pos = end + 1;
+  }
+  if (out.empty()) {  // unquoted (not the spec's form, but written by some tools)
+    std::string_view rest = value;
+    for (std::string_view token = nextToken(rest); !token.empty(); token = nextToken(rest)) out.emplace_back(token);
   }
   return out;
 }

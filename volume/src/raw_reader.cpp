@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <new>
 #include <string>
 
@@ -206,7 +207,8 @@ void requireDataFile(const fs::path& dataPath, const fs::path& headerPath) {
 
 std::uint64_t skipLines(const fs::path& path, std::uint64_t offset, std::uint64_t lines) {
   if (lines == 0) return offset;
-  std::FILE* file = std::fopen(path.c_str(), "rb");
+  const std::unique_ptr<std::FILE, int (*)(std::FILE*)> owner(std::fopen(path.c_str(), "rb"), std::fclose);
+  std::FILE* file = owner.get();
   if (!file) throw IoError(fileMessage(path, std::string("cannot open: ") + std::strerror(errno)));
   std::uint64_t found = 0, position = offset;
   bool ok = ::fseeko(file, off_t(offset), SEEK_SET) == 0;
@@ -222,7 +224,6 @@ std::uint64_t skipLines(const fs::path& path, std::uint64_t offset, std::uint64_
     }
     if (found < lines) position += got;
   }
-  std::fclose(file);
   if (found < lines) {
     throw IoError(fileMessage(
         path, "line skip " + std::to_string(lines) + ": the data has only " + std::to_string(found) + " lines"));
@@ -238,6 +239,13 @@ struct RawSliceReader::Inflater {
   bool ended = false;                  // the last member's end was reached
   bool gzip = false;                   // the stream has a gzip header (else zlib)
   std::vector<unsigned char> scratch;  // decoded bytes that are discarded
+
+  Inflater() = default;
+  Inflater(const Inflater&) = delete;
+  Inflater& operator=(const Inflater&) = delete;
+  ~Inflater() {
+    if (initialized) inflateEnd(&stream);
+  }
 };
 
 RawSliceReader::RawSliceReader(RawLayout layout) : m_layout(std::move(layout)) {
@@ -300,24 +308,18 @@ RawSliceReader::RawSliceReader(RawLayout layout) : m_layout(std::move(layout)) {
   openFile();
 }
 
-RawSliceReader::~RawSliceReader() {
-  if (m_inflater) {
-    if (m_inflater->initialized) inflateEnd(&m_inflater->stream);
-    delete m_inflater;
-  }
-  if (m_file) std::fclose(m_file);
-}
+RawSliceReader::~RawSliceReader() = default;
 
 void RawSliceReader::openFile() {
-  m_file = std::fopen(m_layout.dataPath.c_str(), "rb");
-  if (!m_file) {
+  m_file.reset(std::fopen(m_layout.dataPath.c_str(), "rb"));
+  if (!m_file.get()) {
     throw IoError(fileMessage(m_layout.dataPath, std::string("cannot open: ") + std::strerror(errno) + whereFrom()));
   }
   seekTo(m_layout.offset);
 }
 
 void RawSliceReader::seekTo(std::uint64_t offset) {
-  if (::fseeko(m_file, off_t(offset), SEEK_SET) != 0) {
+  if (::fseeko(m_file.get(), off_t(offset), SEEK_SET) != 0) {
     throw IoError(fileMessage(m_layout.dataPath, "cannot seek to byte " + std::to_string(offset) + ": " +
                                                      std::strerror(errno) + whereFrom()));
   }
@@ -369,9 +371,10 @@ void RawSliceReader::readSlice(int z, float* out) {
       std::uint64_t done = 0;
       while (done < m_sliceBytes) {
         const std::size_t n = std::size_t(std::min<std::uint64_t>(m_raw.size(), m_sliceBytes - done));
-        const std::size_t got = std::fread(m_raw.data(), 1, n, m_file);
+        const std::size_t got = std::fread(m_raw.data(), 1, n, m_file.get());
         if (got != n) {
-          const std::string reason = std::ferror(m_file) ? std::string(std::strerror(errno)) : "the file got shorter";
+          const std::string reason =
+              std::ferror(m_file.get()) ? std::string(std::strerror(errno)) : "the file got shorter";
           throw IoError(fileMessage(l.dataPath, "cannot read slice " + std::to_string(z) + " at byte " +
                                                     std::to_string(start + done + got) + ": " + reason + whereFrom()));
         }
@@ -406,7 +409,7 @@ void RawSliceReader::readSlice(int z, float* out) {
 void RawSliceReader::inflateBytes(unsigned char* destination, std::uint64_t size) {
   const RawLayout& l = m_layout;
   if (!m_inflater) {
-    m_inflater = new Inflater;
+    m_inflater = std::make_unique<Inflater>();
     if (inflateInit2(&m_inflater->stream, 15 + 32) != Z_OK) {
       throw OutOfMemoryError(fileMessage(l.dataPath, "cannot initialize zlib"));
     }
@@ -420,9 +423,9 @@ void RawSliceReader::inflateBytes(unsigned char* destination, std::uint64_t size
   const auto refill = [&]() -> bool {
     if (m_compressedRead >= limit) return false;
     const std::size_t n = std::size_t(std::min<std::uint64_t>(m_raw.size(), limit - m_compressedRead));
-    const std::size_t got = std::fread(m_raw.data(), 1, n, m_file);
+    const std::size_t got = std::fread(m_raw.data(), 1, n, m_file.get());
     if (got == 0) {
-      if (std::ferror(m_file)) {
+      if (std::ferror(m_file.get())) {
         throw IoError(fileMessage(l.dataPath, std::string("read failed: ") + std::strerror(errno) + whereFrom()));
       }
       return false;
@@ -484,10 +487,10 @@ bool RawSliceReader::fillText() {
   m_textPos = 0;
   const std::size_t old = m_text.size();
   m_text.resize(old + std::max<std::size_t>(m_layout.chunkBytes, 64));
-  const std::size_t got = std::fread(m_text.data() + old, 1, m_text.size() - old, m_file);
+  const std::size_t got = std::fread(m_text.data() + old, 1, m_text.size() - old, m_file.get());
   m_text.resize(old + got);
   if (got == 0) {
-    if (std::ferror(m_file)) {
+    if (std::ferror(m_file.get())) {
       throw IoError(fileMessage(m_layout.dataPath, std::string("read failed: ") + std::strerror(errno) + whereFrom()));
     }
     m_textEof = true;

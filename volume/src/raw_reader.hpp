@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -105,16 +106,20 @@ private:
   std::string whereFrom() const;  // " (data file of header.nhdr)" or ""
   [[noreturn]] void failTruncated(const std::string& what) const;
 
+  struct FileCloser {
+    void operator()(std::FILE* file) const noexcept { std::fclose(file); }
+  };
+  struct Inflater;
+
   RawLayout m_layout;
-  std::FILE* m_file = nullptr;
+  std::unique_ptr<std::FILE, FileCloser> m_file;
   std::uint64_t m_fileSize = 0;
   std::uint64_t m_sliceSamples = 0, m_sliceBytes = 0;
   int m_nextZ = 0;                   // the first slice readSlice may be asked for
   bool m_failed = false;             // a read threw: the stream position is unknown
   std::vector<unsigned char> m_raw;  // one chunk of stored bytes
   // Zlib state (a z_stream behind a pointer keeps zlib.h out of this header).
-  struct Inflater;
-  Inflater* m_inflater = nullptr;
+  std::unique_ptr<Inflater> m_inflater;
   std::uint64_t m_decoded = 0;         // decoded bytes handed out so far (skip included)
   std::uint64_t m_compressedRead = 0;  // compressed bytes read from the file so far
   // Ascii state.

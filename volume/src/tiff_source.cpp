@@ -150,6 +150,10 @@ TiffHeader readHeader(TiffFile& file, const std::string& where) {
   TIFFGetFieldDefaulted(tiff, TIFFTAG_SAMPLESPERPIXEL, &samples);
   TIFFGetFieldDefaulted(tiff, TIFFTAG_SAMPLEFORMAT, &format);
   if (samples != 1) fail(std::to_string(samples) + " samples per pixel; need 1 (greyscale)");
+  std::uint16_t photometric = PHOTOMETRIC_MINISBLACK;
+  if (TIFFGetField(tiff, TIFFTAG_PHOTOMETRIC, &photometric) && photometric == PHOTOMETRIC_PALETTE) {
+    fail("palette (colour-mapped) image; need greyscale intensities");
+  }
   std::optional<SampleType> type;
   if (format == SAMPLEFORMAT_UINT || format == SAMPLEFORMAT_VOID) {
     if (bits == 8) type = SampleType::UInt8;
