@@ -9,3 +9,11 @@ unfurl_test(volume_glyph_font_test LABEL volume SOURCES glyph_font_test.cpp LIBS
 unfurl_test(volume_phantom_source_test LABEL volume SOURCES phantom_source_test.cpp LIBS unfurl_volume TBB::tbb)
 target_include_directories(volume_glyph_font_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 target_include_directories(volume_phantom_source_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
+
+# Slice sources (internal header volume/src/slice_source.hpp); the tests write their files with
+# libtiff and zlib.
+foreach(_source IN ITEMS tiff_source nrrd_source metaimage_source raw_reader slice_source)
+  unfurl_test(volume_${_source}_test LABEL volume SOURCES ${_source}_test.cpp
+              LIBS unfurl_volume TIFF::TIFF ZLIB::ZLIB)
+  target_include_directories(volume_${_source}_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
+endforeach()
