@@ -118,6 +118,7 @@ int runDemo(const std::vector<std::string>& arguments);
 int runFlatten(const std::vector<std::string>& arguments);
 int runMetrics(const std::vector<std::string>& arguments);
 int runCompare(const std::vector<std::string>& arguments);
+int runIngest(const std::vector<std::string>& arguments);
 
 }  // namespace unfurl::cli
 
@@ -127,4 +128,15 @@ struct MeshDiagnostics;
 namespace unfurl::cli {
 /// The keys of `unfurl info MESH --json` (FORMATS.md) for a diagnosed mesh, without kind/path.
 Json diagnosticsJson(const segment::MeshDiagnostics& d);
+}  // namespace unfurl::cli
+
+namespace unfurl::volume {
+struct VolumeInfo;
+}
+
+namespace unfurl::cli {
+/// The keys of `unfurl info VOLUME --json` (FORMATS.md), kind and path included.
+Json volumeInfoJson(const volume::VolumeInfo& v);
+/// Two human lines about a volume.
+std::string describeVolume(const volume::VolumeInfo& v);
 }  // namespace unfurl::cli

@@ -1,8 +1,12 @@
 // unfurl info FILE: diagnostics of a segment mesh.
 
+#include <cctype>
+
 #include "cli.hpp"
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
+#include "unfurl/volume/ingest.hpp"
+#include "unfurl/volume/volume.hpp"
 
 namespace unfurl::cli {
 
@@ -38,11 +42,64 @@ Json diagnosticsJson(const segment::MeshDiagnostics& d) {
   return j;
 }
 
+namespace {
+
+// .vdb: the volume's header and metadata (leaf data is not loaded).
+int volumeInfo(const std::filesystem::path& path, const Args& args, const Output& out) {
+  volume::OpenOptions options;
+  options.gridName = args.value("grid");
+  const volume::Volume v = volume::openVolume(path, options);
+  if (args.json()) {
+    printJson(volumeInfoJson(v.info()));
+  } else {
+    out.say(path.string() + " (OpenVDB, grid '" + v.info().gridName + "')");
+    out.say(describeVolume(v.info()));
+  }
+  return kExitOk;
+}
+
+// Scanner data (NRRD / MetaImage headers, TIFF stacks): what ingest would read.
+int sourceInfo(const std::filesystem::path& path, const Args& args, const Output& out) {
+  const volume::SourceInfo s = volume::probeSource(path);
+  for (const auto& w : s.warnings) out.warn(w);
+  if (args.json()) {
+    Json j;
+    j["kind"] = "volume_source";
+    j["path"] = path.string();
+    j["format"] = s.format;
+    j["dims"] = s.dims;
+    j["voxel_size_um"] = s.voxelSizeUm ? Json(*s.voxelSizeUm) : Json(nullptr);
+    j["source_dtype"] = s.dtype;
+    j["warnings"] = s.warnings;
+    printJson(j);
+  } else {
+    out.say(path.string() + " (" + s.format + ", " + s.dtype + "): " + std::to_string(s.dims[0]) + " x " +
+            std::to_string(s.dims[1]) + " x " + std::to_string(s.dims[2]) + " voxels" +
+            (s.voxelSizeUm ? ", " + std::to_string(*s.voxelSizeUm) + " um" : std::string(", voxel size unknown")));
+  }
+  return kExitOk;
+}
+
+bool isVolumeSource(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".nrrd" || ext == ".nhdr" || ext == ".mhd" || ext == ".mha") return true;
+  std::error_code ec;
+  // A folder of slices (a tifxyz folder has x.tif, y.tif, z.tif instead); a multi-page TIFF.
+  if (std::filesystem::is_directory(path, ec)) return !std::filesystem::exists(path / "x.tif", ec);
+  return ext == ".tif" || ext == ".tiff";
+}
+
+}  // namespace
+
 int runInfo(const std::vector<std::string>& arguments) {
-  Args args("info", "FILE [--json]", {});
+  Args args("info", "FILE [--json]   (a mesh, a tifxyz folder, a .vdb volume, or scanner data)",
+            {{"grid", 0, "NAME", "grid of a .vdb file (default: the first scalar grid)"}});
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path path = args.positional()[0];
+  if (path.extension() == ".vdb") return volumeInfo(path, args, out);
+  if (isVolumeSource(path)) return sourceInfo(path, args, out);
   ProgressBar bar(!args.quiet());
   segment::ReadOptions options;
   options.progress = bar.progress();

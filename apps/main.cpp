@@ -22,7 +22,8 @@ const char* kUsage =
     "commands:\n"
     "  demo      run the pipeline on the built-in scroll phantom (default output ./unfurl-demo)\n"
     "  phantom   generate the synthetic scroll phantom's segment meshes\n"
-    "  info      diagnostics of a segment mesh (OBJ, PLY, OFF, STL, tifxyz folder)\n"
+    "  info      diagnostics of a segment mesh (OBJ, PLY, OFF, STL, tifxyz folder) or a volume (.vdb)\n"
+    "  ingest    scanner data (TIFF stack, NRRD, MetaImage) into an OpenVDB volume\n"
     "  flatten   flatten a segment (ABF, ABF++, LSCM, MM, isometric); writes an OBJ with vt + JSON sidecar\n"
     "  metrics   distortion metrics (and error images) of a mesh with texture coordinates\n"
     "  compare   every method on every mesh: the paper's tables, OBJs, error images, wireframes\n"
@@ -65,6 +66,7 @@ int main(int argc, char** argv) {
     if (command == "flatten") return runFlatten(arguments);
     if (command == "metrics") return runMetrics(arguments);
     if (command == "compare") return runCompare(arguments);
+    if (command == "ingest") return runIngest(arguments);
     std::fprintf(stderr, "unfurl: error: unknown command '%s'\n%s", command.c_str(), kUsage);
     return kExitUsage;
   } catch (const UsageError& e) {

@@ -2,6 +2,7 @@ unfurl_module(NAME unfurl_volume
   SOURCES
     src/dependency_info.cpp
     src/glyph_font.cpp
+    src/ingest.cpp
     src/metaimage_source.cpp
     src/nrrd_source.cpp
     src/phantom_source.cpp

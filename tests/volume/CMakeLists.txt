@@ -17,3 +17,4 @@ foreach(_source IN ITEMS tiff_source nrrd_source metaimage_source raw_reader sli
               LIBS unfurl_volume TIFF::TIFF ZLIB::ZLIB)
   target_include_directories(volume_${_source}_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 endforeach()
+unfurl_test(volume_ingest_test LABEL volume SOURCES ingest_test.cpp LIBS unfurl_volume)
