@@ -9,6 +9,7 @@
 //   random  — uniformly random points.
 //
 //   build/bench/bench_volume_sampler [repeats] [pattern]
+//   (UNFURL_BENCH_CACHE=N and UNFURL_BENCH_VISITS=N set SamplerOptions for the trilinear run)
 
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Interpolation.h>
@@ -160,7 +161,10 @@ int main(int argc, char** argv) {
   for (const Pattern& p : patterns) {
     if (!only.empty() && only != p.name) continue;
     double cUnfurl = 0, cBox = 0, cDense = 0;
-    Sampler sampler = volume.sampler(Interpolation::Trilinear);
+    SamplerOptions so;
+    if (const char* e = std::getenv("UNFURL_BENCH_CACHE")) so.cacheBricks = std::atoi(e);
+    if (const char* e = std::getenv("UNFURL_BENCH_VISITS")) so.buildAfterVisits = std::atoi(e);
+    Sampler sampler = volume.sampler(Interpolation::Trilinear, so);
     const double unfurlRate = medianRate(
         p.lines, repeats, [&](const Line& l, float* out) { sampler.sampleLine(l.start, l.step, l.count, out); },
         cUnfurl);
@@ -189,7 +193,7 @@ int main(int argc, char** argv) {
     }
     const Sampler::Stats s = sampler.stats();
     std::printf("  (brick cache: %.1f%% of samples from bricks, %llu bricks built)\n",
-                100.0 * double(s.brickHits) / double(std::max<std::uint64_t>(1, s.samples)),
+                100.0 * double(s.samples - s.uncachedSamples) / double(std::max<std::uint64_t>(1, s.samples)),
                 (unsigned long long)s.brickBuilds);
   }
 

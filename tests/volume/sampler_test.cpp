@@ -58,7 +58,7 @@ TEST(Sampler, TrilinearIsExactOnMultilinearFields) {
     const double expected = multilinear(p.x, p.y, p.z);
     EXPECT_NEAR(sampler.sampleIndex(p), expected, 2e-6 * std::fabs(expected) + 1e-4) << p.x << " " << p.y << " " << p.z;
   }
-  EXPECT_GT(sampler.stats().brickHits, 0u);
+  EXPECT_LT(sampler.stats().uncachedSamples, sampler.stats().samples);
 }
 
 TEST(Sampler, TricubicIsExactOnQuadraticFields) {

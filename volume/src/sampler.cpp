@@ -12,13 +12,18 @@
 #include "unfurl/core/error.hpp"
 #include "volume_impl.hpp"
 
+// The per-sample path must inline completely (GCC otherwise keeps the kernels out of line).
+#define UNFURL_HOT inline __attribute__((always_inline))
+
 namespace unfurl::volume {
 namespace {
 
 constexpr int kLeafLog2 = 3;
 constexpr int kLeafDim = 1 << kLeafLog2;  // 8: OpenVDB's leaf edge
-// Coordinates beyond this (voxels) are treated as out of bounds: keeps int arithmetic safe.
-constexpr double kMaxCoordinate = double(1 << 29);
+// Coordinates beyond this (voxels) are treated as out of bounds: keeps int arithmetic safe and
+// brick coordinates within 21 bits (a packed 64-bit key). 2²³ voxels is far beyond any scan.
+constexpr double kMaxCoordinate = double(1 << 23);
+constexpr std::uint64_t kNoKey = ~std::uint64_t(0);
 
 // Voxels an interpolation needs below and above floor(p) (nearest: the rounded voxel itself).
 struct Footprint {
@@ -34,16 +39,16 @@ Footprint footprintOf(Interpolation interpolation) {
 }
 
 // floor() without a libm call (the x86-64 baseline has no roundsd); |x| < 2^29 here.
-inline int floorToInt(double x) {
+UNFURL_HOT int floorToInt(double x) {
   const int i = int(x);
   return i - (x < double(i));
 }
 
-inline float lerp(float a, float b, float t) { return a + t * (b - a); }
+UNFURL_HOT float lerp(float a, float b, float t) { return a + t * (b - a); }
 
 // Blocks are stored like OpenVDB leaves: z fastest, then y, then x (strides 1, sy, sx).
 // v points at voxel (x0, y0, z0).
-inline float trilinearKernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
+UNFURL_HOT float trilinearKernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
   const float c00 = lerp(v[0], v[1], tz);
   const float c10 = lerp(v[sy], v[sy + 1], tz);
   const float c01 = lerp(v[sx], v[sx + 1], tz);
@@ -53,7 +58,7 @@ inline float trilinearKernel(const float* v, int sy, int sx, float tx, float ty,
 
 // Catmull-Rom weights for t ∈ [0, 1) over samples at −1, 0, 1, 2. They sum to 1 and reproduce
 // quadratics.
-inline void catmullRomWeights(float t, float w[4]) {
+UNFURL_HOT void catmullRomWeights(float t, float w[4]) {
   const float t2 = t * t, t3 = t2 * t;
   w[0] = 0.5f * (-t3 + 2.0f * t2 - t);
   w[1] = 0.5f * (3.0f * t3 - 5.0f * t2 + 2.0f);
@@ -62,7 +67,7 @@ inline void catmullRomWeights(float t, float w[4]) {
 }
 
 // v points at voxel (x0 − 1, y0 − 1, z0 − 1).
-inline float tricubicKernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
+UNFURL_HOT float tricubicKernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
   float wx[4], wy[4], wz[4];
   catmullRomWeights(tx, wx);
   catmullRomWeights(ty, wy);
@@ -79,10 +84,16 @@ inline float tricubicKernel(const float* v, int sy, int sx, float tx, float ty, 
   return result;
 }
 
-inline bool sameKey(const std::array<int, 3>& a, int x, int y, int z) { return a[0] == x && a[1] == y && a[2] == z; }
+// Brick coordinates (|b| < 2²⁰) packed into one key.
+UNFURL_HOT std::uint64_t brickKey(int bx, int by, int bz) {
+  constexpr std::uint64_t mask = (std::uint64_t(1) << 21) - 1;
+  return (std::uint64_t(bx) & mask) | (std::uint64_t(by) & mask) << 21 | (std::uint64_t(bz) & mask) << 42;
+}
 
-inline unsigned brickHash(int x, int y, int z) {
-  return unsigned(x) * 73856093u ^ unsigned(y) * 19349663u ^ unsigned(z) * 83492791u;
+inline std::size_t brickHash(std::uint64_t key) {
+  key ^= key >> 29;
+  key *= 0xbf58476d1ce4e5b9ull;
+  return std::size_t(key ^ (key >> 32));
 }
 
 }  // namespace
@@ -121,8 +132,8 @@ struct Sampler::Impl {
     if (cacheBricks > 0) {
       slots = 1;
       while (slots < cacheBricks) slots <<= 1;
-      keys.assign(std::size_t(slots), {INT_MIN, INT_MIN, INT_MIN});
-      candidates.assign(std::size_t(slots), {{INT_MIN, INT_MIN, INT_MIN}, 0});
+      keys.assign(std::size_t(slots), kNoKey);
+      candidates.assign(std::size_t(slots), {kNoKey, 0});
     }
   }
   virtual ~Impl() = default;
@@ -135,7 +146,7 @@ struct Sampler::Impl {
   virtual const float* denseLeaf(int x, int y, int z) = 0;
 
   template <Interpolation I>
-  static float kernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
+  UNFURL_HOT static float kernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
     if constexpr (I == Interpolation::Nearest) {
       return v[0];
     } else if constexpr (I == Interpolation::Trilinear) {
@@ -159,9 +170,9 @@ struct Sampler::Impl {
     for (int i = 0; i < count; ++i) out[i] = sampleWith<I>(start + step * double(i));
   }
 
+  // The hot path counts nothing: stats.samples is added per call, the rare paths count themselves.
   template <Interpolation I>
-  float sampleWith(const Vec3d& p) {
-    ++stats.samples;
+  UNFURL_HOT float sampleWith(const Vec3d& p) {
     if (!(std::fabs(p.x) < kMaxCoordinate && std::fabs(p.y) < kMaxCoordinate && std::fabs(p.z) < kMaxCoordinate)) {
       return background;  // also NaN
     }
@@ -171,7 +182,9 @@ struct Sampler::Impl {
     const int iz = floorToInt(nearest ? p.z + 0.5 : p.z);
     const float tx = float(p.x - ix), ty = float(p.y - iy), tz = float(p.z - iz);
     if (slots > 0) {
-      const float* brick = findBrick(ix >> kLeafLog2, iy >> kLeafLog2, iz >> kLeafLog2);
+      const int bx = ix >> kLeafLog2, by = iy >> kLeafLog2, bz = iz >> kLeafLog2;
+      const std::uint64_t key = brickKey(bx, by, bz);
+      const float* brick = key == lastKey ? lastBrick : findBrick(key, bx, by, bz);
       if (brick != nullptr) {
         // The brick starts at voxel b·8 − lo; the footprint at ix − lo: local index = ix & 7.
         const int lx = ix & (kLeafDim - 1), ly = iy & (kLeafDim - 1), lz = iz & (kLeafDim - 1);
@@ -179,6 +192,13 @@ struct Sampler::Impl {
         return kernel<I>(v, brickEdge, brickEdge * brickEdge, tx, ty, tz);
       }
     }
+    return sampleUncached<I>(ix, iy, iz, tx, ty, tz);
+  }
+
+  // Samples that no cached brick serves: kept out of line so the hot path stays small.
+  template <Interpolation I>
+  __attribute__((noinline)) float sampleUncached(int ix, int iy, int iz, float tx, float ty, float tz) {
+    ++stats.uncachedSamples;
     // A footprint inside one fully active float leaf is read in place (leaves are stored like
     // bricks: z fastest), unless a value is non-finite.
     const int lx = ix & (kLeafDim - 1), ly = iy & (kLeafDim - 1), lz = iz & (kLeafDim - 1);
@@ -202,21 +222,15 @@ struct Sampler::Impl {
   // The cached brick (bx, by, bz), or nullptr while it has been visited fewer than
   // `buildAfterVisits` times (a visit = a run of consecutive samples in the brick). A line
   // crossing a brick once never pays for building it; neighbouring pixels' lines do.
-  const float* findBrick(int bx, int by, int bz) {
-    if (lastBrick != nullptr && sameKey(lastKey, bx, by, bz)) {
-      ++stats.brickHits;
-      return lastBrick;
-    }
-    const bool newVisit = !sameKey(previousKey, bx, by, bz);
-    previousKey = {bx, by, bz};
-    const std::size_t slot = brickHash(bx, by, bz) & unsigned(slots - 1);
+  __attribute__((noinline)) const float* findBrick(std::uint64_t key, int bx, int by, int bz) {
+    const bool newVisit = key != previousKey;
+    previousKey = key;
+    const std::size_t slot = brickHash(key) & std::size_t(slots - 1);
     float* data = bricks.empty() ? nullptr : bricks.data() + slot * std::size_t(brickVoxels);
-    if (sameKey(keys[slot], bx, by, bz)) {
-      ++stats.brickHits;
-    } else {
+    if (keys[slot] != key) {
       Candidate& c = candidates[slot];
-      if (!sameKey(c.key, bx, by, bz)) {
-        c = {{bx, by, bz}, 1};
+      if (c.key != key) {
+        c = {key, 1};
         return nullptr;
       }
       if (newVisit) ++c.visits;
@@ -224,11 +238,11 @@ struct Sampler::Impl {
       if (bricks.empty()) bricks.resize(std::size_t(slots) * std::size_t(brickVoxels));
       data = bricks.data() + slot * std::size_t(brickVoxels);
       gather(bx * kLeafDim - lo, by * kLeafDim - lo, bz * kLeafDim - lo, brickEdge, brickEdge, brickEdge, data);
-      keys[slot] = {bx, by, bz};
+      keys[slot] = key;
       c.visits = 0;
       ++stats.brickBuilds;
     }
-    lastKey = {bx, by, bz};
+    lastKey = key;
     lastBrick = data;
     return data;
   }
@@ -246,16 +260,18 @@ struct Sampler::Impl {
   int slots = 0;  // 0: no cache
   int buildAfterVisits = 3;
   struct Candidate {
-    std::array<int, 3> key;
+    std::uint64_t key;
     int visits;
   };
-  std::vector<std::array<int, 3>> keys;
+  std::vector<std::uint64_t> keys;
   std::vector<Candidate> candidates;
-  std::array<int, 3> previousKey{INT_MIN, INT_MIN, INT_MIN};  // brick of the previous sample
+  std::uint64_t previousKey = kNoKey;  // brick of the previous cache lookup
   std::vector<float> bricks;
-  std::array<int, 3> lastKey{INT_MIN, INT_MIN, INT_MIN};
+  std::uint64_t lastKey = kNoKey;  // the brick lastBrick holds
   const float* lastBrick = nullptr;
-  Sampler::Stats stats;
+  struct {
+    std::uint64_t samples = 0, uncachedSamples = 0, brickBuilds = 0;
+  } stats;
 };
 
 namespace {
@@ -269,6 +285,19 @@ struct GridSampler final : Sampler::Impl {
   void gather(int x0, int y0, int z0, int nx, int ny, int nz, float* out) override {
     using LeafT = typename GridT::TreeType::LeafNodeType;
     using ValueT = typename GridT::ValueType;
+    if (nx * ny * nz <= 8) {
+      // A trilinear footprint across leaves: voxel by voxel (the accessor caches the leaves).
+      for (int x = x0; x < x0 + nx; ++x) {
+        for (int y = y0; y < y0 + ny; ++y) {
+          for (int z = z0; z < z0 + nz; ++z) {
+            ValueT value{};
+            const bool active = accessor.probeValue(openvdb::Coord(x, y, z), value);
+            *out++ = active && std::isfinite(float(value)) ? float(value) : background;
+          }
+        }
+      }
+      return;
+    }
     // Visit the leaf-sized cells the box touches; copy each one's part in runs along z.
     for (int cx = x0 >> kLeafLog2; cx <= (x0 + nx - 1) >> kLeafLog2; ++cx) {
       const int xa = std::max(x0, cx << kLeafLog2), xb = std::min(x0 + nx, (cx + 1) << kLeafLog2);
@@ -351,16 +380,25 @@ Sampler::Sampler(Sampler&&) noexcept = default;
 Sampler& Sampler::operator=(Sampler&&) noexcept = default;
 
 Interpolation Sampler::interpolation() const noexcept { return m_impl->interpolation; }
-float Sampler::sampleIndex(const Vec3d& p) { return m_impl->sample(p); }
-float Sampler::sampleWorld(const Vec3d& p) { return m_impl->sample(m_impl->toIndex(p)); }
+float Sampler::sampleIndex(const Vec3d& p) {
+  ++m_impl->stats.samples;
+  return m_impl->sample(p);
+}
+float Sampler::sampleWorld(const Vec3d& p) {
+  ++m_impl->stats.samples;
+  return m_impl->sample(m_impl->toIndex(p));
+}
 void Sampler::sampleLine(const Vec3d& start, const Vec3d& step, int count, float* out) {
+  m_impl->stats.samples += std::uint64_t(std::max(0, count));
   switch (m_impl->interpolation) {
     case Interpolation::Nearest: return m_impl->sampleLineWith<Interpolation::Nearest>(start, step, count, out);
     case Interpolation::Trilinear: return m_impl->sampleLineWith<Interpolation::Trilinear>(start, step, count, out);
     case Interpolation::Tricubic: return m_impl->sampleLineWith<Interpolation::Tricubic>(start, step, count, out);
   }
 }
-Sampler::Stats Sampler::stats() const noexcept { return m_impl->stats; }
+Sampler::Stats Sampler::stats() const noexcept {
+  return {m_impl->stats.samples, m_impl->stats.uncachedSamples, m_impl->stats.brickBuilds};
+}
 
 Sampler Volume::sampler(Interpolation interpolation, const SamplerOptions& options) const {
   if (options.cacheBricks < 0 || options.cacheBricks > (1 << 20)) {

@@ -95,7 +95,9 @@ public:
   void sampleLine(const Vec3d& start, const Vec3d& step, int count, float* out);
 
   struct Stats {
-    std::uint64_t samples = 0, brickHits = 0, brickBuilds = 0;
+    std::uint64_t samples = 0;
+    std::uint64_t uncachedSamples = 0;  ///< read from the grid directly (not from a cached brick)
+    std::uint64_t brickBuilds = 0;
   };
   Stats stats() const noexcept;
 
