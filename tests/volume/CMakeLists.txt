@@ -18,3 +18,4 @@ foreach(_source IN ITEMS tiff_source nrrd_source metaimage_source raw_reader sli
   target_include_directories(volume_${_source}_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 endforeach()
 unfurl_test(volume_ingest_test LABEL volume SOURCES ingest_test.cpp LIBS unfurl_volume)
+unfurl_test(volume_phantom_volume_test LABEL volume SOURCES phantom_volume_test.cpp LIBS unfurl_volume)
