@@ -3,9 +3,11 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include "cli.hpp"
 #include "unfurl/core/atomic_file.hpp"
+#include "unfurl/core/image.hpp"
 #include "unfurl/core/version.hpp"
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
@@ -13,6 +15,8 @@
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/segment/phantom.hpp"
+#include "unfurl/volume/phantom_volume.hpp"
+#include "unfurl/volume/volume.hpp"
 
 namespace unfurl::cli {
 namespace {
@@ -28,12 +32,21 @@ std::vector<OptionSpec> phantomOptions() {
       {"segment-width", 0, "W", "arc length of one segment in voxels (default 360)"},
       {"overlap", 0, "W", "arc length shared by neighbouring segments (default 60)"},
       {"edge-length", 0, "L", "mesh grid spacing in voxels (default 2)"},
+      {"thickness", 0, "T", "sheet thickness in voxels (default 6)"},
+      {"ink-thickness", 0, "T", "ink layer on the recto in voxels (default 1.5)"},
+      {"noise", 0, "SIGMA", "CT noise, 16-bit units (default 1200)"},
+      {"dot-size", 0, "D", "glyph dot size in voxels: glyphs are 5D x 7D (default 3)"},
+      {"text", 0, "TEXT", "text written on the recto (default: the built-in passage)"},
+      {"voxel-size", 0, "UM", "voxel size recorded in the volume (default 7.91)"},
+      {"no-volume", 0, "", "geometry only: skip the CT volume and its ground truth"},
   };
 }
 
 struct PhantomSetup {
   segment::SpiralSheetParams sheet;
   segment::PhantomSegmentOptions segments;
+  bool volume = true;
+  volume::PhantomVolumeParams volumeParams;  // its sheet is `sheet`
 };
 
 PhantomSetup setupFromArgs(const Args& args) {
@@ -52,6 +65,16 @@ PhantomSetup setupFromArgs(const Args& args) {
   // The sheet must fit in positive index space with a margin (the volume is built around it).
   const double extent = s.sheet.outerRadius + s.sheet.waviness + 20.0;
   s.sheet.center = {extent, extent, s.segments.marginBottom};
+  s.volume = !args.has("no-volume");
+  auto& v = s.volumeParams;
+  v.sheet = s.sheet;
+  v.seed = s.sheet.seed;
+  v.thickness = args.number("thickness", v.thickness);
+  v.inkThickness = args.number("ink-thickness", v.inkThickness);
+  v.noiseSigma = args.number("noise", v.noiseSigma);
+  v.text.dotSize = args.number("dot-size", v.text.dotSize);
+  v.text.text = args.value("text", "");
+  v.voxelSizeUm = args.number("voxel-size", v.voxelSizeUm);
   return s;
 }
 
@@ -71,10 +94,54 @@ struct FlattenedSegment {
   double groundTruthRms = 0.0;  // voxels, after the best rigid fit to the sheet coordinates
 };
 
+// How well the volume's recto shows the ground truth: the ink layer sampled above the centre of
+// every ground-truth pixel whose 3×3 neighbourhood is all ink or all blank.
+struct InkCheck {
+  double inkMean = 0, blankMean = 0;
+  std::size_t inkPixels = 0, blankPixels = 0;
+  double agreement = 0;  // fraction of those pixels on the right side of the midpoint threshold
+};
+
 struct PhantomRun {
   std::vector<WrittenSegment> segments;
   double sheetLength = 0, wrapSpacing = 0;
+  std::optional<volume::VolumeInfo> volume;
+  double volumeSeconds = 0;
+  std::size_t textLines = 0;
+  InkCheck ink;
 };
+
+InkCheck checkInk(const volume::PhantomVolume& phantom, const segment::SpiralSheet& sheet,
+                  const volume::PhantomVolumeParams& params) {
+  volume::Sampler sampler = phantom.volume.sampler(volume::Interpolation::Trilinear);
+  const double offset = params.thickness / 2.0 + params.inkThickness / 2.0;
+  const Image8& gt = phantom.inkImage;
+  std::vector<std::pair<float, bool>> samples;
+  for (int y = 1; y + 1 < gt.height(); ++y) {
+    for (int x = 1; x + 1 < gt.width(); ++x) {
+      int inked = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) inked += gt.at(x + dx, y + dy) > 0 ? 1 : 0;
+      }
+      if (inked != 0 && inked != 9) continue;
+      const Vec2d sh = volume::inkPixelCentre(x, y, params.sheet.height);
+      samples.push_back({sampler.sampleIndex(sheet.point(sh.x, sh.y) + sheet.normal(sh.x) * offset), inked == 9});
+    }
+  }
+  InkCheck c;
+  for (const auto& [v, ink] : samples) {
+    (ink ? c.inkMean : c.blankMean) += v;
+    ++(ink ? c.inkPixels : c.blankPixels);
+  }
+  if (c.inkPixels == 0 || c.blankPixels == 0) return c;
+  c.inkMean /= double(c.inkPixels);
+  c.blankMean /= double(c.blankPixels);
+  const double threshold = 0.5 * (c.inkMean + c.blankMean);
+  std::size_t right = 0;
+  for (const auto& [v, ink] : samples) right += (v > threshold) == ink ? 1 : 0;
+  c.agreement = double(right) / double(samples.size());
+  return c;
+}
 
 // Generates the phantom geometry into dir: segments/<name>.obj and phantom.json. Each written
 // OBJ is read back and diagnosed (so what is reported is what is on disk).
@@ -93,7 +160,7 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
   Json segmentsJson = Json::array();
   for (std::size_t i = 0; i < segments.size(); ++i) {
     const auto& seg = segments[i];
-    progress.report(double(i) / double(segments.size()), "writing " + seg.name);
+    progress.report(0.3 * double(i) / double(segments.size()), "writing " + seg.name);
     const fs::path path = dir / "segments" / (seg.name + ".obj");
     segment::ObjWriteOptions obj;
     char range[160];
@@ -139,6 +206,64 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
       "spiral(s) + (0, 0, center.z + h), spiral r(theta) = inner_radius + (outer_radius - inner_radius) * theta / "
       "(2 pi turns) + waviness terms";
   meta["segments"] = segmentsJson;
+
+  if (setup.volume) {
+    // The CT volume around the same sheet, its ground-truth ink image and the text drawn.
+    const auto& v = setup.volumeParams;
+    const volume::PhantomVolume phantom = volume::makePhantomVolume(v, progress.sub(0.3, 0.85));
+    progress.report(0.85, "writing the volume");
+    volume::writeVolume(dir / "volume.vdb", phantom.volume);
+    writePng(dir / "ink_gt.png", phantom.inkImage,
+             {{"unfurl:convention", "pixel (x, y) = sheet s in [x, x+1), h in [H-y-1, H-y)"}});
+    run.volume = phantom.volume.info();
+    run.volume->path = dir / "volume.vdb";
+    run.volumeSeconds = phantom.seconds;
+    run.textLines = phantom.text.size();
+    run.ink = checkInk(phantom, sheet, v);
+    Json lines = Json::array();
+    for (const auto& l : phantom.text) {
+      lines.push_back({{"column", l.column},
+                       {"line", l.line},
+                       {"s_range", {l.s0, l.s1}},
+                       {"h_range", {l.h0, l.h1}},
+                       {"text", l.text}});
+    }
+    meta["volume"] = {{"file", "volume.vdb"},
+                      {"index_min", phantom.indexMin},
+                      {"dims", phantom.dims},
+                      {"voxel_size_um", v.voxelSizeUm},
+                      {"source_dtype", "uint16"},
+                      {"thickness", v.thickness},
+                      {"ink_thickness", v.inkThickness},
+                      {"margin", v.margin},
+                      {"papyrus_level", v.papyrusLevel},
+                      {"fibre_contrast", v.fibreContrast},
+                      {"fibre_length", v.fibreLength},
+                      {"fibre_width", v.fibreWidth},
+                      {"ink_contrast", v.inkContrast},
+                      {"noise_sigma", v.noiseSigma},
+                      {"seed", v.seed},
+                      {"active_voxels", run.volume->activeVoxels}};
+    meta["text"] = {{"text", v.text.text.empty() ? Json(nullptr) : Json(v.text.text)},
+                    {"dot_size", v.text.dotSize},
+                    {"letter_spacing", v.text.letterSpacing},
+                    {"line_spacing", v.text.lineSpacing},
+                    {"column_width", v.text.columnWidth},
+                    {"column_gap", v.text.columnGap},
+                    {"margin_start", v.text.marginStart},
+                    {"margin_end", v.text.marginEnd},
+                    {"margin_top", v.text.marginTop},
+                    {"margin_bottom", v.text.marginBottom},
+                    {"lines", lines}};
+    meta["ink_gt"] = {
+        {"file", "ink_gt.png"},
+        {"width", phantom.inkImage.width()},
+        {"height", phantom.inkImage.height()},
+        {"mapping",
+         "pixel (x, y) covers sheet s in [x, x+1), h in [H - y - 1, H - y) with H = sheet height (1 px = 1 voxel); "
+         "255 = ink. The ink lies at SpiralSheet point(s, h) + d * normal(s) for d in [thickness/2, "
+         "thickness/2 + ink_thickness]: the recto, seen from outside the roll, reads like the image"}};
+  }
   writeTextFile(dir / "phantom.json", meta.dump(2) + "\n");
   progress.report(1.0, "done");
   return run;
@@ -221,6 +346,18 @@ Json runJson(const std::filesystem::path& dir, const PhantomRun& run, const std:
     segs.push_back(e);
   }
   j["segments"] = segs;
+  if (run.volume) {
+    Json v = volumeInfoJson(*run.volume);
+    v["seconds"] = run.volumeSeconds;
+    v["text_lines"] = run.textLines;
+    v["ink_gt"] = (dir / "ink_gt.png").string();
+    v["ink_check"] = {{"ink_mean", run.ink.inkMean},
+                      {"blank_mean", run.ink.blankMean},
+                      {"ink_pixels", run.ink.inkPixels},
+                      {"blank_pixels", run.ink.blankPixels},
+                      {"agreement", run.ink.agreement}};
+    j["volume"] = v;
+  }
   j["seconds"] = seconds;
   j["peak_rss_mb"] = peakRssMb();
   return j;
@@ -273,18 +410,33 @@ int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
     printJson(runJson(dir, run, flat, seconds));
     return kExitOk;
   }
-  char line[200];
+  char line[400];
   std::snprintf(line, sizeof line, "phantom sheet: %.1f voxels long, wraps %.1f voxels apart; %zu segments in %s",
                 run.sheetLength, run.wrapSpacing, run.segments.size(), (dir / "segments").c_str());
   out.say(line);
   printTable(out, run);
+  if (run.volume) {
+    const auto& v = *run.volume;
+    out.say("");
+    std::snprintf(line, sizeof line, "volume %s: %d x %d x %d voxels from (%d, %d, %d), %.2f um, %llu active, %.1f s",
+                  v.path.c_str(), v.dims[0], v.dims[1], v.dims[2], v.indexMin[0], v.indexMin[1], v.indexMin[2],
+                  v.voxelSizeUm, (unsigned long long)v.activeVoxels, run.volumeSeconds);
+    out.say(line);
+    std::snprintf(line, sizeof line,
+                  "ink ground truth %s (%zu lines of text); on the recto: ink reads %.0f, blank %.0f, %.2f%% of %zu "
+                  "pixels agree with the ground truth",
+                  (dir / "ink_gt.png").c_str(), run.textLines, run.ink.inkMean, run.ink.blankMean,
+                  100.0 * run.ink.agreement, run.ink.inkPixels + run.ink.blankPixels);
+    out.say(line);
+  }
   if (demo) {
     out.say("");
     out.say("flattened with ABF++ (vs GT: RMS distance to the ground-truth sheet coordinates after a rigid fit):");
     printFlattenTable(out, flat);
     out.say("");
-    out.say("The demo runs what exists so far: phantom segment geometry (written as OBJ, read back and");
-    out.say("diagnosed) and ABF++ flattening. Volume, rendering and merging join it as they land.");
+    out.say("The demo runs what exists so far: the phantom's segment geometry (written as OBJ, read back and");
+    out.say("diagnosed), its CT volume with ground-truth ink, and ABF++ flattening. Rendering and merging");
+    out.say("join it as they land.");
   }
   std::snprintf(line, sizeof line, "done in %.2f s, wrote %s", seconds, (dir / "phantom.json").c_str());
   out.say(line);

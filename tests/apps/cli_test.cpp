@@ -133,6 +133,77 @@ TEST(CliDemo, WritesTheDiagnosedPhantomSegments) {
   EXPECT_TRUE(fs::exists(dir / "demo" / "phantom.json"));
   const auto meta = nlohmann::json::parse(test::readFile(dir / "demo" / "phantom.json"));
   EXPECT_EQ(meta["segments"].size(), j["segments"].size());
+  // The CT volume and its ground truth: the recto's ink agrees with the ground-truth image.
+  ASSERT_TRUE(j.contains("volume"));
+  EXPECT_TRUE(fs::exists(dir / "demo" / "volume.vdb"));
+  EXPECT_TRUE(fs::exists(dir / "demo" / "ink_gt.png"));
+  EXPECT_GT(j["volume"]["ink_check"]["agreement"].get<double>(), 0.99);
+  EXPECT_GT(j["volume"]["ink_check"]["ink_pixels"].get<int>(), 1000);
+  EXPECT_EQ(meta["volume"]["dims"], j["volume"]["dims"]);
+  EXPECT_FALSE(meta["text"]["lines"].empty());
+  EXPECT_TRUE(meta["ink_gt"].contains("mapping"));
+}
+
+TEST(CliPhantom, NoVolumeWritesGeometryOnly) {
+  test::TempDir dir;
+  const RunResult r =
+      runCli("phantom --no-volume --turns 1.5 --outer-radius 100 -o " + shellQuote((dir / "p").string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "p" / "phantom.json"));
+  EXPECT_FALSE(fs::exists(dir / "p" / "volume.vdb"));
+}
+
+TEST(CliInfo, VolumeJsonHasEveryContractKey) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 60 -o " + shellQuote(dir.path().string())).code, 0);
+  const RunResult r = runCli("info --json " + shellQuote((dir / "volume.vdb").string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"kind", "path", "dims", "voxel_size_um", "min", "max", "source_dtype", "active_voxels"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["kind"], "volume");
+  EXPECT_EQ(j["source_dtype"], "uint16");
+  EXPECT_DOUBLE_EQ(j["voxel_size_um"].get<double>(), 7.91);
+  EXPECT_GT(j["active_voxels"].get<long long>(), 0);
+  EXPECT_GT(j["max"].get<double>(), j["min"].get<double>());
+  const RunResult human = runCli("info " + shellQuote((dir / "volume.vdb").string()));
+  EXPECT_NE(human.out.find("voxels"), std::string::npos);
+}
+
+TEST(CliIngest, IngestsANrrdAndReportsIt) {
+  test::TempDir dir;
+  std::string nrrd = "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 3 2\nencoding: raw\nspacings: 2.5 2.5 2.5\n\n";
+  for (int i = 0; i < 24; ++i) nrrd.push_back(char(i * 10));
+  test::writeFile(dir / "tiny.nrrd", nrrd);
+  const RunResult probe = runCli("info --json " + shellQuote((dir / "tiny.nrrd").string()));
+  ASSERT_EQ(probe.code, 0) << probe.err;
+  EXPECT_EQ(nlohmann::json::parse(probe.out)["kind"], "volume_source");
+  const RunResult r = runCli("ingest " + shellQuote((dir / "tiny.nrrd").string()) + " --threshold 1 -o " +
+                             shellQuote((dir / "tiny.vdb").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["dims"], nlohmann::json::array({4, 3, 2}));
+  EXPECT_EQ(j["active_voxels"], 23);  // the 0 voxel is below the threshold
+  EXPECT_EQ(j["source_dtype"], "uint8");
+  EXPECT_DOUBLE_EQ(j["voxel_size_um"].get<double>(), 2.5);
+  EXPECT_EQ(j["max"], 230.0);
+  EXPECT_EQ(j["slices_read"], 2);
+  EXPECT_TRUE(fs::exists(dir / "tiny.vdb"));
+}
+
+TEST(CliIngest, BadSourcesExitWith3Or4AndWriteNothing) {
+  test::TempDir dir;
+  test::writeFile(dir / "short.nrrd",
+                  "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 64 64 32\nendian: little\nencoding: raw\n\nxx");
+  const RunResult r =
+      runCli("ingest " + shellQuote((dir / "short.nrrd").string()) + " -o " + shellQuote((dir / "out.vdb").string()));
+  EXPECT_TRUE(r.code == 3 || r.code == 4) << r.code;
+  EXPECT_NE(r.err.find("short.nrrd"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "out.vdb"));
+  EXPECT_EQ(runCli("ingest " + shellQuote((dir / "short.nrrd").string())).code, 2);  // needs -o
+  EXPECT_EQ(runCli("ingest x.nrrd -o y.vdb --crop 1,2,3").code, 2);
 }
 
 TEST(CliPhantom, InvalidParametersExitWith3AndWriteNothing) {

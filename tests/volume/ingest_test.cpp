@@ -48,7 +48,8 @@ TEST(Ingest, StoresEveryUint16VoxelExactly) {
   EXPECT_DOUBLE_EQ(v.info().voxelSizeUm, 7.91);
   for (int z = 0; z < kD; ++z) {
     for (int y = 0; y < kH; ++y) {
-      for (int x = 0; x < kW; ++x) ASSERT_EQ(v.voxel(x, y, z), float(sourceValue(x, y, z))) << x << " " << y << " " << z;
+      for (int x = 0; x < kW; ++x)
+        ASSERT_EQ(v.voxel(x, y, z), float(sourceValue(x, y, z))) << x << " " << y << " " << z;
     }
   }
 }
@@ -140,7 +141,8 @@ TEST(Ingest, WritesTheVolumeWithStatisticsAndRefusesHalfFor16BitData) {
   EXPECT_NE(back.info().source.find("scan.nrrd"), std::string::npos);
   IngestOptions half;
   half.write.saveAsHalf = true;
-  test::expectError([&] { ingest(dir / "scan.nrrd", dir / "half.vdb", half); }, Status::InvalidInput, {"half", "uint16"});
+  test::expectError([&] { ingest(dir / "scan.nrrd", dir / "half.vdb", half); }, Status::InvalidInput,
+                    {"half", "uint16"});
   EXPECT_FALSE(std::filesystem::exists(dir / "half.vdb"));
 }
 
