@@ -132,8 +132,7 @@ struct Sampler::Impl {
     if (cacheBricks > 0) {
       slots = 1;
       while (slots < cacheBricks) slots <<= 1;
-      keys.assign(std::size_t(slots), kNoKey);
-      candidates.assign(std::size_t(slots), {kNoKey, 0});
+      table.assign(std::size_t(slots), {kNoKey, kNoKey, 0});
     }
   }
   virtual ~Impl() = default;
@@ -227,19 +226,20 @@ struct Sampler::Impl {
     previousKey = key;
     const std::size_t slot = brickHash(key) & std::size_t(slots - 1);
     float* data = bricks.empty() ? nullptr : bricks.data() + slot * std::size_t(brickVoxels);
-    if (keys[slot] != key) {
-      Candidate& c = candidates[slot];
-      if (c.key != key) {
-        c = {key, 1};
+    Slot& entry = table[slot];
+    if (entry.key != key) {
+      if (entry.candidate != key) {
+        entry.candidate = key;
+        entry.visits = 1;
         return nullptr;
       }
-      if (newVisit) ++c.visits;
-      if (c.visits < buildAfterVisits) return nullptr;
+      if (newVisit) ++entry.visits;
+      if (entry.visits < std::uint64_t(buildAfterVisits)) return nullptr;
       if (bricks.empty()) bricks.resize(std::size_t(slots) * std::size_t(brickVoxels));
       data = bricks.data() + slot * std::size_t(brickVoxels);
       gather(bx * kLeafDim - lo, by * kLeafDim - lo, bz * kLeafDim - lo, brickEdge, brickEdge, brickEdge, data);
-      keys[slot] = key;
-      c.visits = 0;
+      entry.key = key;
+      entry.visits = 0;
       ++stats.brickBuilds;
     }
     lastKey = key;
@@ -259,12 +259,13 @@ struct Sampler::Impl {
   int lo = 0, hi = 1, n = 2, brickEdge = 9, brickVoxels = 729;
   int slots = 0;  // 0: no cache
   int buildAfterVisits = 3;
-  struct Candidate {
-    std::uint64_t key;
-    int visits;
+  // One cache line holds several slots: the brick held and the candidate being counted.
+  struct Slot {
+    std::uint64_t key;        // brick held in this slot's storage
+    std::uint64_t candidate;  // brick whose visits are being counted
+    std::uint64_t visits;
   };
-  std::vector<std::uint64_t> keys;
-  std::vector<Candidate> candidates;
+  std::vector<Slot> table;
   std::uint64_t previousKey = kNoKey;  // brick of the previous cache lookup
   std::vector<float> bricks;
   std::uint64_t lastKey = kNoKey;  // the brick lastBrick holds
