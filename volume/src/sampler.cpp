@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <cstdlib>
 #include <type_traits>
 #include <vector>
 
@@ -29,7 +30,7 @@ constexpr std::uint64_t kNoKey = ~std::uint64_t(0);
 struct Footprint {
   int lo, hi;
 };
-Footprint footprintOf(Interpolation interpolation) {
+constexpr Footprint footprintOf(Interpolation interpolation) {
   switch (interpolation) {
     case Interpolation::Nearest: return {0, 0};
     case Interpolation::Trilinear: return {0, 1};
@@ -166,7 +167,23 @@ struct Sampler::Impl {
 
   template <Interpolation I>
   void sampleLineWith(const Vec3d& start, const Vec3d& step, int count, float* out) {
-    for (int i = 0; i < count; ++i) out[i] = sampleWith<I>(start + step * double(i));
+    if (count <= 0) return;
+    // A line's first sample is coherent with the previous line's first sample (neighbouring
+    // pixels), the others with the sample before them.
+    previousBrick = lineStartBrick;
+    out[0] = sampleWith<I>(start);
+    lineStartBrick = brickOf<I>(start);
+    for (int i = 1; i < count; ++i) out[i] = sampleWith<I>(start + step * double(i));
+  }
+
+  template <Interpolation I>
+  static std::array<int, 3> brickOf(const Vec3d& p) {
+    const double shift = I == Interpolation::Nearest ? 0.5 : 0.0;
+    if (!(std::fabs(p.x) < kMaxCoordinate && std::fabs(p.y) < kMaxCoordinate && std::fabs(p.z) < kMaxCoordinate)) {
+      return {INT_MIN / 2, INT_MIN / 2, INT_MIN / 2};
+    }
+    return {floorToInt(p.x + shift) >> kLeafLog2, floorToInt(p.y + shift) >> kLeafLog2,
+            floorToInt(p.z + shift) >> kLeafLog2};
   }
 
   // The hot path counts nothing: stats.samples is added per call, the rare paths count themselves.
@@ -187,8 +204,11 @@ struct Sampler::Impl {
       if (brick != nullptr) {
         // The brick starts at voxel b·8 − lo; the footprint at ix − lo: local index = ix & 7.
         const int lx = ix & (kLeafDim - 1), ly = iy & (kLeafDim - 1), lz = iz & (kLeafDim - 1);
-        const float* v = brick + (std::ptrdiff_t(lx) * brickEdge + ly) * brickEdge + lz;
-        return kernel<I>(v, brickEdge, brickEdge * brickEdge, tx, ty, tz);
+        // The brick edge is a constant per interpolation: strides become immediate offsets.
+        constexpr Footprint f = footprintOf(I);
+        constexpr int edge = kLeafDim + f.lo + f.hi;
+        const float* v = brick + (lx * edge + ly) * edge + lz;
+        return kernel<I>(v, edge, edge * edge, tx, ty, tz);
       }
     }
     return sampleUncached<I>(ix, iy, iz, tx, ty, tz);
@@ -222,6 +242,13 @@ struct Sampler::Impl {
   // `buildAfterVisits` times (a visit = a run of consecutive samples in the brick). A line
   // crossing a brick once never pays for building it; neighbouring pixels' lines do.
   __attribute__((noinline)) const float* findBrick(std::uint64_t key, int bx, int by, int bz) {
+    // Incoherent access (a jump to a brick not next to the previous sample's: scattered points)
+    // bypasses the cache altogether: looking it up would only evict the grid's own data.
+    // The previous lookup's brick stands for the previous sample's (samples in between hit the
+    // last brick, which is next to it when the access is coherent).
+    const std::array<int, 3> prev = previousBrick;
+    previousBrick = {bx, by, bz};
+    if (std::abs(bx - prev[0]) > 1 || std::abs(by - prev[1]) > 1 || std::abs(bz - prev[2]) > 1) return nullptr;
     const bool newVisit = key != previousKey;
     previousKey = key;
     const std::size_t slot = brickHash(key) & std::size_t(slots - 1);
@@ -267,6 +294,10 @@ struct Sampler::Impl {
   };
   std::vector<Slot> table;
   std::uint64_t previousKey = kNoKey;  // brick of the previous cache lookup
+  // Brick coordinates of the previous sample and of the previous line's first sample (far away
+  // initially: the first access is incoherent).
+  std::array<int, 3> previousBrick{INT_MIN / 2, INT_MIN / 2, INT_MIN / 2};
+  std::array<int, 3> lineStartBrick{INT_MIN / 2, INT_MIN / 2, INT_MIN / 2};
   std::vector<float> bricks;
   std::uint64_t lastKey = kNoKey;  // the brick lastBrick holds
   const float* lastBrick = nullptr;
