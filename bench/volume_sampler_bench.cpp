@@ -111,22 +111,30 @@ std::size_t sampleCount(const std::vector<Line>& lines) {
   return n;
 }
 
+// One timed pass over the pattern: samples/s, and the sum of the samples in `checksum`.
+template <typename F>
+double passRate(const std::vector<Line>& lines, F&& sampleLine, double& checksum) {
+  std::vector<float> out(256);
+  double sum = 0.0;
+  const double t0 = now();
+  for (const Line& l : lines) {
+    sampleLine(l, out.data());
+    for (int i = 0; i < l.count; ++i) sum += out[i];
+  }
+  checksum = sum;
+  return double(sampleCount(lines)) / (now() - t0);
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
 template <typename F>
 double medianRate(const std::vector<Line>& lines, int repeats, F&& sampleLine, double& checksum) {
   std::vector<double> rates;
-  std::vector<float> out(256);
-  for (int r = 0; r < repeats; ++r) {
-    double sum = 0.0;
-    const double t0 = now();
-    for (const Line& l : lines) {
-      sampleLine(l, out.data());
-      for (int i = 0; i < l.count; ++i) sum += out[i];
-    }
-    rates.push_back(double(sampleCount(lines)) / (now() - t0));
-    checksum = sum;
-  }
-  std::sort(rates.begin(), rates.end());
-  return rates[rates.size() / 2];
+  for (int r = 0; r < repeats; ++r) rates.push_back(passRate(lines, sampleLine, checksum));
+  return median(rates);
 }
 
 }  // namespace
@@ -164,26 +172,31 @@ int main(int argc, char** argv) {
     SamplerOptions so;
     if (const char* e = std::getenv("UNFURL_BENCH_CACHE")) so.cacheBricks = std::atoi(e);
     if (const char* e = std::getenv("UNFURL_BENCH_VISITS")) so.buildAfterVisits = std::atoi(e);
-    Sampler sampler = volume.sampler(Interpolation::Trilinear, so);
-    const double unfurlRate = medianRate(
-        p.lines, repeats, [&](const Line& l, float* out) { sampler.sampleLine(l.start, l.step, l.count, out); },
-        cUnfurl);
     auto accessor = grid.getConstAccessor();
-    const double boxRate = medianRate(
-        p.lines, repeats,
-        [&](const Line& l, float* out) {
-          for (int i = 0; i < l.count; ++i) {
-            const Vec3d q = l.start + l.step * double(i);
-            out[i] = openvdb::tools::BoxSampler::sample(accessor, openvdb::Vec3R(q.x, q.y, q.z));
-          }
-        },
-        cBox);
-    const double denseRate = medianRate(
-        p.lines, repeats,
-        [&](const Line& l, float* out) {
-          for (int i = 0; i < l.count; ++i) out[i] = dense.trilinear(l.start + l.step * double(i));
-        },
-        cDense);
+    Sampler sampler = volume.sampler(Interpolation::Trilinear, so);
+    auto unfurlLine = [&](const Line& l, float* out) { sampler.sampleLine(l.start, l.step, l.count, out); };
+    auto boxLine = [&](const Line& l, float* out) {
+      for (int i = 0; i < l.count; ++i) {
+        const Vec3d q = l.start + l.step * double(i);
+        out[i] = openvdb::tools::BoxSampler::sample(accessor, openvdb::Vec3R(q.x, q.y, q.z));
+      }
+    };
+    auto denseLine = [&](const Line& l, float* out) {
+      for (int i = 0; i < l.count; ++i) out[i] = dense.trilinear(l.start + l.step * double(i));
+    };
+    // The three methods take turns (in a rotating order), so a drift of the machine's speed or a
+    // warm cache left by the previous method favours none of them; medians over the passes.
+    std::vector<double> unfurlRates, boxRates, denseRates;
+    for (int r = 0; r < repeats; ++r) {
+      for (int k = 0; k < 3; ++k) {
+        switch ((r + k) % 3) {
+          case 0: unfurlRates.push_back(passRate(p.lines, unfurlLine, cUnfurl)); break;
+          case 1: boxRates.push_back(passRate(p.lines, boxLine, cBox)); break;
+          case 2: denseRates.push_back(passRate(p.lines, denseLine, cDense)); break;
+        }
+      }
+    }
+    const double unfurlRate = median(unfurlRates), boxRate = median(boxRates), denseRate = median(denseRates);
     std::printf("%-8s %12zu %14.1f %12.1f %10.1f %16.2f\n", p.name, sampleCount(p.lines), unfurlRate / 1e6,
                 boxRate / 1e6, denseRate / 1e6, unfurlRate / boxRate);
     // The three must agree (same points, same data): the sums differ only by float rounding.

@@ -21,6 +21,10 @@ namespace {
 
 constexpr int kLeafLog2 = 3;
 constexpr int kLeafDim = 1 << kLeafLog2;  // 8: OpenVDB's leaf edge
+// Cached bricks cover 2^kBrickLog2 voxels per axis (plus the interpolation's apron): larger than
+// a leaf so the apron costs less memory and lines change bricks less often.
+constexpr int kBrickLog2 = 4;
+constexpr int kBrickDim = 1 << kBrickLog2;
 // Coordinates beyond this (voxels) are treated as out of bounds: keeps int arithmetic safe and
 // brick coordinates within 21 bits (a packed 64-bit key). 2²³ voxels is far beyond any scan.
 constexpr double kMaxCoordinate = double(1 << 23);
@@ -122,18 +126,19 @@ struct Sampler::Impl {
       : interpolation(interp),
         background(backgroundValue),
         worldToIndex(w2i),
-        buildAfterVisits(std::max(1, options.buildAfterVisits)) {
+        buildAfterVisits(std::max(1, options.buildAfterVisits)),
+        visitWindow(std::uint32_t(std::max(1, options.visitWindow))) {
     const int cacheBricks = options.cacheBricks;
     const Footprint f = footprintOf(interp);
     lo = f.lo;
     hi = f.hi;
     n = lo + hi + 1;
-    brickEdge = kLeafDim + lo + hi;
+    brickEdge = kBrickDim + lo + hi;
     brickVoxels = brickEdge * brickEdge * brickEdge;
     if (cacheBricks > 0) {
       slots = 1;
       while (slots < cacheBricks) slots <<= 1;
-      table.assign(std::size_t(slots), {kNoKey, kNoKey, 0});
+      table.assign(std::size_t(slots), {kNoKey, kNoKey, 0, 0});
     }
   }
   virtual ~Impl() = default;
@@ -141,9 +146,9 @@ struct Sampler::Impl {
   /// Values of voxels [x0, x0+nx) × [y0, y0+ny) × [z0, z0+nz), z fastest, into out: background
   /// for inactive or non-finite voxels.
   virtual void gather(int x0, int y0, int z0, int nx, int ny, int nz, float* out) = 0;
-  /// The values of the leaf holding voxel (x, y, z) when it is a float leaf with every voxel
-  /// active, else nullptr.
-  virtual const float* denseLeaf(int x, int y, int z) = 0;
+  /// The values of the float leaf holding voxel (x, y, z) when the n³ footprint starting there
+  /// (inside the leaf) is all active, else nullptr.
+  virtual const float* activeFootprint(int x, int y, int z, int n) = 0;
 
   template <Interpolation I>
   UNFURL_HOT static float kernel(const float* v, int sy, int sx, float tx, float ty, float tz) {
@@ -168,6 +173,10 @@ struct Sampler::Impl {
   template <Interpolation I>
   void sampleLineWith(const Vec3d& start, const Vec3d& step, int count, float* out) {
     if (count <= 0) return;
+    if (count == 1) {  // an isolated point: coherent (or not) with the previous sample
+      out[0] = sampleWith<I>(start);
+      return;
+    }
     // A line's first sample is coherent with the previous line's first sample (neighbouring
     // pixels), the others with the sample before them.
     previousBrick = lineStartBrick;
@@ -182,8 +191,8 @@ struct Sampler::Impl {
     if (!(std::fabs(p.x) < kMaxCoordinate && std::fabs(p.y) < kMaxCoordinate && std::fabs(p.z) < kMaxCoordinate)) {
       return {INT_MIN / 2, INT_MIN / 2, INT_MIN / 2};
     }
-    return {floorToInt(p.x + shift) >> kLeafLog2, floorToInt(p.y + shift) >> kLeafLog2,
-            floorToInt(p.z + shift) >> kLeafLog2};
+    return {floorToInt(p.x + shift) >> kBrickLog2, floorToInt(p.y + shift) >> kBrickLog2,
+            floorToInt(p.z + shift) >> kBrickLog2};
   }
 
   // The hot path counts nothing: stats.samples is added per call, the rare paths count themselves.
@@ -198,15 +207,23 @@ struct Sampler::Impl {
     const int iz = floorToInt(nearest ? p.z + 0.5 : p.z);
     const float tx = float(p.x - ix), ty = float(p.y - iy), tz = float(p.z - iz);
     if (slots > 0) {
-      const int bx = ix >> kLeafLog2, by = iy >> kLeafLog2, bz = iz >> kLeafLog2;
+      const int bx = ix >> kBrickLog2, by = iy >> kBrickLog2, bz = iz >> kBrickLog2;
       const std::uint64_t key = brickKey(bx, by, bz);
-      const float* brick = key == lastKey ? lastBrick : findBrick(key, bx, by, bz);
+      const float* brick = lastBrick;
+      if (key != lastKey) {
+        // Incoherent access (a jump to a brick not next to the previous lookup's: scattered
+        // points) bypasses the cache: looking it up would only evict the grid's own data.
+        const std::array<int, 3> prev = previousBrick;
+        previousBrick = {bx, by, bz};
+        const bool coherent = std::abs(bx - prev[0]) <= 1 && std::abs(by - prev[1]) <= 1 && std::abs(bz - prev[2]) <= 1;
+        brick = coherent ? findBrick(key, bx, by, bz) : nullptr;
+      }
       if (brick != nullptr) {
-        // The brick starts at voxel b·8 − lo; the footprint at ix − lo: local index = ix & 7.
-        const int lx = ix & (kLeafDim - 1), ly = iy & (kLeafDim - 1), lz = iz & (kLeafDim - 1);
+        // The brick starts at voxel b·16 − lo; the footprint at ix − lo: local index = ix & 15.
+        const int lx = ix & (kBrickDim - 1), ly = iy & (kBrickDim - 1), lz = iz & (kBrickDim - 1);
         // The brick edge is a constant per interpolation: strides become immediate offsets.
         constexpr Footprint f = footprintOf(I);
-        constexpr int edge = kLeafDim + f.lo + f.hi;
+        constexpr int edge = kBrickDim + f.lo + f.hi;
         const float* v = brick + (lx * edge + ly) * edge + lz;
         return kernel<I>(v, edge, edge * edge, tx, ty, tz);
       }
@@ -222,7 +239,7 @@ struct Sampler::Impl {
     // bricks: z fastest), unless a value is non-finite.
     const int lx = ix & (kLeafDim - 1), ly = iy & (kLeafDim - 1), lz = iz & (kLeafDim - 1);
     if (lx >= lo && ly >= lo && lz >= lo && lx + hi < kLeafDim && ly + hi < kLeafDim && lz + hi < kLeafDim) {
-      if (const float* leaf = denseLeaf(ix, iy, iz)) {
+      if (const float* leaf = activeFootprint(ix - lo, iy - lo, iz - lo, n)) {
         const float* v = leaf + ((lx - lo) * kLeafDim + (ly - lo)) * kLeafDim + (lz - lo);
         bool finite = true;
         for (int i = 0; i < n; ++i) {
@@ -242,29 +259,28 @@ struct Sampler::Impl {
   // `buildAfterVisits` times (a visit = a run of consecutive samples in the brick). A line
   // crossing a brick once never pays for building it; neighbouring pixels' lines do.
   __attribute__((noinline)) const float* findBrick(std::uint64_t key, int bx, int by, int bz) {
-    // Incoherent access (a jump to a brick not next to the previous sample's: scattered points)
-    // bypasses the cache altogether: looking it up would only evict the grid's own data.
-    // The previous lookup's brick stands for the previous sample's (samples in between hit the
-    // last brick, which is next to it when the access is coherent).
-    const std::array<int, 3> prev = previousBrick;
-    previousBrick = {bx, by, bz};
-    if (std::abs(bx - prev[0]) > 1 || std::abs(by - prev[1]) > 1 || std::abs(bz - prev[2]) > 1) return nullptr;
     const bool newVisit = key != previousKey;
     previousKey = key;
+    ++clock;
     const std::size_t slot = brickHash(key) & std::size_t(slots - 1);
-    float* data = bricks.empty() ? nullptr : bricks.data() + slot * std::size_t(brickVoxels);
+    float* data = bricks ? bricks.get() + slot * std::size_t(brickVoxels) : nullptr;
     Slot& entry = table[slot];
     if (entry.key != key) {
-      if (entry.candidate != key) {
+      // Visits count only while they come close together (neighbouring pixels' lines), not when
+      // unrelated lines happen to cross the same brick now and then.
+      if (entry.candidate != key || clock - entry.stamp > visitWindow) {
         entry.candidate = key;
         entry.visits = 1;
+        entry.stamp = clock;
         return nullptr;
       }
       if (newVisit) ++entry.visits;
-      if (entry.visits < std::uint64_t(buildAfterVisits)) return nullptr;
-      if (bricks.empty()) bricks.resize(std::size_t(slots) * std::size_t(brickVoxels));
-      data = bricks.data() + slot * std::size_t(brickVoxels);
-      gather(bx * kLeafDim - lo, by * kLeafDim - lo, bz * kLeafDim - lo, brickEdge, brickEdge, brickEdge, data);
+      entry.stamp = clock;
+      if (entry.visits < std::uint32_t(buildAfterVisits)) return nullptr;
+      // Not zero-filled: pages are touched (and count in RSS) only as bricks are built.
+      if (!bricks) bricks.reset(new float[std::size_t(slots) * std::size_t(brickVoxels)]);
+      data = bricks.get() + slot * std::size_t(brickVoxels);
+      gather(bx * kBrickDim - lo, by * kBrickDim - lo, bz * kBrickDim - lo, brickEdge, brickEdge, brickEdge, data);
       entry.key = key;
       entry.visits = 0;
       ++stats.brickBuilds;
@@ -286,19 +302,22 @@ struct Sampler::Impl {
   int lo = 0, hi = 1, n = 2, brickEdge = 9, brickVoxels = 729;
   int slots = 0;  // 0: no cache
   int buildAfterVisits = 3;
+  std::uint32_t visitWindow = 256;
   // One cache line holds several slots: the brick held and the candidate being counted.
   struct Slot {
     std::uint64_t key;        // brick held in this slot's storage
     std::uint64_t candidate;  // brick whose visits are being counted
-    std::uint64_t visits;
+    std::uint32_t visits;
+    std::uint32_t stamp;  // lookup clock at the candidate's last visit
   };
   std::vector<Slot> table;
+  std::uint32_t clock = 0;             // counts cache lookups
   std::uint64_t previousKey = kNoKey;  // brick of the previous cache lookup
   // Brick coordinates of the previous sample and of the previous line's first sample (far away
   // initially: the first access is incoherent).
   std::array<int, 3> previousBrick{INT_MIN / 2, INT_MIN / 2, INT_MIN / 2};
   std::array<int, 3> lineStartBrick{INT_MIN / 2, INT_MIN / 2, INT_MIN / 2};
-  std::vector<float> bricks;
+  std::unique_ptr<float[]> bricks;
   std::uint64_t lastKey = kNoKey;  // the brick lastBrick holds
   const float* lastBrick = nullptr;
   struct {
@@ -377,10 +396,22 @@ struct GridSampler final : Sampler::Impl {
     }
   }
 
-  const float* denseLeaf(int x, int y, int z) override {
+  const float* activeFootprint(int x, int y, int z, int n) override {
     if constexpr (std::is_same_v<typename GridT::ValueType, float>) {
-      const auto* leaf = accessor.probeConstLeaf(openvdb::Coord(x, y, z));
-      if (leaf != nullptr && leaf->isDense()) return leaf->buffer().data();
+      using LeafT = typename GridT::TreeType::LeafNodeType;
+      const openvdb::Coord ijk(x, y, z);
+      const LeafT* leaf = accessor.probeConstLeaf(ijk);
+      if (leaf == nullptr) return nullptr;
+      const auto& mask = leaf->getValueMask();
+      if (n > 2) return mask.isOn() ? leaf->buffer().data() : nullptr;
+      // Only the footprint's bits: fewer mask words touched than checking the whole leaf.
+      const openvdb::Index o = LeafT::coordToOffset(ijk);
+      constexpr openvdb::Index s1 = 1, sy = LeafT::DIM, sx = LeafT::DIM * LeafT::DIM;
+      for (openvdb::Index d : {openvdb::Index(0), s1, sy, sy + s1, sx, sx + s1, sx + sy, sx + sy + s1}) {
+        if (n == 1 && d > 0) break;
+        if (!mask.isOn(o + d)) return nullptr;
+      }
+      return leaf->buffer().data();
     }
     return nullptr;
   }

@@ -62,7 +62,7 @@ struct VolumeInfo {
   std::map<std::string, std::string> metadata;  ///< every grid metadata entry, as text
 };
 
-/// Per-thread sampling state: a cache of dense bricks (8³ voxels plus the apron the interpolation
+/// Per-thread sampling state: a cache of dense bricks (16³ voxels plus the apron the interpolation
 /// needs) gathered from the grid's leaf nodes once a brick is visited repeatedly, so that runs of
 /// nearby samples (the rendering pattern: lines along surface normals at neighbouring pixels) read
 /// plain arrays, while a single line or scattered points never pay for building bricks.
@@ -71,11 +71,16 @@ struct VolumeInfo {
 /// all read the same shared grid). Results do not depend on the cache state: a sample gives the
 /// same bits whether its brick was cached or not.
 struct SamplerOptions {
-  /// Bricks kept per sampler (direct-mapped). 1024 trilinear bricks take 2.8 MiB, tricubic 5.2 MiB.
+  /// Bricks kept per sampler (direct-mapped). At most 1024 trilinear bricks take 19 MiB, tricubic
+  /// 27 MiB, nearest 16 MiB; memory is touched only as bricks are built.
   int cacheBricks = 1024;
   /// A brick is built on its n-th visit (a visit: consecutive samples inside it); before that,
   /// samples gather their 2³ / 4³ voxels straight from the grid.
   int buildAfterVisits = 3;
+  /// Visits count towards a build only if each comes within this many cache lookups (brick
+  /// changes) of the previous one: neighbouring pixels' lines revisit a brick soon, unrelated
+  /// lines crossing it now and then never make it worth building.
+  int visitWindow = 256;
 };
 
 class Volume;
