@@ -116,6 +116,24 @@ TEST(Sampler, CachedAndUncachedSamplesAreBitIdentical) {
   }
 }
 
+TEST(Sampler, BuildsBricksForNeighbouringLinesButNotForScatteredPoints) {
+  const Volume volume = makeField(96, 96, 96, [](int x, int y, int z) { return double(x + y + z); });
+  // Neighbouring pixels' lines along a normal (the rendering pattern): served from bricks, each
+  // built about once.
+  Sampler render = volume.sampler(Interpolation::Trilinear);
+  std::vector<float> line(65);
+  for (int v = 0; v < 48; ++v) {
+    for (int u = 0; u < 48; ++u) render.sampleLine({10.0 + u, 10.0 + v, 8.0}, {0.1, 0.2, 0.97}, 65, line.data());
+  }
+  const Sampler::Stats r = render.stats();
+  EXPECT_GT(r.samples - r.uncachedSamples, r.samples * 95 / 100);
+  EXPECT_LE(r.brickBuilds, 80u);  // the sweep touches 4 × 4 × 5 bricks of 16³
+  // Scattered points over 32³ bricks' worth of space: the cache is bypassed.
+  Sampler scattered = volume.sampler(Interpolation::Trilinear);
+  for (const Vec3d& p : randomPoints(20000, {0, 0, 0}, {511, 511, 511}, 6)) scattered.sampleIndex(p);
+  EXPECT_LT(scattered.stats().brickBuilds, 5u);
+}
+
 TEST(Sampler, SamplersOnSeveralThreadsGiveIdenticalResults) {
   const Volume volume =
       makeField(64, 64, 64, [](int x, int y, int z) { return double((x * 7 + y * 13 + z * 31) % 1000); });
