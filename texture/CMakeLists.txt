@@ -2,5 +2,6 @@ unfurl_module(NAME unfurl_texture
   SOURCES
     src/dependency_info.cpp
     src/filters.cpp
-  PUBLIC_DEPS unfurl_flatten unfurl_volume
+    src/surface_tracer.cpp
+  PUBLIC_DEPS unfurl_flatten unfurl_volume unfurl_segment
   PRIVATE_DEPS embree OpenEXR::OpenEXR TBB::tbb)
