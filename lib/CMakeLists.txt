@@ -7,7 +7,9 @@ unfurl_module(NAME unfurl_core
     src/log.cpp
     src/progress.cpp
     src/stream_reader.cpp
+    src/tiled_output.cpp
+    src/tiled_tiff.cpp
     src/version.cpp
   PUBLIC_DEPS Threads::Threads
-  PRIVATE_DEPS PNG::PNG TBB::tbb)
+  PRIVATE_DEPS PNG::PNG TIFF::TIFF OpenEXR::OpenEXR nlohmann_json::nlohmann_json TBB::tbb)
 target_compile_definitions(unfurl_core PRIVATE UNFURL_VERSION_STRING="${PROJECT_VERSION}")

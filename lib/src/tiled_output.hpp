@@ -1,0 +1,62 @@
+#pragma once
+// Shared by the tiled TIFF and EXR writers: size checks and the temporary output file.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "unfurl/core/tiled_image.hpp"
+
+namespace unfurl::detail {
+
+/// Checks sizes and the tile size against the limits in tiled_image.hpp.
+/// \throw InvalidInputError naming the file and the problem.
+void checkTiledLayout(const std::filesystem::path& path, std::int64_t width, std::int64_t height, int tileSize,
+                      int channels);
+
+/// A temporary file "<dir>/.<name>.tmp-<pid>-<n>" created (exclusively) next to the target; the
+/// writer's library then opens it by name. commit() renames it onto the target; destruction without
+/// commit() removes it.
+class TemporaryOutput {
+public:
+  /// \throw IoError if the folder does not exist, the target is a folder or the file cannot be created.
+  explicit TemporaryOutput(std::filesystem::path target);
+  ~TemporaryOutput();
+  TemporaryOutput(const TemporaryOutput&) = delete;
+  TemporaryOutput& operator=(const TemporaryOutput&) = delete;
+
+  const std::filesystem::path& target() const noexcept { return m_target; }
+  const std::filesystem::path& path() const noexcept { return m_temporary; }
+  /// Renames onto the target. \throw IoError (the temporary is removed).
+  void commit();
+  /// Removes the temporary now (after a failure).
+  void discard() noexcept;
+
+private:
+  std::filesystem::path m_target;
+  std::filesystem::path m_temporary;
+  bool m_pending = false;
+};
+
+/// Which tiles have been written; counts the missing ones.
+class TileTracker {
+public:
+  TileTracker(int tilesX, int tilesY) : m_tilesX(tilesX), m_tilesY(tilesY), m_done(std::size_t(tilesX) * tilesY) {}
+  int tilesX() const noexcept { return m_tilesX; }
+  int tilesY() const noexcept { return m_tilesY; }
+  /// Marks a tile written. \throw InvalidInputError for a tile out of range or written twice.
+  void mark(const std::filesystem::path& path, int tx, int ty);
+  /// \throw InvalidInputError "<n> of <total> tiles were never written (first missing: (tx, ty))".
+  void checkComplete(const std::filesystem::path& path) const;
+
+private:
+  int m_tilesX, m_tilesY;
+  std::size_t m_written = 0;
+  std::vector<bool> m_done;
+};
+
+/// "unfurl <version>".
+std::string softwareName();
+
+}  // namespace unfurl::detail
