@@ -7,6 +7,7 @@ unfurl_module(NAME unfurl_core
     src/log.cpp
     src/progress.cpp
     src/stream_reader.cpp
+    src/tiled_exr.cpp
     src/tiled_output.cpp
     src/tiled_tiff.cpp
     src/version.cpp
