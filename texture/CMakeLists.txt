@@ -2,6 +2,7 @@ unfurl_module(NAME unfurl_texture
   SOURCES
     src/dependency_info.cpp
     src/filters.cpp
+    src/ppm.cpp
     src/surface_tracer.cpp
   PUBLIC_DEPS unfurl_flatten unfurl_volume unfurl_segment
   PRIVATE_DEPS embree OpenEXR::OpenEXR TBB::tbb)
