@@ -53,8 +53,11 @@ TemporaryOutput::TemporaryOutput(std::filesystem::path target) : m_target(std::m
   }
   if (fs::is_directory(m_target, ec)) throw IoError(fileMessage(m_target, "output path is a folder"));
   for (int attempt = 0;; ++attempt) {
-    m_temporary = dir / ("." + m_target.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                         std::to_string(g_counter++));
+    // Built with += (GCC 12 warns falsely about "." + std::string&&).
+    std::string name = ".";
+    name += m_target.filename().string();
+    name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(g_counter++);
+    m_temporary = dir / name;
     const int fd = ::open(m_temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
     if (fd >= 0) {
       ::close(fd);
