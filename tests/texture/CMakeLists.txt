@@ -1,1 +1,2 @@
 unfurl_test(texture_dependency_info_test LABEL texture SOURCES dependency_info_test.cpp LIBS unfurl_texture)
+unfurl_test(texture_raster_test LABEL texture SOURCES raster_test.cpp LIBS unfurl_texture)
