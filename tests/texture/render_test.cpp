@@ -1,0 +1,209 @@
+// The render pipeline: known answers on a linear field, determinism across thread counts, TIFF
+// output, cancel, bad input, and the phantom's text coming out where its ground truth says.
+
+#include "unfurl/texture/render.hpp"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <vector>
+
+#include "test_support.hpp"
+#include "unfurl/segment/phantom.hpp"
+#include "unfurl/volume/phantom_volume.hpp"
+
+namespace unfurl::texture {
+namespace {
+
+double field(double x, double y, double z) { return x + 2.0 * y + 3.0 * z; }
+
+volume::Volume linearVolume() {
+  volume::VolumeBuilder builder(40, 40, {});
+  std::vector<float> slice(40 * 40);
+  for (int z = 0; z < 40; ++z) {
+    for (int y = 0; y < 40; ++y) {
+      for (int x = 0; x < 40; ++x) slice[std::size_t(y) * 40 + std::size_t(x)] = float(field(x, y, z));
+    }
+    builder.addSlice(z, slice.data());
+  }
+  return builder.finish();
+}
+
+// A plane z = 20 over [2, 30]² with uv = (x, y).
+struct Plane {
+  segment::Mesh mesh;
+  flatten::UvMap map;
+};
+Plane plane() {
+  Plane p;
+  p.mesh = test::makeGrid(14, 14, 2.0);
+  for (Vec3d& v : p.mesh.positions) v = {v.x + 2.0, v.y + 2.0, 20.0};
+  for (const Vec3d& v : p.mesh.positions) p.map.uv.push_back({v.x, v.y});
+  p.map.min = {2.0, 2.0};
+  p.map.max = {30.0, 30.0};
+  return p;
+}
+
+std::vector<float> renderAll(const volume::Volume& v, const Plane& p, const RenderOptions& o,
+                             RasterGrid* grid = nullptr) {
+  std::vector<float> image;
+  const RenderResult r = renderTiles(v, p.mesh, p.map, o, [&](const RenderedTile& t) {
+    if (image.empty()) image.assign(std::size_t(28 * 28), -1.0f);
+    for (int y = 0; y < t.rect.height; ++y) {
+      for (int x = 0; x < t.rect.width; ++x) {
+        image[std::size_t(t.rect.y0 + y) * 28 + std::size_t(t.rect.x0 + x)] =
+            t.values[std::size_t(y) * t.rect.width + x];
+      }
+    }
+  });
+  if (grid) *grid = r.grid;
+  return image;
+}
+
+TEST(Render, SamplesTheVolumeAtEachPixelsPointAndAlongTheNormal) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  RenderOptions o;
+  o.tileSize = 16;  // several tiles, clipped at the edges
+  o.method = RenderMethod::Intersection;
+  RasterGrid grid;
+  const std::vector<float> surface = renderAll(v, p, o, &grid);
+  ASSERT_EQ(grid.width, 28);
+  ASSERT_EQ(grid.height, 28);
+  o.method = RenderMethod::Composite;
+  o.radius = 4.0;
+  o.filter = Filter::Max;
+  const std::vector<float> maxAlong = renderAll(v, p, o);
+  o.filter = Filter::Mean;
+  const std::vector<float> mean = renderAll(v, p, o);
+  o.direction = 1;
+  const std::vector<float> meanFront = renderAll(v, p, o);
+  for (int y = 0; y < 28; ++y) {
+    for (int x = 0; x < 28; ++x) {
+      const Vec2d uv = grid.pixelCentre(x, y);
+      const std::size_t i = std::size_t(y) * 28 + std::size_t(x);
+      ASSERT_NEAR(surface[i], field(uv.x, uv.y, 20.0), 2e-3) << x << " " << y;
+      ASSERT_NEAR(maxAlong[i], field(uv.x, uv.y, 24.0), 2e-3);  // the normal is +z
+      ASSERT_NEAR(mean[i], field(uv.x, uv.y, 20.0), 2e-3);
+      ASSERT_NEAR(meanFront[i], field(uv.x, uv.y, 22.0), 2e-3);
+    }
+  }
+}
+
+TEST(Render, GivesTheSameValuesOnOneAndTwoThreads) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  RenderOptions o;
+  o.tileSize = 16;
+  o.filter = Filter::TrimmedMean;
+  o.interpolation = volume::Interpolation::Tricubic;
+  std::vector<float> one, two;
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    one = renderAll(v, p, o);
+  }
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+    two = renderAll(v, p, o);
+  }
+  EXPECT_EQ(one, two);
+}
+
+TEST(Render, WritesATiledTiffAndLeavesNothingWhenCancelled) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.method = RenderMethod::Intersection;
+  TiffOutput out;
+  out.sampleType = TileSampleType::Float32;
+  const RenderResult r = renderToTiff(v, p.mesh, p.map, o, dir / "plane.tif", out);
+  EXPECT_EQ(r.coveredPixels, 28u * 28u);
+  TiffInfo info;
+  const ImageF image = readTiffAsFloat(dir / "plane.tif", &info);
+  ASSERT_EQ(image.width(), 28);
+  EXPECT_EQ(info.metadata.values.at("unfurl:method"), "intersection");
+  const std::vector<float> expected = renderAll(v, p, o);
+  for (int y = 0; y < 28; ++y) {
+    for (int x = 0; x < 28; ++x) ASSERT_EQ(image.at(x, y), expected[std::size_t(y) * 28 + std::size_t(x)]);
+  }
+  o.progress = Progress([](double f, std::string_view) { return f < 0.3; });
+  test::expectError([&] { renderToTiff(v, p.mesh, p.map, o, dir / "cancelled.tif", out); }, Status::Cancelled, {});
+  EXPECT_FALSE(std::filesystem::exists(dir / "cancelled.tif"));
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 1);
+}
+
+TEST(Render, RejectsMeshesOutsideTheVolumeAndBadOptions) {
+  const volume::Volume v = linearVolume();
+  Plane p = plane();
+  RenderOptions o;
+  for (Vec3d& x : p.mesh.positions) x = x * 100.0;  // a mesh in another unit
+  test::expectError([&] { renderTiles(v, p.mesh, p.map, o, [](const RenderedTile&) {}); }, Status::InvalidInput,
+                    {"outside the volume", "another space or scale"});
+  p = plane();
+  o.interval = 0.0;
+  test::expectError([&] { renderTiles(v, p.mesh, p.map, o, [](const RenderedTile&) {}); }, Status::InvalidInput,
+                    {"interval"});
+  test::expectError([] { parseRenderMethod("splat"); }, Status::InvalidInput, {"splat", "composite"});
+}
+
+TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
+  volume::PhantomVolumeParams params;
+  params.sheet.turns = 1.5;
+  params.sheet.innerRadius = 30.0;
+  params.sheet.outerRadius = 90.0;
+  params.sheet.height = 64.0;
+  params.sheet.center = {100.0, 100.0, 6.0};
+  params.text.columnWidth = 120.0;
+  params.text.columnGap = 24.0;
+  params.text.marginStart = 16.0;
+  params.text.marginEnd = 16.0;
+  params.text.marginTop = 6.0;
+  params.text.marginBottom = 6.0;
+  const volume::PhantomVolume phantom = volume::makePhantomVolume(params);
+  const segment::SpiralSheet sheet(params.sheet);
+  segment::PhantomSegmentOptions segOptions;
+  segOptions.segmentWidth = 200.0;
+  segOptions.marginTop = segOptions.marginBottom = 2.0;
+  const auto segments = segment::makePhantomSegments(sheet, segOptions);
+  ASSERT_FALSE(segments.empty());
+  const auto& seg = segments[1];
+  // The sheet is developable: its ground-truth coordinates are an exact flattening.
+  flatten::UvMap map;
+  map.uv = seg.sheetCoords;
+  map.min = {seg.s0, seg.h0};
+  map.max = {seg.s1, seg.h1};
+  RenderOptions o;
+  o.radius = 6.0;
+  o.direction = 1;  // the recto
+  double sr = 0, sg = 0, srr = 0, sgg = 0, srg = 0;
+  std::size_t n = 0;
+  const RasterGrid grid = makeRasterGrid(map, 1.0, 256);
+  renderTiles(phantom.volume, seg.mesh, map, o, [&](const RenderedTile& t) {
+    for (int y = 0; y < t.rect.height; ++y) {
+      for (int x = 0; x < t.rect.width; ++x) {
+        const std::size_t i = std::size_t(y) * t.rect.width + x;
+        if (!t.mask[i]) continue;
+        const Vec2d sh = grid.pixelCentre(t.rect.x0 + x, t.rect.y0 + y);
+        const int gx = int(std::floor(sh.x)), gy = int(params.sheet.height - std::floor(sh.y) - 1);
+        const double g = phantom.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0, r = t.values[i];
+        sr += r;
+        sg += g;
+        srr += r * r;
+        sgg += g * g;
+        srg += r * g;
+        ++n;
+      }
+    }
+  });
+  ASSERT_GT(n, 5000u);
+  const double cov = srg / n - (sr / n) * (sg / n);
+  const double ncc = cov / std::sqrt((srr / n - (sr / n) * (sr / n)) * (sgg / n - (sg / n) * (sg / n)));
+  // 0.78 here: the text is aligned and upright; papyrus fibres and noise keep it below 1.
+  EXPECT_GT(ncc, 0.7) << "normalized cross-correlation of the render with the ground-truth ink";
+}
+
+}  // namespace
+}  // namespace unfurl::texture

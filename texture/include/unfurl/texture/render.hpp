@@ -1,0 +1,89 @@
+#pragma once
+// Rendering a flattened segment: for every output pixel, the volume sampled along the surface
+// normal at the pixel's 3D point, reduced by a filter. Tiles stream through a TBB pipeline
+// (rasterize → sample → filter → hand to a serial sink, in tile order) with a bounded number of
+// tiles in flight, so memory does not grow with the output size.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "unfurl/core/progress.hpp"
+#include "unfurl/core/tiled_image.hpp"
+#include "unfurl/flatten/uv_map.hpp"
+#include "unfurl/segment/mesh.hpp"
+#include "unfurl/texture/filters.hpp"
+#include "unfurl/texture/raster.hpp"
+#include "unfurl/volume/volume.hpp"
+
+namespace unfurl::texture {
+
+enum class RenderMethod {
+  Intersection,  ///< the volume at the surface point only
+  Composite,     ///< samples along the normal within ±radius, reduced by `filter`
+};
+/// "intersection", "composite". \throw InvalidInputError naming the accepted values.
+RenderMethod parseRenderMethod(const std::string& name);
+const char* renderMethodName(RenderMethod method) noexcept;
+
+struct RenderOptions {
+  RenderMethod method = RenderMethod::Composite;
+  Filter filter = Filter::Max;
+  IntegralOptions integral;  ///< for Filter::Integral
+  double radius = 8.0;       ///< voxels along the normal on each sampled side (VC's -r)
+  double interval = 1.0;     ///< spacing of the samples (voxels, VC's -i)
+  int direction = 0;         ///< 0: both sides; +1: only along +normal (recto side); −1: only along −normal
+  volume::Interpolation interpolation = volume::Interpolation::Trilinear;
+  double scale = 1.0;        ///< output pixels per voxel
+  int tileSize = 256;        ///< output tile side (pixels; a multiple of 16 for TIFF output)
+  bool flatNormals = false;  ///< face normals instead of interpolated vertex normals
+  /// Stop the samples before the next surface along ±normal (the neighbouring wrap), `margin`
+  /// voxels short of it, using Embree rays against the segment itself.
+  bool clampToNeighbours = false;
+  double neighbourMargin = 1.0;
+  int tilesInFlight = 0;  ///< 0: 2 × the TBB concurrency
+  Progress progress;      ///< stage "render", per finished tile
+};
+
+/// One finished tile: `values` and `mask` (1 = covered) are rect.width × rect.height, row-major.
+/// Uncovered pixels have value 0.
+struct RenderedTile {
+  int tileX = 0, tileY = 0;
+  PixelRect rect;
+  const float* values = nullptr;
+  const std::uint8_t* mask = nullptr;
+};
+
+struct RenderResult {
+  RasterGrid grid;
+  std::uint64_t coveredPixels = 0;
+  std::uint64_t samples = 0;
+  float minValue = 0.0f, maxValue = 0.0f;  ///< over covered pixels
+  double seconds = 0.0;
+};
+
+/// Renders every tile and hands each, in row-major tile order, to `sink` (called from one thread
+/// at a time). Deterministic: the same inputs give the same values whatever the thread count.
+/// \throw InvalidInputError for bad options (naming them) or a mesh outside the volume's bounds;
+/// CancelledError (the sink then sees no further tiles).
+RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                         const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink);
+
+struct TiffOutput {
+  TileSampleType sampleType = TileSampleType::UInt16;
+  TiffCompression compression = TiffCompression::Deflate;
+  /// Value range mapped linearly onto the integer types (ignored for float32): [lo, hi] → [0, max],
+  /// clamped. Default (lo = hi = 0): [0, 65535] when the volume came from 8/16-bit integer data
+  /// (16-bit output keeps its values), else the volume's recorded [min, max], else [0, 1].
+  double lo = 0.0, hi = 0.0;
+  ImageMetadata metadata;  ///< extra key/values; render options and version are added
+};
+
+/// Renders into a tiled TIFF (written under a temporary name, renamed when complete: a failed or
+/// cancelled render leaves nothing).
+RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                          const RenderOptions& options, const std::filesystem::path& path,
+                          const TiffOutput& output = {});
+
+}  // namespace unfurl::texture

@@ -1,0 +1,271 @@
+// The tile pipeline: serial tile order → parallel rasterize + sample + filter → serial sink.
+
+#include "unfurl/texture/render.hpp"
+
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "unfurl/core/error.hpp"
+#include "unfurl/core/version.hpp"
+#include "unfurl/texture/surface_tracer.hpp"
+
+namespace unfurl::texture {
+
+RenderMethod parseRenderMethod(const std::string& name) {
+  if (name == "intersection") return RenderMethod::Intersection;
+  if (name == "composite") return RenderMethod::Composite;
+  throw InvalidInputError("unknown render method '" + name + "' (use intersection or composite)");
+}
+
+const char* renderMethodName(RenderMethod method) noexcept {
+  return method == RenderMethod::Intersection ? "intersection" : "composite";
+}
+
+namespace {
+
+void validate(const RenderOptions& o) {
+  auto bad = [](const std::string& what) { throw InvalidInputError("render: " + what); };
+  if (!(o.radius >= 0.0) || !std::isfinite(o.radius)) bad("radius must be finite and >= 0");
+  if (!(o.interval > 0.0) || !std::isfinite(o.interval)) bad("interval must be positive");
+  if (o.direction < -1 || o.direction > 1) bad("direction must be -1, 0 or 1");
+  if (o.radius / o.interval > 4096.0) bad("radius / interval exceeds 4096 samples per side");
+  if (!(o.neighbourMargin >= 0.0)) bad("neighbour margin must be >= 0");
+  if (o.tilesInFlight < 0) bad("tilesInFlight must be >= 0");
+}
+
+// Offsets along the normal of the samples of one pixel, from −normal to +normal.
+std::vector<double> sampleOffsets(const RenderOptions& o) {
+  if (o.method == RenderMethod::Intersection) return {0.0};
+  const int steps = int(std::floor(o.radius / o.interval + 1e-9));
+  std::vector<double> t;
+  for (int k = o.direction > 0 ? 0 : -steps; k <= (o.direction < 0 ? 0 : steps); ++k) t.push_back(k * o.interval);
+  return t;
+}
+
+// The mesh must lie in the volume (index space): a segment 100× off or in another space gives an
+// error, not an empty image.
+void checkInside(const volume::Volume& volume, const segment::Mesh& mesh) {
+  const Box3d vb = volume.indexBounds();
+  Box3d mb;
+  for (const Vec3d& p : mesh.positions) mb.add(p);
+  if (vb.empty()) throw InvalidInputError("render: the volume is empty");
+  const double slack = 2.0;
+  const bool inside = mb.min.x >= vb.min.x - slack && mb.min.y >= vb.min.y - slack && mb.min.z >= vb.min.z - slack &&
+                      mb.max.x <= vb.max.x + slack && mb.max.y <= vb.max.y + slack && mb.max.z <= vb.max.z + slack;
+  if (!inside) {
+    char text[400];
+    std::snprintf(text, sizeof text,
+                  "render: the mesh [%.1f, %.1f] x [%.1f, %.1f] x [%.1f, %.1f] lies outside the volume's index "
+                  "bounds [%.0f, %.0f] x [%.0f, %.0f] x [%.0f, %.0f] (voxels): a mesh in another space or scale?",
+                  mb.min.x, mb.max.x, mb.min.y, mb.max.y, mb.min.z, mb.max.z, vb.min.x, vb.max.x, vb.min.y, vb.max.y,
+                  vb.min.z, vb.max.z);
+    throw InvalidInputError(text);
+  }
+}
+
+// One tile's worth of buffers, reused by the pipeline's tokens.
+struct TileWork {
+  int tx = 0, ty = 0;
+  TileGeometry geometry;
+  std::vector<float> values;
+  std::vector<std::uint8_t> mask;
+  std::uint64_t samples = 0;
+  float minValue = std::numeric_limits<float>::infinity(), maxValue = -std::numeric_limits<float>::infinity();
+};
+
+struct PixelKernel {
+  const RenderOptions& options;
+  const std::vector<double>& offsets;
+  const SurfaceTracer* tracer;
+
+  void run(volume::Sampler& sampler, TileWork& w, std::vector<float>& buffer, std::vector<float>& scratch) const {
+    const TileGeometry& g = w.geometry;
+    const std::size_t n = g.face.size();
+    w.values.assign(n, 0.0f);
+    w.mask.assign(n, 0);
+    w.samples = 0;
+    w.minValue = std::numeric_limits<float>::infinity();
+    w.maxValue = -w.minValue;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (g.face[i] < 0) continue;
+      const Vec3d p = g.point[i], nrm = g.normal[i];
+      // The sampled offsets, clamped to stay inside the sheet when asked.
+      double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
+      if (tracer != nullptr && nrm != Vec3d{}) {
+        const double reach = offsets.back() - offsets.front() + options.neighbourMargin + 1.0;
+        const RayHit up = tracer->trace(p, nrm, reach), down = tracer->trace(p, -nrm, reach);
+        if (up.surface >= 0) hi = up.distance - options.neighbourMargin;
+        if (down.surface >= 0) lo = -(down.distance - options.neighbourMargin);
+      }
+      std::size_t count = 0;
+      buffer.resize(offsets.size());
+      for (double t : offsets) {
+        if (t < lo || t > hi) continue;
+        buffer[count++] = sampler.sampleIndex(p + nrm * t);
+      }
+      if (count == 0) buffer[count++] = sampler.sampleIndex(p);
+      scratch.resize(count);
+      const float v = applyFilter(options.filter, buffer.data(), count, scratch.data(), options.integral);
+      w.values[i] = v;
+      w.mask[i] = 1;
+      w.samples += count;
+      w.minValue = std::min(w.minValue, v);
+      w.maxValue = std::max(w.maxValue, v);
+    }
+  }
+};
+
+}  // namespace
+
+RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                         const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validate(options);
+  checkInside(volume, mesh);
+  RenderResult result;
+  result.grid = makeRasterGrid(map, options.scale, options.tileSize);
+  RasterOptions rasterOptions;
+  rasterOptions.flatNormals = options.flatNormals;
+  const UvRasterizer rasterizer(mesh, map, result.grid, rasterOptions);
+  std::optional<SurfaceTracer> tracer;
+  if (options.clampToNeighbours) tracer.emplace(std::vector<const segment::Mesh*>{&mesh});
+  const std::vector<double> offsets = sampleOffsets(options);
+  const PixelKernel kernel{options, offsets, tracer ? &*tracer : nullptr};
+
+  const int tilesX = result.grid.tilesX(), tilesY = result.grid.tilesY();
+  const long long tileCount = (long long)tilesX * tilesY;
+  const int inFlight =
+      options.tilesInFlight > 0 ? options.tilesInFlight : std::max(2, 2 * tbb::this_task_arena::max_concurrency());
+  // Reusable token buffers: a pool as large as the number of tiles in flight.
+  std::vector<std::unique_ptr<TileWork>> pool(std::size_t(inFlight) + 1);
+  for (auto& w : pool) w = std::make_unique<TileWork>();
+  struct ThreadState {
+    volume::Sampler sampler;
+    std::vector<float> buffer, scratch;
+  };
+  tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> states;
+
+  long long next = 0, done = 0;
+  float minValue = std::numeric_limits<float>::infinity(), maxValue = -minValue;
+  tbb::parallel_pipeline(
+      std::size_t(inFlight),
+      tbb::make_filter<void, TileWork*>(tbb::filter_mode::serial_in_order, [&](tbb::flow_control& fc) -> TileWork* {
+        if (next >= tileCount || options.progress.cancelled()) {
+          fc.stop();
+          return nullptr;
+        }
+        TileWork* w = pool[std::size_t(next % (long long)pool.size())].get();
+        w->tx = int(next % tilesX);
+        w->ty = int(next / tilesX);
+        ++next;
+        return w;
+      }) & tbb::make_filter<TileWork*, TileWork*>(tbb::filter_mode::parallel, [&](TileWork* w) {
+        auto& state = states.local();
+        if (!state) {
+          state = std::make_unique<ThreadState>(ThreadState{volume.sampler(options.interpolation), {}, {}});
+        }
+        rasterizer.rasterizeTile(w->tx, w->ty, w->geometry);
+        kernel.run(state->sampler, *w, state->buffer, state->scratch);
+        return w;
+      }) & tbb::make_filter<TileWork*, void>(tbb::filter_mode::serial_in_order, [&](TileWork* w) {
+        sink({w->tx, w->ty, w->geometry.rect, w->values.data(), w->mask.data()});
+        result.coveredPixels += w->geometry.coveredCount;
+        result.samples += w->samples;
+        minValue = std::min(minValue, w->minValue);
+        maxValue = std::max(maxValue, w->maxValue);
+        ++done;
+        options.progress.report(double(done) / double(tileCount), "render");
+      }));
+  options.progress.check();
+  if (result.coveredPixels > 0) {
+    result.minValue = minValue;
+    result.maxValue = maxValue;
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return result;
+}
+
+RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                          const RenderOptions& options, const std::filesystem::path& path, const TiffOutput& output) {
+  if (output.sampleType == TileSampleType::Float16) {
+    throw InvalidInputError("render: TIFF output takes uint8, uint16 or float32 samples");
+  }
+  const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
+  double lo = output.lo, hi = output.hi;
+  if (lo == hi) {
+    const auto& info = volume.info();
+    const std::string& d = info.sourceDtype;
+    if (d == "uint8" || d == "uint16" || d == "int8" || d == "int16") {
+      lo = 0.0;
+      hi = 65535.0;
+    } else if (info.stats && info.stats->max > info.stats->min) {
+      lo = info.stats->min;
+      hi = info.stats->max;
+    } else {
+      lo = 0.0;
+      hi = 1.0;
+    }
+    if (output.sampleType == TileSampleType::UInt8 && (d == "uint8" || d == "int8")) hi = 255.0;
+  }
+  TiledTiffOptions tiff;
+  tiff.tileSize = options.tileSize;
+  tiff.sampleType = output.sampleType;
+  tiff.compression = output.compression;
+  tiff.metadata = output.metadata;
+  auto& m = tiff.metadata.values;
+  m["unfurl:method"] = renderMethodName(options.method);
+  m["unfurl:filter"] = filterName(options.filter);
+  m["unfurl:radius"] = std::to_string(options.radius);
+  m["unfurl:interval"] = std::to_string(options.interval);
+  m["unfurl:direction"] = std::to_string(options.direction);
+  m["unfurl:interpolation"] = volume::interpolationName(options.interpolation);
+  m["unfurl:scale"] = std::to_string(options.scale);
+  m["unfurl:voxel_size_um"] = std::to_string(volume.info().voxelSizeUm);
+  m["unfurl:value_range"] = std::to_string(lo) + " " + std::to_string(hi);
+  m["unfurl:volume"] = volume.info().path.string();
+  TiledTiffWriter writer(path, grid.width, grid.height, tiff);
+
+  const double maxOut = output.sampleType == TileSampleType::UInt8 ? 255.0 : 65535.0;
+  const double gain = hi > lo ? maxOut / (hi - lo) : 0.0;
+  std::vector<std::uint8_t> bytes;
+  const RenderResult result = renderTiles(volume, mesh, map, options, [&](const RenderedTile& t) {
+    const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
+    switch (output.sampleType) {
+      case TileSampleType::Float32:
+        writer.writeTile(t.tileX, t.tileY, t.values, std::size_t(t.rect.width) * sizeof(float));
+        return;
+      case TileSampleType::UInt16: {
+        bytes.resize(n * 2);
+        auto* out = reinterpret_cast<std::uint16_t*>(bytes.data());
+        for (std::size_t i = 0; i < n; ++i) {
+          out[i] = std::uint16_t(std::lround(std::clamp((double(t.values[i]) - lo) * gain, 0.0, maxOut)));
+        }
+        writer.writeTile(t.tileX, t.tileY, out, std::size_t(t.rect.width) * 2);
+        return;
+      }
+      case TileSampleType::UInt8: {
+        bytes.resize(n);
+        for (std::size_t i = 0; i < n; ++i) {
+          bytes[i] = std::uint8_t(std::lround(std::clamp((double(t.values[i]) - lo) * gain, 0.0, maxOut)));
+        }
+        writer.writeTile(t.tileX, t.tileY, bytes.data(), std::size_t(t.rect.width));
+        return;
+      }
+      case TileSampleType::Float16: return;  // refused above
+    }
+  });
+  writer.commit();
+  return result;
+}
+
+}  // namespace unfurl::texture
