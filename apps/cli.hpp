@@ -119,6 +119,7 @@ int runFlatten(const std::vector<std::string>& arguments);
 int runMetrics(const std::vector<std::string>& arguments);
 int runCompare(const std::vector<std::string>& arguments);
 int runIngest(const std::vector<std::string>& arguments);
+int runRender(const std::vector<std::string>& arguments);
 
 }  // namespace unfurl::cli
 

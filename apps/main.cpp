@@ -24,6 +24,7 @@ const char* kUsage =
     "  phantom   generate the synthetic scroll phantom's segment meshes\n"
     "  info      diagnostics of a segment mesh (OBJ, PLY, OFF, STL, tifxyz folder) or a volume (.vdb)\n"
     "  ingest    scanner data (TIFF stack, NRRD, MetaImage) into an OpenVDB volume\n"
+    "  render    texture of a flattened segment sampled from a volume (tiled TIFF + preview)\n"
     "  flatten   flatten a segment (ABF, ABF++, LSCM, MM, isometric); writes an OBJ with vt + JSON sidecar\n"
     "  metrics   distortion metrics (and error images) of a mesh with texture coordinates\n"
     "  compare   every method on every mesh: the paper's tables, OBJs, error images, wireframes\n"
@@ -67,6 +68,7 @@ int main(int argc, char** argv) {
     if (command == "metrics") return runMetrics(arguments);
     if (command == "compare") return runCompare(arguments);
     if (command == "ingest") return runIngest(arguments);
+    if (command == "render") return runRender(arguments);
     std::fprintf(stderr, "unfurl: error: unknown command '%s'\n%s", command.c_str(), kUsage);
     return kExitUsage;
   } catch (const UsageError& e) {

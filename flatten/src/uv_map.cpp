@@ -126,6 +126,41 @@ UvMap normalizeUvMap(const Mesh& mesh, std::vector<Vec2d> uv, const NormalizeOpt
     }
     const double theta = 0.5 * std::atan2(2.0 * cxy, cxx - cyy);  // in [−π/2, π/2]
     map.rotation = -theta;
+    if (options.up != Vec3d{}) {
+      // Least-squares gradient g of w = up·p over the uv points: g = C_uu⁻¹ C_uw (area-weighted
+      // like the covariance above, per face centroid).
+      double wMean = 0.0;
+      std::vector<double> w(mesh.faceCount());
+      for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
+        const segment::Face& face = mesh.faces[f];
+        w[f] = dot(mesh.positions[face[0]] + mesh.positions[face[1]] + mesh.positions[face[2]], options.up) / 3.0;
+        wMean += weights[f] * w[f];
+      }
+      wMean /= weight;
+      // Exact second moments of the linear w over each uv triangle: centroid term + own spread.
+      double cxw = 0.0, cyw = 0.0, ww = 0.0;
+      for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
+        const segment::Face& face = mesh.faces[f];
+        const Vec2d d = centroids[f] - mean;
+        double sxw = 0.0, syw = 0.0, sww = 0.0;
+        for (const std::uint32_t v : face) {
+          const Vec2d e = uv[v] - centroids[f];
+          const double dw = dot(mesh.positions[v], options.up) - w[f];
+          sxw += e.x * dw;
+          syw += e.y * dw;
+          sww += dw * dw;
+        }
+        cxw += weights[f] * (d.x * (w[f] - wMean) + sxw / 12.0);
+        cyw += weights[f] * (d.y * (w[f] - wMean) + syw / 12.0);
+        ww += weights[f] * ((w[f] - wMean) * (w[f] - wMean) + sww / 12.0);
+      }
+      const double det = cxx * cyy - cxy * cxy;
+      const Vec2d g{(cyy * cxw - cxy * cyw) / det, (cxx * cyw - cxy * cxw) / det};
+      // Significant when up·p varies by more than a small fraction of the surface's extent.
+      if (det > 0.0 && ww > 1e-6 * (cxx + cyy)) {
+        map.rotation = kPi / 2.0 - std::atan2(g.y, g.x);  // turns g onto +v
+      }
+    }
     const double c = std::cos(map.rotation), s = std::sin(map.rotation);
     for (Vec2d& p : uv) {
       const Vec2d d = p - mean;

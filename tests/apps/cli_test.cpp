@@ -307,3 +307,30 @@ TEST(CliCompare, WritesThePaperTablesWhoseNumbersMatchTheWrittenObjs) {
   const std::string csv = test::readFile(dir / "out" / "tables.csv");
   EXPECT_EQ(csv.rfind("quantity,mesh,abfpp,lscm,isometric\n", 0), 0u) << csv;
 }
+
+TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -o " + shellQuote(dir.path().string())).code, 0);
+  const RunResult r = runCli("render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
+                             shellQuote((dir / "segments" / "segment_00.obj").string()) + " -r 6 --direction 1 -o " +
+                             shellQuote((dir / "seg.tif").string()) + " --preview " +
+                             shellQuote((dir / "seg.png").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j["width"].get<int>(), 100);
+  EXPECT_GT(j["covered_pixels"].get<long long>(), 1000);
+  EXPECT_GT(j["max"].get<double>(), j["min"].get<double>());
+  EXPECT_EQ(j["flatten"]["method"], "abfpp");
+  EXPECT_TRUE(fs::exists(dir / "seg.tif"));
+  EXPECT_TRUE(fs::exists(dir / "seg.png"));
+  // A mesh that does not belong to the volume's space: exit 3, nothing written.
+  segment::Mesh far = test::makeGrid(4, 4, 1.0);
+  for (auto& p : far.positions) p = p * 5000.0;
+  segment::writeObj(dir / "far.obj", far);
+  const RunResult bad = runCli("render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
+                               shellQuote((dir / "far.obj").string()) + " -o " + shellQuote((dir / "far.tif").string()));
+  EXPECT_EQ(bad.code, 3) << bad.err;
+  EXPECT_NE(bad.err.find("outside the volume"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(dir / "far.tif"));
+  EXPECT_EQ(runCli("render --mesh x.obj -o y.tif").code, 2);
+}

@@ -255,3 +255,31 @@ TEST(UvMap, MalformedNormalizationCommentNamesTheFileAndLine) {
 }
 
 }  // namespace
+
+namespace unfurl::flatten {
+namespace {
+
+TEST(UvMapUp, TurnsTheUpDirectionOntoPlusV) {
+  // A vertical sheet (x, z) whose uv come rotated by 2 rad and shifted: with up = +z the map is
+  // turned so v grows with z (text upright), at the same scale.
+  segment::Mesh mesh = test::makeGrid(12, 7, 1.0);
+  std::vector<Vec2d> uv;
+  for (Vec3d& p : mesh.positions) {
+    p = {p.x, 3.0, p.y};
+    const double c = std::cos(2.0), s = std::sin(2.0);
+    uv.push_back({5.0 + c * p.x - s * p.z, -2.0 + s * p.x + c * p.z});
+  }
+  NormalizeOptions options;
+  options.up = {0.0, 0.0, 1.0};
+  const UvMap map = normalizeUvMap(mesh, uv, options);
+  for (std::size_t i = 0; i < mesh.vertexCount(); ++i) {
+    EXPECT_NEAR(map.uv[i].y - map.uv[0].y, mesh.positions[i].z - mesh.positions[0].z, 1e-9);
+    EXPECT_NEAR(map.uv[i].x - map.uv[0].x, mesh.positions[i].x - mesh.positions[0].x, 1e-9);  // no mirror
+  }
+  // Without up: the main axis (x, 12 long) is horizontal, whichever way.
+  const UvMap plain = normalizeUvMap(mesh, uv);
+  EXPECT_NEAR(plain.max.x - plain.min.x, 12.0, 1e-9);
+}
+
+}  // namespace
+}  // namespace unfurl::flatten

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "unfurl/core/error.hpp"
+#include "unfurl/core/image.hpp"
 #include "unfurl/core/version.hpp"
 #include "unfurl/texture/surface_tracer.hpp"
 
@@ -235,11 +236,32 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
   m["unfurl:volume"] = volume.info().path.string();
   TiledTiffWriter writer(path, grid.width, grid.height, tiff);
 
+  // The preview: block means at an integer reduction factor.
+  const int factor = output.previewPath.empty()
+                         ? 1
+                         : std::max(1, (std::max(grid.width, grid.height) + std::max(1, output.previewMaxSide) - 1) /
+                                           std::max(1, output.previewMaxSide));
+  const int pw = (grid.width + factor - 1) / factor, ph = (grid.height + factor - 1) / factor;
+  std::vector<double> previewSum(output.previewPath.empty() ? 0 : std::size_t(pw) * std::size_t(ph));
+  std::vector<std::uint32_t> previewCount(previewSum.size());
+
   const double maxOut = output.sampleType == TileSampleType::UInt8 ? 255.0 : 65535.0;
   const double gain = hi > lo ? maxOut / (hi - lo) : 0.0;
   std::vector<std::uint8_t> bytes;
   const RenderResult result = renderTiles(volume, mesh, map, options, [&](const RenderedTile& t) {
     const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
+    if (!previewSum.empty()) {
+      for (int y = 0; y < t.rect.height; ++y) {
+        for (int x = 0; x < t.rect.width; ++x) {
+          const std::size_t i = std::size_t(y) * std::size_t(t.rect.width) + std::size_t(x);
+          if (!t.mask[i]) continue;
+          const std::size_t j =
+              std::size_t((t.rect.y0 + y) / factor) * std::size_t(pw) + std::size_t((t.rect.x0 + x) / factor);
+          previewSum[j] += t.values[i];
+          ++previewCount[j];
+        }
+      }
+    }
     switch (output.sampleType) {
       case TileSampleType::Float32:
         writer.writeTile(t.tileX, t.tileY, t.values, std::size_t(t.rect.width) * sizeof(float));
@@ -265,6 +287,26 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
     }
   });
   writer.commit();
+  if (!previewSum.empty()) {
+    std::vector<float> covered;
+    for (std::size_t j = 0; j < previewSum.size(); ++j) {
+      if (previewCount[j] > 0) covered.push_back(float(previewSum[j] / previewCount[j]));
+    }
+    float plo = 0.0f, phi = 1.0f;
+    if (!covered.empty()) {
+      std::vector<float> sorted = covered;
+      std::sort(sorted.begin(), sorted.end());
+      plo = sorted[std::size_t(0.005 * double(sorted.size() - 1))];
+      phi = sorted[std::size_t(0.995 * double(sorted.size() - 1))];
+    }
+    Image8 preview(pw, ph, 1, 0);
+    for (std::size_t j = 0; j < previewSum.size(); ++j) {
+      if (previewCount[j] == 0) continue;
+      const double v = (previewSum[j] / previewCount[j] - plo) / std::max(1e-30, double(phi - plo));
+      preview.data()[j] = std::uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0));
+    }
+    writePng(output.previewPath, preview, {{"unfurl:preview_factor", std::to_string(factor)}});
+  }
   return result;
 }
 

@@ -27,7 +27,12 @@ struct NormalizeOptions {
   bool scaleToArea = true;          ///< uniform scale so Σ|A2| = Σ A3
   bool preserveOrientation = true;  ///< mirror (u → −u) if most area is clockwise
   bool alignMainAxis = true;        ///< rotate the principal axis of the UV area to horizontal
-  bool moveToOrigin = true;         ///< translate so the bounding box starts at (0, 0)
+  /// When non-zero (and alignMainAxis): rotate instead so that the direction in which up·p grows
+  /// over the surface points along +v — text upright in an image whose top row is the largest v,
+  /// for a scroll scanned standing with up = (0, 0, 1). Falls back to the principal axis when
+  /// up·p hardly varies over the surface.
+  Vec3d up{0.0, 0.0, 0.0};
+  bool moveToOrigin = true;  ///< translate so the bounding box starts at (0, 0)
 };
 
 /// Applies the normalizations in the order of the fields and fills UvMap's bookkeeping.

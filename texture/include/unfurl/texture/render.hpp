@@ -78,6 +78,11 @@ struct TiffOutput {
   /// (16-bit output keeps its values), else the volume's recorded [min, max], else [0, 1].
   double lo = 0.0, hi = 0.0;
   ImageMetadata metadata;  ///< extra key/values; render options and version are added
+  /// Also write an 8-bit PNG preview here (empty: none): the render reduced by an integer factor
+  /// (mean of each block) so its longer side is at most previewMaxSide, stretched to its own
+  /// 0.5–99.5 % range. Memory: the preview only.
+  std::filesystem::path previewPath;
+  int previewMaxSide = 2048;
 };
 
 /// Renders into a tiled TIFF (written under a temporary name, renamed when complete: a failed or

@@ -1,0 +1,137 @@
+// unfurl render --volume V.vdb --mesh SEG.obj -o OUT.tif: a flattened segment's texture.
+
+#include <cstdio>
+
+#include "cli.hpp"
+#include "unfurl/flatten/flatten.hpp"
+#include "unfurl/flatten/uv_map.hpp"
+#include "unfurl/segment/io.hpp"
+#include "unfurl/texture/render.hpp"
+#include "unfurl/volume/volume.hpp"
+
+namespace unfurl::cli {
+namespace {
+
+TileSampleType sampleTypeFromName(const std::string& name) {
+  if (name == "uint8" || name == "8") return TileSampleType::UInt8;
+  if (name == "uint16" || name == "16") return TileSampleType::UInt16;
+  if (name == "float32" || name == "float" || name == "32") return TileSampleType::Float32;
+  throw UsageError("--bit-depth wants uint8, uint16 or float32, got '" + name + "'");
+}
+
+TiffCompression compressionFromName(const std::string& name) {
+  if (name == "none") return TiffCompression::None;
+  if (name == "lzw") return TiffCompression::Lzw;
+  if (name == "deflate") return TiffCompression::Deflate;
+  throw UsageError("--compression wants none, lzw or deflate, got '" + name + "'");
+}
+
+}  // namespace
+
+int runRender(const std::vector<std::string>& arguments) {
+  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif [options]",
+            {
+                {"volume", 'v', "V.vdb", "the volume (index space = the mesh's coordinates)"},
+                {"mesh", 'm', "SEG", "the segment (OBJ, PLY, OFF, STL, tifxyz)"},
+                {"flatten", 0, "METHOD", "flatten the mesh with METHOD first (default abfpp)"},
+                {"uv-from-mesh", 0, "", "use the mesh's own texture coordinates (an OBJ from unfurl flatten)"},
+                {"no-upright", 0, "", "keep the flattening's main axis horizontal instead of turning +z up"},
+                {"method", 0, "M", "intersection or composite (default composite)"},
+                {"filter", 0, "F", "max, min, mean, median, trimmed-mean, integral (default max)"},
+                {"radius", 'r', "R", "voxels sampled along the normal on each side (default 8)"},
+                {"interval", 'i', "I", "sample spacing in voxels (default 1)"},
+                {"direction", 0, "D", "-1, 0 or 1: sample behind, both sides, in front (default 0)"},
+                {"interpolation", 0, "K", "nearest, trilinear, tricubic (default trilinear)"},
+                {"scale", 0, "S", "output pixels per voxel (default 1)"},
+                {"tile", 0, "T", "tile size in pixels, a multiple of 16 (default 256)"},
+                {"clamp-to-neighbours", 0, "", "stop samples before the next wrap (Embree rays)"},
+                {"margin", 0, "M", "voxels kept from the next wrap with --clamp-to-neighbours (default 1)"},
+                {"bit-depth", 0, "B", "uint8, uint16 or float32 (default uint16)"},
+                {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
+                {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
+            });
+  if (!args.parse(arguments, 0, 0)) return kExitOk;
+  if (!args.has("volume") || !args.has("mesh") || !args.has("output")) {
+    throw UsageError("render needs --volume, --mesh and -o");
+  }
+  const Output out{args.json(), args.quiet()};
+  texture::RenderOptions options;
+  options.method = texture::parseRenderMethod(args.value("method", "composite"));
+  options.filter = texture::parseFilter(args.value("filter", "max"));
+  options.radius = args.number("radius", options.radius);
+  options.interval = args.number("interval", options.interval);
+  options.direction = int(args.integer("direction", 0));
+  options.interpolation = volume::parseInterpolation(args.value("interpolation", "trilinear"));
+  options.scale = args.number("scale", 1.0);
+  options.tileSize = int(args.integer("tile", 256));
+  options.clampToNeighbours = args.has("clamp-to-neighbours");
+  options.neighbourMargin = args.number("margin", 1.0);
+  texture::TiffOutput output;
+  output.sampleType = sampleTypeFromName(args.value("bit-depth", "uint16"));
+  output.compression = compressionFromName(args.value("compression", "deflate"));
+  output.previewPath = args.value("preview", "");
+
+  const double start = nowSeconds();
+  ProgressBar bar(!args.quiet());
+  const Progress progress = bar.progress();
+  const std::filesystem::path meshPath = args.value("mesh");
+  const volume::Volume vol = volume::openVolume(args.value("volume"));
+  segment::ReadResult read = segment::readMesh(meshPath);
+  for (const auto& w : read.warnings) out.warn(meshPath.string() + ": " + w);
+  flatten::UvMap map;
+  Json flattenJson = nullptr;
+  if (args.has("uv-from-mesh")) {
+    map.uv = flatten::physicalUvs(meshPath, read.mesh);
+    Box3d box;
+    for (const Vec2d& uv : map.uv) box.add({uv.x, uv.y, 0.0});
+    map.min = {box.min.x, box.min.y};
+    map.max = {box.max.x, box.max.y};
+  } else {
+    flatten::FlattenOptions fo;
+    fo.method = flatten::methodFromName(args.value("flatten", "abfpp"));
+    fo.progress = progress.sub(0.0, 0.3);
+    // Scrolls are scanned standing: +z up in the image keeps the text upright.
+    if (!args.has("no-upright")) fo.normalize.up = {0.0, 0.0, 1.0};
+    flatten::FlattenResult r = flatten::flatten(read.mesh, fo);
+    if (!r.orientedFaces.empty()) read.mesh.faces = r.orientedFaces;
+    map = std::move(r.map);
+    flattenJson = {{"method", flatten::methodName(r.usedMethod)}, {"converged", r.converged}, {"seconds", r.seconds}};
+  }
+  options.progress = progress.sub(args.has("uv-from-mesh") ? 0.0 : 0.3, 1.0);
+  output.metadata.values["unfurl:mesh"] = meshPath.string();
+  const std::filesystem::path target = args.value("output");
+  const texture::RenderResult r = texture::renderToTiff(vol, read.mesh, map, options, target, output);
+  bar.finish();
+  const double seconds = nowSeconds() - start;
+  const double megapixels = double(r.grid.width) * double(r.grid.height) / 1e6;
+  if (args.json()) {
+    Json j;
+    j["output"] = target.string();
+    j["width"] = r.grid.width;
+    j["height"] = r.grid.height;
+    j["tiles"] = r.grid.tilesX() * r.grid.tilesY();
+    j["covered_pixels"] = r.coveredPixels;
+    j["samples"] = r.samples;
+    j["min"] = r.minValue;
+    j["max"] = r.maxValue;
+    j["method"] = texture::renderMethodName(options.method);
+    j["filter"] = texture::filterName(options.filter);
+    j["flatten"] = flattenJson;
+    j["render_seconds"] = r.seconds;
+    j["megapixels_per_second"] = r.seconds > 0 ? megapixels / r.seconds : 0.0;
+    j["seconds"] = seconds;
+    j["peak_rss_mb"] = peakRssMb();
+    if (!output.previewPath.empty()) j["preview"] = output.previewPath.string();
+    printJson(j);
+  } else {
+    char line[300];
+    std::snprintf(line, sizeof line, "%s: %d x %d px (%llu covered), %s/%s, %.2f s render (%.2f Mpx/s), %.2f s in all",
+                  target.c_str(), r.grid.width, r.grid.height, (unsigned long long)r.coveredPixels,
+                  texture::renderMethodName(options.method), texture::filterName(options.filter), r.seconds,
+                  r.seconds > 0 ? megapixels / r.seconds : 0.0, seconds);
+    out.say(line);
+  }
+  return kExitOk;
+}
+
+}  // namespace unfurl::cli
