@@ -15,6 +15,7 @@
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/segment/phantom.hpp"
+#include "unfurl/texture/render.hpp"
 #include "unfurl/volume/phantom_volume.hpp"
 #include "unfurl/volume/volume.hpp"
 
@@ -92,6 +93,10 @@ struct FlattenedSegment {
   flatten::FlattenResult result;
   flatten::DistortionMetrics metrics;
   double groundTruthRms = 0.0;  // voxels, after the best rigid fit to the sheet coordinates
+  // The render of the recto (composite max) and its fidelity to the ground-truth ink.
+  std::filesystem::path texture, preview;
+  texture::RenderResult render;
+  double ncc = 0.0;  // normalized cross-correlation of the render with the GT ink, over covered pixels
 };
 
 // How well the volume's recto shows the ground truth: the ink layer sampled above the centre of
@@ -109,6 +114,8 @@ struct PhantomRun {
   double volumeSeconds = 0;
   std::size_t textLines = 0;
   InkCheck ink;
+  Image8 inkImage;  // ground truth, kept for the demo's render check
+  double sheetHeight = 0.0;
 };
 
 InkCheck checkInk(const volume::PhantomVolume& phantom, const segment::SpiralSheet& sheet,
@@ -220,6 +227,8 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
     run.volumeSeconds = phantom.seconds;
     run.textLines = phantom.text.size();
     run.ink = checkInk(phantom, sheet, v);
+    run.inkImage = phantom.inkImage;
+    run.sheetHeight = v.sheet.height;
     Json lines = Json::array();
     for (const auto& l : phantom.text) {
       lines.push_back({{"column", l.column},
@@ -301,6 +310,7 @@ std::vector<FlattenedSegment> flattenSegments(const PhantomRun& run, const Progr
     const auto& seg = run.segments[i];
     flatten::FlattenOptions options;
     options.method = flatten::Method::AbfPlusPlus;
+    options.normalize.up = {0.0, 0.0, 1.0};  // +z up: the text comes out upright
     options.progress =
         progress.sub(double(i) / double(run.segments.size()), double(i + 1) / double(run.segments.size()));
     FlattenedSegment f;
@@ -313,6 +323,50 @@ std::vector<FlattenedSegment> flattenSegments(const PhantomRun& run, const Progr
     out.push_back(std::move(f));
   }
   return out;
+}
+
+// The demo's rendering stage: every flattened segment's recto from the volume on disk, written as a
+// tiled TIFF with a preview, and compared with the ground-truth ink through each pixel's face and
+// barycentrics (→ its sheet coordinates).
+void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std::vector<FlattenedSegment>& flat,
+                    const Progress& progress) {
+  const volume::Volume vol = volume::openVolume(dir / "volume.vdb");
+  for (std::size_t i = 0; i < flat.size(); ++i) {
+    FlattenedSegment& f = flat[i];
+    const WrittenSegment& seg = run.segments[i];
+    segment::Mesh mesh = seg.mesh;
+    if (!f.result.orientedFaces.empty()) mesh.faces = f.result.orientedFaces;
+    texture::RenderOptions options;
+    options.radius = 6.0;
+    options.direction = 1;  // the recto
+    options.progress = progress.sub(double(i) / double(flat.size()), double(i + 1) / double(flat.size()));
+    texture::TiffOutput output;
+    f.texture = dir / "segments" / (seg.name + ".tif");
+    f.preview = dir / "segments" / (seg.name + ".png");
+    output.previewPath = f.preview;
+    double sr = 0, sg = 0, srr = 0, sgg = 0, srg = 0, n = 0;
+    output.observer = [&](const texture::RenderedTile& t) {
+      const texture::TileGeometry& g = *t.geometry;
+      for (std::size_t p = 0; p < g.face.size(); ++p) {
+        if (g.face[p] < 0) continue;
+        const segment::Face& face = mesh.faces[std::size_t(g.face[p])];
+        Vec2d sh{};
+        for (int k = 0; k < 3; ++k) sh += seg.sheetCoords[face[std::size_t(k)]] * g.barycentric[p][std::size_t(k)];
+        const int gx = int(std::floor(sh.x)), gy = int(run.sheetHeight - std::floor(sh.y)) - 1;
+        if (gx < 0 || gy < 0 || gx >= run.inkImage.width() || gy >= run.inkImage.height()) continue;
+        const double gt = run.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0, r = t.values[p];
+        sr += r;
+        sg += gt;
+        srr += r * r;
+        sgg += gt * gt;
+        srg += r * gt;
+        n += 1.0;
+      }
+    };
+    f.render = texture::renderToTiff(vol, mesh, f.result.map, options, f.texture, output);
+    const double var = (srr / n - (sr / n) * (sr / n)) * (sgg / n - (sg / n) * (sg / n));
+    f.ncc = n > 0 && var > 0 ? (srg / n - (sr / n) * (sg / n)) / std::sqrt(var) : 0.0;
+  }
 }
 
 Json runJson(const std::filesystem::path& dir, const PhantomRun& run, const std::vector<FlattenedSegment>& flat,
@@ -342,6 +396,11 @@ Json runJson(const std::filesystem::path& dir, const PhantomRun& run, const std:
                       {"flips", f.metrics.flips},
                       {"ground_truth_rms", f.groundTruthRms},
                       {"output", f.path.string()}};
+      if (!f.texture.empty()) {
+        e["render"] = {{"texture", f.texture.string()}, {"preview", f.preview.string()},
+                       {"width", f.render.grid.width},  {"height", f.render.grid.height},
+                       {"seconds", f.render.seconds},   {"ncc", f.ncc}};
+      }
     }
     segs.push_back(e);
   }
@@ -403,7 +462,10 @@ int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
   const Progress progress = bar.progress();
   const PhantomRun run = writePhantom(dir, setup, demo ? progress.sub(0.0, 0.2) : progress);
   std::vector<FlattenedSegment> flat;
-  if (demo) flat = flattenSegments(run, progress.sub(0.2, 1.0));
+  if (demo) {
+    flat = flattenSegments(run, progress.sub(0.2, run.volume ? 0.8 : 1.0));
+    if (run.volume) renderSegments(dir, run, flat, progress.sub(0.8, 1.0));
+  }
   bar.finish();
   const double seconds = nowSeconds() - start;
   if (args.json()) {
@@ -433,10 +495,20 @@ int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
     out.say("");
     out.say("flattened with ABF++ (vs GT: RMS distance to the ground-truth sheet coordinates after a rigid fit):");
     printFlattenTable(out, flat);
+    if (run.volume) {
+      out.say("");
+      out.say("rendered the recto of each segment (composite max over 6 voxels; ncc = correlation with the");
+      out.say("ground-truth ink through each pixel's sheet coordinates):");
+      for (const auto& f : flat) {
+        std::snprintf(line, sizeof line, "%-12s %5d x %-5d %6.2f s  ncc %.3f  %s", f.name.c_str(), f.render.grid.width,
+                      f.render.grid.height, f.render.seconds, f.ncc, f.preview.c_str());
+        out.say(line);
+      }
+    }
     out.say("");
     out.say("The demo runs what exists so far: the phantom's segment geometry (written as OBJ, read back and");
-    out.say("diagnosed), its CT volume with ground-truth ink, and ABF++ flattening. Rendering and merging");
-    out.say("join it as they land.");
+    out.say("diagnosed), its CT volume with ground-truth ink, ABF++ flattening and rendering. Merging joins");
+    out.say("it when it lands.");
   }
   std::snprintf(line, sizeof line, "done in %.2f s, wrote %s", seconds, (dir / "phantom.json").c_str());
   out.say(line);

@@ -142,6 +142,13 @@ TEST(CliDemo, WritesTheDiagnosedPhantomSegments) {
   EXPECT_EQ(meta["volume"]["dims"], j["volume"]["dims"]);
   EXPECT_FALSE(meta["text"]["lines"].empty());
   EXPECT_TRUE(meta["ink_gt"].contains("mapping"));
+  // Every segment rendered, its text correlating with the ground truth.
+  for (const auto& s : j["segments"]) {
+    ASSERT_TRUE(s.contains("render")) << s["name"];
+    EXPECT_TRUE(fs::exists(s["render"]["texture"].get<std::string>()));
+    EXPECT_TRUE(fs::exists(s["render"]["preview"].get<std::string>()));
+    EXPECT_GT(s["render"]["ncc"].get<double>(), 0.6) << s["name"];
+  }
 }
 
 TEST(CliPhantom, NoVolumeWritesGeometryOnly) {

@@ -179,7 +179,7 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
         kernel.run(state->sampler, *w, state->buffer, state->scratch);
         return w;
       }) & tbb::make_filter<TileWork*, void>(tbb::filter_mode::serial_in_order, [&](TileWork* w) {
-        sink({w->tx, w->ty, w->geometry.rect, w->values.data(), w->mask.data()});
+        sink({w->tx, w->ty, w->geometry.rect, w->values.data(), w->mask.data(), &w->geometry});
         result.coveredPixels += w->geometry.coveredCount;
         result.samples += w->samples;
         minValue = std::min(minValue, w->minValue);
@@ -262,6 +262,7 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
         }
       }
     }
+    if (output.observer) output.observer(t);
     switch (output.sampleType) {
       case TileSampleType::Float32:
         writer.writeTile(t.tileX, t.tileY, t.values, std::size_t(t.rect.width) * sizeof(float));

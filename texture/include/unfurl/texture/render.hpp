@@ -53,6 +53,7 @@ struct RenderedTile {
   PixelRect rect;
   const float* values = nullptr;
   const std::uint8_t* mask = nullptr;
+  const TileGeometry* geometry = nullptr;  ///< the tile's per-pixel face, barycentrics, point, normal
 };
 
 struct RenderResult {
@@ -83,6 +84,8 @@ struct TiffOutput {
   /// 0.5–99.5 % range. Memory: the preview only.
   std::filesystem::path previewPath;
   int previewMaxSide = 2048;
+  /// Called with every tile as it is written (e.g. to compare it with a ground truth).
+  std::function<void(const RenderedTile&)> observer;
 };
 
 /// Renders into a tiled TIFF (written under a temporary name, renamed when complete: a failed or
