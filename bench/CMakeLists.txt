@@ -8,3 +8,6 @@ add_executable(bench_volume_sampler volume_sampler_bench.cpp)
 target_link_libraries(bench_volume_sampler PRIVATE unfurl_volume OpenVDB::openvdb)
 target_include_directories(bench_volume_sampler PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 set_target_properties(bench_volume_sampler PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)
+
+add_executable(bench_render render_bench.cpp)
+target_link_libraries(bench_render PRIVATE unfurl_texture TBB::tbb)
