@@ -3,6 +3,8 @@
 #include <cstdio>
 
 #include "cli.hpp"
+#include "unfurl/core/atomic_file.hpp"
+#include "unfurl/core/version.hpp"
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/io.hpp"
@@ -49,6 +51,7 @@ int runRender(const std::vector<std::string>& arguments) {
                 {"bit-depth", 0, "B", "uint8, uint16 or float32 (default uint16)"},
                 {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
                 {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
+                {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
             });
   if (!args.parse(arguments, 0, 0)) return kExitOk;
   if (!args.has("volume") || !args.has("mesh") || !args.has("output")) {
@@ -70,6 +73,7 @@ int runRender(const std::vector<std::string>& arguments) {
   output.sampleType = sampleTypeFromName(args.value("bit-depth", "uint16"));
   output.compression = compressionFromName(args.value("compression", "deflate"));
   output.previewPath = args.value("preview", "");
+  output.maskPath = args.value("mask", "");
 
   const double start = nowSeconds();
   ProgressBar bar(!args.quiet());
@@ -103,6 +107,26 @@ int runRender(const std::vector<std::string>& arguments) {
   const texture::RenderResult r = texture::renderToTiff(vol, read.mesh, map, options, target, output);
   bar.finish();
   const double seconds = nowSeconds() - start;
+  // The JSON sidecar beside the texture: inputs, options, sizes, version.
+  Json sidecar;
+  sidecar["unfurl_version"] = versionString();
+  sidecar["volume"] = args.value("volume");
+  sidecar["mesh"] = meshPath.string();
+  sidecar["voxel_size_um"] = vol.info().voxelSizeUm;
+  sidecar["width"] = r.grid.width;
+  sidecar["height"] = r.grid.height;
+  sidecar["scale"] = options.scale;
+  sidecar["uv_min"] = {r.grid.uvMin.x, r.grid.uvMin.y};
+  sidecar["uv_max"] = {r.grid.uvMax.x, r.grid.uvMax.y};
+  sidecar["method"] = texture::renderMethodName(options.method);
+  sidecar["filter"] = texture::filterName(options.filter);
+  sidecar["radius"] = options.radius;
+  sidecar["interval"] = options.interval;
+  sidecar["direction"] = options.direction;
+  sidecar["interpolation"] = volume::interpolationName(options.interpolation);
+  sidecar["clamp_to_neighbours"] = options.clampToNeighbours;
+  sidecar["flatten"] = flattenJson;
+  writeTextFile(target.string() + ".json", sidecar.dump(2) + "\n");
   const double megapixels = double(r.grid.width) * double(r.grid.height) / 1e6;
   if (args.json()) {
     Json j;

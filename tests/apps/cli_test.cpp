@@ -318,10 +318,11 @@ TEST(CliCompare, WritesThePaperTablesWhoseNumbersMatchTheWrittenObjs) {
 TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   test::TempDir dir;
   ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -o " + shellQuote(dir.path().string())).code, 0);
-  const RunResult r = runCli("render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
-                             shellQuote((dir / "segments" / "segment_00.obj").string()) + " -r 6 --direction 1 -o " +
-                             shellQuote((dir / "seg.tif").string()) + " --preview " +
-                             shellQuote((dir / "seg.png").string()) + " --json");
+  const RunResult r =
+      runCli("render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
+             shellQuote((dir / "segments" / "segment_00.obj").string()) + " -r 6 --direction 1 -o " +
+             shellQuote((dir / "seg.tif").string()) + " --preview " + shellQuote((dir / "seg.png").string()) +
+             " --mask " + shellQuote((dir / "seg_mask.tif").string()) + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_GT(j["width"].get<int>(), 100);
@@ -330,12 +331,18 @@ TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   EXPECT_EQ(j["flatten"]["method"], "abfpp");
   EXPECT_TRUE(fs::exists(dir / "seg.tif"));
   EXPECT_TRUE(fs::exists(dir / "seg.png"));
+  EXPECT_TRUE(fs::exists(dir / "seg_mask.tif"));
+  const auto sidecar = nlohmann::json::parse(test::readFile(dir / "seg.tif.json"));
+  EXPECT_EQ(sidecar["width"], j["width"]);
+  EXPECT_EQ(sidecar["method"], "composite");
+  EXPECT_TRUE(sidecar.contains("unfurl_version"));
   // A mesh that does not belong to the volume's space: exit 3, nothing written.
   segment::Mesh far = test::makeGrid(4, 4, 1.0);
   for (auto& p : far.positions) p = p * 5000.0;
   segment::writeObj(dir / "far.obj", far);
-  const RunResult bad = runCli("render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
-                               shellQuote((dir / "far.obj").string()) + " -o " + shellQuote((dir / "far.tif").string()));
+  const RunResult bad =
+      runCli("render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
+             shellQuote((dir / "far.obj").string()) + " -o " + shellQuote((dir / "far.tif").string()));
   EXPECT_EQ(bad.code, 3) << bad.err;
   EXPECT_NE(bad.err.find("outside the volume"), std::string::npos) << bad.err;
   EXPECT_FALSE(fs::exists(dir / "far.tif"));

@@ -119,8 +119,15 @@ TEST(Render, WritesATiledTiffAndLeavesNothingWhenCancelled) {
   o.method = RenderMethod::Intersection;
   TiffOutput out;
   out.sampleType = TileSampleType::Float32;
+  out.maskPath = dir / "mask.tif";
   const RenderResult r = renderToTiff(v, p.mesh, p.map, o, dir / "plane.tif", out);
   EXPECT_EQ(r.coveredPixels, 28u * 28u);
+  const ImageF mask = readTiffAsFloat(dir / "mask.tif");
+  for (int y = 0; y < 28; ++y) {
+    for (int x = 0; x < 28; ++x) ASSERT_EQ(mask.at(x, y), 255.0f);
+  }
+  out.maskPath.clear();
+  std::filesystem::remove(dir / "mask.tif");
   TiffInfo info;
   const ImageF image = readTiffAsFloat(dir / "plane.tif", &info);
   ASSERT_EQ(image.width(), 28);

@@ -235,6 +235,15 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
   m["unfurl:value_range"] = std::to_string(lo) + " " + std::to_string(hi);
   m["unfurl:volume"] = volume.info().path.string();
   TiledTiffWriter writer(path, grid.width, grid.height, tiff);
+  // The validity mask (255 = covered) as a second tiled TIFF, streamed the same way.
+  std::optional<TiledTiffWriter> maskWriter;
+  if (!output.maskPath.empty()) {
+    TiledTiffOptions maskOptions = tiff;
+    maskOptions.sampleType = TileSampleType::UInt8;
+    maskOptions.compression = TiffCompression::Deflate;
+    maskWriter.emplace(output.maskPath, grid.width, grid.height, maskOptions);
+  }
+  std::vector<std::uint8_t> maskBytes;
 
   // The preview: block means at an integer reduction factor.
   const int factor = output.previewPath.empty()
@@ -263,6 +272,11 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
       }
     }
     if (output.observer) output.observer(t);
+    if (maskWriter) {
+      maskBytes.resize(n);
+      for (std::size_t i = 0; i < n; ++i) maskBytes[i] = t.mask[i] ? 255 : 0;
+      maskWriter->writeTile(t.tileX, t.tileY, maskBytes.data(), std::size_t(t.rect.width));
+    }
     switch (output.sampleType) {
       case TileSampleType::Float32:
         writer.writeTile(t.tileX, t.tileY, t.values, std::size_t(t.rect.width) * sizeof(float));
@@ -288,6 +302,7 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
     }
   });
   writer.commit();
+  if (maskWriter) maskWriter->commit();
   if (!previewSum.empty()) {
     std::vector<float> covered;
     for (std::size_t j = 0; j < previewSum.size(); ++j) {

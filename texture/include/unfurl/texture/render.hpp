@@ -84,6 +84,8 @@ struct TiffOutput {
   /// 0.5–99.5 % range. Memory: the preview only.
   std::filesystem::path previewPath;
   int previewMaxSide = 2048;
+  /// Also write the validity mask (8-bit tiled TIFF, 255 = covered) here (empty: none).
+  std::filesystem::path maskPath;
   /// Called with every tile as it is written (e.g. to compare it with a ground truth).
   std::function<void(const RenderedTile&)> observer;
 };
