@@ -52,10 +52,12 @@ int runRender(const std::vector<std::string>& arguments) {
                 {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
                 {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
                 {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
+                {"layers", 0, "DIR", "write a layer stack DIR/00.tif ... instead (65 layers, -i apart)"},
+                {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
             });
   if (!args.parse(arguments, 0, 0)) return kExitOk;
-  if (!args.has("volume") || !args.has("mesh") || !args.has("output")) {
-    throw UsageError("render needs --volume, --mesh and -o");
+  if (!args.has("volume") || !args.has("mesh") || (!args.has("output") && !args.has("layers"))) {
+    throw UsageError("render needs --volume, --mesh and -o (or --layers DIR)");
   }
   const Output out{args.json(), args.quiet()};
   texture::RenderOptions options;
@@ -69,6 +71,7 @@ int runRender(const std::vector<std::string>& arguments) {
   options.tileSize = int(args.integer("tile", 256));
   options.clampToNeighbours = args.has("clamp-to-neighbours");
   options.neighbourMargin = args.number("margin", 1.0);
+  options.layers = int(args.integer("layer-count", 65));
   texture::TiffOutput output;
   output.sampleType = sampleTypeFromName(args.value("bit-depth", "uint16"));
   output.compression = compressionFromName(args.value("compression", "deflate"));
@@ -103,8 +106,13 @@ int runRender(const std::vector<std::string>& arguments) {
   }
   options.progress = progress.sub(args.has("uv-from-mesh") ? 0.0 : 0.3, 1.0);
   output.metadata.values["unfurl:mesh"] = meshPath.string();
-  const std::filesystem::path target = args.value("output");
-  const texture::RenderResult r = texture::renderToTiff(vol, read.mesh, map, options, target, output);
+  const bool stack = args.has("layers");
+  const std::filesystem::path target =
+      stack ? std::filesystem::path(args.value("layers")) / "00.tif" : std::filesystem::path(args.value("output"));
+  if (stack) options.method = texture::RenderMethod::Layers;
+  const texture::RenderResult r =
+      stack ? texture::renderLayersToTiff(vol, read.mesh, map, options, args.value("layers"), output)
+            : texture::renderToTiff(vol, read.mesh, map, options, target, output);
   bar.finish();
   const double seconds = nowSeconds() - start;
   // The JSON sidecar beside the texture: inputs, options, sizes, version.
@@ -126,7 +134,10 @@ int runRender(const std::vector<std::string>& arguments) {
   sidecar["interpolation"] = volume::interpolationName(options.interpolation);
   sidecar["clamp_to_neighbours"] = options.clampToNeighbours;
   sidecar["flatten"] = flattenJson;
-  writeTextFile(target.string() + ".json", sidecar.dump(2) + "\n");
+  if (stack) sidecar["layers"] = options.layers;
+  writeTextFile(
+      stack ? (std::filesystem::path(args.value("layers")) / "layers.json").string() : target.string() + ".json",
+      sidecar.dump(2) + "\n");
   const double megapixels = double(r.grid.width) * double(r.grid.height) / 1e6;
   if (args.json()) {
     Json j;

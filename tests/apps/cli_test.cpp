@@ -347,4 +347,11 @@ TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   EXPECT_NE(bad.err.find("outside the volume"), std::string::npos) << bad.err;
   EXPECT_FALSE(fs::exists(dir / "far.tif"));
   EXPECT_EQ(runCli("render --mesh x.obj -o y.tif").code, 2);
+  // A layer stack of 5 layers.
+  const RunResult layers = runCli("render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
+                                  shellQuote((dir / "segments" / "segment_00.obj").string()) +
+                                  " --layer-count 5 --layers " + shellQuote((dir / "layers").string()));
+  ASSERT_EQ(layers.code, 0) << layers.err;
+  for (const char* name : {"00.tif", "04.tif", "layers.json"}) EXPECT_TRUE(fs::exists(dir / "layers" / name)) << name;
+  EXPECT_FALSE(fs::exists(dir / "layers" / "05.tif"));
 }

@@ -7,6 +7,7 @@
 #include <tbb/global_control.h>
 
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include "test_support.hpp"
@@ -140,6 +141,34 @@ TEST(Render, WritesATiledTiffAndLeavesNothingWhenCancelled) {
   test::expectError([&] { renderToTiff(v, p.mesh, p.map, o, dir / "cancelled.tif", out); }, Status::Cancelled, {});
   EXPECT_FALSE(std::filesystem::exists(dir / "cancelled.tif"));
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 1);
+}
+
+TEST(Render, WritesALayerStackOnePlanePerOffset) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.layers = 5;
+  o.interval = 2.0;  // offsets −4, −2, 0, 2, 4 along +z
+  TiffOutput out;
+  out.sampleType = TileSampleType::Float32;
+  const RenderResult r = renderLayersToTiff(v, p.mesh, p.map, o, dir / "layers", out);
+  EXPECT_EQ(r.samples, 5u * 28u * 28u);
+  for (int k = 0; k < 5; ++k) {
+    char name[16];
+    std::snprintf(name, sizeof name, "%02d.tif", k);
+    TiffInfo info;
+    const ImageF layer = readTiffAsFloat(dir / "layers" / name, &info);
+    EXPECT_EQ(info.metadata.values.at("unfurl:method"), "layers");
+    for (int y = 0; y < 28; y += 3) {
+      for (int x = 0; x < 28; x += 3) {
+        const Vec2d uv = r.grid.pixelCentre(x, y);
+        ASSERT_NEAR(layer.at(x, y), field(uv.x, uv.y, 20.0 + 2.0 * (k - 2)), 2e-3) << k;
+      }
+    }
+  }
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir / "layers"), {}), 5);
 }
 
 TEST(Render, RejectsMeshesOutsideTheVolumeAndBadOptions) {

@@ -25,11 +25,17 @@ namespace unfurl::texture {
 RenderMethod parseRenderMethod(const std::string& name) {
   if (name == "intersection") return RenderMethod::Intersection;
   if (name == "composite") return RenderMethod::Composite;
-  throw InvalidInputError("unknown render method '" + name + "' (use intersection or composite)");
+  if (name == "layers") return RenderMethod::Layers;
+  throw InvalidInputError("unknown render method '" + name + "' (use intersection, composite or layers)");
 }
 
 const char* renderMethodName(RenderMethod method) noexcept {
-  return method == RenderMethod::Intersection ? "intersection" : "composite";
+  switch (method) {
+    case RenderMethod::Intersection: return "intersection";
+    case RenderMethod::Composite: return "composite";
+    case RenderMethod::Layers: return "layers";
+  }
+  return "unknown";
 }
 
 namespace {
@@ -42,11 +48,17 @@ void validate(const RenderOptions& o) {
   if (o.radius / o.interval > 4096.0) bad("radius / interval exceeds 4096 samples per side");
   if (!(o.neighbourMargin >= 0.0)) bad("neighbour margin must be >= 0");
   if (o.tilesInFlight < 0) bad("tilesInFlight must be >= 0");
+  if (o.method == RenderMethod::Layers && (o.layers < 1 || o.layers > 1000)) bad("layers must be in [1, 1000]");
 }
 
 // Offsets along the normal of the samples of one pixel, from −normal to +normal.
 std::vector<double> sampleOffsets(const RenderOptions& o) {
   if (o.method == RenderMethod::Intersection) return {0.0};
+  if (o.method == RenderMethod::Layers) {
+    std::vector<double> t;
+    for (int k = 0; k < o.layers; ++k) t.push_back((k - (o.layers - 1) / 2.0) * o.interval);
+    return t;
+  }
   const int steps = int(std::floor(o.radius / o.interval + 1e-9));
   std::vector<double> t;
   for (int k = o.direction > 0 ? 0 : -steps; k <= (o.direction < 0 ? 0 : steps); ++k) t.push_back(k * o.interval);
@@ -92,7 +104,8 @@ struct PixelKernel {
   void run(volume::Sampler& sampler, TileWork& w, std::vector<float>& buffer, std::vector<float>& scratch) const {
     const TileGeometry& g = w.geometry;
     const std::size_t n = g.face.size();
-    w.values.assign(n, 0.0f);
+    const bool layers = options.method == RenderMethod::Layers;
+    w.values.assign(layers ? n * offsets.size() : n, 0.0f);
     w.mask.assign(n, 0);
     w.samples = 0;
     w.minValue = std::numeric_limits<float>::infinity();
@@ -100,6 +113,17 @@ struct PixelKernel {
     for (std::size_t i = 0; i < n; ++i) {
       if (g.face[i] < 0) continue;
       const Vec3d p = g.point[i], nrm = g.normal[i];
+      if (layers) {  // every offset its own plane, no filter
+        for (std::size_t k = 0; k < offsets.size(); ++k) {
+          const float v = sampler.sampleIndex(p + nrm * offsets[k]);
+          w.values[k * n + i] = v;
+          w.minValue = std::min(w.minValue, v);
+          w.maxValue = std::max(w.maxValue, v);
+        }
+        w.mask[i] = 1;
+        w.samples += offsets.size();
+        continue;
+      }
       // The sampled offsets, clamped to stay inside the sheet when asked.
       double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
       if (tracer != nullptr && nrm != Vec3d{}) {
@@ -179,7 +203,8 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
         kernel.run(state->sampler, *w, state->buffer, state->scratch);
         return w;
       }) & tbb::make_filter<TileWork*, void>(tbb::filter_mode::serial_in_order, [&](TileWork* w) {
-        sink({w->tx, w->ty, w->geometry.rect, w->values.data(), w->mask.data(), &w->geometry});
+        sink({w->tx, w->ty, w->geometry.rect, w->values.data(), w->mask.data(), &w->geometry,
+              options.method == RenderMethod::Layers ? int(offsets.size()) : 1});
         result.coveredPixels += w->geometry.coveredCount;
         result.samples += w->samples;
         minValue = std::min(minValue, w->minValue);
@@ -196,28 +221,62 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
   return result;
 }
 
-RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
-                          const RenderOptions& options, const std::filesystem::path& path, const TiffOutput& output) {
+namespace {
+
+// How float values become the output's samples: [lo, hi] → [0, maxOut], clamped (integers only).
+struct SampleEncoding {
+  TileSampleType type = TileSampleType::UInt16;
+  double lo = 0.0, hi = 1.0, maxOut = 65535.0, gain = 0.0;
+  std::vector<std::uint8_t> bytes;
+
+  // The tile's samples in the output type; valid until the next call.
+  const void* encode(const float* values, std::size_t n) {
+    if (type == TileSampleType::Float32) return values;
+    bytes.resize(n * (type == TileSampleType::UInt16 ? 2 : 1));
+    for (std::size_t i = 0; i < n; ++i) {
+      const double v = std::lround(std::clamp((double(values[i]) - lo) * gain, 0.0, maxOut));
+      if (type == TileSampleType::UInt16) {
+        reinterpret_cast<std::uint16_t*>(bytes.data())[i] = std::uint16_t(v);
+      } else {
+        bytes[i] = std::uint8_t(v);
+      }
+    }
+    return bytes.data();
+  }
+  std::size_t sampleSize() const {
+    return type == TileSampleType::Float32 ? 4 : (type == TileSampleType::UInt16 ? 2 : 1);
+  }
+};
+
+SampleEncoding encodingFor(const volume::Volume& volume, const TiffOutput& output) {
   if (output.sampleType == TileSampleType::Float16) {
     throw InvalidInputError("render: TIFF output takes uint8, uint16 or float32 samples");
   }
-  const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
-  double lo = output.lo, hi = output.hi;
-  if (lo == hi) {
+  SampleEncoding e;
+  e.type = output.sampleType;
+  e.lo = output.lo;
+  e.hi = output.hi;
+  if (e.lo == e.hi) {
     const auto& info = volume.info();
     const std::string& d = info.sourceDtype;
     if (d == "uint8" || d == "uint16" || d == "int8" || d == "int16") {
-      lo = 0.0;
-      hi = 65535.0;
+      e.lo = 0.0;
+      e.hi = (output.sampleType == TileSampleType::UInt8 && (d == "uint8" || d == "int8")) ? 255.0 : 65535.0;
     } else if (info.stats && info.stats->max > info.stats->min) {
-      lo = info.stats->min;
-      hi = info.stats->max;
+      e.lo = info.stats->min;
+      e.hi = info.stats->max;
     } else {
-      lo = 0.0;
-      hi = 1.0;
+      e.lo = 0.0;
+      e.hi = 1.0;
     }
-    if (output.sampleType == TileSampleType::UInt8 && (d == "uint8" || d == "int8")) hi = 255.0;
   }
+  e.maxOut = output.sampleType == TileSampleType::UInt8 ? 255.0 : 65535.0;
+  e.gain = e.hi > e.lo ? e.maxOut / (e.hi - e.lo) : 0.0;
+  return e;
+}
+
+TiledTiffOptions tiffOptionsFor(const volume::Volume& volume, const RenderOptions& options, const TiffOutput& output,
+                                const SampleEncoding& e) {
   TiledTiffOptions tiff;
   tiff.tileSize = options.tileSize;
   tiff.sampleType = output.sampleType;
@@ -232,8 +291,18 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
   m["unfurl:interpolation"] = volume::interpolationName(options.interpolation);
   m["unfurl:scale"] = std::to_string(options.scale);
   m["unfurl:voxel_size_um"] = std::to_string(volume.info().voxelSizeUm);
-  m["unfurl:value_range"] = std::to_string(lo) + " " + std::to_string(hi);
+  m["unfurl:value_range"] = std::to_string(e.lo) + " " + std::to_string(e.hi);
   m["unfurl:volume"] = volume.info().path.string();
+  return tiff;
+}
+
+}  // namespace
+
+RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                          const RenderOptions& options, const std::filesystem::path& path, const TiffOutput& output) {
+  SampleEncoding encoding = encodingFor(volume, output);
+  const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
+  const TiledTiffOptions tiff = tiffOptionsFor(volume, options, output, encoding);
   TiledTiffWriter writer(path, grid.width, grid.height, tiff);
   // The validity mask (255 = covered) as a second tiled TIFF, streamed the same way.
   std::optional<TiledTiffWriter> maskWriter;
@@ -254,9 +323,6 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
   std::vector<double> previewSum(output.previewPath.empty() ? 0 : std::size_t(pw) * std::size_t(ph));
   std::vector<std::uint32_t> previewCount(previewSum.size());
 
-  const double maxOut = output.sampleType == TileSampleType::UInt8 ? 255.0 : 65535.0;
-  const double gain = hi > lo ? maxOut / (hi - lo) : 0.0;
-  std::vector<std::uint8_t> bytes;
   const RenderResult result = renderTiles(volume, mesh, map, options, [&](const RenderedTile& t) {
     const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
     if (!previewSum.empty()) {
@@ -277,29 +343,7 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
       for (std::size_t i = 0; i < n; ++i) maskBytes[i] = t.mask[i] ? 255 : 0;
       maskWriter->writeTile(t.tileX, t.tileY, maskBytes.data(), std::size_t(t.rect.width));
     }
-    switch (output.sampleType) {
-      case TileSampleType::Float32:
-        writer.writeTile(t.tileX, t.tileY, t.values, std::size_t(t.rect.width) * sizeof(float));
-        return;
-      case TileSampleType::UInt16: {
-        bytes.resize(n * 2);
-        auto* out = reinterpret_cast<std::uint16_t*>(bytes.data());
-        for (std::size_t i = 0; i < n; ++i) {
-          out[i] = std::uint16_t(std::lround(std::clamp((double(t.values[i]) - lo) * gain, 0.0, maxOut)));
-        }
-        writer.writeTile(t.tileX, t.tileY, out, std::size_t(t.rect.width) * 2);
-        return;
-      }
-      case TileSampleType::UInt8: {
-        bytes.resize(n);
-        for (std::size_t i = 0; i < n; ++i) {
-          bytes[i] = std::uint8_t(std::lround(std::clamp((double(t.values[i]) - lo) * gain, 0.0, maxOut)));
-        }
-        writer.writeTile(t.tileX, t.tileY, bytes.data(), std::size_t(t.rect.width));
-        return;
-      }
-      case TileSampleType::Float16: return;  // refused above
-    }
+    writer.writeTile(t.tileX, t.tileY, encoding.encode(t.values, n), std::size_t(t.rect.width) * encoding.sampleSize());
   });
   writer.commit();
   if (maskWriter) maskWriter->commit();
@@ -323,6 +367,39 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
     }
     writePng(output.previewPath, preview, {{"unfurl:preview_factor", std::to_string(factor)}});
   }
+  return result;
+}
+
+RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                                const RenderOptions& layerOptions, const std::filesystem::path& folder,
+                                const TiffOutput& output) {
+  RenderOptions options = layerOptions;
+  options.method = RenderMethod::Layers;
+  validate(options);
+  SampleEncoding encoding = encodingFor(volume, output);
+  const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
+  std::error_code ec;
+  std::filesystem::create_directories(folder, ec);
+  if (ec) throw IoError(fileMessage(folder, "cannot create the layer folder: " + ec.message()));
+  const std::vector<double> offsets = sampleOffsets(options);
+  std::vector<std::unique_ptr<TiledTiffWriter>> writers;
+  const int digits = options.layers > 100 ? 3 : 2;
+  for (std::size_t k = 0; k < offsets.size(); ++k) {
+    TiledTiffOptions tiff = tiffOptionsFor(volume, options, output, encoding);
+    tiff.metadata.values["unfurl:layer_offset"] = std::to_string(offsets[k]);
+    char name[32];
+    std::snprintf(name, sizeof name, "%0*zu.tif", digits, k);
+    writers.push_back(std::make_unique<TiledTiffWriter>(folder / name, grid.width, grid.height, tiff));
+  }
+  const RenderResult result = renderTiles(volume, mesh, map, options, [&](const RenderedTile& t) {
+    const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
+    if (output.observer) output.observer(t);
+    for (std::size_t k = 0; k < writers.size(); ++k) {
+      writers[k]->writeTile(t.tileX, t.tileY, encoding.encode(t.values + k * n, n),
+                            std::size_t(t.rect.width) * encoding.sampleSize());
+    }
+  });
+  for (auto& w : writers) w->commit();
   return result;
 }
 

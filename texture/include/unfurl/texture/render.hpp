@@ -22,8 +22,9 @@ namespace unfurl::texture {
 enum class RenderMethod {
   Intersection,  ///< the volume at the surface point only
   Composite,     ///< samples along the normal within ±radius, reduced by `filter`
+  Layers,        ///< `layers` samples along the normal, `interval` apart and centred, kept apart
 };
-/// "intersection", "composite". \throw InvalidInputError naming the accepted values.
+/// "intersection", "composite", "layers". \throw InvalidInputError naming the accepted values.
 RenderMethod parseRenderMethod(const std::string& name);
 const char* renderMethodName(RenderMethod method) noexcept;
 
@@ -33,6 +34,7 @@ struct RenderOptions {
   IntegralOptions integral;  ///< for Filter::Integral
   double radius = 8.0;       ///< voxels along the normal on each sampled side (VC's -r)
   double interval = 1.0;     ///< spacing of the samples (voxels, VC's -i)
+  int layers = 65;           ///< RenderMethod::Layers: the Vesuvius convention, ±32 voxels at step 1
   int direction = 0;         ///< 0: both sides; +1: only along +normal (recto side); −1: only along −normal
   volume::Interpolation interpolation = volume::Interpolation::Trilinear;
   double scale = 1.0;        ///< output pixels per voxel
@@ -46,7 +48,8 @@ struct RenderOptions {
   Progress progress;      ///< stage "render", per finished tile
 };
 
-/// One finished tile: `values` and `mask` (1 = covered) are rect.width × rect.height, row-major.
+/// One finished tile: `values` and `mask` (1 = covered) are rect.width × rect.height, row-major
+/// (for RenderMethod::Layers, `layerCount` such planes one after the other, −normal first).
 /// Uncovered pixels have value 0.
 struct RenderedTile {
   int tileX = 0, tileY = 0;
@@ -54,6 +57,7 @@ struct RenderedTile {
   const float* values = nullptr;
   const std::uint8_t* mask = nullptr;
   const TileGeometry* geometry = nullptr;  ///< the tile's per-pixel face, barycentrics, point, normal
+  int layerCount = 1;
 };
 
 struct RenderResult {
@@ -95,5 +99,12 @@ struct TiffOutput {
 RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
                           const RenderOptions& options, const std::filesystem::path& path,
                           const TiffOutput& output = {});
+
+/// Renders RenderMethod::Layers into `folder`/00.tif … NN.tif (two digits, three above 100
+/// layers), every layer a tiled TIFF like renderToTiff's (each under a temporary name, renamed when
+/// all are complete). The folder is created if missing. options.method is taken as Layers.
+RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                                const RenderOptions& options, const std::filesystem::path& folder,
+                                const TiffOutput& output = {});
 
 }  // namespace unfurl::texture
