@@ -120,6 +120,7 @@ int runMetrics(const std::vector<std::string>& arguments);
 int runCompare(const std::vector<std::string>& arguments);
 int runIngest(const std::vector<std::string>& arguments);
 int runRender(const std::vector<std::string>& arguments);
+int runPpm(const std::vector<std::string>& arguments);
 
 }  // namespace unfurl::cli
 

@@ -8,6 +8,7 @@
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/io.hpp"
+#include "unfurl/texture/ppm.hpp"
 #include "unfurl/texture/render.hpp"
 #include "unfurl/volume/volume.hpp"
 
@@ -28,33 +29,71 @@ TiffCompression compressionFromName(const std::string& name) {
   throw UsageError("--compression wants none, lzw or deflate, got '" + name + "'");
 }
 
+// The mesh and its uv map: the mesh's own texture coordinates (--uv-from-mesh) or a flattening
+// (--flatten METHOD, default abfpp, +z turned up unless --no-upright).
+struct FlattenedMesh {
+  segment::ReadResult read;
+  flatten::UvMap map;
+  Json flattenJson = nullptr;
+};
+
+FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshPath, const Output& out,
+                            const Progress& progress) {
+  FlattenedMesh f;
+  f.read = segment::readMesh(meshPath);
+  for (const auto& w : f.read.warnings) out.warn(meshPath.string() + ": " + w);
+  if (args.has("uv-from-mesh")) {
+    f.map.uv = flatten::physicalUvs(meshPath, f.read.mesh);
+    Box3d box;
+    for (const Vec2d& uv : f.map.uv) box.add({uv.x, uv.y, 0.0});
+    f.map.min = {box.min.x, box.min.y};
+    f.map.max = {box.max.x, box.max.y};
+    return f;
+  }
+  flatten::FlattenOptions fo;
+  fo.method = flatten::methodFromName(args.value("flatten", "abfpp"));
+  fo.progress = progress;
+  // Scrolls are scanned standing: +z up in the image keeps the text upright.
+  if (!args.has("no-upright")) fo.normalize.up = {0.0, 0.0, 1.0};
+  flatten::FlattenResult r = flatten::flatten(f.read.mesh, fo);
+  if (!r.orientedFaces.empty()) f.read.mesh.faces = r.orientedFaces;
+  f.map = std::move(r.map);
+  f.flattenJson = {{"method", flatten::methodName(r.usedMethod)}, {"converged", r.converged}, {"seconds", r.seconds}};
+  return f;
+}
+
+const std::vector<OptionSpec> kUvOptions = {
+    {"flatten", 0, "METHOD", "flatten the mesh with METHOD first (default abfpp)"},
+    {"uv-from-mesh", 0, "", "use the mesh's own texture coordinates (an OBJ from unfurl flatten)"},
+    {"no-upright", 0, "", "keep the flattening's main axis horizontal instead of turning +z up"},
+};
+
 }  // namespace
 
 int runRender(const std::vector<std::string>& arguments) {
-  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif [options]",
-            {
-                {"volume", 'v', "V.vdb", "the volume (index space = the mesh's coordinates)"},
-                {"mesh", 'm', "SEG", "the segment (OBJ, PLY, OFF, STL, tifxyz)"},
-                {"flatten", 0, "METHOD", "flatten the mesh with METHOD first (default abfpp)"},
-                {"uv-from-mesh", 0, "", "use the mesh's own texture coordinates (an OBJ from unfurl flatten)"},
-                {"no-upright", 0, "", "keep the flattening's main axis horizontal instead of turning +z up"},
-                {"method", 0, "M", "intersection or composite (default composite)"},
-                {"filter", 0, "F", "max, min, mean, median, trimmed-mean, integral (default max)"},
-                {"radius", 'r', "R", "voxels sampled along the normal on each side (default 8)"},
-                {"interval", 'i', "I", "sample spacing in voxels (default 1)"},
-                {"direction", 0, "D", "-1, 0 or 1: sample behind, both sides, in front (default 0)"},
-                {"interpolation", 0, "K", "nearest, trilinear, tricubic (default trilinear)"},
-                {"scale", 0, "S", "output pixels per voxel (default 1)"},
-                {"tile", 0, "T", "tile size in pixels, a multiple of 16 (default 256)"},
-                {"clamp-to-neighbours", 0, "", "stop samples before the next wrap (Embree rays)"},
-                {"margin", 0, "M", "voxels kept from the next wrap with --clamp-to-neighbours (default 1)"},
-                {"bit-depth", 0, "B", "uint8, uint16 or float32 (default uint16)"},
-                {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
-                {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
-                {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
-                {"layers", 0, "DIR", "write a layer stack DIR/00.tif ... instead (65 layers, -i apart)"},
-                {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
-            });
+  std::vector<OptionSpec> specs = kUvOptions;
+  const std::vector<OptionSpec> own = {
+      {"volume", 'v', "V.vdb", "the volume (index space = the mesh's coordinates)"},
+      {"mesh", 'm', "SEG", "the segment (OBJ, PLY, OFF, STL, tifxyz)"},
+      {"method", 0, "M", "intersection or composite (default composite)"},
+      {"filter", 0, "F", "max, min, mean, median, trimmed-mean, integral (default max)"},
+      {"radius", 'r', "R", "voxels sampled along the normal on each side (default 8)"},
+      {"interval", 'i', "I", "sample spacing in voxels (default 1)"},
+      {"direction", 0, "D", "-1, 0 or 1: sample behind, both sides, in front (default 0)"},
+      {"interpolation", 0, "K", "nearest, trilinear, tricubic (default trilinear)"},
+      {"scale", 0, "S", "output pixels per voxel (default 1)"},
+      {"tile", 0, "T", "tile size in pixels, a multiple of 16 (default 256)"},
+      {"clamp-to-neighbours", 0, "", "stop samples before the next wrap (Embree rays)"},
+      {"margin", 0, "M", "voxels kept from the next wrap with --clamp-to-neighbours (default 1)"},
+      {"bit-depth", 0, "B", "uint8, uint16 or float32 (default uint16)"},
+      {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
+      {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
+      {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
+      {"layers", 0, "DIR", "write a layer stack DIR/00.tif ... instead (65 layers, -i apart)"},
+      {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
+  };
+  specs.insert(specs.end(), own.begin(), own.end());
+  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif [options]", specs);
   if (!args.parse(arguments, 0, 0)) return kExitOk;
   if (!args.has("volume") || !args.has("mesh") || (!args.has("output") && !args.has("layers"))) {
     throw UsageError("render needs --volume, --mesh and -o (or --layers DIR)");
@@ -83,27 +122,10 @@ int runRender(const std::vector<std::string>& arguments) {
   const Progress progress = bar.progress();
   const std::filesystem::path meshPath = args.value("mesh");
   const volume::Volume vol = volume::openVolume(args.value("volume"));
-  segment::ReadResult read = segment::readMesh(meshPath);
-  for (const auto& w : read.warnings) out.warn(meshPath.string() + ": " + w);
-  flatten::UvMap map;
-  Json flattenJson = nullptr;
-  if (args.has("uv-from-mesh")) {
-    map.uv = flatten::physicalUvs(meshPath, read.mesh);
-    Box3d box;
-    for (const Vec2d& uv : map.uv) box.add({uv.x, uv.y, 0.0});
-    map.min = {box.min.x, box.min.y};
-    map.max = {box.max.x, box.max.y};
-  } else {
-    flatten::FlattenOptions fo;
-    fo.method = flatten::methodFromName(args.value("flatten", "abfpp"));
-    fo.progress = progress.sub(0.0, 0.3);
-    // Scrolls are scanned standing: +z up in the image keeps the text upright.
-    if (!args.has("no-upright")) fo.normalize.up = {0.0, 0.0, 1.0};
-    flatten::FlattenResult r = flatten::flatten(read.mesh, fo);
-    if (!r.orientedFaces.empty()) read.mesh.faces = r.orientedFaces;
-    map = std::move(r.map);
-    flattenJson = {{"method", flatten::methodName(r.usedMethod)}, {"converged", r.converged}, {"seconds", r.seconds}};
-  }
+  FlattenedMesh flat = loadFlattened(args, meshPath, out, progress.sub(0.0, 0.3));
+  segment::ReadResult& read = flat.read;
+  const flatten::UvMap& map = flat.map;
+  const Json& flattenJson = flat.flattenJson;
   options.progress = progress.sub(args.has("uv-from-mesh") ? 0.0 : 0.3, 1.0);
   output.metadata.values["unfurl:mesh"] = meshPath.string();
   const bool stack = args.has("layers");
@@ -165,6 +187,36 @@ int runRender(const std::vector<std::string>& arguments) {
                   texture::renderMethodName(options.method), texture::filterName(options.filter), r.seconds,
                   r.seconds > 0 ? megapixels / r.seconds : 0.0, seconds);
     out.say(line);
+  }
+  return kExitOk;
+}
+
+int runPpm(const std::vector<std::string>& arguments) {
+  std::vector<OptionSpec> specs = kUvOptions;
+  specs.push_back({"scale", 0, "S", "output pixels per voxel (default 1)"});
+  Args args("ppm", "export MESH -o OUT.ppm [--scale S] [--flatten METHOD | --uv-from-mesh]", specs);
+  if (!args.parse(arguments, 2, 2)) return kExitOk;
+  if (args.positional()[0] != "export") {
+    throw UsageError("ppm: '" + args.positional()[0] + "' is not a subcommand (ppm export; import comes later)");
+  }
+  if (!args.has("output")) throw UsageError("ppm export needs -o OUT.ppm");
+  const Output out{args.json(), args.quiet()};
+  ProgressBar bar(!args.quiet());
+  const Progress progress = bar.progress();
+  const std::filesystem::path meshPath = args.positional()[1];
+  FlattenedMesh flat = loadFlattened(args, meshPath, out, progress.sub(0.0, 0.5));
+  const double scale = args.number("scale", 1.0);
+  texture::exportPpm(args.value("output"), flat.read.mesh, flat.map, scale, progress.sub(0.5, 1.0));
+  bar.finish();
+  const texture::RasterGrid grid = texture::makeRasterGrid(flat.map, scale, 256);
+  if (args.json()) {
+    printJson({{"output", args.value("output")},
+               {"width", grid.width},
+               {"height", grid.height},
+               {"flatten", flat.flattenJson}});
+  } else {
+    out.say(args.value("output") + ": " + std::to_string(grid.width) + " x " + std::to_string(grid.height) +
+            " per-pixel map (Volume Cartographer PPM)");
   }
   return kExitOk;
 }

@@ -25,6 +25,7 @@ const char* kUsage =
     "  info      diagnostics of a segment mesh (OBJ, PLY, OFF, STL, tifxyz folder) or a volume (.vdb)\n"
     "  ingest    scanner data (TIFF stack, NRRD, MetaImage) into an OpenVDB volume\n"
     "  render    texture of a flattened segment sampled from a volume (tiled TIFF + preview)\n"
+    "  ppm       ppm export: a flattened segment's per-pixel map for Volume Cartographer tools\n"
     "  flatten   flatten a segment (ABF, ABF++, LSCM, MM, isometric); writes an OBJ with vt + JSON sidecar\n"
     "  metrics   distortion metrics (and error images) of a mesh with texture coordinates\n"
     "  compare   every method on every mesh: the paper's tables, OBJs, error images, wireframes\n"
@@ -69,6 +70,7 @@ int main(int argc, char** argv) {
     if (command == "compare") return runCompare(arguments);
     if (command == "ingest") return runIngest(arguments);
     if (command == "render") return runRender(arguments);
+    if (command == "ppm") return runPpm(arguments);
     std::fprintf(stderr, "unfurl: error: unknown command '%s'\n%s", command.c_str(), kUsage);
     return kExitUsage;
   } catch (const UsageError& e) {

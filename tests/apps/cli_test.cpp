@@ -354,4 +354,11 @@ TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   ASSERT_EQ(layers.code, 0) << layers.err;
   for (const char* name : {"00.tif", "04.tif", "layers.json"}) EXPECT_TRUE(fs::exists(dir / "layers" / name)) << name;
   EXPECT_FALSE(fs::exists(dir / "layers" / "05.tif"));
+  // The per-pixel map for VC tools: same size as the render.
+  const RunResult ppm = runCli("ppm export " + shellQuote((dir / "segments" / "segment_00.obj").string()) + " -o " +
+                               shellQuote((dir / "seg.ppm").string()) + " --json");
+  ASSERT_EQ(ppm.code, 0) << ppm.err;
+  EXPECT_EQ(nlohmann::json::parse(ppm.out)["width"], j["width"]);
+  EXPECT_EQ(test::readFile(dir / "seg.ppm").rfind("width: ", 0), 0u);
+  EXPECT_EQ(runCli("ppm frobnicate x.obj -o y.ppm").code, 2);
 }

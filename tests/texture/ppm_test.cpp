@@ -296,3 +296,42 @@ TEST(Ppm, WriterRejectsRowsOutOfOrderNonFiniteValuesAndBadSizes) {
 }
 
 }  // namespace
+
+namespace unfurl::texture {
+namespace {
+
+TEST(PpmExport, WritesEachPixelsPointAndNormalAndZeroForUncoveredPixels) {
+  test::TempDir dir;
+  // A plane z = 7 over [0, 20] x [0, 10] with uv = (x, y), at scale 2 (40 x 20 px); one triangle
+  // removed leaves uncovered pixels.
+  segment::Mesh mesh = test::makeGrid(10, 5, 2.0);
+  for (Vec3d& p : mesh.positions) p.z = 7.0;
+  mesh.faces.pop_back();
+  flatten::UvMap map;
+  for (const Vec3d& p : mesh.positions) map.uv.push_back({p.x, p.y});
+  map.min = {0, 0};
+  map.max = {20, 10};
+  exportPpm(dir / "plane.ppm", mesh, map, 2.0);
+  const PerPixelMap ppm = readPpm(dir / "plane.ppm");
+  ASSERT_EQ(ppm.width, 40);
+  ASSERT_EQ(ppm.height, 20);
+  int empty = 0;
+  for (int y = 0; y < 20; ++y) {
+    for (int x = 0; x < 40; ++x) {
+      const double* v = ppm.values.data() + (std::size_t(y) * 40 + std::size_t(x)) * 6;
+      if (v[5] == 0.0) {
+        ++empty;
+        continue;
+      }
+      ASSERT_NEAR(v[0], (x + 0.5) / 2.0, 1e-9);
+      ASSERT_NEAR(v[1], 10.0 - (y + 0.5) / 2.0, 1e-9);
+      ASSERT_EQ(v[2], 7.0);
+      ASSERT_EQ(v[5], 1.0);
+    }
+  }
+  EXPECT_GT(empty, 0);
+  EXPECT_LT(empty, 40);
+}
+
+}  // namespace
+}  // namespace unfurl::texture

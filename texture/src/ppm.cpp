@@ -15,6 +15,7 @@
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/stream_reader.hpp"
+#include "unfurl/texture/raster.hpp"
 
 static_assert(std::endian::native == std::endian::little,
               "PPM data is little-endian doubles; big-endian hosts are not supported");
@@ -303,6 +304,46 @@ void writePpm(const std::filesystem::path& path, const PerPixelMap& map) {
   const std::size_t row = std::size_t(map.width) * kPpmValuesPerPixel;
   for (int y = 0; y < map.height; ++y) writer.writeRow(y, map.values.data() + std::size_t(y) * row);
   writer.commit();
+}
+
+}  // namespace unfurl::texture
+
+namespace unfurl::texture {
+
+void exportPpm(const std::filesystem::path& path, const segment::Mesh& mesh, const flatten::UvMap& map, double scale,
+               const Progress& progress) {
+  const RasterGrid grid = makeRasterGrid(map, scale, 256);
+  const UvRasterizer rasterizer(mesh, map, grid);
+  PpmWriter writer(path, grid.width, grid.height);
+  std::vector<double> band;
+  TileGeometry tile;
+  for (int ty = 0; ty < grid.tilesY(); ++ty) {
+    progress.report(double(ty) / double(grid.tilesY()), "ppm");
+    const PixelRect first = grid.tile(0, ty);
+    band.assign(std::size_t(grid.width) * std::size_t(first.height) * 6, 0.0);
+    for (int tx = 0; tx < grid.tilesX(); ++tx) {
+      rasterizer.rasterizeTile(tx, ty, tile);
+      for (int y = 0; y < tile.rect.height; ++y) {
+        for (int x = 0; x < tile.rect.width; ++x) {
+          const std::size_t i = tile.index(x, y);
+          if (tile.face[i] < 0) continue;
+          double* out = band.data() + (std::size_t(y) * std::size_t(grid.width) + std::size_t(tile.rect.x0 + x)) * 6;
+          const Vec3d p = tile.point[i], n = tile.normal[i];
+          out[0] = p.x;
+          out[1] = p.y;
+          out[2] = p.z;
+          out[3] = n.x;
+          out[4] = n.y;
+          out[5] = n.z;
+        }
+      }
+    }
+    for (int y = 0; y < first.height; ++y) {
+      writer.writeRow(first.y0 + y, band.data() + std::size_t(y) * std::size_t(grid.width) * 6);
+    }
+  }
+  writer.commit();
+  progress.report(1.0, "ppm");
 }
 
 }  // namespace unfurl::texture

@@ -14,6 +14,10 @@
 #include <memory>
 #include <vector>
 
+#include "unfurl/core/progress.hpp"
+#include "unfurl/flatten/uv_map.hpp"
+#include "unfurl/segment/mesh.hpp"
+
 namespace unfurl {
 class AtomicFile;
 }
@@ -137,5 +141,16 @@ PerPixelMap readPpm(const std::filesystem::path& path, const PpmReadOptions& opt
 /// Writes a whole map atomically. \throw InvalidInputError if values.size() ≠ width × height × 6
 /// or a value is not finite.
 void writePpm(const std::filesystem::path& path, const PerPixelMap& map);
+
+}  // namespace unfurl::texture
+
+namespace unfurl::texture {
+
+/// Writes the per-pixel map of a flattened segment (the image convention of raster.hpp at
+/// `scale`) as a Volume Cartographer PPM: per pixel the 3D point and unit normal, zero for pixels
+/// no face covers. Streamed by bands of tile rows: memory is one band (width × tileSize pixels).
+/// \throw InvalidInputError (bad map or grid), IoError.
+void exportPpm(const std::filesystem::path& path, const segment::Mesh& mesh, const flatten::UvMap& map,
+               double scale = 1.0, const Progress& progress = {});
 
 }  // namespace unfurl::texture
