@@ -113,31 +113,37 @@ struct PixelKernel {
     for (std::size_t i = 0; i < n; ++i) {
       if (g.face[i] < 0) continue;
       const Vec3d p = g.point[i], nrm = g.normal[i];
+      // The offsets are evenly spaced: the samples of a pixel are one Sampler::sampleLine run.
+      const Vec3d step = nrm * options.interval;
       if (layers) {  // every offset its own plane, no filter
+        buffer.resize(offsets.size());
+        sampler.sampleLine(p + nrm * offsets.front(), step, int(offsets.size()), buffer.data());
         for (std::size_t k = 0; k < offsets.size(); ++k) {
-          const float v = sampler.sampleIndex(p + nrm * offsets[k]);
-          w.values[k * n + i] = v;
-          w.minValue = std::min(w.minValue, v);
-          w.maxValue = std::max(w.maxValue, v);
+          w.values[k * n + i] = buffer[k];
+          w.minValue = std::min(w.minValue, buffer[k]);
+          w.maxValue = std::max(w.maxValue, buffer[k]);
         }
         w.mask[i] = 1;
         w.samples += offsets.size();
         continue;
       }
       // The sampled offsets, clamped to stay inside the sheet when asked.
-      double lo = -std::numeric_limits<double>::infinity(), hi = std::numeric_limits<double>::infinity();
+      std::size_t first = 0, last = offsets.size();  // [first, last)
       if (tracer != nullptr && nrm != Vec3d{}) {
         const double reach = offsets.back() - offsets.front() + options.neighbourMargin + 1.0;
         const RayHit up = tracer->trace(p, nrm, reach), down = tracer->trace(p, -nrm, reach);
-        if (up.surface >= 0) hi = up.distance - options.neighbourMargin;
-        if (down.surface >= 0) lo = -(down.distance - options.neighbourMargin);
+        if (down.surface >= 0) {
+          const double lo = -(down.distance - options.neighbourMargin);
+          first = std::size_t(std::lower_bound(offsets.begin(), offsets.end(), lo) - offsets.begin());
+        }
+        if (up.surface >= 0) {
+          const double hi = up.distance - options.neighbourMargin;
+          last = std::size_t(std::upper_bound(offsets.begin(), offsets.end(), hi) - offsets.begin());
+        }
       }
-      std::size_t count = 0;
-      buffer.resize(offsets.size());
-      for (double t : offsets) {
-        if (t < lo || t > hi) continue;
-        buffer[count++] = sampler.sampleIndex(p + nrm * t);
-      }
+      std::size_t count = last > first ? last - first : 0;
+      buffer.resize(std::max<std::size_t>(1, count));
+      if (count > 0) sampler.sampleLine(p + nrm * offsets[first], step, int(count), buffer.data());
       if (count == 0) buffer[count++] = sampler.sampleIndex(p);
       scratch.resize(count);
       const float v = applyFilter(options.filter, buffer.data(), count, scratch.data(), options.integral);
