@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "tiled_output.hpp"
+#include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/tiled_image.hpp"
 
@@ -67,7 +68,7 @@ struct TiledExrWriter::Impl {
 
   TiledExrOptions options;
   std::int64_t width, height;
-  detail::TemporaryOutput output;  // declared first: removed after the stream is closed
+  TemporaryOutput output;  // declared first: removed after the stream is closed
   detail::TileTracker tracker;
   std::ofstream os;
   std::optional<Imf::StdOFStream> stream;

@@ -1,21 +1,11 @@
 #include "tiled_output.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <atomic>
-#include <cerrno>
-#include <cstring>
 #include <system_error>
 
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/version.hpp"
 
 namespace unfurl::detail {
-namespace {
-std::atomic<unsigned> g_counter{0};
-}  // namespace
-
 void checkTiledLayout(const std::filesystem::path& path, std::int64_t width, std::int64_t height, int tileSize,
                       int channels) {
   constexpr std::int64_t kMaxSide = (std::int64_t(1) << 31) - 1;
@@ -40,54 +30,6 @@ void checkTiledLayout(const std::filesystem::path& path, std::int64_t width, std
     throw InvalidInputError(fileMessage(path, std::to_string(tiles) + " tiles of " + std::to_string(tileSize) +
                                                   " px exceed the limit of 2^24 tiles: use larger tiles"));
   }
-}
-
-TemporaryOutput::TemporaryOutput(std::filesystem::path target) : m_target(std::move(target)) {
-  namespace fs = std::filesystem;
-  if (m_target.empty()) throw IoError("empty output path");
-  fs::path dir = m_target.parent_path();
-  if (dir.empty()) dir = ".";
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) {
-    throw IoError(fileMessage(m_target, "output folder '" + dir.string() + "' does not exist"));
-  }
-  if (fs::is_directory(m_target, ec)) throw IoError(fileMessage(m_target, "output path is a folder"));
-  for (int attempt = 0;; ++attempt) {
-    // Built with += (GCC 12 warns falsely about "." + std::string&&).
-    std::string name = ".";
-    name += m_target.filename().string();
-    name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(g_counter++);
-    m_temporary = dir / name;
-    const int fd = ::open(m_temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-    if (fd >= 0) {
-      ::close(fd);
-      break;
-    }
-    if (errno != EEXIST || attempt > 100) {
-      throw IoError(fileMessage(m_target, std::string("cannot create output file: ") + std::strerror(errno)));
-    }
-  }
-  m_pending = true;
-}
-
-TemporaryOutput::~TemporaryOutput() { discard(); }
-
-void TemporaryOutput::discard() noexcept {
-  if (!m_pending) return;
-  m_pending = false;
-  std::error_code ec;
-  std::filesystem::remove(m_temporary, ec);
-}
-
-void TemporaryOutput::commit() {
-  if (!m_pending) throw InternalError(fileMessage(m_target, "commit of a discarded or committed output"));
-  std::error_code ec;
-  std::filesystem::rename(m_temporary, m_target, ec);
-  if (ec) {
-    discard();
-    throw IoError(fileMessage(m_target, "cannot rename the finished output into place: " + ec.message()));
-  }
-  m_pending = false;
 }
 
 void TileTracker::mark(const std::filesystem::path& path, int tx, int ty) {

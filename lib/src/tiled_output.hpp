@@ -1,5 +1,5 @@
 #pragma once
-// Shared by the tiled TIFF and EXR writers: size checks and the temporary output file.
+// Shared by the tiled TIFF and EXR writers: size checks and the record of written tiles.
 
 #include <cstdint>
 #include <filesystem>
@@ -14,30 +14,6 @@ namespace unfurl::detail {
 /// \throw InvalidInputError naming the file and the problem.
 void checkTiledLayout(const std::filesystem::path& path, std::int64_t width, std::int64_t height, int tileSize,
                       int channels);
-
-/// A temporary file "<dir>/.<name>.tmp-<pid>-<n>" created (exclusively) next to the target; the
-/// writer's library then opens it by name. commit() renames it onto the target; destruction without
-/// commit() removes it.
-class TemporaryOutput {
-public:
-  /// \throw IoError if the folder does not exist, the target is a folder or the file cannot be created.
-  explicit TemporaryOutput(std::filesystem::path target);
-  ~TemporaryOutput();
-  TemporaryOutput(const TemporaryOutput&) = delete;
-  TemporaryOutput& operator=(const TemporaryOutput&) = delete;
-
-  const std::filesystem::path& target() const noexcept { return m_target; }
-  const std::filesystem::path& path() const noexcept { return m_temporary; }
-  /// Renames onto the target. \throw IoError (the temporary is removed).
-  void commit();
-  /// Removes the temporary now (after a failure).
-  void discard() noexcept;
-
-private:
-  std::filesystem::path m_target;
-  std::filesystem::path m_temporary;
-  bool m_pending = false;
-};
 
 /// Which tiles have been written; counts the missing ones.
 class TileTracker {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "tiled_output.hpp"
+#include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/tiled_image.hpp"
 
@@ -114,7 +115,7 @@ struct TiledTiffWriter::Impl {
 
   TiledTiffOptions options;
   std::int64_t width, height;
-  detail::TemporaryOutput output;
+  TemporaryOutput output;
   detail::TileTracker tracker;
   TiffMessages messages;
   TIFF* tiff = nullptr;

@@ -1,12 +1,11 @@
 // The Volume handle, its metadata, and .vdb reading (with delayed loading) and writing.
 
 #include <openvdb/io/File.h>
-#include <unistd.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 
+#include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/version.hpp"
 #include "volume_impl.hpp"
@@ -251,29 +250,17 @@ void writeVolume(const std::filesystem::path& path, const Volume& volume, const 
     }
   }
 
-  namespace fs = std::filesystem;
-  const fs::path dir = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw IoError(fileMessage(path, "the output folder does not exist"));
-  static std::atomic<unsigned> counter{0};
-  const fs::path temporary =
-      dir / ("." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+  TemporaryOutput output(path);  // OpenVDB writes by name; removed unless committed
   try {
-    openvdb::io::File file(temporary.string());
+    openvdb::io::File file(output.path().string());
     file.setCompression(options.compress ? openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK
                                          : openvdb::io::COMPRESS_NONE);
     file.write(openvdb::GridCPtrVec{grid});
     file.close();
   } catch (const std::exception& e) {
-    fs::remove(temporary, ec);
     throw IoError(fileMessage(path, std::string("cannot write: ") + e.what()));
   }
-  fs::rename(temporary, path, ec);
-  if (ec) {
-    const std::string reason = ec.message();
-    fs::remove(temporary, ec);
-    throw IoError(fileMessage(path, "cannot rename the finished file into place: " + reason));
-  }
+  output.commit();
 }
 
 }  // namespace unfurl::volume

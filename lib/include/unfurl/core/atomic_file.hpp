@@ -8,6 +8,31 @@
 
 namespace unfurl {
 
+/// A temporary file "<dir>/.<name>.tmp-<pid>-<n>" created (exclusively, empty) next to the target,
+/// for writers that open files by name (libtiff, OpenEXR, OpenVDB) and for AtomicFile. commit()
+/// renames it onto the target; destruction without commit() removes it.
+/// Not thread-safe: one writer per instance.
+class TemporaryOutput {
+public:
+  /// \throw IoError if the folder does not exist, the target is a folder or the file cannot be created.
+  explicit TemporaryOutput(std::filesystem::path target);
+  ~TemporaryOutput();
+  TemporaryOutput(const TemporaryOutput&) = delete;
+  TemporaryOutput& operator=(const TemporaryOutput&) = delete;
+
+  const std::filesystem::path& target() const noexcept { return m_target; }
+  const std::filesystem::path& path() const noexcept { return m_temporary; }
+  /// Renames onto the target. \throw IoError (the temporary is removed).
+  void commit();
+  /// Removes the temporary now (after a failure).
+  void discard() noexcept;
+
+private:
+  std::filesystem::path m_target;
+  std::filesystem::path m_temporary;
+  bool m_pending = false;
+};
+
 /// A file being written: open() creates "<dir>/.<name>.tmp-<pid>-<n>"; commit() flushes, closes
 /// and renames it onto the target; destruction without commit() removes the temporary.
 /// Not thread-safe: one writer per instance.
@@ -27,12 +52,11 @@ public:
   /// Flushes, closes and renames onto the target. \throw IoError if any step fails.
   void commit();
 
-  const std::filesystem::path& target() const noexcept { return m_target; }
-  const std::filesystem::path& temporaryPath() const noexcept { return m_temporary; }
+  const std::filesystem::path& target() const noexcept { return m_output.target(); }
+  const std::filesystem::path& temporaryPath() const noexcept { return m_output.path(); }
 
 private:
-  std::filesystem::path m_target;
-  std::filesystem::path m_temporary;
+  TemporaryOutput m_output;
   std::FILE* m_file = nullptr;
 };
 
