@@ -127,15 +127,6 @@ std::optional<SampleType> lookUpElementType(const std::string& name) {
   return it->second;
 }
 
-bool namesSeveralFiles(std::string_view value) {
-  if (value == "LIST" || value.substr(0, 5) == "LIST ") return true;
-  if (value.find('%') == std::string_view::npos) return false;
-  std::string_view rest = value;
-  int tokens = 0;
-  while (!nextToken(rest).empty()) ++tokens;
-  return tokens >= 4;
-}
-
 }  // namespace
 
 std::unique_ptr<SliceSource> openMetaImageSource(const std::filesystem::path& path) {

@@ -263,16 +263,6 @@ void readVoxelSize(const Header& header, int dimension, SliceSourceInfo& info) {
   }
 }
 
-/// "LIST" and "<format> <min> <max> <step> [<subdim>]" name several data files.
-bool namesSeveralFiles(std::string_view value) {
-  if (value == "LIST" || value.substr(0, 5) == "LIST ") return true;
-  if (value.find('%') == std::string_view::npos) return false;
-  std::string_view rest = value;
-  int tokens = 0;
-  while (!nextToken(rest).empty()) ++tokens;
-  return tokens >= 4;
-}
-
 }  // namespace
 
 std::unique_ptr<SliceSource> openNrrdSource(const std::filesystem::path& path) {

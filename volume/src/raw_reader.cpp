@@ -551,6 +551,15 @@ private:
 
 }  // namespace
 
+bool namesSeveralFiles(std::string_view value) {
+  if (value == "LIST" || value.substr(0, 5) == "LIST ") return true;
+  if (value.find('%') == std::string_view::npos) return false;
+  std::string_view rest = value;
+  int tokens = 0;
+  while (!nextToken(rest).empty()) ++tokens;
+  return tokens >= 4;
+}
+
 std::unique_ptr<SliceSource> makeRawSource(SliceSourceInfo info, RawLayout layout) {
   info.width = layout.width;
   info.height = layout.height;

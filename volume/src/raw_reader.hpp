@@ -140,6 +140,10 @@ void requireDataFile(const std::filesystem::path& dataPath, const std::filesyste
 /// \throw IoError if the file ends first.
 std::uint64_t skipLines(const std::filesystem::path& path, std::uint64_t offset, std::uint64_t lines);
 
+/// True when a data-file value names several files (NRRD's "LIST" and "<format> <min> <max> <step>
+/// [<subdim>]" forms, MetaImage's LIST and printf patterns), which unfurl does not read.
+bool namesSeveralFiles(std::string_view value);
+
 /// Lower-case ASCII copy.
 std::string lowerAscii(std::string_view text);
 /// `text` without leading and trailing spaces, tabs and '\r'.
