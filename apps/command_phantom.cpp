@@ -344,7 +344,7 @@ void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std
     f.texture = dir / "segments" / (seg.name + ".tif");
     f.preview = dir / "segments" / (seg.name + ".png");
     output.previewPath = f.preview;
-    double sr = 0, sg = 0, srr = 0, sgg = 0, srg = 0, n = 0;
+    Correlation ncc;
     output.observer = [&](const texture::RenderedTile& t) {
       const texture::TileGeometry& g = *t.geometry;
       for (std::size_t p = 0; p < g.face.size(); ++p) {
@@ -354,18 +354,11 @@ void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std
         for (int k = 0; k < 3; ++k) sh += seg.sheetCoords[face[std::size_t(k)]] * g.barycentric[p][std::size_t(k)];
         const int gx = int(std::floor(sh.x)), gy = int(run.sheetHeight - std::floor(sh.y)) - 1;
         if (gx < 0 || gy < 0 || gx >= run.inkImage.width() || gy >= run.inkImage.height()) continue;
-        const double gt = run.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0, r = t.values[p];
-        sr += r;
-        sg += gt;
-        srr += r * r;
-        sgg += gt * gt;
-        srg += r * gt;
-        n += 1.0;
+        ncc.add(t.values[p], run.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0);
       }
     };
     f.render = texture::renderToTiff(vol, mesh, f.result.map, options, f.texture, output);
-    const double var = (srr / n - (sr / n) * (sr / n)) * (sgg / n - (sg / n) * (sg / n));
-    f.ncc = n > 0 && var > 0 ? (srg / n - (sr / n) * (sg / n)) / std::sqrt(var) : 0.0;
+    f.ncc = ncc.value();
   }
 }
 

@@ -214,8 +214,7 @@ TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
   RenderOptions o;
   o.radius = 6.0;
   o.direction = 1;  // the recto
-  double sr = 0, sg = 0, srr = 0, sgg = 0, srg = 0;
-  std::size_t n = 0;
+  Correlation correlation;
   const RasterGrid grid = makeRasterGrid(map, 1.0, 256);
   renderTiles(phantom.volume, seg.mesh, map, o, [&](const RenderedTile& t) {
     for (int y = 0; y < t.rect.height; ++y) {
@@ -224,19 +223,12 @@ TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
         if (!t.mask[i]) continue;
         const Vec2d sh = grid.pixelCentre(t.rect.x0 + x, t.rect.y0 + y);
         const int gx = int(std::floor(sh.x)), gy = int(params.sheet.height - std::floor(sh.y) - 1);
-        const double g = phantom.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0, r = t.values[i];
-        sr += r;
-        sg += g;
-        srr += r * r;
-        sgg += g * g;
-        srg += r * g;
-        ++n;
+        correlation.add(t.values[i], phantom.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0);
       }
     }
   });
-  ASSERT_GT(n, 5000u);
-  const double cov = srg / n - (sr / n) * (sg / n);
-  const double ncc = cov / std::sqrt((srr / n - (sr / n) * (sr / n)) * (sgg / n - (sg / n) * (sg / n)));
+  ASSERT_GT(correlation.n, 5000u);
+  const double ncc = correlation.value();
   // 0.78 here: the text is aligned and upright; papyrus fibres and noise keep it below 1.
   EXPECT_GT(ncc, 0.7) << "normalized cross-correlation of the render with the ground-truth ink";
 }

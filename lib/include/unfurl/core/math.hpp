@@ -93,4 +93,23 @@ struct Box3d {
 
 inline constexpr double kPi = 3.14159265358979323846;
 
+/// Pearson correlation (normalized cross-correlation) of pairs (a, b), accumulated one pair at a
+/// time. value() is 0 when either side is constant or nothing was added.
+struct Correlation {
+  double n = 0, sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  void add(double a, double b) {
+    n += 1.0;
+    sa += a;
+    sb += b;
+    saa += a * a;
+    sbb += b * b;
+    sab += a * b;
+  }
+  double value() const {
+    if (n == 0) return 0.0;
+    const double va = saa / n - (sa / n) * (sa / n), vb = sbb / n - (sb / n) * (sb / n);
+    return va > 0 && vb > 0 ? (sab / n - (sa / n) * (sb / n)) / std::sqrt(va * vb) : 0.0;
+  }
+};
+
 }  // namespace unfurl
