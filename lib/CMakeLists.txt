@@ -9,6 +9,7 @@ unfurl_module(NAME unfurl_core
     src/stream_reader.cpp
     src/tiled_exr.cpp
     src/tiled_output.cpp
+    src/tiff_messages.cpp
     src/tiled_tiff.cpp
     src/version.cpp
   PUBLIC_DEPS Threads::Threads

@@ -5,7 +5,6 @@
 #include <tiffio.h>
 
 #include <algorithm>
-#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <nlohmann/json.hpp>
@@ -14,51 +13,13 @@
 #include "tiled_output.hpp"
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/core/tiff_messages.hpp"
 #include "unfurl/core/tiled_image.hpp"
 
 namespace unfurl {
 namespace {
 
 namespace fs = std::filesystem;
-
-struct TiffMessages {
-  std::string error;
-  std::string warning;
-};
-
-void captureInto(std::string& target, const char* module, const char* format, va_list args) {
-  if (!target.empty()) return;
-  char text[512];
-  std::vsnprintf(text, sizeof(text), format, args);
-  target = (module && *module) ? std::string(module) + ": " + text : std::string(text);
-}
-
-int captureTiffError(TIFF*, void* userData, const char* module, const char* format, va_list args) {
-  if (auto* messages = static_cast<TiffMessages*>(userData)) captureInto(messages->error, module, format, args);
-  return 1;
-}
-
-int captureTiffWarning(TIFF*, void* userData, const char* module, const char* format, va_list args) {
-  if (auto* messages = static_cast<TiffMessages*>(userData)) captureInto(messages->warning, module, format, args);
-  return 1;
-}
-
-std::string reason(const TiffMessages& messages) {
-  if (!messages.error.empty()) return messages.error;
-  if (!messages.warning.empty()) return messages.warning;
-  return "libtiff gave no reason";
-}
-
-/// Opens with per-handle message capture; `messages` must outlive the handle.
-TIFF* openTiff(const fs::path& path, const char* mode, TiffMessages* messages) {
-  TIFFOpenOptions* options = TIFFOpenOptionsAlloc();
-  if (!options) throw OutOfMemoryError(fileMessage(path, "cannot allocate libtiff options"));
-  TIFFOpenOptionsSetErrorHandlerExtR(options, captureTiffError, messages);
-  TIFFOpenOptionsSetWarningHandlerExtR(options, captureTiffWarning, messages);
-  TIFF* tiff = TIFFOpenExt(path.c_str(), mode, options);
-  TIFFOpenOptionsFree(options);
-  return tiff;
-}
 
 std::size_t sampleBytes(TileSampleType type) {
   switch (type) {
@@ -110,7 +71,7 @@ struct TiledTiffWriter::Impl {
     tiff = nullptr;
     output.discard();
     broken = true;
-    throw IoError(fileMessage(path(), what + ": " + reason(messages)));
+    throw IoError(fileMessage(path(), what + ": " + messages.reason()));
   }
 
   TiledTiffOptions options;
@@ -136,7 +97,7 @@ TiledTiffWriter::TiledTiffWriter(fs::path path, std::int64_t width, std::int64_t
   Impl& s = *m_impl;
   const TiledTiffOptions& o = s.options;
   s.bigTiff = o.forceBigTiff || tiffNeedsBigTiff(width, height, o);
-  s.tiff = openTiff(s.output.path(), s.bigTiff ? "w8" : "w", &s.messages);
+  s.tiff = openTiffCapturing(s.output.path(), s.bigTiff ? "w8" : "w", &s.messages);
   if (!s.tiff) s.fail("cannot create TIFF file");
   const bool isFloat = o.sampleType == TileSampleType::Float32;
   const std::string description = describe(o.metadata);
@@ -222,8 +183,8 @@ ImageF readTiffAsFloat(const fs::path& path, TiffInfo* info) {
   if (!fs::exists(path, ec)) throw IoError(fileMessage(path, "no such file"));
   if (fs::is_directory(path, ec)) throw IoError(fileMessage(path, "is a folder, expected a TIFF file"));
   TiffMessages messages;
-  TIFF* tiff = openTiff(path, "rm", &messages);
-  if (!tiff) throw IoError(fileMessage(path, "not a readable TIFF file: " + reason(messages)));
+  TIFF* tiff = openTiffCapturing(path, "rm", &messages);
+  if (!tiff) throw IoError(fileMessage(path, "not a readable TIFF file: " + messages.reason()));
   std::unique_ptr<TIFF, void (*)(TIFF*)> closer(tiff, TIFFClose);
 
   TiffInfo found;
@@ -312,7 +273,7 @@ ImageF readTiffAsFloat(const fs::path& path, TiffInfo* info) {
         const uint32_t index = TIFFComputeTile(tiff, x0, y0, 0, 0);
         if (TIFFReadEncodedTile(tiff, index, buffer.data(), tmsize_t(buffer.size())) < 0) {
           throw InvalidInputError(fileMessage(path, "cannot read tile at (" + std::to_string(x0) + ", " +
-                                                        std::to_string(y0) + "): " + reason(messages)));
+                                                        std::to_string(y0) + "): " + messages.reason()));
         }
         const uint32_t w = std::min(tileWidth, width - x0), h = std::min(tileHeight, height - y0);
         for (uint32_t y = 0; y < h; ++y) {
@@ -324,7 +285,7 @@ ImageF readTiffAsFloat(const fs::path& path, TiffInfo* info) {
     std::vector<unsigned char> buffer(std::size_t(TIFFScanlineSize64(tiff)) + 16);
     for (uint32_t y = 0; y < height; ++y) {
       if (TIFFReadScanline(tiff, buffer.data(), y, 0) < 0) {
-        throw InvalidInputError(fileMessage(path, "cannot read row " + std::to_string(y) + ": " + reason(messages)));
+        throw InvalidInputError(fileMessage(path, "cannot read row " + std::to_string(y) + ": " + messages.reason()));
       }
       convert(buffer.data(), image.row(int(y)), width);
     }

@@ -11,7 +11,6 @@
 #include <array>
 #include <atomic>
 #include <cmath>
-#include <cstdarg>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -26,6 +25,7 @@
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/log.hpp"
 #include "unfurl/core/stream_reader.hpp"
+#include "unfurl/core/tiff_messages.hpp"
 #include "unfurl/segment/tifxyz.hpp"
 
 namespace unfurl::segment {
@@ -63,30 +63,6 @@ void addWarning(std::vector<std::string>* warnings, std::string message) {
 
 // --- libtiff with per-file error capture -----------------------------------------------------------
 
-int captureTiffMessage(TIFF*, void* userData, const char* module, const char* format, va_list args) {
-  auto* message = static_cast<std::string*>(userData);
-  if (message && message->empty()) {
-    char text[512];
-    std::vsnprintf(text, sizeof(text), format, args);
-    *message = text;
-    if (module && *module) *message = std::string(module) + ": " + *message;
-  }
-  return 1;  // handled: libtiff's global handler (stderr) is not called
-}
-
-int ignoreTiffMessage(TIFF*, void*, const char*, const char*, va_list) { return 1; }
-
-/// Opens a TIFF with libtiff messages captured into `message` instead of printed.
-TIFF* openTiff(const fs::path& path, const char* mode, std::string& message) {
-  TIFFOpenOptions* options = TIFFOpenOptionsAlloc();
-  if (!options) throw OutOfMemoryError(fileMessage(path, "cannot allocate libtiff options"));
-  TIFFOpenOptionsSetErrorHandlerExtR(options, captureTiffMessage, &message);
-  TIFFOpenOptionsSetWarningHandlerExtR(options, ignoreTiffMessage, nullptr);
-  TIFF* tiff = TIFFOpenExt(path.c_str(), mode, options);
-  TIFFOpenOptionsFree(options);
-  return tiff;
-}
-
 /// One single-channel TIFF image being read, row band by row band (strips or tiles).
 /// Not thread-safe.
 class TiffReader {
@@ -100,7 +76,7 @@ public:
     } else {
       throw IoError(fileMessage(m_path, std::string("cannot open: ") + std::strerror(errno)));
     }
-    m_tiff = openTiff(m_path, "r", m_message);
+    m_tiff = openTiffCapturing(m_path, "r", &m_messages);
     if (!m_tiff) throw InvalidInputError(fileMessage(m_path, "not a readable TIFF file: " + lastMessage()));
     std::uint32_t width = 0, height = 0;
     if (!TIFFGetField(m_tiff, TIFFTAG_IMAGEWIDTH, &width) || !TIFFGetField(m_tiff, TIFFTAG_IMAGELENGTH, &height) ||
@@ -198,7 +174,9 @@ private:
       if (wanted(row0 + r)) return true;
     return false;
   }
-  std::string lastMessage() const { return m_message.empty() ? std::string("unknown libtiff error") : m_message; }
+  std::string lastMessage() const {
+    return m_messages.error.empty() ? std::string("unknown libtiff error") : m_messages.error;
+  }
   [[noreturn]] void fail(const std::string& what) const {
     throw InvalidInputError(fileMessage(m_path, what + ": " + lastMessage()));
   }
@@ -208,7 +186,7 @@ private:
   }
 
   fs::path m_path;
-  std::string m_message;  // first libtiff error (its address is handed to libtiff)
+  TiffMessages m_messages;  // libtiff's first error (its address is handed to libtiff)
   TIFF* m_tiff = nullptr;
   std::uint32_t m_width = 0, m_height = 0;
   std::uint16_t m_bits = 1, m_samples = 1, m_format = SAMPLEFORMAT_UINT;
@@ -380,9 +358,10 @@ void validateGrid(const TifxyzGrid& grid, const std::string& what) {
 
 template <typename T>
 void writeTiff(const fs::path& path, int width, int height, std::uint16_t sampleFormat, const T* values) {
-  std::string message;
+  TiffMessages messages;
   const std::uint64_t bytes = std::uint64_t(width) * std::uint64_t(height) * sizeof(T);
-  TIFF* tiff = openTiff(path, bytes > (std::uint64_t(1) << 31) ? "w8" : "w", message);
+  TIFF* tiff = openTiffCapturing(path, bytes > (std::uint64_t(1) << 31) ? "w8" : "w", &messages);
+  const std::string& message = messages.error;
   if (!tiff) throw IoError(fileMessage(path, "cannot create TIFF: " + message));
   const std::size_t rowBytes = std::size_t(width) * sizeof(T);
   const std::uint32_t rowsPerStrip =

@@ -13,7 +13,6 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
-#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -26,6 +25,7 @@
 #include "raw_reader.hpp"
 #include "slice_source.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/core/tiff_messages.hpp"
 
 namespace unfurl::volume::detail {
 namespace {
@@ -36,30 +36,6 @@ namespace fs = std::filesystem;
 constexpr std::uintmax_t kMaxMetaBytes = std::uintmax_t(16) << 20;
 /// Digit runs longer than this are not slice numbers.
 constexpr std::size_t kMaxNumberDigits = 18;
-
-// --- libtiff with per-handle message capture ---------------------------------------------------------
-
-struct TiffMessages {
-  std::string error;    // the first error libtiff reported
-  std::string warning;  // the first warning (used only when an operation fails without an error)
-};
-
-void captureInto(std::string& target, const char* module, const char* format, va_list args) {
-  if (!target.empty()) return;
-  char text[512];
-  std::vsnprintf(text, sizeof(text), format, args);
-  target = (module && *module) ? std::string(module) + ": " + text : std::string(text);
-}
-
-int captureTiffError(TIFF*, void* userData, const char* module, const char* format, va_list args) {
-  if (auto* messages = static_cast<TiffMessages*>(userData)) captureInto(messages->error, module, format, args);
-  return 1;  // handled: libtiff's process-wide handler (stderr) is not called
-}
-
-int captureTiffWarning(TIFF*, void* userData, const char* module, const char* format, va_list args) {
-  if (auto* messages = static_cast<TiffMessages*>(userData)) captureInto(messages->warning, module, format, args);
-  return 1;
-}
 
 /// One open TIFF file whose libtiff messages are captured. Not movable (libtiff holds the address
 /// of the messages).
@@ -76,13 +52,8 @@ public:
     } else {
       throw IoError(fileMessage(m_path, std::string("cannot open: ") + std::strerror(errno)));
     }
-    TIFFOpenOptions* options = TIFFOpenOptionsAlloc();
-    if (!options) throw OutOfMemoryError(fileMessage(m_path, "cannot allocate libtiff options"));
-    TIFFOpenOptionsSetErrorHandlerExtR(options, captureTiffError, &m_messages);
-    TIFFOpenOptionsSetWarningHandlerExtR(options, captureTiffWarning, &m_messages);
     // "m": no memory mapping, so a file truncated under us is a read error, not a SIGBUS.
-    m_tiff = TIFFOpenExt(m_path.c_str(), "rm", options);
-    TIFFOpenOptionsFree(options);
+    m_tiff = openTiffCapturing(m_path, "rm", &m_messages);
     if (!m_tiff) {
       throw IoError(fileMessage(m_path, (st.st_size == 0 ? std::string("empty file, not a TIFF: ")
                                                          : std::string("not a readable TIFF file: ")) +
@@ -98,11 +69,7 @@ public:
   TIFF* get() const noexcept { return m_tiff; }
   const fs::path& path() const noexcept { return m_path; }
   /// libtiff's first error (or warning) since the last clear, for an exception message.
-  std::string message() const {
-    if (!m_messages.error.empty()) return m_messages.error;
-    if (!m_messages.warning.empty()) return m_messages.warning;
-    return "libtiff gave no reason";
-  }
+  std::string message() const { return m_messages.reason(); }
   void clearMessages() { m_messages = {}; }
 
 private:
