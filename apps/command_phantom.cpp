@@ -96,7 +96,9 @@ struct FlattenedSegment {
   // The render of the recto (composite max) and its fidelity to the ground-truth ink.
   std::filesystem::path texture, preview;
   texture::RenderResult render;
-  double ncc = 0.0;  // normalized cross-correlation of the render with the GT ink, over covered pixels
+  double ncc = 0.0;              // normalized cross-correlation of the ink-band render with the GT ink
+  double nccMax = 0.0;           // the same for composite max over 6 voxels along +normal from the surface
+  std::filesystem::path layers;  // the layer stack's folder
 };
 
 // How well the volume's recto shows the ground truth: the ink layer sampled above the centre of
@@ -116,6 +118,7 @@ struct PhantomRun {
   InkCheck ink;
   Image8 inkImage;  // ground truth, kept for the demo's render check
   double sheetHeight = 0.0;
+  double inkOffset = 0.0;  // the ink layer's centre along the normal from the mid-surface (voxels)
 };
 
 InkCheck checkInk(const volume::PhantomVolume& phantom, const segment::SpiralSheet& sheet,
@@ -229,6 +232,7 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
     run.ink = checkInk(phantom, sheet, v);
     run.inkImage = phantom.inkImage;
     run.sheetHeight = v.sheet.height;
+    run.inkOffset = v.thickness / 2.0 + v.inkThickness / 2.0;
     Json lines = Json::array();
     for (const auto& l : phantom.text) {
       lines.push_back({{"column", l.column},
@@ -325,9 +329,34 @@ std::vector<FlattenedSegment> flattenSegments(const PhantomRun& run, const Progr
   return out;
 }
 
-// The demo's rendering stage: every flattened segment's recto from the volume on disk, written as a
-// tiled TIFF with a preview, and compared with the ground-truth ink through each pixel's face and
-// barycentrics (→ its sheet coordinates).
+// Correlation of rendered tiles with the ground-truth ink, each pixel looked up through its face and
+// barycentrics (→ its sheet coordinates) in the GT image.
+struct GroundTruthCheck {
+  const PhantomRun& run;
+  const WrittenSegment& seg;
+  const segment::Mesh& mesh;
+  Correlation ncc;
+
+  void add(const texture::RenderedTile& t) {
+    const texture::TileGeometry& g = *t.geometry;
+    for (std::size_t p = 0; p < g.face.size(); ++p) {
+      if (g.face[p] < 0) continue;
+      const segment::Face& face = mesh.faces[std::size_t(g.face[p])];
+      Vec2d sh{};
+      for (int k = 0; k < 3; ++k) sh += seg.sheetCoords[face[std::size_t(k)]] * g.barycentric[p][std::size_t(k)];
+      const int gx = int(std::floor(sh.x)), gy = int(run.sheetHeight - std::floor(sh.y)) - 1;
+      if (gx < 0 || gy < 0 || gx >= run.inkImage.width() || gy >= run.inkImage.height()) continue;
+      ncc.add(t.values[p], run.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0);
+    }
+  }
+};
+
+// The demo's rendering stage, per flattened segment from the volume on disk:
+// - the ink band: composite mean over ±1 voxel around the ink layer's centre (offset along the normal
+//   from the mid-surface the segment follows), a tiled TIFF with a PNG preview, checked against the GT;
+// - the common default, composite max over 6 voxels along +normal from the surface, checked only
+//   (the papyrus under the ink dominates it);
+// - a layer stack of 13 layers at step 1 (±6 voxels) in layers/<name>/.
 void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std::vector<FlattenedSegment>& flat,
                     const Progress& progress) {
   const volume::Volume vol = volume::openVolume(dir / "volume.vdb");
@@ -336,29 +365,36 @@ void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std
     const WrittenSegment& seg = run.segments[i];
     segment::Mesh mesh = seg.mesh;
     if (!f.result.orientedFaces.empty()) mesh.faces = f.result.orientedFaces;
-    texture::RenderOptions options;
-    options.radius = 6.0;
-    options.direction = 1;  // the recto
-    options.progress = progress.sub(double(i) / double(flat.size()), double(i + 1) / double(flat.size()));
+    const Progress part = progress.sub(double(i) / double(flat.size()), double(i + 1) / double(flat.size()));
+    texture::RenderOptions band;
+    band.filter = texture::Filter::Mean;
+    band.offset = run.inkOffset;
+    band.radius = 1.0;
+    band.interval = 0.5;
+    band.progress = part.sub(0.0, 0.4);
     texture::TiffOutput output;
     f.texture = dir / "segments" / (seg.name + ".tif");
     f.preview = dir / "segments" / (seg.name + ".png");
     output.previewPath = f.preview;
-    Correlation ncc;
-    output.observer = [&](const texture::RenderedTile& t) {
-      const texture::TileGeometry& g = *t.geometry;
-      for (std::size_t p = 0; p < g.face.size(); ++p) {
-        if (g.face[p] < 0) continue;
-        const segment::Face& face = mesh.faces[std::size_t(g.face[p])];
-        Vec2d sh{};
-        for (int k = 0; k < 3; ++k) sh += seg.sheetCoords[face[std::size_t(k)]] * g.barycentric[p][std::size_t(k)];
-        const int gx = int(std::floor(sh.x)), gy = int(run.sheetHeight - std::floor(sh.y)) - 1;
-        if (gx < 0 || gy < 0 || gx >= run.inkImage.width() || gy >= run.inkImage.height()) continue;
-        ncc.add(t.values[p], run.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0);
-      }
-    };
-    f.render = texture::renderToTiff(vol, mesh, f.result.map, options, f.texture, output);
-    f.ncc = ncc.value();
+    GroundTruthCheck bandCheck{run, seg, mesh, {}};
+    output.observer = [&](const texture::RenderedTile& t) { bandCheck.add(t); };
+    f.render = texture::renderToTiff(vol, mesh, f.result.map, band, f.texture, output);
+    f.ncc = bandCheck.ncc.value();
+
+    texture::RenderOptions max;
+    max.radius = 6.0;
+    max.direction = 1;
+    max.progress = part.sub(0.4, 0.6);
+    GroundTruthCheck maxCheck{run, seg, mesh, {}};
+    texture::renderTiles(vol, mesh, f.result.map, max, [&](const texture::RenderedTile& t) { maxCheck.add(t); });
+    f.nccMax = maxCheck.ncc.value();
+
+    texture::RenderOptions layers;
+    layers.method = texture::RenderMethod::Layers;
+    layers.layers = 13;
+    layers.progress = part.sub(0.6, 1.0);
+    f.layers = dir / "layers" / seg.name;
+    texture::renderLayersToTiff(vol, mesh, f.result.map, layers, f.layers);
   }
 }
 
@@ -390,9 +426,16 @@ Json runJson(const std::filesystem::path& dir, const PhantomRun& run, const std:
                       {"ground_truth_rms", f.groundTruthRms},
                       {"output", f.path.string()}};
       if (!f.texture.empty()) {
-        e["render"] = {{"texture", f.texture.string()}, {"preview", f.preview.string()},
-                       {"width", f.render.grid.width},  {"height", f.render.grid.height},
-                       {"seconds", f.render.seconds},   {"ncc", f.ncc}};
+        e["render"] = {
+            {"texture", f.texture.string()},
+            {"preview", f.preview.string()},
+            {"width", f.render.grid.width},
+            {"height", f.render.grid.height},
+            {"seconds", f.render.seconds},
+            {"ncc", f.ncc},
+            {"method", "composite mean, offset " + std::to_string(run.inkOffset) + ", radius 1, interval 0.5"},
+            {"ncc_composite_max", f.nccMax},
+            {"layers", f.layers.string()}};
       }
     }
     segs.push_back(e);
@@ -490,11 +533,15 @@ int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
     printFlattenTable(out, flat);
     if (run.volume) {
       out.say("");
-      out.say("rendered the recto of each segment (composite max over 6 voxels; ncc = correlation with the");
-      out.say("ground-truth ink through each pixel's sheet coordinates):");
+      std::snprintf(line, sizeof line,
+                    "rendered the recto of each segment: the ink band (composite mean over +-1 voxel at %.2f voxels",
+                    run.inkOffset);
+      out.say(line);
+      out.say("along the normal from the mid-surface), and composite max over 6 voxels from the surface; ncc =");
+      out.say("correlation with the ground-truth ink through each pixel's sheet coordinates; 13 layers in layers/:");
       for (const auto& f : flat) {
-        std::snprintf(line, sizeof line, "%-12s %5d x %-5d %6.2f s  ncc %.3f  %s", f.name.c_str(), f.render.grid.width,
-                      f.render.grid.height, f.render.seconds, f.ncc, f.preview.c_str());
+        std::snprintf(line, sizeof line, "%-12s %5d x %-5d %6.2f s  ncc %.3f (max: %.3f)  %s", f.name.c_str(),
+                      f.render.grid.width, f.render.grid.height, f.render.seconds, f.ncc, f.nccMax, f.preview.c_str());
         out.say(line);
       }
     }

@@ -80,6 +80,7 @@ int runRender(const std::vector<std::string>& arguments) {
       {"radius", 'r', "R", "voxels sampled along the normal on each side (default 8)"},
       {"interval", 'i', "I", "sample spacing in voxels (default 1)"},
       {"direction", 0, "D", "-1, 0 or 1: sample behind, both sides, in front (default 0)"},
+      {"offset", 0, "D", "shift the samples D voxels along +normal (default 0), e.g. from a mid-surface to the ink"},
       {"interpolation", 0, "K", "nearest, trilinear, tricubic (default trilinear)"},
       {"scale", 0, "S", "output pixels per voxel (default 1)"},
       {"tile", 0, "T", "tile size in pixels, a multiple of 16 (default 256)"},
@@ -105,6 +106,7 @@ int runRender(const std::vector<std::string>& arguments) {
   options.radius = args.number("radius", options.radius);
   options.interval = args.number("interval", options.interval);
   options.direction = int(args.integer("direction", 0));
+  options.offset = args.number("offset", 0.0);
   options.interpolation = volume::parseInterpolation(args.value("interpolation", "trilinear"));
   options.scale = args.number("scale", 1.0);
   options.tileSize = int(args.integer("tile", 256));
@@ -153,6 +155,7 @@ int runRender(const std::vector<std::string>& arguments) {
   sidecar["radius"] = options.radius;
   sidecar["interval"] = options.interval;
   sidecar["direction"] = options.direction;
+  sidecar["offset"] = options.offset;
   sidecar["interpolation"] = volume::interpolationName(options.interpolation);
   sidecar["clamp_to_neighbours"] = options.clampToNeighbours;
   sidecar["flatten"] = flattenJson;

@@ -147,7 +147,8 @@ TEST(CliDemo, WritesTheDiagnosedPhantomSegments) {
     ASSERT_TRUE(s.contains("render")) << s["name"];
     EXPECT_TRUE(fs::exists(s["render"]["texture"].get<std::string>()));
     EXPECT_TRUE(fs::exists(s["render"]["preview"].get<std::string>()));
-    EXPECT_GT(s["render"]["ncc"].get<double>(), 0.6) << s["name"];
+    EXPECT_GE(s["render"]["ncc"].get<double>(), 0.95) << s["name"];  // the fidelity target
+    EXPECT_TRUE(fs::exists(fs::path(s["render"]["layers"].get<std::string>()) / "12.tif")) << s["name"];
   }
 }
 

@@ -80,6 +80,10 @@ TEST(Render, SamplesTheVolumeAtEachPixelsPointAndAlongTheNormal) {
   const std::vector<float> mean = renderAll(v, p, o);
   o.direction = 1;
   const std::vector<float> meanFront = renderAll(v, p, o);
+  o.offset = -3.0;  // the window [−3, 1] along the normal
+  const std::vector<float> meanShifted = renderAll(v, p, o);
+  o.method = RenderMethod::Intersection;
+  const std::vector<float> surfaceShifted = renderAll(v, p, o);
   for (int y = 0; y < 28; ++y) {
     for (int x = 0; x < 28; ++x) {
       const Vec2d uv = grid.pixelCentre(x, y);
@@ -88,6 +92,8 @@ TEST(Render, SamplesTheVolumeAtEachPixelsPointAndAlongTheNormal) {
       ASSERT_NEAR(maxAlong[i], field(uv.x, uv.y, 24.0), 2e-3);  // the normal is +z
       ASSERT_NEAR(mean[i], field(uv.x, uv.y, 20.0), 2e-3);
       ASSERT_NEAR(meanFront[i], field(uv.x, uv.y, 22.0), 2e-3);
+      ASSERT_NEAR(meanShifted[i], field(uv.x, uv.y, 19.0), 2e-3);
+      ASSERT_NEAR(surfaceShifted[i], field(uv.x, uv.y, 17.0), 2e-3);
     }
   }
 }
@@ -211,9 +217,12 @@ TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
   map.uv = seg.sheetCoords;
   map.min = {seg.s0, seg.h0};
   map.max = {seg.s1, seg.h1};
+  // The ink band: the segment follows the mid-surface, the ink lies in [thickness/2, thickness/2 + ink].
   RenderOptions o;
-  o.radius = 6.0;
-  o.direction = 1;  // the recto
+  o.filter = Filter::Mean;
+  o.offset = params.thickness / 2.0 + params.inkThickness / 2.0;
+  o.radius = 1.0;
+  o.interval = 0.5;
   Correlation correlation;
   const RasterGrid grid = makeRasterGrid(map, 1.0, 256);
   renderTiles(phantom.volume, seg.mesh, map, o, [&](const RenderedTile& t) {
@@ -229,8 +238,8 @@ TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
   });
   ASSERT_GT(correlation.n, 5000u);
   const double ncc = correlation.value();
-  // 0.78 here: the text is aligned and upright; papyrus fibres and noise keep it below 1.
-  EXPECT_GT(ncc, 0.7) << "normalized cross-correlation of the render with the ground-truth ink";
+  // 0.96 here: the text is aligned and upright; noise and the ink's 1-voxel edges keep it below 1.
+  EXPECT_GT(ncc, 0.95) << "normalized cross-correlation of the render with the ground-truth ink";
 }
 
 }  // namespace

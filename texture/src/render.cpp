@@ -45,6 +45,7 @@ void validate(const RenderOptions& o) {
   if (!(o.radius >= 0.0) || !std::isfinite(o.radius)) bad("radius must be finite and >= 0");
   if (!(o.interval > 0.0) || !std::isfinite(o.interval)) bad("interval must be positive");
   if (o.direction < -1 || o.direction > 1) bad("direction must be -1, 0 or 1");
+  if (!std::isfinite(o.offset) || std::abs(o.offset) > 4096.0) bad("offset must be finite, within ±4096 voxels");
   if (o.radius / o.interval > 4096.0) bad("radius / interval exceeds 4096 samples per side");
   if (!(o.neighbourMargin >= 0.0)) bad("neighbour margin must be >= 0");
   if (o.tilesInFlight < 0) bad("tilesInFlight must be >= 0");
@@ -53,15 +54,16 @@ void validate(const RenderOptions& o) {
 
 // Offsets along the normal of the samples of one pixel, from −normal to +normal.
 std::vector<double> sampleOffsets(const RenderOptions& o) {
-  if (o.method == RenderMethod::Intersection) return {0.0};
-  if (o.method == RenderMethod::Layers) {
-    std::vector<double> t;
-    for (int k = 0; k < o.layers; ++k) t.push_back((k - (o.layers - 1) / 2.0) * o.interval);
-    return t;
-  }
-  const int steps = int(std::floor(o.radius / o.interval + 1e-9));
   std::vector<double> t;
-  for (int k = o.direction > 0 ? 0 : -steps; k <= (o.direction < 0 ? 0 : steps); ++k) t.push_back(k * o.interval);
+  if (o.method == RenderMethod::Intersection) {
+    t.push_back(0.0);
+  } else if (o.method == RenderMethod::Layers) {
+    for (int k = 0; k < o.layers; ++k) t.push_back((k - (o.layers - 1) / 2.0) * o.interval);
+  } else {
+    const int steps = int(std::floor(o.radius / o.interval + 1e-9));
+    for (int k = o.direction > 0 ? 0 : -steps; k <= (o.direction < 0 ? 0 : steps); ++k) t.push_back(k * o.interval);
+  }
+  for (double& x : t) x += o.offset;
   return t;
 }
 
@@ -130,7 +132,8 @@ struct PixelKernel {
       // The sampled offsets, clamped to stay inside the sheet when asked.
       std::size_t first = 0, last = offsets.size();  // [first, last)
       if (tracer != nullptr && nrm != Vec3d{}) {
-        const double reach = offsets.back() - offsets.front() + options.neighbourMargin + 1.0;
+        const double reach =
+            std::max(std::abs(offsets.front()), std::abs(offsets.back())) + options.neighbourMargin + 1.0;
         const RayHit up = tracer->trace(p, nrm, reach), down = tracer->trace(p, -nrm, reach);
         if (down.surface >= 0) {
           const double lo = -(down.distance - options.neighbourMargin);
@@ -294,6 +297,7 @@ TiledTiffOptions tiffOptionsFor(const volume::Volume& volume, const RenderOption
   m["unfurl:radius"] = std::to_string(options.radius);
   m["unfurl:interval"] = std::to_string(options.interval);
   m["unfurl:direction"] = std::to_string(options.direction);
+  m["unfurl:offset"] = std::to_string(options.offset);
   m["unfurl:interpolation"] = volume::interpolationName(options.interpolation);
   m["unfurl:scale"] = std::to_string(options.scale);
   m["unfurl:voxel_size_um"] = std::to_string(volume.info().voxelSizeUm);

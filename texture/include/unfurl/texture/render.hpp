@@ -36,6 +36,9 @@ struct RenderOptions {
   double interval = 1.0;     ///< spacing of the samples (voxels, VC's -i)
   int layers = 65;           ///< RenderMethod::Layers: the Vesuvius convention, ±32 voxels at step 1
   int direction = 0;         ///< 0: both sides; +1: only along +normal (recto side); −1: only along −normal
+  /// Shifts every sample (and the intersection point) this many voxels along +normal: the window
+  /// centred on the ink when the segment runs a known distance from it (e.g. a sheet's mid-surface).
+  double offset = 0.0;
   volume::Interpolation interpolation = volume::Interpolation::Trilinear;
   double scale = 1.0;        ///< output pixels per voxel
   int tileSize = 256;        ///< output tile side (pixels; a multiple of 16 for TIFF output)
