@@ -184,6 +184,17 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
     }
   }
 
+  const std::vector<PointConstraint>& constraints = options.constraints;
+  for (std::size_t c = 0; c < constraints.size(); ++c) {
+    const PointConstraint& pc = constraints[c];
+    const bool finite = std::isfinite(pc.uv.x) && std::isfinite(pc.uv.y) && std::isfinite(pc.weight) &&
+                        std::isfinite(pc.bary[0]) && std::isfinite(pc.bary[1]) && std::isfinite(pc.bary[2]);
+    if (pc.face >= faceCount || !finite || pc.weight < 0.0) {
+      throw InvalidInputError("isometric: constraint " + std::to_string(c) + " needs a face below " +
+                              std::to_string(faceCount) + ", finite barycentrics and uv and a weight >= 0");
+    }
+  }
+
   // Connectivity (a single pin fixes the gauge of one component only).
   if (const std::size_t components = segment::faceComponents(mesh); components != 1) {
     throw TopologyError("isometric: the mesh has " + std::to_string(components) +
@@ -249,8 +260,8 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
     }
   }
 
-  // Unknowns: referenced vertices except the pin.
-  const std::uint32_t pin = mesh.faces[0][0];
+  // Unknowns: referenced vertices except the pin (none with constraints: they fix the gauge).
+  const std::uint32_t pin = constraints.empty() ? mesh.faces[0][0] : kNone;
   std::vector<std::uint32_t> index(n, kNone);
   std::vector<std::uint32_t> unknownVertex;
   for (std::size_t v = 0; v < n; ++v) {
@@ -272,8 +283,42 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
   result.uv = initialUv;
   std::vector<Vec2d>& uv = result.uv;
 
-  // K (lower triangle, free unknowns), column by column in face order: deterministic.
+  // Vertex → incident constraint corners (3 c + k), in increasing constraint order.
+  std::vector<std::uint32_t> constraintOffsets(n + 1, 0), constraintCorners(3 * constraints.size());
+  for (const PointConstraint& pc : constraints) {
+    for (const std::uint32_t v : mesh.faces[pc.face]) ++constraintOffsets[v + 1];
+  }
+  for (std::size_t v = 0; v < n; ++v) constraintOffsets[v + 1] += constraintOffsets[v];
+  {
+    std::vector<std::uint32_t> fill(constraintOffsets.begin(), constraintOffsets.end() - 1);
+    for (std::size_t c = 0; c < constraints.size(); ++c) {
+      for (int k = 0; k < 3; ++k)
+        constraintCorners[fill[mesh.faces[constraints[c].face][k]]++] = std::uint32_t(3 * c + k);
+    }
+  }
+  // Σ_k b_k u_k − target of constraint c at base + t dir.
+  const auto residual = [&](std::size_t c, const std::vector<Vec2d>& base, const std::vector<Vec2d>* dir, double t) {
+    const PointConstraint& pc = constraints[c];
+    const Face& face = mesh.faces[pc.face];
+    Vec2d r = Vec2d{0.0, 0.0} - pc.uv;
+    for (int k = 0; k < 3; ++k)
+      r += pc.bary[std::size_t(k)] * (dir ? base[face[k]] + t * (*dir)[face[k]] : base[face[k]]);
+    return r;
+  };
+  const auto constraintSum = [&](const std::vector<Vec2d>& base, const std::vector<Vec2d>* dir, double t) {
+    double sum = 0.0;
+    for (std::size_t c = 0; c < constraints.size(); ++c) {
+      const Vec2d r = residual(c, base, dir, t);
+      sum += constraints[c].weight * dot(r, r);
+    }
+    return sum;
+  };
+
+  // K (lower triangle, free unknowns), column by column in face order: deterministic; and C (the
+  // constraints' Σ w b bᵀ, on K's pattern: a constraint couples the corners of one face).
   detail::SparseCholesky cholesky;
+  Eigen::SparseMatrix<double> kLower, cLower;
+  double factoredScale = 1.0;  // the matrix factored is K + C / factoredScale
   if (m > 0) {
     std::vector<Eigen::Triplet<double>> triplets;
     triplets.reserve(6 * faceCount);
@@ -291,11 +336,25 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
       }
     }
     const auto size = static_cast<Eigen::Index>(m);
-    Eigen::SparseMatrix<double> lower(size, size);
-    lower.setFromTriplets(triplets.begin(), triplets.end());
+    kLower.resize(size, size);
+    kLower.setFromTriplets(triplets.begin(), triplets.end());
+    triplets.clear();
+    for (const PointConstraint& pc : constraints) {
+      const Face& face = mesh.faces[pc.face];
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) {
+          const std::uint32_t ri = index[face[i]], rj = index[face[j]];
+          if (rj > ri) continue;
+          triplets.emplace_back(int(ri), int(rj), pc.weight * pc.bary[std::size_t(i)] * pc.bary[std::size_t(j)]);
+        }
+      }
+    }
+    cLower.resize(size, size);
+    cLower.setFromTriplets(triplets.begin(), triplets.end());
     triplets.clear();
     triplets.shrink_to_fit();
     const auto t0 = Clock::now();
+    const Eigen::SparseMatrix<double> lower = kLower + cLower;
     cholesky.analyze(lower);
     cholesky.factorize(lower);
     result.factorSeconds = secondsSince(t0);
@@ -316,7 +375,7 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
       const double e = symmetricDirichletEnergy(j);
       return frames[f].area * (exponent == 1.0 ? e : std::pow(e, exponent));
     });
-    return sum / totalArea;
+    return (sum + constraintSum(base, dir, t)) / totalArea;
   };
 
   // E^(1/p) ≤ tolerance (E^(1/p) is the L^p mean of the per-face energies: comparable for any p).
@@ -382,6 +441,18 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
                                                                 return frames[f].area * perFace[5 * f + 4];
                                                               }) / totalArea;
     if (!(proxyScale > 0.0) || !std::isfinite(proxyScale)) return Step::Stationary;
+    // With constraints the proxy is proxyScale K + C, factored as K + C / scale: refactored when the
+    // scale moved by more than 1 %. The scale is floored (near an isometry p e^(p−1) → 0 and C / scale
+    // would swamp K in floating point); any SPD proxy gives a descent direction.
+    const double scale = std::max(proxyScale, 1e-4);
+    if (!constraints.empty() && std::abs(scale - factoredScale) > 0.01 * factoredScale) {
+      const auto tf = Clock::now();
+      cholesky.factorize(Eigen::SparseMatrix<double>(kLower + cLower * (1.0 / scale)));
+      factoredScale = scale;
+      result.factorSeconds += secondsSince(tf);
+    }
+    std::vector<Vec2d> residuals(constraints.size());
+    for (std::size_t c = 0; c < constraints.size(); ++c) residuals[c] = residual(c, x, nullptr, 0.0);
     // Right-hand side, per unknown in increasing face order. ARAP: B_j = Σ_T A_T R_T g_j minus the
     // pin's column K_{j,pin} U_pin (the solution is the target U*). Symmetric Dirichlet:
     // −½ ∂E/∂U_j = −½ Σ_T A_T (∂f/∂J) g_j (the solution is the step d).
@@ -412,6 +483,15 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
                               by -= 0.5 * a * (d[2] * g.x + d[3] * g.y);
                             }
                           }
+                          // Constraints. ARAP: + Σ_c w b_v target_c; symmetric Dirichlet: −½ ∂/∂U_v of
+                          // Σ w |r|², i.e. − Σ_c w b_v r_c.
+                          for (std::uint32_t c = constraintOffsets[v]; c < constraintOffsets[v + 1]; ++c) {
+                            const PointConstraint& pc = constraints[constraintCorners[c] / 3];
+                            const double wb = pc.weight * pc.bary[constraintCorners[c] % 3];
+                            const Vec2d r = arap ? pc.uv : Vec2d{0.0, 0.0} - residuals[constraintCorners[c] / 3];
+                            bx += wb * r.x;
+                            by += wb * r.y;
+                          }
                           rhs(Eigen::Index(row), 0) = bx / proxyScale;
                           rhs(Eigen::Index(row), 1) = by / proxyScale;
                         }
@@ -429,12 +509,21 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
     }
 
     const double maxStep = flipBound(x, direction);
-    const double dKd = deterministicSum(faceCount, [&](std::size_t f) {
-      const Face& face = mesh.faces[f];
-      const Jacobian j = jacobian(frames[f], direction[face[0]], direction[face[1]], direction[face[2]]);
-      return frames[f].area * (j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d);
-    });
-    // ARAP: ∇E·d = −2 dᵀ K d (envelope theorem); symmetric Dirichlet: from the right-hand side.
+    // dᵀ (K + C) d: C's part is Σ w |Σ b d|², the constraint residual of the direction alone.
+    double dCd = 0.0;
+    for (std::size_t c = 0; c < constraints.size(); ++c) {
+      const Face& face = mesh.faces[constraints[c].face];
+      Vec2d r{0.0, 0.0};
+      for (int k = 0; k < 3; ++k) r += constraints[c].bary[std::size_t(k)] * direction[face[k]];
+      dCd += constraints[c].weight * dot(r, r);
+    }
+    const double dKd = dCd + deterministicSum(faceCount, [&](std::size_t f) {
+                         const Face& face = mesh.faces[f];
+                         const Jacobian j =
+                             jacobian(frames[f], direction[face[0]], direction[face[1]], direction[face[2]]);
+                         return frames[f].area * (j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d);
+                       });
+    // ARAP: ∇E·d = −2 dᵀ (K + C) d (envelope theorem); symmetric Dirichlet: from the right-hand side.
     const double slope = (arap ? -2.0 * dKd : gradDotD) / totalArea;
     if (!(dKd > 0.0) || !(slope < 0.0)) return Step::Stationary;  // no descent (up to rounding)
 
@@ -510,6 +599,13 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
     }
   }
   result.energy = energy;
+  if (!constraints.empty()) {
+    double weights = 0.0;
+    for (const PointConstraint& pc : constraints) weights += pc.weight;
+    const double sum = constraintSum(uv, nullptr, 0.0);
+    result.constraintEnergy = sum / totalArea;
+    result.constraintRms = weights > 0.0 ? std::sqrt(sum / weights) : 0.0;
+  }
   double minSigned = std::numeric_limits<double>::infinity();
   for (std::size_t f = 0; f < faceCount; ++f) minSigned = std::min(minSigned, 0.5 * signedArea2(uv, f));
   result.minSignedArea = minSigned;

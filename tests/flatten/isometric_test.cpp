@@ -106,6 +106,63 @@ TEST_P(IsometricVariant, ExactIsometryIsAFixedPoint) {
   }
 }
 
+TEST_P(IsometricVariant, PointConstraintsPlaceTheIsometryWhereTheyPoint) {
+  // Targets: the exact unrolling, rotated by 0.3 rad and shifted, at points inside four faces.
+  // Energy 0 is reachable (an isometry meeting every target), so the map must get there.
+  const segment::Mesh mesh = test::makeCylinderPatch(kNu, kNv, kRadius, kAngle, kHeight);
+  const double chord = 2.0 * kRadius * std::sin(0.5 * kAngle / kNu);
+  const double c = std::cos(0.3), s = std::sin(0.3);
+  std::vector<Vec2d> target;
+  for (int j = 0; j <= kNv; ++j) {
+    for (int i = 0; i <= kNu; ++i) {
+      const Vec2d p{chord * i, kHeight * j / kNv};
+      target.push_back(Vec2d{c * p.x - s * p.y, s * p.x + c * p.y} + Vec2d{40.0, -7.0});
+    }
+  }
+  IsometricOptions options;
+  options.energy = GetParam().energy;
+  options.exponent = GetParam().exponent;
+  options.maxIterations = 3000;
+  options.relativeEnergyTolerance = 0.0;
+  for (const std::uint32_t f : {0u, 31u, 140u, 255u}) {
+    const std::array<double, 3> bary{0.2, 0.5, 0.3};
+    Vec2d uv{0.0, 0.0};
+    for (int k = 0; k < 3; ++k) uv += bary[std::size_t(k)] * target[mesh.faces[f][std::size_t(k)]];
+    options.constraints.push_back({f, bary, uv, 10.0});
+  }
+  // Start from the distorted map moved near the targets (flip-free, far from them).
+  std::vector<Vec2d> start = distortedCylinderUv(kNu, kNv);
+  for (Vec2d& p : start) p += Vec2d{35.0, -5.0};
+  const IsometricResult r = flattenIsometric(mesh, start, options);
+  EXPECT_GT(r.minSignedArea, 0.0);
+  EXPECT_LT(computeMetrics(mesh, r.uv, {false}).l2 - 1.0, 1e-5);
+  if (GetParam().exponent == 1.0) {
+    for (std::size_t v = 0; v < target.size(); ++v) {
+      ASSERT_NEAR(r.uv[v].x, target[v].x, 1e-3) << v;
+      ASSERT_NEAR(r.uv[v].y, target[v].y, 1e-3) << v;
+    }
+    EXPECT_LT(r.constraintRms, 1e-4);
+  } else {
+    // e³ is so flat near an isometry (a 1e-2 voxel bend costs ~1e-12) that far vertices settle
+    // slowly: only the constraints and the stretch are checked.
+    EXPECT_LT(r.constraintRms, 1e-3);
+  }
+  // The reported constraint energy, computed again from the result.
+  double sum = 0.0, weights = 0.0;
+  for (const PointConstraint& pc : options.constraints) {
+    Vec2d at{0.0, 0.0};
+    for (int k = 0; k < 3; ++k) at += pc.bary[std::size_t(k)] * r.uv[mesh.faces[pc.face][std::size_t(k)]];
+    sum += pc.weight * dot(at - pc.uv, at - pc.uv);
+    weights += pc.weight;
+  }
+  EXPECT_NEAR(r.constraintRms, std::sqrt(sum / weights), 1e-12);
+  double previous = r.initialEnergy;
+  for (const double e : r.energyHistory) {
+    EXPECT_LE(e, previous);
+    previous = e;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Energies, IsometricVariant,
                          ::testing::Values(Variant{"SymmetricDirichlet", IsometricEnergy::SymmetricDirichlet, 1.0},
                                            Variant{"SymmetricDirichletCubed", IsometricEnergy::SymmetricDirichlet, 3.0},
@@ -232,6 +289,37 @@ TEST(Isometric, RejectsBadInput) {
   EXPECT_NE(message.find("degenerate"), std::string::npos) << message;
   segment::Mesh empty;
   test::expectError([&] { flattenIsometric(empty, {}); }, Status::InvalidInput, {"no faces"});
+}
+
+TEST(Isometric, HeavierConstraintsTradeDistortionForCloserTargets) {
+  // A non-developable cap cannot meet targets from a stretched layout and stay isometric: the
+  // weight sets the trade-off, monotonically.
+  const segment::Mesh mesh = test::makeSphericalCap(10, 12.0, 6.0);
+  const LscmResult start = lscm(mesh);
+  IsometricOptions options;
+  options.maxIterations = 300;
+  for (std::uint32_t f = 0; f < mesh.faceCount(); f += 7) {
+    Vec2d uv{0.0, 0.0};
+    for (const std::uint32_t v : mesh.faces[f]) uv += start.uv[v] * (1.1 / 3.0);  // 10 % larger
+    options.constraints.push_back({f, {1.0 / 3, 1.0 / 3, 1.0 / 3}, uv, 0.0});
+  }
+  double previousRms = std::numeric_limits<double>::infinity(), previousL2 = 0.0;
+  for (const double w : {0.01, 1.0, 100.0}) {
+    for (auto& pc : options.constraints) pc.weight = w;
+    const IsometricResult r = flattenIsometric(mesh, start.uv, options);
+    const double l2 = computeMetrics(mesh, r.uv, {false}).l2;
+    EXPECT_LT(r.constraintRms, previousRms) << w;
+    EXPECT_GT(l2, previousL2) << w;
+    EXPECT_GT(r.minSignedArea, 0.0);
+    previousRms = r.constraintRms;
+    previousL2 = l2;
+  }
+  options.constraints[2].face = std::uint32_t(mesh.faceCount());
+  test::expectError([&] { flattenIsometric(mesh, start.uv, options); }, Status::InvalidInput, {"constraint 2", "face"});
+  options.constraints[2].face = 0;
+  options.constraints[2].weight = -1.0;
+  test::expectError([&] { flattenIsometric(mesh, start.uv, options); }, Status::InvalidInput,
+                    {"constraint 2", "weight"});
 }
 
 TEST(Isometric, RejectsBadOptionsAndDisconnectedMeshes) {

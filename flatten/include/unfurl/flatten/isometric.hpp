@@ -25,8 +25,17 @@
 //
 // Gauge: one vertex (the first corner of face 0) keeps its initial position; the energy fixes
 // rotation and scale (the result is not area-normalized: use normalizeUvMap when needed).
+//
+// Soft point constraints (e.g. a segment's overlap held to its neighbour's layout): each adds
+// w |Σ_k b_k u_k − target|² / A_total to the energy (b: barycentrics of a point in a face). The
+// proxy matrix becomes K + C (C = Σ w b bᵀ, the constraints' exact Hessian; refactored per
+// iteration when the symmetric Dirichlet exponent p ≠ 1 rescales K; that scale is floored at 1e-4,
+// where e^p is so flat that p = 1 or ARAP converge much faster), and no vertex is pinned: the
+// constraints fix the gauge.
 
+#include <array>
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <vector>
 
@@ -37,6 +46,16 @@
 namespace unfurl::flatten {
 
 enum class IsometricEnergy { SymmetricDirichlet, Arap };
+
+/// A soft constraint: the point with barycentrics `bary` in `face` (corner order) should map to
+/// `uv`; its energy term is weight · |residual|² / (total 3D area). A weight of w · a, with a the
+/// 3D area the point stands for, makes w the penalty per unit area (1/voxel²).
+struct PointConstraint {
+  std::uint32_t face = 0;
+  std::array<double, 3> bary{};
+  Vec2d uv;
+  double weight = 1.0;
+};
 
 struct IsometricOptions {
   IsometricEnergy energy = IsometricEnergy::SymmetricDirichlet;
@@ -60,6 +79,8 @@ struct IsometricOptions {
   int maxBacktracks = 40;        ///< the line search gives up after this many (the run stops)
   /// Faces whose 3D area is below this fraction of the mean face area are degenerate (refused).
   double degenerateAreaFraction = 1e-12;
+  /// Soft point constraints (see above); empty: none, one vertex pinned instead.
+  std::vector<PointConstraint> constraints;
   /// Called after every iteration with its number (1-based) and the accepted uv (flip-free).
   std::function<void(int iteration, const std::vector<Vec2d>& uv)> onIteration;
   Progress progress;
@@ -69,6 +90,9 @@ struct IsometricResult {
   std::vector<Vec2d> uv;                     ///< per vertex (unreferenced vertices keep their initial uv)
   int iterations = 0;                        ///< iterations that moved the map (accepted line-search steps)
   double initialEnergy = 0.0, energy = 0.0;  ///< E (the chosen energy, per unit 3D area), before / after
+  /// The constraints' part of `energy` (Σ w |residual|² / A_total) and their RMS residual
+  /// (uv units, weighted by w) at the result; 0 without constraints.
+  double constraintEnergy = 0.0, constraintRms = 0.0;
   /// True when the relative (or absolute) energy tolerance was met; false when maxIterations
   /// ran out or the line search stalled (lineSearchStalled).
   bool converged = false;
@@ -85,7 +109,8 @@ struct IsometricResult {
 /// Improves `initialUv` (one per vertex, flip-free: every face's signed uv area > 0, e.g. from
 /// flatten() or lscm()). \pre one connected component.
 /// \throw InvalidInputError for a uv size mismatch, non-finite positions or uv, degenerate 3D
-///        faces, or a flipped/degenerate initial uv face (naming the first one); TopologyError if
+///        faces, a flipped/degenerate initial uv face (naming the first one), or a constraint with
+///        a face out of range, non-finite values or a negative weight (naming it); TopologyError if
 ///        the faces are not connected; SolverError if the factorization fails; CancelledError.
 IsometricResult flattenIsometric(const segment::Mesh& mesh, const std::vector<Vec2d>& initialUv,
                                  const IsometricOptions& options = {});
