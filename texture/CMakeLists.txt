@@ -1,10 +1,11 @@
 unfurl_module(NAME unfurl_texture
   SOURCES
     src/dependency_info.cpp
+    src/alignment.cpp
     src/filters.cpp
     src/ppm.cpp
     src/raster.cpp
     src/render.cpp
     src/surface_tracer.cpp
   PUBLIC_DEPS unfurl_flatten unfurl_volume unfurl_segment
-  PRIVATE_DEPS embree OpenEXR::OpenEXR TBB::tbb)
+  PRIVATE_DEPS embree OpenEXR::OpenEXR TBB::tbb Eigen3::Eigen)

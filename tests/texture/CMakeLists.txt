@@ -4,3 +4,4 @@ unfurl_test(texture_ppm_test LABEL texture SOURCES ppm_test.cpp LIBS unfurl_text
 unfurl_test(texture_raster_test LABEL texture SOURCES raster_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_surface_tracer_test LABEL texture SOURCES surface_tracer_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_render_test LABEL texture SOURCES render_test.cpp LIBS unfurl_texture TBB::tbb)
+unfurl_test(texture_alignment_test LABEL texture SOURCES alignment_test.cpp LIBS unfurl_texture)
