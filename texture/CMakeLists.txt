@@ -6,6 +6,7 @@ unfurl_module(NAME unfurl_texture
     src/ppm.cpp
     src/raster.cpp
     src/render.cpp
+    src/seam_metrics.cpp
     src/surface_tracer.cpp
   PUBLIC_DEPS unfurl_flatten unfurl_volume unfurl_segment
   PRIVATE_DEPS embree OpenEXR::OpenEXR TBB::tbb Eigen3::Eigen)

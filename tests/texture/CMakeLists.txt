@@ -5,3 +5,4 @@ unfurl_test(texture_raster_test LABEL texture SOURCES raster_test.cpp LIBS unfur
 unfurl_test(texture_surface_tracer_test LABEL texture SOURCES surface_tracer_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_render_test LABEL texture SOURCES render_test.cpp LIBS unfurl_texture TBB::tbb)
 unfurl_test(texture_alignment_test LABEL texture SOURCES alignment_test.cpp LIBS unfurl_texture)
+unfurl_test(texture_seam_metrics_test LABEL texture SOURCES seam_metrics_test.cpp LIBS unfurl_texture)
