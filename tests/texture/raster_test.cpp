@@ -200,11 +200,13 @@ TEST(UvRasterizer, PlanarGridMapsEveryPixelToItsUvPointWithTheUpNormal) {
   for (int tx = 0; tx < grid.tilesX(); ++tx) {
     raster.rasterizeTile(tx, 0, tile);
     ASSERT_EQ(tile.face.size(), static_cast<std::size_t>(tile.rect.width) * tile.rect.height);
+    ASSERT_EQ(tile.covered.size(), tile.face.size());
     covered += tile.coveredCount;
     for (int y = 0; y < tile.rect.height; ++y) {
       for (int x = 0; x < tile.rect.width; ++x) {
         const Vec2d c = grid.pixelCentre(tile.rect.x0 + x, tile.rect.y0 + y);
         const std::size_t i = tile.index(x, y);
+        ASSERT_EQ(tile.covered[i], tile.face[i] >= 0 ? 1 : 0);  // the coverage flag is the face's
         const bool strictlyInside = c.x > 0.0 && c.x < 13.0 && c.y > 0.0 && c.y < 5.2;
         const bool outside = c.x > 13.0 || c.y < 0.0;
         if (strictlyInside) ++inside;

@@ -117,6 +117,74 @@ TEST(Render, GivesTheSameValuesOnOneAndTwoThreads) {
   EXPECT_EQ(one, two);
 }
 
+// A source wrapping the rasterizer that records the serial stage's tile order and moves every
+// point one voxel along +z in the parallel stage.
+struct ShiftedSource : TileGeometrySource {
+  const UvRasterizer& inner;
+  std::vector<std::pair<int, int>> loaded;
+  bool breakSizes = false;
+
+  explicit ShiftedSource(const UvRasterizer& r) : inner(r) {}
+  const RasterGrid& grid() const noexcept override { return inner.grid(); }
+  std::shared_ptr<const void> loadTile(int tx, int ty) override {
+    loaded.emplace_back(tx, ty);
+    return std::make_shared<int>(ty);
+  }
+  void fillTile(int tx, int ty, const void* token, TileGeometry& out) const override {
+    if (token == nullptr || *static_cast<const int*>(token) != ty) throw InternalError("not my token");
+    inner.rasterizeTile(tx, ty, out);
+    for (Vec3d& p : out.point) p.z += 1.0;
+    if (breakSizes) out.normal.pop_back();
+  }
+};
+
+TEST(Render, TakesItsGeometryFromAnyTileSource) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  RenderOptions o;
+  o.tileSize = 16;
+  o.method = RenderMethod::Intersection;
+  const UvRasterizer rasterizer(p.mesh, p.map, makeRasterGrid(p.map, 1.0, 16));
+  ShiftedSource source(rasterizer);
+  std::vector<float> image(28 * 28, -1.0f);
+  const RenderResult r = renderTiles(v, source, o, [&](const RenderedTile& t) {
+    for (int y = 0; y < t.rect.height; ++y) {
+      for (int x = 0; x < t.rect.width; ++x) {
+        image[std::size_t(t.rect.y0 + y) * 28 + std::size_t(t.rect.x0 + x)] =
+            t.values[std::size_t(y) * t.rect.width + x];
+      }
+    }
+  });
+  EXPECT_EQ(r.coveredPixels, 28u * 28u);
+  EXPECT_EQ(source.loaded, (std::vector<std::pair<int, int>>{{0, 0}, {1, 0}, {0, 1}, {1, 1}}));  // row-major
+  for (int y = 0; y < 28; ++y) {
+    for (int x = 0; x < 28; ++x) {
+      const Vec2d uv = r.grid.pixelCentre(x, y);
+      ASSERT_NEAR(image[std::size_t(y) * 28 + std::size_t(x)], field(uv.x, uv.y, 21.0), 2e-3);
+    }
+  }
+  // The rasterizer itself is a source: the same values as the mesh overload.
+  UvRasterizer plain(p.mesh, p.map, makeRasterGrid(p.map, 1.0, 16));
+  std::vector<float> direct;
+  renderTiles(v, plain, o, [&](const RenderedTile& t) {
+    direct.insert(direct.end(), t.values, t.values + t.rect.width * t.rect.height);
+  });
+  std::vector<float> viaMesh;
+  renderTiles(v, p.mesh, p.map, o, [&](const RenderedTile& t) {
+    viaMesh.insert(viaMesh.end(), t.values, t.values + t.rect.width * t.rect.height);
+  });
+  EXPECT_EQ(direct, viaMesh);
+  // A source that fills the wrong sizes is caught; clamping needs a mesh.
+  source.breakSizes = true;
+  test::expectError([&] { renderTiles(v, source, o, [](const RenderedTile&) {}); }, Status::Internal,
+                    {"tile (0, 0)", "do not match"});
+  o.clampToNeighbours = true;
+  test::expectError([&] { renderTiles(v, plain, o, [](const RenderedTile&) {}); }, Status::InvalidInput, {"mesh"});
+  o.clampToNeighbours = false;
+  o.tileSize = 32;
+  test::expectError([&] { renderToTiff(v, plain, o, "unused.tif"); }, Status::InvalidInput, {"16 px", "32 px"});
+}
+
 TEST(Render, WritesATiledTiffAndLeavesNothingWhenCancelled) {
   const volume::Volume v = linearVolume();
   const Plane p = plane();

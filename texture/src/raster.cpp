@@ -260,6 +260,8 @@ UvRasterizer::UvRasterizer(const segment::Mesh& mesh, const flatten::UvMap& map,
   }
 }
 
+std::shared_ptr<const void> TileGeometrySource::loadTile(int /*tx*/, int /*ty*/) { return nullptr; }
+
 void UvRasterizer::rasterizeTile(int tx, int ty, TileGeometry& out) const {
   const PixelRect rect = m_grid.tile(tx, ty);
   out.tileX = tx;
@@ -267,6 +269,7 @@ void UvRasterizer::rasterizeTile(int tx, int ty, TileGeometry& out) const {
   out.rect = rect;
   out.coveredCount = 0;
   const std::size_t n = static_cast<std::size_t>(rect.width) * static_cast<std::size_t>(rect.height);
+  out.covered.assign(n, 0);
   out.face.assign(n, -1);
   out.barycentric.assign(n, {0.0, 0.0, 0.0});
   out.point.assign(n, Vec3d{});
@@ -319,7 +322,10 @@ void UvRasterizer::rasterizeFace(std::uint32_t f, const PixelRect& rect, TileGeo
         const std::size_t i = row + static_cast<std::size_t>(x - rect.x0);
         const std::int32_t held = out.face[i];
         if (held < 0 || faceIndex < held) {
-          if (held < 0) ++out.coveredCount;
+          if (held < 0) {
+            ++out.coveredCount;
+            out.covered[i] = 1;
+          }
           const double dx = (x + 0.5) - a.x;
           const double l1 = (dx * ac.y - dy * ac.x) * invArea;
           const double l2 = (ab.x * dy - ab.y * dx) * invArea;

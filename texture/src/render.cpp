@@ -1,4 +1,5 @@
-// The tile pipeline: serial tile order → parallel rasterize + sample + filter → serial sink.
+// The tile pipeline: serial tile order (+ the geometry source's serial loading) → parallel geometry
+// + sample + filter → serial sink.
 
 #include "unfurl/texture/render.hpp"
 
@@ -91,6 +92,7 @@ void checkInside(const volume::Volume& volume, const segment::Mesh& mesh) {
 // One tile's worth of buffers, reused by the pipeline's tokens.
 struct TileWork {
   int tx = 0, ty = 0;
+  std::shared_ptr<const void> loaded;  // what the geometry source loaded for the tile (serial stage)
   TileGeometry geometry;
   std::vector<float> values;
   std::vector<std::uint8_t> mask;
@@ -105,7 +107,7 @@ struct PixelKernel {
 
   void run(volume::Sampler& sampler, TileWork& w, std::vector<float>& buffer, std::vector<float>& scratch) const {
     const TileGeometry& g = w.geometry;
-    const std::size_t n = g.face.size();
+    const std::size_t n = g.covered.size();
     const bool layers = options.method == RenderMethod::Layers;
     w.values.assign(layers ? n * offsets.size() : n, 0.0f);
     w.mask.assign(n, 0);
@@ -113,7 +115,7 @@ struct PixelKernel {
     w.minValue = std::numeric_limits<float>::infinity();
     w.maxValue = -w.minValue;
     for (std::size_t i = 0; i < n; ++i) {
-      if (g.face[i] < 0) continue;
+      if (!g.covered[i]) continue;
       const Vec3d p = g.point[i], nrm = g.normal[i];
       // The offsets are evenly spaced: the samples of a pixel are one Sampler::sampleLine run.
       const Vec3d step = nrm * options.interval;
@@ -159,22 +161,27 @@ struct PixelKernel {
   }
 };
 
-}  // namespace
+// A source's tile must have every per-pixel array at the tile's size.
+void checkTileGeometry(const RasterGrid& grid, int tx, int ty, const TileGeometry& g) {
+  const PixelRect rect = grid.tile(tx, ty);
+  const std::size_t n = std::size_t(rect.width) * std::size_t(rect.height);
+  if (g.rect.x0 != rect.x0 || g.rect.y0 != rect.y0 || g.rect.width != rect.width || g.rect.height != rect.height ||
+      g.covered.size() != n || g.face.size() != n || g.barycentric.size() != n || g.point.size() != n ||
+      g.normal.size() != n) {
+    throw InternalError("render: the geometry source filled tile (" + std::to_string(tx) + ", " + std::to_string(ty) +
+                        ") with arrays or a rectangle that do not match the grid's tile");
+  }
+}
 
-RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
-                         const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink) {
-  const auto t0 = std::chrono::steady_clock::now();
-  validate(options);
-  checkInside(volume, mesh);
+// The pipeline over the tiles of source.grid(): serial tile order and source.loadTile → parallel
+// source.fillTile, sampling and filtering → serial sink. `options` are validated.
+RenderResult runPipeline(const volume::Volume& volume, TileGeometrySource& source, const RenderOptions& options,
+                         const SurfaceTracer* tracer, std::chrono::steady_clock::time_point t0,
+                         const std::function<void(const RenderedTile&)>& sink) {
   RenderResult result;
-  result.grid = makeRasterGrid(map, options.scale, options.tileSize);
-  RasterOptions rasterOptions;
-  rasterOptions.flatNormals = options.flatNormals;
-  const UvRasterizer rasterizer(mesh, map, result.grid, rasterOptions);
-  std::optional<SurfaceTracer> tracer;
-  if (options.clampToNeighbours) tracer.emplace(std::vector<const segment::Mesh*>{&mesh});
+  result.grid = source.grid();
   const std::vector<double> offsets = sampleOffsets(options);
-  const PixelKernel kernel{options, offsets, tracer ? &*tracer : nullptr};
+  const PixelKernel kernel{options, offsets, tracer};
 
   const int tilesX = result.grid.tilesX(), tilesY = result.grid.tilesY();
   const long long tileCount = (long long)tilesX * tilesY;
@@ -201,6 +208,7 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
         TileWork* w = pool[std::size_t(next % (long long)pool.size())].get();
         w->tx = int(next % tilesX);
         w->ty = int(next / tilesX);
+        w->loaded = source.loadTile(w->tx, w->ty);
         ++next;
         return w;
       }) & tbb::make_filter<TileWork*, TileWork*>(tbb::filter_mode::parallel, [&](TileWork* w) {
@@ -208,12 +216,14 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
         if (!state) {
           state = std::make_unique<ThreadState>(ThreadState{volume.sampler(options.interpolation), {}, {}});
         }
-        rasterizer.rasterizeTile(w->tx, w->ty, w->geometry);
+        source.fillTile(w->tx, w->ty, w->loaded.get(), w->geometry);
+        checkTileGeometry(result.grid, w->tx, w->ty, w->geometry);
         kernel.run(state->sampler, *w, state->buffer, state->scratch);
         return w;
       }) & tbb::make_filter<TileWork*, void>(tbb::filter_mode::serial_in_order, [&](TileWork* w) {
         sink({w->tx, w->ty, w->geometry.rect, w->values.data(), w->mask.data(), &w->geometry,
               options.method == RenderMethod::Layers ? int(offsets.size()) : 1});
+        w->loaded.reset();  // a band of a file, say: freed once its last tile is done
         result.coveredPixels += w->geometry.coveredCount;
         result.samples += w->samples;
         minValue = std::min(minValue, w->minValue);
@@ -228,6 +238,34 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
+}
+
+}  // namespace
+
+RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                         const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validate(options);
+  checkInside(volume, mesh);
+  RasterOptions rasterOptions;
+  rasterOptions.flatNormals = options.flatNormals;
+  UvRasterizer rasterizer(mesh, map, makeRasterGrid(map, options.scale, options.tileSize), rasterOptions);
+  std::optional<SurfaceTracer> tracer;
+  if (options.clampToNeighbours) tracer.emplace(std::vector<const segment::Mesh*>{&mesh});
+  return runPipeline(volume, rasterizer, options, tracer ? &*tracer : nullptr, t0, sink);
+}
+
+RenderResult renderTiles(const volume::Volume& volume, TileGeometrySource& source, const RenderOptions& options,
+                         const std::function<void(const RenderedTile&)>& sink) {
+  const auto t0 = std::chrono::steady_clock::now();
+  validate(options);
+  if (options.clampToNeighbours) {
+    throw InvalidInputError(
+        "render: clamping to the neighbouring wraps needs the segment's mesh (not available for "
+        "this input)");
+  }
+  validateRasterGrid(source.grid());
+  return runPipeline(volume, source, options, nullptr, t0, sink);
 }
 
 namespace {
@@ -306,12 +344,14 @@ TiledTiffOptions tiffOptionsFor(const volume::Volume& volume, const RenderOption
   return tiff;
 }
 
-}  // namespace
+// Runs a render (renderTiles over some geometry) with the given tile sink.
+using TileSink = std::function<void(const RenderedTile&)>;
+using TileRenderer = std::function<RenderResult(const TileSink&)>;
 
-RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
-                          const RenderOptions& options, const std::filesystem::path& path, const TiffOutput& output) {
+// renderToTiff over the tiles of `grid` that `render` produces.
+RenderResult renderGridToTiff(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
+                              const std::filesystem::path& path, const TiffOutput& output, const TileRenderer& render) {
   SampleEncoding encoding = encodingFor(volume, output);
-  const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
   const TiledTiffOptions tiff = tiffOptionsFor(volume, options, output, encoding);
   TiledTiffWriter writer(path, grid.width, grid.height, tiff);
   // The validity mask (255 = covered) as a second tiled TIFF, streamed the same way.
@@ -333,7 +373,7 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
   std::vector<double> previewSum(output.previewPath.empty() ? 0 : std::size_t(pw) * std::size_t(ph));
   std::vector<std::uint32_t> previewCount(previewSum.size());
 
-  const RenderResult result = renderTiles(volume, mesh, map, options, [&](const RenderedTile& t) {
+  const RenderResult result = render([&](const RenderedTile& t) {
     const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
     if (!previewSum.empty()) {
       for (int y = 0; y < t.rect.height; ++y) {
@@ -380,14 +420,12 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
   return result;
 }
 
-RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
-                                const RenderOptions& layerOptions, const std::filesystem::path& folder,
-                                const TiffOutput& output) {
-  RenderOptions options = layerOptions;
-  options.method = RenderMethod::Layers;
+// renderLayersToTiff over the tiles of `grid` that `render` produces (with options.method Layers).
+RenderResult renderGridLayersToTiff(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
+                                    const std::filesystem::path& folder, const TiffOutput& output,
+                                    const TileRenderer& render) {
   validate(options);
   SampleEncoding encoding = encodingFor(volume, output);
-  const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
   std::error_code ec;
   std::filesystem::create_directories(folder, ec);
   if (ec) throw IoError(fileMessage(folder, "cannot create the layer folder: " + ec.message()));
@@ -401,7 +439,7 @@ RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mes
     std::snprintf(name, sizeof name, "%0*zu.tif", digits, k);
     writers.push_back(std::make_unique<TiledTiffWriter>(folder / name, grid.width, grid.height, tiff));
   }
-  const RenderResult result = renderTiles(volume, mesh, map, options, [&](const RenderedTile& t) {
+  const RenderResult result = render([&](const RenderedTile& t) {
     const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
     if (output.observer) output.observer(t);
     for (std::size_t k = 0; k < writers.size(); ++k) {
@@ -411,6 +449,48 @@ RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mes
   });
   for (auto& w : writers) w->commit();
   return result;
+}
+
+// A source's grid is cut into the TIFF's tiles: the two tile sizes must agree.
+void checkSourceTiles(const TileGeometrySource& source, const RenderOptions& options) {
+  if (source.grid().tileSize != options.tileSize) {
+    throw InvalidInputError("render: the geometry source's tiles are " + std::to_string(source.grid().tileSize) +
+                            " px, the options' " + std::to_string(options.tileSize) + " px");
+  }
+}
+
+}  // namespace
+
+RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                          const RenderOptions& options, const std::filesystem::path& path, const TiffOutput& output) {
+  return renderGridToTiff(volume, makeRasterGrid(map, options.scale, options.tileSize), options, path, output,
+                          [&](const TileSink& sink) { return renderTiles(volume, mesh, map, options, sink); });
+}
+
+RenderResult renderToTiff(const volume::Volume& volume, TileGeometrySource& source, const RenderOptions& options,
+                          const std::filesystem::path& path, const TiffOutput& output) {
+  checkSourceTiles(source, options);
+  return renderGridToTiff(volume, source.grid(), options, path, output,
+                          [&](const TileSink& sink) { return renderTiles(volume, source, options, sink); });
+}
+
+RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                                const RenderOptions& layerOptions, const std::filesystem::path& folder,
+                                const TiffOutput& output) {
+  RenderOptions options = layerOptions;
+  options.method = RenderMethod::Layers;
+  return renderGridLayersToTiff(volume, makeRasterGrid(map, options.scale, options.tileSize), options, folder, output,
+                                [&](const TileSink& sink) { return renderTiles(volume, mesh, map, options, sink); });
+}
+
+RenderResult renderLayersToTiff(const volume::Volume& volume, TileGeometrySource& source,
+                                const RenderOptions& layerOptions, const std::filesystem::path& folder,
+                                const TiffOutput& output) {
+  RenderOptions options = layerOptions;
+  options.method = RenderMethod::Layers;
+  checkSourceTiles(source, options);
+  return renderGridLayersToTiff(volume, source.grid(), options, folder, output,
+                                [&](const TileSink& sink) { return renderTiles(volume, source, options, sink); });
 }
 
 }  // namespace unfurl::texture

@@ -13,6 +13,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "unfurl/core/math.hpp"
@@ -76,16 +77,39 @@ bool coversPixelCentre(const RasterGrid& grid, Vec2d a, Vec2d b, Vec2d c, int x,
 struct TileGeometry {
   int tileX = 0, tileY = 0;      ///< which tile
   PixelRect rect;                ///< its pixels in the image (clipped at the image's right/bottom edge)
-  std::size_t coveredCount = 0;  ///< pixels with face >= 0
+  std::size_t coveredCount = 0;  ///< pixels with covered = 1
 
-  std::vector<std::int32_t> face;                  ///< covering face, or −1 (then the rest are 0)
-  std::vector<std::array<double, 3>> barycentric;  ///< weights of face's vertices 0, 1, 2 (sum 1)
+  /// 1 where a surface covers the pixel (point and normal are set), else 0 (then the rest are 0).
+  /// From a mesh: face >= 0. From a per-pixel map (no faces): the map's non-empty pixels, face −1.
+  std::vector<std::uint8_t> covered;
+  std::vector<std::int32_t> face;                  ///< covering face, or −1 (uncovered, or no mesh)
+  std::vector<std::array<double, 3>> barycentric;  ///< weights of face's vertices 0, 1, 2 (sum 1); 0 without a face
   std::vector<Vec3d> point;                        ///< 3D point (mesh coordinates, voxels)
   std::vector<Vec3d> normal;                       ///< unit normal; the zero vector for a face degenerate in 3D
 
   std::size_t index(int x, int y) const noexcept {
     return static_cast<std::size_t>(y) * static_cast<std::size_t>(rect.width) + static_cast<std::size_t>(x);
   }
+};
+
+/// Where the render pipeline (render.hpp) gets the geometry of each tile of grid().
+///
+/// The pipeline calls loadTile() for every tile, in row-major tile order, from one thread at a time
+/// (its serial stage): the place for work that cannot run concurrently, such as reading rows of a
+/// file. It then calls fillTile() for that tile with what loadTile() returned, from any thread,
+/// concurrently with the fillTile() of other tiles and with later loadTile() calls. What loadTile()
+/// returns is held until the tile has been rendered, so the memory in flight is bounded by the
+/// pipeline's tiles in flight.
+class TileGeometrySource {
+public:
+  virtual ~TileGeometrySource() = default;
+
+  virtual const RasterGrid& grid() const noexcept = 0;
+  /// Serial stage. Default: nothing (null).
+  virtual std::shared_ptr<const void> loadTile(int tx, int ty);
+  /// Parallel stage: overwrites every element of `out` (see TileGeometry) for tile (tx, ty);
+  /// `loaded` is what loadTile(tx, ty) returned. Must be safe to call from several threads at once.
+  virtual void fillTile(int tx, int ty, const void* loaded, TileGeometry& out) const = 0;
 };
 
 struct RasterOptions {
@@ -106,7 +130,9 @@ struct RasterOptions {
 /// several threads at once, each with its own TileGeometry. The result of a tile depends only on
 /// the mesh, the uv, the grid and the options. The mesh and the map are referenced, not copied:
 /// they must outlive the rasterizer.
-class UvRasterizer {
+///
+/// As a TileGeometrySource: fillTile() is rasterizeTile(); nothing is loaded in the serial stage.
+class UvRasterizer : public TileGeometrySource {
 public:
   /// Builds the bucket grid (faces listed per block of tiles; faces spanning many blocks are kept in
   /// one list checked by every tile). O(faces + vertices) time and memory.
@@ -116,11 +142,14 @@ public:
   UvRasterizer(const segment::Mesh& mesh, const flatten::UvMap& map, const RasterGrid& grid,
                const RasterOptions& options = {});
 
-  const RasterGrid& grid() const noexcept { return m_grid; }
+  const RasterGrid& grid() const noexcept override { return m_grid; }
 
   /// Fills `out` with the geometry of tile (tx, ty). \throw InvalidInputError if the tile is outside
   /// the grid.
   void rasterizeTile(int tx, int ty, TileGeometry& out) const;
+  void fillTile(int tx, int ty, const void* /*loaded*/, TileGeometry& out) const override {
+    rasterizeTile(tx, ty, out);
+  }
 
 private:
   struct FixedPoint {

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "unfurl/core/progress.hpp"
 #include "unfurl/core/tiled_image.hpp"
@@ -69,6 +70,9 @@ struct RenderResult {
   std::uint64_t samples = 0;
   float minValue = 0.0f, maxValue = 0.0f;  ///< over covered pixels
   double seconds = 0.0;
+  /// Per-pixel map input: non-empty pixels whose normal was not unit length (renormalized).
+  std::uint64_t normalizedNormals = 0;
+  std::vector<std::string> warnings;  ///< things the caller should tell the user (each names its file)
 };
 
 /// Renders every tile and hands each, in row-major tile order, to `sink` (called from one thread
@@ -77,6 +81,14 @@ struct RenderResult {
 /// CancelledError (the sink then sees no further tiles).
 RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
                          const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink);
+
+/// The same pipeline with the per-tile geometry from `source` (its grid is the output grid; e.g. a
+/// UvRasterizer, or the PpmTileSource of ppm_render.hpp). The source checks its own points against
+/// the volume. options.scale, options.flatNormals and options.tileSize are the source's business
+/// (not used here); options.clampToNeighbours needs a mesh and is rejected.
+/// \throw InvalidInputError for bad options; what the source throws; CancelledError.
+RenderResult renderTiles(const volume::Volume& volume, TileGeometrySource& source, const RenderOptions& options,
+                         const std::function<void(const RenderedTile&)>& sink);
 
 struct TiffOutput {
   TileSampleType sampleType = TileSampleType::UInt16;
@@ -102,6 +114,9 @@ struct TiffOutput {
 RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
                           const RenderOptions& options, const std::filesystem::path& path,
                           const TiffOutput& output = {});
+/// The same from a TileGeometrySource (see renderTiles); its grid's tile size must be options.tileSize.
+RenderResult renderToTiff(const volume::Volume& volume, TileGeometrySource& source, const RenderOptions& options,
+                          const std::filesystem::path& path, const TiffOutput& output = {});
 
 /// Renders RenderMethod::Layers into `folder`/00.tif … NN.tif (two digits, three above 100
 /// layers), every layer a tiled TIFF like renderToTiff's (each under a temporary name, renamed when
@@ -109,5 +124,8 @@ RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mes
 RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
                                 const RenderOptions& options, const std::filesystem::path& folder,
                                 const TiffOutput& output = {});
+/// The same from a TileGeometrySource (see renderToTiff).
+RenderResult renderLayersToTiff(const volume::Volume& volume, TileGeometrySource& source, const RenderOptions& options,
+                                const std::filesystem::path& folder, const TiffOutput& output = {});
 
 }  // namespace unfurl::texture
