@@ -1,4 +1,5 @@
-// unfurl render --volume V.vdb --mesh SEG.obj -o OUT.tif: a flattened segment's texture.
+// unfurl render --volume V.vdb --mesh SEG.obj -o OUT.tif: a flattened segment's texture;
+// unfurl ppm export|import: Volume Cartographer per-pixel maps, written from a mesh or rendered from.
 
 #include <cstdio>
 
@@ -9,6 +10,7 @@
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/texture/ppm.hpp"
+#include "unfurl/texture/ppm_render.hpp"
 #include "unfurl/texture/render.hpp"
 #include "unfurl/volume/volume.hpp"
 
@@ -68,39 +70,37 @@ const std::vector<OptionSpec> kUvOptions = {
     {"no-upright", 0, "", "keep the flattening's main axis horizontal instead of turning +z up"},
 };
 
-}  // namespace
+// The options `unfurl render` and `unfurl ppm import` share: sampling, tiles, output type, preview,
+// mask, layer stack.
+const std::vector<OptionSpec> kRenderOptions = {
+    {"method", 0, "M", "intersection or composite (default composite)"},
+    {"filter", 0, "F", "max, min, mean, median, trimmed-mean, integral (default max)"},
+    {"radius", 'r', "R", "voxels sampled along the normal on each side (default 8)"},
+    {"interval", 'i', "I", "sample spacing in voxels (default 1)"},
+    {"direction", 0, "D", "-1, 0 or 1: sample behind, both sides, in front (default 0)"},
+    {"offset", 0, "D", "shift the samples D voxels along +normal (default 0), e.g. from a mid-surface to the ink"},
+    {"interpolation", 0, "K", "nearest, trilinear, tricubic (default trilinear)"},
+    {"tile", 0, "T", "tile size in pixels, a multiple of 16 (default 256)"},
+    {"bit-depth", 0, "B", "uint8, uint16 or float32 (default uint16)"},
+    {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
+    {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
+    {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
+    {"layers", 0, "DIR", "write a layer stack DIR/00.tif ... instead (65 layers, -i apart)"},
+    {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
+};
 
-int runRender(const std::vector<std::string>& arguments) {
-  std::vector<OptionSpec> specs = kUvOptions;
-  const std::vector<OptionSpec> own = {
-      {"volume", 'v', "V.vdb", "the volume (index space = the mesh's coordinates)"},
-      {"mesh", 'm', "SEG", "the segment (OBJ, PLY, OFF, STL, tifxyz)"},
-      {"method", 0, "M", "intersection or composite (default composite)"},
-      {"filter", 0, "F", "max, min, mean, median, trimmed-mean, integral (default max)"},
-      {"radius", 'r', "R", "voxels sampled along the normal on each side (default 8)"},
-      {"interval", 'i', "I", "sample spacing in voxels (default 1)"},
-      {"direction", 0, "D", "-1, 0 or 1: sample behind, both sides, in front (default 0)"},
-      {"offset", 0, "D", "shift the samples D voxels along +normal (default 0), e.g. from a mid-surface to the ink"},
-      {"interpolation", 0, "K", "nearest, trilinear, tricubic (default trilinear)"},
-      {"scale", 0, "S", "output pixels per voxel (default 1)"},
-      {"tile", 0, "T", "tile size in pixels, a multiple of 16 (default 256)"},
-      {"clamp-to-neighbours", 0, "", "stop samples before the next wrap (Embree rays)"},
-      {"margin", 0, "M", "voxels kept from the next wrap with --clamp-to-neighbours (default 1)"},
-      {"bit-depth", 0, "B", "uint8, uint16 or float32 (default uint16)"},
-      {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
-      {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
-      {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
-      {"layers", 0, "DIR", "write a layer stack DIR/00.tif ... instead (65 layers, -i apart)"},
-      {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
-  };
-  specs.insert(specs.end(), own.begin(), own.end());
-  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif [options]", specs);
-  if (!args.parse(arguments, 0, 0)) return kExitOk;
-  if (!args.has("volume") || !args.has("mesh") || (!args.has("output") && !args.has("layers"))) {
-    throw UsageError("render needs --volume, --mesh and -o (or --layers DIR)");
-  }
-  const Output out{args.json(), args.quiet()};
+// What the kRenderOptions say: the render options, the TIFF output and where it goes.
+struct RenderSettings {
   texture::RenderOptions options;
+  texture::TiffOutput output;
+  bool stack = false;             ///< --layers DIR: a layer stack
+  std::filesystem::path target;   ///< -o, or DIR/00.tif for a stack
+  std::filesystem::path sidecar;  ///< the JSON sidecar: OUT.tif.json or DIR/layers.json
+};
+
+RenderSettings parseRenderSettings(const Args& args) {
+  RenderSettings s;
+  texture::RenderOptions& options = s.options;
   options.method = texture::parseRenderMethod(args.value("method", "composite"));
   options.filter = texture::parseFilter(args.value("filter", "max"));
   options.radius = args.number("radius", options.radius);
@@ -108,42 +108,37 @@ int runRender(const std::vector<std::string>& arguments) {
   options.direction = int(args.integer("direction", 0));
   options.offset = args.number("offset", 0.0);
   options.interpolation = volume::parseInterpolation(args.value("interpolation", "trilinear"));
-  options.scale = args.number("scale", 1.0);
   options.tileSize = int(args.integer("tile", 256));
-  options.clampToNeighbours = args.has("clamp-to-neighbours");
-  options.neighbourMargin = args.number("margin", 1.0);
   options.layers = int(args.integer("layer-count", 65));
-  texture::TiffOutput output;
-  output.sampleType = sampleTypeFromName(args.value("bit-depth", "uint16"));
-  output.compression = compressionFromName(args.value("compression", "deflate"));
-  output.previewPath = args.value("preview", "");
-  output.maskPath = args.value("mask", "");
+  s.output.sampleType = sampleTypeFromName(args.value("bit-depth", "uint16"));
+  s.output.compression = compressionFromName(args.value("compression", "deflate"));
+  s.output.previewPath = args.value("preview", "");
+  s.output.maskPath = args.value("mask", "");
+  s.stack = args.has("layers");
+  if (s.stack) {
+    options.method = texture::RenderMethod::Layers;
+    s.target = std::filesystem::path(args.value("layers")) / "00.tif";
+    s.sidecar = std::filesystem::path(args.value("layers")) / "layers.json";
+  } else {
+    s.target = args.value("output");
+    s.sidecar = s.target.string() + ".json";
+  }
+  return s;
+}
 
-  const double start = nowSeconds();
-  ProgressBar bar(!args.quiet());
-  const Progress progress = bar.progress();
-  const std::filesystem::path meshPath = args.value("mesh");
-  const volume::Volume vol = volume::openVolume(args.value("volume"));
-  FlattenedMesh flat = loadFlattened(args, meshPath, out, progress.sub(0.0, 0.3));
-  segment::ReadResult& read = flat.read;
-  const flatten::UvMap& map = flat.map;
-  const Json& flattenJson = flat.flattenJson;
-  options.progress = progress.sub(args.has("uv-from-mesh") ? 0.0 : 0.3, 1.0);
-  output.metadata.values["unfurl:mesh"] = meshPath.string();
-  const bool stack = args.has("layers");
-  const std::filesystem::path target =
-      stack ? std::filesystem::path(args.value("layers")) / "00.tif" : std::filesystem::path(args.value("output"));
-  if (stack) options.method = texture::RenderMethod::Layers;
-  const texture::RenderResult r =
-      stack ? texture::renderLayersToTiff(vol, read.mesh, map, options, args.value("layers"), output)
-            : texture::renderToTiff(vol, read.mesh, map, options, target, output);
-  bar.finish();
+// The end both commands share: the JSON sidecar beside the texture (inputs, options, sizes, version)
+// and the summary (--json or a human line). `input` is the geometry's key and path ("mesh" or "ppm");
+// the extras go after the sampling options in the sidecar and after "filter" in the summary.
+void reportRender(const Args& args, const Output& out, const RenderSettings& s, const volume::Volume& vol,
+                  const texture::RenderResult& r, const std::pair<std::string, std::string>& input,
+                  const Json& sidecarExtras, const Json& summaryExtras, double start) {
+  const texture::RenderOptions& options = s.options;
+  for (const std::string& w : r.warnings) out.warn(w);
   const double seconds = nowSeconds() - start;
-  // The JSON sidecar beside the texture: inputs, options, sizes, version.
   Json sidecar;
   sidecar["unfurl_version"] = versionString();
   sidecar["volume"] = args.value("volume");
-  sidecar["mesh"] = meshPath.string();
+  sidecar[input.first] = input.second;
   sidecar["voxel_size_um"] = vol.info().voxelSizeUm;
   sidecar["width"] = r.grid.width;
   sidecar["height"] = r.grid.height;
@@ -157,16 +152,13 @@ int runRender(const std::vector<std::string>& arguments) {
   sidecar["direction"] = options.direction;
   sidecar["offset"] = options.offset;
   sidecar["interpolation"] = volume::interpolationName(options.interpolation);
-  sidecar["clamp_to_neighbours"] = options.clampToNeighbours;
-  sidecar["flatten"] = flattenJson;
-  if (stack) sidecar["layers"] = options.layers;
-  writeTextFile(
-      stack ? (std::filesystem::path(args.value("layers")) / "layers.json").string() : target.string() + ".json",
-      sidecar.dump(2) + "\n");
+  for (const auto& [key, value] : sidecarExtras.items()) sidecar[key] = value;
+  if (s.stack) sidecar["layers"] = options.layers;
+  writeTextFile(s.sidecar.string(), sidecar.dump(2) + "\n");
   const double megapixels = double(r.grid.width) * double(r.grid.height) / 1e6;
   if (args.json()) {
     Json j;
-    j["output"] = target.string();
+    j["output"] = s.target.string();
     j["width"] = r.grid.width;
     j["height"] = r.grid.height;
     j["tiles"] = r.grid.tilesX() * r.grid.tilesY();
@@ -176,31 +168,104 @@ int runRender(const std::vector<std::string>& arguments) {
     j["max"] = r.maxValue;
     j["method"] = texture::renderMethodName(options.method);
     j["filter"] = texture::filterName(options.filter);
-    j["flatten"] = flattenJson;
+    for (const auto& [key, value] : summaryExtras.items()) j[key] = value;
     j["render_seconds"] = r.seconds;
     j["megapixels_per_second"] = r.seconds > 0 ? megapixels / r.seconds : 0.0;
     j["seconds"] = seconds;
     j["peak_rss_mb"] = peakRssMb();
-    if (!output.previewPath.empty()) j["preview"] = output.previewPath.string();
+    if (!s.output.previewPath.empty()) j["preview"] = s.output.previewPath.string();
     printJson(j);
   } else {
     char line[300];
     std::snprintf(line, sizeof line, "%s: %d x %d px (%llu covered), %s/%s, %.2f s render (%.2f Mpx/s), %.2f s in all",
-                  target.c_str(), r.grid.width, r.grid.height, (unsigned long long)r.coveredPixels,
+                  s.target.c_str(), r.grid.width, r.grid.height, (unsigned long long)r.coveredPixels,
                   texture::renderMethodName(options.method), texture::filterName(options.filter), r.seconds,
                   r.seconds > 0 ? megapixels / r.seconds : 0.0, seconds);
     out.say(line);
   }
+}
+
+// unfurl ppm import MAP.ppm --volume V.vdb -o OUT.tif [render options]
+int runPpmImport(const std::vector<std::string>& arguments) {
+  std::vector<OptionSpec> specs = {{"volume", 'v', "V.vdb", "the volume (index space = the map's points)"}};
+  specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
+  Args args("ppm import", "MAP.ppm --volume V.vdb -o OUT.tif [options]", specs);
+  if (!args.parse(arguments, 1, 1)) return kExitOk;
+  if (!args.has("volume") || (!args.has("output") && !args.has("layers"))) {
+    throw UsageError("ppm import needs MAP.ppm, --volume and -o (or --layers DIR)");
+  }
+  const Output out{args.json(), args.quiet()};
+  RenderSettings s = parseRenderSettings(args);
+  const double start = nowSeconds();
+  ProgressBar bar(!args.quiet());
+  s.options.progress = bar.progress();
+  const std::filesystem::path ppmPath = args.positional()[0];
+  const volume::Volume vol = volume::openVolume(args.value("volume"));
+  const texture::RenderResult r =
+      s.stack ? texture::renderPpmLayersToTiff(vol, ppmPath, s.options, args.value("layers"), s.output)
+              : texture::renderPpmToTiff(vol, ppmPath, s.options, s.target, s.output);
+  bar.finish();
+  reportRender(args, out, s, vol, r, {"ppm", ppmPath.string()}, {{"normalized_normals", r.normalizedNormals}},
+               {{"normalized_normals", r.normalizedNormals}}, start);
+  return kExitOk;
+}
+
+}  // namespace
+
+int runRender(const std::vector<std::string>& arguments) {
+  std::vector<OptionSpec> specs = kUvOptions;
+  const std::vector<OptionSpec> own = {
+      {"volume", 'v', "V.vdb", "the volume (index space = the mesh's coordinates)"},
+      {"mesh", 'm', "SEG", "the segment (OBJ, PLY, OFF, STL, tifxyz)"},
+      {"scale", 0, "S", "output pixels per voxel (default 1)"},
+      {"clamp-to-neighbours", 0, "", "stop samples before the next wrap (Embree rays)"},
+      {"margin", 0, "M", "voxels kept from the next wrap with --clamp-to-neighbours (default 1)"},
+  };
+  specs.insert(specs.end(), own.begin(), own.end());
+  specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
+  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif [options]", specs);
+  if (!args.parse(arguments, 0, 0)) return kExitOk;
+  if (!args.has("volume") || !args.has("mesh") || (!args.has("output") && !args.has("layers"))) {
+    throw UsageError("render needs --volume, --mesh and -o (or --layers DIR)");
+  }
+  const Output out{args.json(), args.quiet()};
+  RenderSettings s = parseRenderSettings(args);
+  texture::RenderOptions& options = s.options;
+  options.scale = args.number("scale", 1.0);
+  options.clampToNeighbours = args.has("clamp-to-neighbours");
+  options.neighbourMargin = args.number("margin", 1.0);
+  s.output.metadata.values["unfurl:mesh"] = args.value("mesh");
+
+  const double start = nowSeconds();
+  ProgressBar bar(!args.quiet());
+  const Progress progress = bar.progress();
+  const std::filesystem::path meshPath = args.value("mesh");
+  const volume::Volume vol = volume::openVolume(args.value("volume"));
+  FlattenedMesh flat = loadFlattened(args, meshPath, out, progress.sub(0.0, 0.3));
+  options.progress = progress.sub(args.has("uv-from-mesh") ? 0.0 : 0.3, 1.0);
+  const texture::RenderResult r =
+      s.stack ? texture::renderLayersToTiff(vol, flat.read.mesh, flat.map, options, args.value("layers"), s.output)
+              : texture::renderToTiff(vol, flat.read.mesh, flat.map, options, s.target, s.output);
+  bar.finish();
+  reportRender(args, out, s, vol, r, {"mesh", meshPath.string()},
+               {{"clamp_to_neighbours", options.clampToNeighbours}, {"flatten", flat.flattenJson}},
+               {{"flatten", flat.flattenJson}}, start);
   return kExitOk;
 }
 
 int runPpm(const std::vector<std::string>& arguments) {
+  if (!arguments.empty() && arguments.front() == "import") {
+    return runPpmImport(std::vector<std::string>(arguments.begin() + 1, arguments.end()));
+  }
   std::vector<OptionSpec> specs = kUvOptions;
   specs.push_back({"scale", 0, "S", "output pixels per voxel (default 1)"});
-  Args args("ppm", "export MESH -o OUT.ppm [--scale S] [--flatten METHOD | --uv-from-mesh]", specs);
+  Args args("ppm",
+            "export MESH -o OUT.ppm [--scale S] [--flatten METHOD | --uv-from-mesh]\n"
+            "       unfurl ppm import MAP.ppm --volume V.vdb -o OUT.tif [render options] (see ppm import --help)",
+            specs);
   if (!args.parse(arguments, 2, 2)) return kExitOk;
   if (args.positional()[0] != "export") {
-    throw UsageError("ppm: '" + args.positional()[0] + "' is not a subcommand (ppm export; import comes later)");
+    throw UsageError("ppm: '" + args.positional()[0] + "' is not a subcommand (ppm export or ppm import)");
   }
   if (!args.has("output")) throw UsageError("ppm export needs -o OUT.ppm");
   const Output out{args.json(), args.quiet()};

@@ -25,7 +25,7 @@ const char* kUsage =
     "  info      diagnostics of a segment mesh (OBJ, PLY, OFF, STL, tifxyz folder) or a volume (.vdb)\n"
     "  ingest    scanner data (TIFF stack, NRRD, MetaImage) into an OpenVDB volume\n"
     "  render    texture of a flattened segment sampled from a volume (tiled TIFF + preview)\n"
-    "  ppm       ppm export: a flattened segment's per-pixel map for Volume Cartographer tools\n"
+    "  ppm       ppm export: a segment's per-pixel map for Volume Cartographer; ppm import: render one\n"
     "  flatten   flatten a segment (ABF, ABF++, LSCM, MM, isometric); writes an OBJ with vt + JSON sidecar\n"
     "  metrics   distortion metrics (and error images) of a mesh with texture coordinates\n"
     "  compare   every method on every mesh: the paper's tables, OBJs, error images, wireframes\n"

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "test_support.hpp"
+#include "unfurl/core/tiled_image.hpp"
 #include "unfurl/segment/io.hpp"
 
 using namespace unfurl;
@@ -316,6 +317,74 @@ TEST(CliCompare, WritesThePaperTablesWhoseNumbersMatchTheWrittenObjs) {
   EXPECT_EQ(csv.rfind("quantity,mesh,abfpp,lscm,isometric\n", 0), 0u) << csv;
 }
 
+TEST(CliPpm, ImportRendersAnExportedMapLikeRenderRendersTheMesh) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -o " + shellQuote(dir.path().string())).code, 0);
+  const std::string volume = shellQuote((dir / "volume.vdb").string());
+  const std::string mesh = shellQuote((dir / "segments" / "segment_00.obj").string());
+  const std::string options = " --method composite --filter mean -r 2 -i 0.5 --offset 1 --bit-depth float32";
+  const RunResult render = runCli("render --volume " + volume + " --mesh " + mesh + options + " -o " +
+                                  shellQuote((dir / "seg.tif").string()) + " --mask " +
+                                  shellQuote((dir / "seg_mask.tif").string()) + " --json");
+  ASSERT_EQ(render.code, 0) << render.err;
+  ASSERT_EQ(runCli("ppm export " + mesh + " -o " + shellQuote((dir / "seg.ppm").string())).code, 0);
+  const RunResult import =
+      runCli("ppm import " + shellQuote((dir / "seg.ppm").string()) + " --volume " + volume + options + " -o " +
+             shellQuote((dir / "imp.tif").string()) + " --mask " + shellQuote((dir / "imp_mask.tif").string()) +
+             " --preview " + shellQuote((dir / "imp.png").string()) + " --json");
+  ASSERT_EQ(import.code, 0) << import.err;
+  const auto r = nlohmann::json::parse(render.out), j = nlohmann::json::parse(import.out);
+  EXPECT_EQ(j["width"], r["width"]);
+  EXPECT_EQ(j["height"], r["height"]);
+  EXPECT_EQ(j["covered_pixels"], r["covered_pixels"]);
+  EXPECT_EQ(j["samples"], r["samples"]);
+  EXPECT_EQ(j["method"], "composite");
+  EXPECT_EQ(j["filter"], "mean");
+  EXPECT_EQ(j["normalized_normals"], 0);
+  EXPECT_TRUE(fs::exists(dir / "imp.png"));
+  const auto sidecar = nlohmann::json::parse(test::readFile(dir / "imp.tif.json"));
+  EXPECT_EQ(sidecar["ppm"], (dir / "seg.ppm").string());
+  EXPECT_EQ(sidecar["width"], r["width"]);
+  EXPECT_EQ(sidecar["offset"], 1.0);
+  EXPECT_TRUE(sidecar.contains("unfurl_version"));
+  // The same texture and mask, pixel for pixel.
+  const ImageF a = readTiffAsFloat(dir / "seg.tif"), b = readTiffAsFloat(dir / "imp.tif");
+  const ImageF am = readTiffAsFloat(dir / "seg_mask.tif"), bm = readTiffAsFloat(dir / "imp_mask.tif");
+  ASSERT_EQ(a.width(), b.width());
+  ASSERT_EQ(a.height(), b.height());
+  for (int y = 0; y < a.height(); ++y) {
+    for (int x = 0; x < a.width(); ++x) {
+      ASSERT_NEAR(a.at(x, y), b.at(x, y), 1e-5f * std::max(1.0f, std::abs(a.at(x, y)))) << x << " " << y;
+      ASSERT_EQ(am.at(x, y), bm.at(x, y)) << x << " " << y;
+    }
+  }
+  // A map of another space: exit 3, the pixel named, nothing written.
+  const double far[6] = {5000.0, 5000.0, 5000.0, 0.0, 0.0, 1.0};
+  test::writeFile(dir / "far.ppm", "width: 1\nheight: 1\ndim: 6\nordered: true\ntype: double\n<>\n" +
+                                       std::string(reinterpret_cast<const char*>(far), sizeof far));
+  const RunResult bad = runCli("ppm import " + shellQuote((dir / "far.ppm").string()) + " --volume " + volume + " -o " +
+                               shellQuote((dir / "far.tif").string()));
+  EXPECT_EQ(bad.code, 3) << bad.err;
+  EXPECT_NE(bad.err.find("far.ppm: pixel (0, 0): the point (5000, 5000, 5000)"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(dir / "far.tif"));
+  EXPECT_FALSE(fs::exists(dir / "far.tif.json"));
+  // A truncated map: exit 4.
+  test::writeFile(dir / "short.ppm", "width: 2\nheight: 1\ndim: 6\nordered: true\ntype: double\n<>\n" +
+                                         std::string(reinterpret_cast<const char*>(far), sizeof far));
+  const RunResult truncated = runCli("ppm import " + shellQuote((dir / "short.ppm").string()) + " --volume " + volume +
+                                     " -o " + shellQuote((dir / "short.tif").string()));
+  EXPECT_EQ(truncated.code, 4) << truncated.err;
+  EXPECT_NE(truncated.err.find("short.ppm: truncated"), std::string::npos) << truncated.err;
+  // Usage: the volume is required; the help lists the shared render options.
+  EXPECT_EQ(runCli("ppm import " + shellQuote((dir / "seg.ppm").string()) + " -o x.tif").code, 2);
+  const RunResult help = runCli("ppm import --help");
+  EXPECT_EQ(help.code, 0);
+  for (const char* option : {"--method", "--filter", "--interval", "--direction", "--offset", "--interpolation",
+                             "--bit-depth", "--compression", "--preview", "--mask"}) {
+    EXPECT_NE(help.out.find(option), std::string::npos) << option;
+  }
+}
+
 TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   test::TempDir dir;
   ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -o " + shellQuote(dir.path().string())).code, 0);
@@ -361,5 +430,7 @@ TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   ASSERT_EQ(ppm.code, 0) << ppm.err;
   EXPECT_EQ(nlohmann::json::parse(ppm.out)["width"], j["width"]);
   EXPECT_EQ(test::readFile(dir / "seg.ppm").rfind("width: ", 0), 0u);
-  EXPECT_EQ(runCli("ppm frobnicate x.obj -o y.ppm").code, 2);
+  const RunResult frobnicate = runCli("ppm frobnicate x.obj -o y.ppm");
+  EXPECT_EQ(frobnicate.code, 2);
+  EXPECT_NE(frobnicate.err.find("ppm export or ppm import"), std::string::npos) << frobnicate.err;
 }
