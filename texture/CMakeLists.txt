@@ -4,6 +4,7 @@ unfurl_module(NAME unfurl_texture
     src/alignment.cpp
     src/filters.cpp
     src/ppm.cpp
+    src/ppm_render.cpp
     src/raster.cpp
     src/render.cpp
     src/seam_metrics.cpp
