@@ -121,6 +121,7 @@ int runCompare(const std::vector<std::string>& arguments);
 int runIngest(const std::vector<std::string>& arguments);
 int runRender(const std::vector<std::string>& arguments);
 int runPpm(const std::vector<std::string>& arguments);
+int runOverlap(const std::vector<std::string>& arguments);
 
 }  // namespace unfurl::cli
 

@@ -29,6 +29,7 @@ const char* kUsage =
     "  flatten   flatten a segment (ABF, ABF++, LSCM, MM, isometric); writes an OBJ with vt + JSON sidecar\n"
     "  metrics   distortion metrics (and error images) of a mesh with texture coordinates\n"
     "  compare   every method on every mesh: the paper's tables, OBJs, error images, wireframes\n"
+    "  overlap   the overlap of two segments: areas, fractions, correspondences, distances\n"
     "  version   versions of unfurl and the libraries it uses\n"
     "\n"
     "Every command takes -o/--output, --threads N, --json, --quiet and -h/--help.\n"
@@ -71,6 +72,7 @@ int main(int argc, char** argv) {
     if (command == "ingest") return runIngest(arguments);
     if (command == "render") return runRender(arguments);
     if (command == "ppm") return runPpm(arguments);
+    if (command == "overlap") return runOverlap(arguments);
     std::fprintf(stderr, "unfurl: error: unknown command '%s'\n%s", command.c_str(), kUsage);
     return kExitUsage;
   } catch (const UsageError& e) {

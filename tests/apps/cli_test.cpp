@@ -363,3 +363,51 @@ TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   EXPECT_EQ(test::readFile(dir / "seg.ppm").rfind("width: ", 0), 0u);
   EXPECT_EQ(runCli("ppm frobnicate x.obj -o y.ppm").code, 2);
 }
+
+TEST(CliOverlap, JsonReportsTheSharedStripOfTwoFlatSegments) {
+  test::TempDir dir;
+  segment::Mesh b = test::makeGrid(24, 20, 1.0);
+  for (Vec3d& p : b.positions) p.x += 16.0;  // shares x ∈ [16, 24] with a: 8 × 20 voxels², a third of each
+  segment::writeObj(dir / "a.obj", test::makeGrid(24, 20, 1.0));
+  segment::writeObj(dir / "b.obj", b);
+  const RunResult r = runCli("overlap " + shellQuote((dir / "a.obj").string()) + " " +
+                             shellQuote((dir / "b.obj").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["kind"], "overlap");
+  EXPECT_EQ(j["overlaps"], true);
+  EXPECT_NEAR(j["area_a"].get<double>(), 160.0, 1e-9);
+  EXPECT_NEAR(j["area_b"].get<double>(), 160.0, 1e-9);
+  EXPECT_NEAR(j["fraction_a"].get<double>(), 1.0 / 3.0, 1e-12);
+  EXPECT_NEAR(j["fraction_b"].get<double>(), 1.0 / 3.0, 1e-12);
+  EXPECT_EQ(j["correspondences"], 320);
+  EXPECT_EQ(j["samples_a"], 960);
+  EXPECT_NEAR(j["distance"]["max"].get<double>(), 0.0, 1e-9);
+}
+
+TEST(CliOverlap, SegmentsFartherApartThanTheToleranceReportNoOverlapAndSucceed) {
+  test::TempDir dir;
+  segment::Mesh b = test::makeGrid(10, 10, 1.0);
+  for (Vec3d& p : b.positions) p.z += 3.0;
+  segment::writeObj(dir / "a.obj", test::makeGrid(10, 10, 1.0));
+  segment::writeObj(dir / "b.obj", b);
+  const std::string files = shellQuote((dir / "a.obj").string()) + " " + shellQuote((dir / "b.obj").string());
+  const RunResult r = runCli("overlap " + files);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("no overlap"), std::string::npos) << r.out;
+  const RunResult wide = runCli("overlap " + files + " --tolerance 3.5 --json");
+  ASSERT_EQ(wide.code, 0) << wide.err;
+  EXPECT_NEAR(nlohmann::json::parse(wide.out)["distance"]["mean"].get<double>(), 3.0, 1e-9);
+  EXPECT_EQ(runCli("overlap " + files + " --spacing 0").code, 2);
+}
+
+TEST(CliOverlap, SegmentWithoutAreaExitsWith3NamingTheFile) {
+  test::TempDir dir;
+  segment::writeObj(dir / "a.obj", test::makeGrid(4, 4, 1.0));
+  test::writeFile(dir / "line.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
+  const RunResult r =
+      runCli("overlap " + shellQuote((dir / "a.obj").string()) + " " + shellQuote((dir / "line.obj").string()));
+  EXPECT_EQ(r.code, 3);
+  EXPECT_EQ(lineCount(r.err), 1u) << r.err;
+  EXPECT_NE(r.err.find("line.obj: no face has a non-zero area"), std::string::npos) << r.err;
+}
