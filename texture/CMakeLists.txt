@@ -3,6 +3,7 @@ unfurl_module(NAME unfurl_texture
     src/dependency_info.cpp
     src/alignment.cpp
     src/filters.cpp
+    src/merge.cpp
     src/ppm.cpp
     src/ppm_render.cpp
     src/raster.cpp

@@ -1,0 +1,310 @@
+// Merging overlapping segments in 2D and their seam metrics (see merge.hpp).
+
+#include "unfurl/texture/merge.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <queue>
+#include <string>
+#include <utility>
+
+#include "unfurl/core/error.hpp"
+#include "unfurl/flatten/metrics.hpp"
+#include "unfurl/segment/topology.hpp"
+
+namespace unfurl::texture {
+namespace {
+
+struct Box {
+  Vec3d lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  void add(Vec3d p) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  bool near(const Box& o, double d) const {
+    return lo.x <= o.hi.x + d && o.lo.x <= hi.x + d && lo.y <= o.hi.y + d && o.lo.y <= hi.y + d && lo.z <= o.hi.z + d &&
+           o.lo.z <= hi.z + d;
+  }
+};
+
+Vec3d faceNormal(const segment::Mesh& m, std::uint32_t f) {
+  const segment::Face& face = m.faces[f];
+  return cross(m.positions[face[1]] - m.positions[face[0]], m.positions[face[2]] - m.positions[face[0]]);
+}
+
+double interpolate(const segment::Mesh& m, const std::vector<double>& perVertex, std::uint32_t f,
+                   const std::array<double, 3>& bary) {
+  const segment::Face& face = m.faces[f];
+  return bary[0] * perVertex[face[0]] + bary[1] * perVertex[face[1]] + bary[2] * perVertex[face[2]];
+}
+
+// The gradient (3D, in the face's plane) of the linear interpolation of per-vertex values over face f.
+Vec3d faceGradient(const segment::Mesh& m, const std::vector<double>& perVertex, std::uint32_t f) {
+  const segment::Face& face = m.faces[f];
+  const Vec3d p[3] = {m.positions[face[0]], m.positions[face[1]], m.positions[face[2]]};
+  const Vec3d n = cross(p[1] - p[0], p[2] - p[0]);  // |n| = 2 × area
+  const double n2 = dot(n, n);
+  if (!(n2 > 0.0)) return {};
+  Vec3d g{};
+  for (int i = 0; i < 3; ++i) g += cross(n, p[(i + 2) % 3] - p[(i + 1) % 3]) * (perVertex[face[std::size_t(i)]] / n2);
+  return g;
+}
+
+// Per vertex, the distance to the boundary along mesh edges (Dijkstra from every boundary vertex).
+std::vector<double> boundaryDistances(const segment::Mesh& m) {
+  const std::size_t n = m.vertexCount();
+  std::vector<std::vector<std::pair<std::uint32_t, double>>> adjacent(n);
+  for (const segment::Face& f : m.faces) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = f[std::size_t(k)], b = f[std::size_t((k + 1) % 3)];
+      const double len = norm(m.positions[a] - m.positions[b]);
+      adjacent[a].push_back({b, len});
+      adjacent[b].push_back({a, len});
+    }
+  }
+  const std::vector<std::uint8_t> interior = segment::interiorVertexFlags(m);
+  std::vector<double> dist(n, std::numeric_limits<double>::infinity());
+  using Item = std::pair<double, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (!adjacent[v].empty() && !interior[v]) {
+      dist[v] = 0.0;
+      queue.push({0.0, v});
+    }
+  }
+  while (!queue.empty()) {
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (d > dist[v]) continue;
+    for (const auto& [w, len] : adjacent[v]) {
+      if (d + len < dist[w]) {
+        dist[w] = d + len;
+        queue.push({dist[w], w});
+      }
+    }
+  }
+  for (double& d : dist) {
+    if (!std::isfinite(d)) d = 0.0;  // unreferenced, or a closed surface (no boundary)
+  }
+  return dist;
+}
+
+std::vector<Vec2d> applyPlacement(const CanvasPlacement& p, const std::vector<Vec2d>& uv, bool transformOnly) {
+  std::vector<Vec2d> out(uv.size());
+  for (std::size_t i = 0; i < uv.size(); ++i) out[i] = transformOnly ? p.transform.apply(uv[i]) : p.apply(uv[i]);
+  return out;
+}
+
+std::string pairName(const std::vector<MergeInput>& s, std::size_t a, std::size_t b) {
+  return "segments '" + s[a].name + "' and '" + s[b].name + "'";
+}
+
+}  // namespace
+
+std::vector<Vec2d> pairDisplacements(const std::vector<MergeInput>& segments, const MergeResult& result,
+                                     std::size_t pair, bool before) {
+  const PairSeam& p = result.pairs.at(pair);
+  const auto& ua = before ? result.segments[p.a].beforeUv : result.segments[p.a].canvasUv;
+  const auto& ub = before ? result.segments[p.b].beforeUv : result.segments[p.b].canvasUv;
+  std::vector<Vec2d> d;
+  d.reserve(result.overlaps[pair].correspondences.size());
+  for (const segment::Correspondence& c : result.overlaps[pair].correspondences) {
+    d.push_back(segment::interpolateUv(*segments[p.b].mesh, ub, c.faceB, c.baryB) -
+                segment::interpolateUv(*segments[p.a].mesh, ua, c.faceA, c.baryA));
+  }
+  return d;
+}
+
+MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::size_t n = segments.size();
+  if (n < 2) throw InvalidInputError("merge: needs at least two segments, got " + std::to_string(n));
+  if (!(options.seamWeight > 0.0) || !std::isfinite(options.seamWeight)) {
+    throw InvalidInputError("merge: seamWeight must be positive");
+  }
+  if (!(options.seamBand >= 0.0) || !std::isfinite(options.seamBand)) {
+    throw InvalidInputError("merge: seamBand must be >= 0");
+  }
+  std::vector<Box> boxes(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const MergeInput& s = segments[i];
+    if (s.mesh == nullptr) throw InvalidInputError("merge: segment '" + s.name + "' has no mesh");
+    s.mesh->validate("segment '" + s.name + "'");
+    if (s.uv.size() != s.mesh->vertexCount()) {
+      throw InvalidInputError("merge: segment '" + s.name + "' has " + std::to_string(s.uv.size()) + " uv for " +
+                              std::to_string(s.mesh->vertexCount()) + " vertices");
+    }
+    for (const Vec3d& p : s.mesh->positions) boxes[i].add(p);
+  }
+  const Progress& progress = options.progress;
+  MergeResult result;
+
+  // 1. Overlaps of every pair.
+  const std::size_t pairCount = n * (n - 1) / 2;
+  std::vector<PairMatches> matches;
+  std::size_t done = 0;
+  for (std::size_t a = 0; a < n; ++a) {
+    for (std::size_t b = a + 1; b < n; ++b, ++done) {
+      PairSeam seam;
+      seam.a = a;
+      seam.b = b;
+      segment::OverlapResult overlap;
+      if (boxes[a].near(boxes[b], options.overlap.tolerance)) {
+        segment::OverlapOptions o = options.overlap;
+        o.progress = progress.sub(0.6 * double(done) / double(pairCount), 0.6 * double(done + 1) / double(pairCount));
+        overlap = segment::findOverlap(*segments[a].mesh, *segments[b].mesh, o);
+      }
+      progress.report(0.6 * double(done + 1) / double(pairCount), "overlap");
+      seam.overlaps = overlap.overlaps;
+      seam.areaA = overlap.areaA;
+      seam.areaB = overlap.areaB;
+      seam.fractionA = overlap.fractionA;
+      seam.fractionB = overlap.fractionB;
+      seam.correspondences = overlap.correspondences.size();
+      if (overlap.overlaps) {
+        double agreement = 0.0;
+        PairMatches m;
+        m.a = a;
+        m.b = b;
+        for (const segment::Correspondence& c : overlap.correspondences) {
+          agreement +=
+              c.area *
+              (dot(faceNormal(*segments[a].mesh, c.faceA), faceNormal(*segments[b].mesh, c.faceB)) >= 0 ? 1.0 : -1.0);
+          m.uvA.push_back(segment::interpolateUv(*segments[a].mesh, segments[a].uv, c.faceA, c.baryA));
+          m.uvB.push_back(segment::interpolateUv(*segments[b].mesh, segments[b].uv, c.faceB, c.baryB));
+          m.weight.push_back(c.area);
+        }
+        if (agreement < 0.0) {
+          throw InvalidInputError("merge: " + pairName(segments, a, b) +
+                                  " are oriented oppositely where they overlap (their normals disagree): reorient one "
+                                  "of them so both face the same way");
+        }
+        matches.push_back(std::move(m));
+      }
+      result.pairs.push_back(seam);
+      result.overlaps.push_back(std::move(overlap));
+    }
+  }
+
+  // 2. Placement: the chosen model, and the naive translation-only merge for "before".
+  AlignmentOptions alignment = options.alignment;
+  alignment.progress = progress.sub(0.6, 0.7);
+  result.alignment = alignSegments(n, matches, alignment);
+  AlignmentOptions naive = options.alignment;
+  naive.model = AlignmentModel::Translation;
+  naive.warp = false;
+  const AlignmentResult translation = alignSegments(n, matches, naive);
+  result.segments.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    MergedSegment& m = result.segments[i];
+    m.placed = result.alignment.placements[i].placed;
+    m.canvasUv = applyPlacement(result.alignment.placements[i], segments[i].uv, options.seamAware);
+    m.beforeUv = applyPlacement(translation.placements[i], segments[i].uv, true);
+  }
+
+  // Seam-aware: re-flatten each segment, in breadth-first order, with its overlap held to the
+  // canvas positions its already final partners give the same points.
+  if (options.seamAware) {
+    std::vector<char> queued(n, 0);
+    std::vector<std::size_t> order{options.alignment.fixedSegment};
+    queued[options.alignment.fixedSegment] = 1;
+    for (std::size_t q = 0; q < order.size(); ++q) {
+      for (std::size_t p = 0; p < result.pairs.size(); ++p) {
+        const PairSeam& seam = result.pairs[p];
+        if (!seam.overlaps || (seam.a != order[q] && seam.b != order[q])) continue;
+        const std::size_t s = seam.a == order[q] ? seam.b : seam.a;
+        if (queued[s]) continue;
+        queued[s] = 1;  // processed below, in this order
+        order.push_back(s);
+      }
+      if (q == 0) continue;
+      const std::size_t s = order[q];
+      flatten::IsometricOptions iso = options.isometric;
+      iso.progress = progress.sub(0.7 + 0.25 * double(q - 1) / double(n), 0.7 + 0.25 * double(q) / double(n));
+      for (std::size_t p = 0; p < result.pairs.size(); ++p) {
+        const PairSeam& seam = result.pairs[p];
+        if (!seam.overlaps || (seam.a != s && seam.b != s)) continue;
+        const std::size_t partner = seam.a == s ? seam.b : seam.a;
+        if (std::find(order.begin(), order.begin() + std::ptrdiff_t(q), partner) == order.begin() + std::ptrdiff_t(q)) {
+          continue;  // not final yet
+        }
+        for (const segment::Correspondence& c : result.overlaps[p].correspondences) {
+          const bool selfIsA = seam.a == s;
+          flatten::PointConstraint pc;
+          pc.face = selfIsA ? c.faceA : c.faceB;
+          pc.bary = selfIsA ? c.baryA : c.baryB;
+          pc.uv = selfIsA ? segment::interpolateUv(*segments[partner].mesh, result.segments[partner].canvasUv, c.faceB,
+                                                   c.baryB)
+                          : segment::interpolateUv(*segments[partner].mesh, result.segments[partner].canvasUv, c.faceA,
+                                                   c.baryA);
+          pc.weight = options.seamWeight * c.area;
+          iso.constraints.push_back(pc);
+        }
+      }
+      const flatten::IsometricResult r = flatten::flattenIsometric(*segments[s].mesh, result.segments[s].canvasUv, iso);
+      MergedSegment& m = result.segments[s];
+      m.canvasUv = r.uv;
+      m.iterations = r.iterations;
+      m.converged = r.converged;
+      m.constraintRms = r.constraintRms;
+    }
+  }
+  progress.report(0.95, "seam metrics");
+
+  // 3. Distortion of each placement, and the seam metrics of every pair.
+  std::vector<std::vector<double>> boundary(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    MergedSegment& m = result.segments[i];
+    m.l2 = flatten::computeMetrics(*segments[i].mesh, m.canvasUv, {false}).l2;
+    m.independentL2 = flatten::computeMetrics(*segments[i].mesh, segments[i].uv, {false}).l2;
+    boundary[i] = boundaryDistances(*segments[i].mesh);
+  }
+  double sum2 = 0.0, weights = 0.0;
+  for (std::size_t p = 0; p < result.pairs.size(); ++p) {
+    PairSeam& seam = result.pairs[p];
+    if (!seam.overlaps) continue;
+    const auto& corr = result.overlaps[p].correspondences;
+    std::vector<double> w(corr.size());
+    for (std::size_t k = 0; k < corr.size(); ++k) w[k] = corr[k].area;
+    const std::vector<Vec2d> after = pairDisplacements(segments, result, p, false);
+    seam.before = displacementStats(pairDisplacements(segments, result, p, true), w, options.textDirection);
+    seam.after = displacementStats(after, w, options.textDirection);
+    std::vector<Vec2d> line;
+    std::vector<double> lineWeights;
+    for (std::size_t k = 0; k < corr.size(); ++k) {
+      const double da = interpolate(*segments[seam.a].mesh, boundary[seam.a], corr[k].faceA, corr[k].baryA);
+      const double db = interpolate(*segments[seam.b].mesh, boundary[seam.b], corr[k].faceB, corr[k].baryB);
+      // On the switch line the two distances grow in opposite directions; where both are bounded
+      // by the same (shared) edge they tie without a switch.
+      if (std::abs(da - db) > options.seamBand ||
+          !(dot(faceGradient(*segments[seam.a].mesh, boundary[seam.a], corr[k].faceA),
+                faceGradient(*segments[seam.b].mesh, boundary[seam.b], corr[k].faceB)) < 0.0)) {
+        continue;
+      }
+      line.push_back(after[k]);
+      lineWeights.push_back(w[k]);
+    }
+    seam.seamLine = displacementStats(line, lineWeights, options.textDirection);
+    sum2 += seam.after.rms * seam.after.rms * seam.after.weight;
+    weights += seam.after.weight;
+  }
+  result.seamRms = weights > 0.0 ? std::sqrt(sum2 / weights) : 0.0;
+  result.canvasMin = {1e300, 1e300};
+  result.canvasMax = {-1e300, -1e300};
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!result.segments[i].placed) continue;
+    for (const segment::Face& f : segments[i].mesh->faces) {
+      for (const std::uint32_t v : f) {
+        const Vec2d q = result.segments[i].canvasUv[v];
+        result.canvasMin = {std::min(result.canvasMin.x, q.x), std::min(result.canvasMin.y, q.y)};
+        result.canvasMax = {std::max(result.canvasMax.x, q.x), std::max(result.canvasMax.y, q.y)};
+      }
+    }
+  }
+  progress.report(1.0, "merge");
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace unfurl::texture
