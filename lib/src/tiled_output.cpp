@@ -32,27 +32,27 @@ void checkTiledLayout(const std::filesystem::path& path, std::int64_t width, std
   }
 }
 
-void TileTracker::mark(const std::filesystem::path& path, int tx, int ty) {
+void TileTracker::mark(const std::filesystem::path& path, int tx, int ty, std::string_view context) {
   if (tx < 0 || ty < 0 || tx >= m_tilesX || ty >= m_tilesY) {
-    throw InvalidInputError(fileMessage(path, "tile (" + std::to_string(tx) + ", " + std::to_string(ty) +
-                                                  ") is outside the " + std::to_string(m_tilesX) + " x " +
-                                                  std::to_string(m_tilesY) + " tile grid"));
+    throw InvalidInputError(fileMessage(path, std::string(context) + "tile (" + std::to_string(tx) + ", " +
+                                                  std::to_string(ty) + ") is outside the " + std::to_string(m_tilesX) +
+                                                  " x " + std::to_string(m_tilesY) + " tile grid"));
   }
   auto bit = m_done[std::size_t(ty) * std::size_t(m_tilesX) + std::size_t(tx)];
   if (bit) {
-    throw InvalidInputError(
-        fileMessage(path, "tile (" + std::to_string(tx) + ", " + std::to_string(ty) + ") was written twice"));
+    throw InvalidInputError(fileMessage(path, std::string(context) + "tile (" + std::to_string(tx) + ", " +
+                                                  std::to_string(ty) + ") was written twice"));
   }
   bit = true;
   ++m_written;
 }
 
-void TileTracker::checkComplete(const std::filesystem::path& path) const {
+void TileTracker::checkComplete(const std::filesystem::path& path, std::string_view context) const {
   if (m_written == m_done.size()) return;
   std::size_t first = 0;
   while (m_done[first]) ++first;
   throw InvalidInputError(fileMessage(
-      path, std::to_string(m_done.size() - m_written) + " of " + std::to_string(m_done.size()) +
+      path, std::string(context) + std::to_string(m_done.size() - m_written) + " of " + std::to_string(m_done.size()) +
                 " tiles were never written (first missing: (" + std::to_string(first % std::size_t(m_tilesX)) + ", " +
                 std::to_string(first / std::size_t(m_tilesX)) + "))"));
 }

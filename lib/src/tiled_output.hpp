@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "unfurl/core/tiled_image.hpp"
@@ -21,10 +22,11 @@ public:
   TileTracker(int tilesX, int tilesY) : m_tilesX(tilesX), m_tilesY(tilesY), m_done(std::size_t(tilesX) * tilesY) {}
   int tilesX() const noexcept { return m_tilesX; }
   int tilesY() const noexcept { return m_tilesY; }
-  /// Marks a tile written. \throw InvalidInputError for a tile out of range or written twice.
-  void mark(const std::filesystem::path& path, int tx, int ty);
+  /// Marks a tile written. \throw InvalidInputError for a tile out of range or written twice;
+  /// `context` (e.g. "part 'layer_03': ") goes between the path and the problem.
+  void mark(const std::filesystem::path& path, int tx, int ty, std::string_view context = {});
   /// \throw InvalidInputError "<n> of <total> tiles were never written (first missing: (tx, ty))".
-  void checkComplete(const std::filesystem::path& path) const;
+  void checkComplete(const std::filesystem::path& path, std::string_view context = {}) const;
 
 private:
   int m_tilesX, m_tilesY;

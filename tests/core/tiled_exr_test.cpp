@@ -193,3 +193,138 @@ TEST(TiledExr, ReaderReportsMissingAndInvalidFiles) {
   test::writeFile(dir / "bad.exr", "not an exr file");
   EXPECT_THROW(readExr(dir / "bad.exr"), InvalidInputError);
 }
+
+namespace {
+
+// Part p holds patternValue + p, so a part read back from the wrong index shows.
+std::vector<ExrPartOptions> threeParts() {
+  std::vector<ExrPartOptions> parts(3);
+  for (std::size_t p = 0; p < parts.size(); ++p) {
+    parts[p].name = "layer_0" + std::to_string(p);
+    parts[p].metadata.values["unfurl:layer_offset"] = std::to_string(int(p) * 2 - 2);
+  }
+  parts[1].sampleType = TileSampleType::Float32;
+  parts[2].compression = ExrCompression::Piz;
+  return parts;
+}
+
+void writeMultiPartPattern(const fs::path& path, int width, int height, int tile, unsigned seed) {
+  MultiPartExrWriter writer(path, width, height, tile, threeParts());
+  for (auto [tx, ty] : shuffledTiles(writer.tilesX(), writer.tilesY(), seed)) {
+    for (int p = 0; p < writer.partCount(); ++p) {
+      const int x0 = tx * tile, y0 = ty * tile;
+      const int w = std::min(tile, width - x0), h = std::min(tile, height - y0);
+      std::vector<float> buffer(std::size_t(w) * std::size_t(h));
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          buffer[std::size_t(y) * std::size_t(w) + std::size_t(x)] = patternValue(x0 + x, y0 + y) + float(p);
+      writer.writeTile(p, tx, ty, buffer.data(), std::size_t(w) * sizeof(float));
+    }
+  }
+  writer.commit();
+}
+
+}  // namespace
+
+TEST(MultiPartExr, PartsComeBackInOrderWithTheirNamesAttributesAndValues) {
+  test::TempDir dir;
+  const int width = 45, height = 38, tile = 16;
+  writeMultiPartPattern(dir / "stack.exr", width, height, tile, 7);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
+  for (int p = 0; p < 3; ++p) {
+    SCOPED_TRACE(p);
+    ExrInfo info;
+    const ImageF image = readExr(dir / "stack.exr", &info, p);
+    EXPECT_EQ(info.parts, 3);
+    EXPECT_EQ(info.name, "layer_0" + std::to_string(p));
+    EXPECT_EQ(info.width, width);
+    EXPECT_EQ(info.height, height);
+    EXPECT_EQ(info.tileWidth, tile);
+    EXPECT_EQ(info.sampleType, p == 1 ? TileSampleType::Float32 : TileSampleType::Float16);
+    EXPECT_EQ(info.compression, p == 2 ? ExrCompression::Piz : ExrCompression::Zip);
+    EXPECT_EQ(info.metadata.values.at("unfurl:layer_offset"), std::to_string(p * 2 - 2));
+    EXPECT_EQ(info.metadata.values.count("name"), 0u);
+    EXPECT_EQ(info.metadata.values.count("type"), 0u);
+    EXPECT_EQ(info.software.rfind("unfurl ", 0), 0u);
+    int wrong = 0;
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) wrong += image.at(x, y) != patternValue(x, y) + float(p);
+    EXPECT_EQ(wrong, 0);
+  }
+  test::expectError([&] { readExr(dir / "stack.exr", nullptr, 3); }, Status::InvalidInput,
+                    {"stack.exr", "part 3", "3 part(s)"});
+  // A single-part file reads as one part without a name.
+  writePatternFile(dir / "one.exr", 20, 20, {}, 1);
+  ExrInfo info;
+  readExr(dir / "one.exr", &info);
+  EXPECT_EQ(info.parts, 1);
+  EXPECT_EQ(info.name, "");
+}
+
+TEST(MultiPartExr, SameTilesInTheSameOrderGiveIdenticalBytes) {
+  test::TempDir dir;
+  writeMultiPartPattern(dir / "a.exr", 40, 33, 16, 5);
+  writeMultiPartPattern(dir / "b.exr", 40, 33, 16, 5);
+  EXPECT_EQ(test::readFile(dir / "a.exr"), test::readFile(dir / "b.exr"));
+  writeMultiPartPattern(dir / "c.exr", 40, 33, 16, 6);
+  EXPECT_NE(test::readFile(dir / "a.exr"), test::readFile(dir / "c.exr"));
+}
+
+TEST(MultiPartExr, MissingTileOrDestructionLeavesNoFile) {
+  test::TempDir dir;
+  {
+    MultiPartExrWriter writer(dir / "m.exr", 20, 20, 16, threeParts());
+    std::vector<float> tile(16 * 16, 1.0f);
+    for (int p = 0; p < 3; ++p)
+      for (int ty = 0; ty < 2; ++ty)
+        for (int tx = 0; tx < 2; ++tx)
+          if (!(p == 1 && tx == 1 && ty == 0)) writer.writeTile(p, tx, ty, tile.data(), 64);
+    test::expectError([&] { writer.commit(); }, Status::InvalidInput,
+                      {"m.exr", "part 'layer_01'", "1 of 4 tiles", "(1, 0)"});
+  }
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+  {
+    MultiPartExrWriter writer(dir / "d.exr", 20, 20, 16, threeParts());
+    std::vector<float> tile(16 * 16, 1.0f);
+    writer.writeTile(0, 0, 0, tile.data(), 64);
+  }
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+}
+
+TEST(MultiPartExr, RejectsBadPartsTilesAndNames) {
+  test::TempDir dir;
+  MultiPartExrWriter writer(dir / "t.exr", 20, 20, 16, threeParts());
+  std::vector<float> tile(16 * 16, 1.0f);
+  test::expectError([&] { writer.writeTile(3, 0, 0, tile.data(), 64); }, Status::InvalidInput,
+                    {"t.exr", "part 3", "3 parts"});
+  test::expectError([&] { writer.writeTile(-1, 0, 0, tile.data(), 64); }, Status::InvalidInput, {"part -1"});
+  test::expectError([&] { writer.writeTile(2, 0, 2, tile.data(), 64); }, Status::InvalidInput,
+                    {"part 'layer_02'", "(0, 2)"});
+  writer.writeTile(1, 0, 0, tile.data(), 64);
+  test::expectError([&] { writer.writeTile(1, 0, 0, tile.data(), 64); }, Status::InvalidInput,
+                    {"'layer_01'", "written twice"});
+  test::expectError([&] { writer.writeTile(0, 0, 0, tile.data(), 60); }, Status::InvalidInput, {"row stride 60"});
+
+  std::vector<ExrPartOptions> parts = threeParts();
+  parts[2].name = "layer_00";
+  test::expectError([&] { MultiPartExrWriter(dir / "x.exr", 20, 20, 16, parts); }, Status::InvalidInput,
+                    {"x.exr", "part 2 'layer_00'", "already used by part 0"});
+  parts = threeParts();
+  parts[1].name.clear();
+  test::expectError([&] { MultiPartExrWriter(dir / "x.exr", 20, 20, 16, parts); }, Status::InvalidInput,
+                    {"part 1", "empty"});
+  parts = threeParts();
+  parts[0].sampleType = TileSampleType::UInt8;
+  test::expectError([&] { MultiPartExrWriter(dir / "x.exr", 20, 20, 16, parts); }, Status::InvalidInput,
+                    {"part 0 'layer_00'", "half or float"});
+  parts = threeParts();
+  parts[2].metadata.values["type"] = "scanlineimage";
+  test::expectError([&] { MultiPartExrWriter(dir / "x.exr", 20, 20, 16, parts); }, Status::InvalidInput, {"'type'"});
+  test::expectError([&] { MultiPartExrWriter(dir / "x.exr", 20, 20, 16, {}); }, Status::InvalidInput,
+                    {"1 to 10000 parts"});
+  test::expectError([&] { MultiPartExrWriter(dir / "x.exr", 20, 20, 24, threeParts()); }, Status::InvalidInput,
+                    {"tile size 24"});
+  test::expectError([&] { MultiPartExrWriter(dir / "no" / "x.exr", 20, 20, 16, threeParts()); }, Status::Io,
+                    {"does not exist"});
+  EXPECT_FALSE(fs::exists(dir / "x.exr"));
+}

@@ -1,6 +1,6 @@
 #pragma once
-// Streaming tiled image writers (tiled TIFF / BigTIFF, tiled OpenEXR) and small readers for tests and
-// tools. A writer holds an open temporary file "<dir>/.<name>.tmp-<pid>-<n>" and at most one tile
+// Streaming tiled image writers (tiled TIFF / BigTIFF, tiled and multi-part tiled OpenEXR) and small readers for
+// tests and tools. A writer holds an open temporary file "<dir>/.<name>.tmp-<pid>-<n>" and at most one tile
 // of pixels: tiles are handed over in any order (each exactly once), commit() checks that every tile
 // arrived and renames the finished file onto the target; destruction without commit() removes the
 // temporary, so a cancelled or failed render leaves nothing.
@@ -21,6 +21,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "unfurl/core/image.hpp"
 
@@ -120,6 +121,47 @@ private:
   std::unique_ptr<Impl> m_impl;
 };
 
+/// One part of a multi-part EXR file.
+struct ExrPartOptions {
+  std::string name;  ///< the part's "name" attribute: non-empty, unique in the file
+  TileSampleType sampleType = TileSampleType::Float16;
+  ExrCompression compression = ExrCompression::Zip;
+  ImageMetadata metadata;  ///< as TiledExrOptions::metadata, per part
+};
+
+/// A multi-part tiled OpenEXR file being written (OpenEXR 2+ multi-part; every part a one-level
+/// tiled image of the same size and tile size with one channel "Y", LineOrder RANDOM_Y). The tiles
+/// of all parts go to the file in the order they are written, so the same calls give the same bytes.
+/// Same temporary-file, commit and error rules as TiledExrWriter; commit() needs every tile of
+/// every part. Memory: one tile.
+class MultiPartExrWriter {
+public:
+  /// \throw InvalidInputError for bad sizes or tile size, no parts or more than 10000, an empty or
+  /// repeated part name, a bad sample type or metadata key (naming the part); IoError if the file
+  /// cannot be created.
+  MultiPartExrWriter(std::filesystem::path path, std::int64_t width, std::int64_t height, int tileSize,
+                     std::vector<ExrPartOptions> parts);
+  ~MultiPartExrWriter();
+  MultiPartExrWriter(const MultiPartExrWriter&) = delete;
+  MultiPartExrWriter& operator=(const MultiPartExrWriter&) = delete;
+
+  int partCount() const noexcept;
+  int tilesX() const noexcept;
+  int tilesY() const noexcept;
+
+  /// Writes tile (tx, ty) of part `part`: clipped width × height floats, rows `rowStride` bytes apart.
+  /// \throw InvalidInputError for a part or tile out of range, a tile written twice or a short
+  /// rowStride; IoError if writing fails (the writer is then unusable).
+  void writeTile(int part, int tx, int ty, const float* data, std::size_t rowStride);
+  /// \throw InvalidInputError naming the first part with missing tiles (the temporary is removed);
+  /// IoError if closing or renaming fails.
+  void commit();
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
 /// What readTiffAsFloat found in a TIFF's first image.
 struct TiffInfo {
   std::int64_t width = 0, height = 0;
@@ -139,15 +181,21 @@ struct TiffInfo {
 ImageF readTiffAsFloat(const std::filesystem::path& path, TiffInfo* info = nullptr);
 
 struct ExrInfo {
+  int parts = 1;     ///< parts in the file (1 for a single-part file)
+  std::string name;  ///< the part's "name" attribute (empty for a single-part file without one)
   std::int64_t width = 0, height = 0;
   int tileWidth = 0, tileHeight = 0;  ///< 0 for a scanline file
   TileSampleType sampleType = TileSampleType::Float16;
   ExrCompression compression = ExrCompression::None;  ///< None also for codecs other than ZIP/PIZ
   std::string software;
-  ImageMetadata metadata;  ///< "comments" → description, other string attributes → values
+  /// "comments" → description, "software" → software, other string attributes (but "name" and
+  /// "type") → values.
+  ImageMetadata metadata;
 };
 
-/// Reads the "Y" channel of an OpenEXR file as float. Same errors and limit as readTiffAsFloat.
-ImageF readExr(const std::filesystem::path& path, ExrInfo* info = nullptr);
+/// Reads the "Y" channel of part `part` (0-based, in file order) of an OpenEXR file, single- or
+/// multi-part, as float. Same errors and limit as readTiffAsFloat; InvalidInputError for a part
+/// out of range (naming the file's part count).
+ImageF readExr(const std::filesystem::path& path, ExrInfo* info = nullptr, int part = 0);
 
 }  // namespace unfurl
