@@ -372,13 +372,13 @@ void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std
     band.radius = 1.0;
     band.interval = 0.5;
     band.progress = part.sub(0.0, 0.4);
-    texture::TiffOutput output;
+    texture::RenderOutput output;
     f.texture = dir / "segments" / (seg.name + ".tif");
     f.preview = dir / "segments" / (seg.name + ".png");
     output.previewPath = f.preview;
     GroundTruthCheck bandCheck{run, seg, mesh, {}};
     output.observer = [&](const texture::RenderedTile& t) { bandCheck.add(t); };
-    f.render = texture::renderToTiff(vol, mesh, f.result.map, band, f.texture, output);
+    f.render = texture::renderToImage(vol, mesh, f.result.map, band, f.texture, output);
     f.ncc = bandCheck.ncc.value();
 
     texture::RenderOptions max;
@@ -394,7 +394,7 @@ void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std
     layers.layers = 13;
     layers.progress = part.sub(0.6, 1.0);
     f.layers = dir / "layers" / seg.name;
-    texture::renderLayersToTiff(vol, mesh, f.result.map, layers, f.layers);
+    texture::renderLayers(vol, mesh, f.result.map, layers, f.layers);
   }
 }
 

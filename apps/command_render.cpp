@@ -1,6 +1,10 @@
 // unfurl render --volume V.vdb --mesh SEG.obj -o OUT.tif: a flattened segment's texture.
 
+#include <cctype>
 #include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "cli.hpp"
 #include "unfurl/core/atomic_file.hpp"
@@ -19,7 +23,8 @@ TileSampleType sampleTypeFromName(const std::string& name) {
   if (name == "uint8" || name == "8") return TileSampleType::UInt8;
   if (name == "uint16" || name == "16") return TileSampleType::UInt16;
   if (name == "float32" || name == "float" || name == "32") return TileSampleType::Float32;
-  throw UsageError("--bit-depth wants uint8, uint16 or float32, got '" + name + "'");
+  if (name == "half" || name == "float16") return TileSampleType::Float16;
+  throw UsageError("--bit-depth wants uint8, uint16, float32 or half, got '" + name + "'");
 }
 
 TiffCompression compressionFromName(const std::string& name) {
@@ -27,6 +32,30 @@ TiffCompression compressionFromName(const std::string& name) {
   if (name == "lzw") return TiffCompression::Lzw;
   if (name == "deflate") return TiffCompression::Deflate;
   throw UsageError("--compression wants none, lzw or deflate, got '" + name + "'");
+}
+
+ExrCompression exrCompressionFromName(const std::string& name) {
+  if (name == "none") return ExrCompression::None;
+  if (name == "zip") return ExrCompression::Zip;
+  if (name == "piz") return ExrCompression::Piz;
+  throw UsageError("--exr-compression wants none, zip or piz, got '" + name + "'");
+}
+
+// A path ending in .exr (any case): --layers then writes one multi-part EXR file.
+bool isExrPath(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".exr";
+}
+
+// "A.obj,B.obj" → its non-empty items.
+std::vector<std::string> commaList(const std::string& text) {
+  std::vector<std::string> items;
+  std::istringstream list(text);
+  for (std::string item; std::getline(list, item, ',');) {
+    if (!item.empty()) items.push_back(item);
+  }
+  return items;
 }
 
 // The mesh and its uv map: the mesh's own texture coordinates (--uv-from-mesh) or a flattening
@@ -86,18 +115,23 @@ int runRender(const std::vector<std::string>& arguments) {
       {"tile", 0, "T", "tile size in pixels, a multiple of 16 (default 256)"},
       {"clamp-to-neighbours", 0, "", "stop samples before the next wrap (Embree rays)"},
       {"margin", 0, "M", "voxels kept from the next wrap with --clamp-to-neighbours (default 1)"},
-      {"bit-depth", 0, "B", "uint8, uint16 or float32 (default uint16)"},
-      {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
-      {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
+      {"bit-depth", 0, "B", "TIFF: uint8, uint16, float32 (default uint16); EXR: half, float32 (default half)"},
+      {"compression", 0, "C", "TIFF: none, lzw or deflate (default deflate)"},
+      {"exr-compression", 0, "C", "EXR: none, zip or piz (default zip)"},
+      {"preview", 0, "PNG", "also write a downsampled 8-bit preview (of the centre layer with --layers)"},
       {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
-      {"layers", 0, "DIR", "write a layer stack DIR/00.tif ... instead (65 layers, -i apart)"},
+      {"layers", 0, "DIR|EXR", "write a layer stack DIR/00.tif ... or one multi-part OUT.exr instead"},
       {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
+      {"neighbours", 0, "A,B", "other surfaces the rays of --spacing and --clamp-to-neighbours see (other wraps)"},
+      {"spacing", 0, "TIF|EXR", "also write the sheet spacing along +normal (float32 voxels, NaN: no surface hit)"},
+      {"spacing-back", 0, "TIF|EXR", "also write the sheet spacing along -normal"},
+      {"spacing-max", 0, "D", "reach of the spacing rays in voxels (default 256)"},
   };
   specs.insert(specs.end(), own.begin(), own.end());
-  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif [options]", specs);
+  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif|OUT.exr [options]", specs);
   if (!args.parse(arguments, 0, 0)) return kExitOk;
   if (!args.has("volume") || !args.has("mesh") || (!args.has("output") && !args.has("layers"))) {
-    throw UsageError("render needs --volume, --mesh and -o (or --layers DIR)");
+    throw UsageError("render needs --volume, --mesh and -o (or --layers DIR|OUT.exr)");
   }
   const Output out{args.json(), args.quiet()};
   texture::RenderOptions options;
@@ -113,11 +147,36 @@ int runRender(const std::vector<std::string>& arguments) {
   options.clampToNeighbours = args.has("clamp-to-neighbours");
   options.neighbourMargin = args.number("margin", 1.0);
   options.layers = int(args.integer("layer-count", 65));
-  texture::TiffOutput output;
-  output.sampleType = sampleTypeFromName(args.value("bit-depth", "uint16"));
+  options.spacingMaxDistance = args.number("spacing-max", options.spacingMaxDistance);
+  texture::RenderOutput output;
+  if (args.has("bit-depth")) output.sampleType = sampleTypeFromName(args.value("bit-depth"));
   output.compression = compressionFromName(args.value("compression", "deflate"));
+  output.exrCompression = exrCompressionFromName(args.value("exr-compression", "zip"));
   output.previewPath = args.value("preview", "");
   output.maskPath = args.value("mask", "");
+  output.spacingPath = args.value("spacing", "");
+  output.spacingBackPath = args.value("spacing-back", "");
+  const bool stack = args.has("layers");
+  const std::filesystem::path layers = args.value("layers", "");
+  const bool exrStack = stack && isExrPath(layers);
+  // What --json and the sidecar name: the image, the multi-part EXR or the stack's first layer.
+  const std::filesystem::path target =
+      stack ? (exrStack ? layers : layers / (options.layers > 100 ? "000.tif" : "00.tif"))
+            : std::filesystem::path(args.value("output"));
+  // Outputs the render would refuse are refused before the flattening.
+  const bool exr = stack ? exrStack : texture::imageFormatOf(target) == texture::ImageFormat::Exr;
+  for (const auto& extra : {output.spacingPath, output.spacingBackPath}) {
+    if (!extra.empty()) texture::imageFormatOf(extra);
+  }
+  if (output.sampleType) {
+    const TileSampleType t = *output.sampleType;
+    if (exr && (t == TileSampleType::UInt8 || t == TileSampleType::UInt16)) {
+      throw UsageError("--bit-depth " + args.value("bit-depth") + " is for TIFF: EXR stores half or float32");
+    }
+    if (!exr && t == TileSampleType::Float16) {
+      throw UsageError("--bit-depth half is for EXR: TIFF stores uint8, uint16 or float32");
+    }
+  }
 
   const double start = nowSeconds();
   ProgressBar bar(!args.quiet());
@@ -128,15 +187,21 @@ int runRender(const std::vector<std::string>& arguments) {
   segment::ReadResult& read = flat.read;
   const flatten::UvMap& map = flat.map;
   const Json& flattenJson = flat.flattenJson;
+  // The other surfaces the rays see (read after the segment: its errors come first).
+  const std::vector<std::string> neighbourPaths = commaList(args.value("neighbours", ""));
+  std::vector<segment::Mesh> neighbours;
+  neighbours.reserve(neighbourPaths.size());
+  for (const std::string& path : neighbourPaths) {
+    segment::ReadResult neighbour = segment::readMesh(path);
+    for (const auto& w : neighbour.warnings) out.warn(path + ": " + w);
+    neighbours.push_back(std::move(neighbour.mesh));
+  }
+  for (const segment::Mesh& m : neighbours) options.neighbours.push_back(&m);
   options.progress = progress.sub(args.has("uv-from-mesh") ? 0.0 : 0.3, 1.0);
   output.metadata.values["unfurl:mesh"] = meshPath.string();
-  const bool stack = args.has("layers");
-  const std::filesystem::path target =
-      stack ? std::filesystem::path(args.value("layers")) / "00.tif" : std::filesystem::path(args.value("output"));
   if (stack) options.method = texture::RenderMethod::Layers;
-  const texture::RenderResult r =
-      stack ? texture::renderLayersToTiff(vol, read.mesh, map, options, args.value("layers"), output)
-            : texture::renderToTiff(vol, read.mesh, map, options, target, output);
+  const texture::RenderResult r = stack ? texture::renderLayers(vol, read.mesh, map, options, layers, output)
+                                        : texture::renderToImage(vol, read.mesh, map, options, target, output);
   bar.finish();
   const double seconds = nowSeconds() - start;
   // The JSON sidecar beside the texture: inputs, options, sizes, version.
@@ -158,11 +223,20 @@ int runRender(const std::vector<std::string>& arguments) {
   sidecar["offset"] = options.offset;
   sidecar["interpolation"] = volume::interpolationName(options.interpolation);
   sidecar["clamp_to_neighbours"] = options.clampToNeighbours;
+  sidecar["neighbours"] = neighbourPaths;
   sidecar["flatten"] = flattenJson;
+  sidecar["output"] = target.string();
+  sidecar["format"] = exr ? "exr" : "tiff";
+  sidecar["bit_depth"] = args.value("bit-depth", exr ? "half" : "uint16");
   if (stack) sidecar["layers"] = options.layers;
-  writeTextFile(
-      stack ? (std::filesystem::path(args.value("layers")) / "layers.json").string() : target.string() + ".json",
-      sidecar.dump(2) + "\n");
+  if (!output.maskPath.empty()) sidecar["mask"] = output.maskPath.string();
+  if (!output.spacingPath.empty()) sidecar["spacing"] = output.spacingPath.string();
+  if (!output.spacingBackPath.empty()) sidecar["spacing_back"] = output.spacingBackPath.string();
+  if (options.traceSpacing || !output.spacingPath.empty() || !output.spacingBackPath.empty()) {
+    sidecar["spacing_max_distance"] = options.spacingMaxDistance;
+  }
+  writeTextFile(stack && !exrStack ? (layers / "layers.json").string() : target.string() + ".json",
+                sidecar.dump(2) + "\n");
   const double megapixels = double(r.grid.width) * double(r.grid.height) / 1e6;
   if (args.json()) {
     Json j;
@@ -182,6 +256,14 @@ int runRender(const std::vector<std::string>& arguments) {
     j["seconds"] = seconds;
     j["peak_rss_mb"] = peakRssMb();
     if (!output.previewPath.empty()) j["preview"] = output.previewPath.string();
+    if (!output.spacingPath.empty()) {
+      j["spacing"] = output.spacingPath.string();
+      j["spacing_hits"] = r.spacingHits;
+    }
+    if (!output.spacingBackPath.empty()) {
+      j["spacing_back"] = output.spacingBackPath.string();
+      j["spacing_back_hits"] = r.spacingBackHits;
+    }
     printJson(j);
   } else {
     char line[300];

@@ -1,5 +1,6 @@
-// The render pipeline: known answers on a linear field, determinism across thread counts, TIFF
-// output, cancel, bad input, and the phantom's text coming out where its ground truth says.
+// The render pipeline: known answers on a linear field, determinism across thread counts (values
+// and file bytes), TIFF and EXR output, multi-part EXR layer stacks, sheet-spacing maps, cancel,
+// bad input, and the phantom's text and wrap spacing coming out where its ground truth says.
 
 #include "unfurl/texture/render.hpp"
 
@@ -8,6 +9,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <string>
 #include <vector>
 
 #include "test_support.hpp"
@@ -124,10 +127,10 @@ TEST(Render, WritesATiledTiffAndLeavesNothingWhenCancelled) {
   RenderOptions o;
   o.tileSize = 16;
   o.method = RenderMethod::Intersection;
-  TiffOutput out;
+  RenderOutput out;
   out.sampleType = TileSampleType::Float32;
   out.maskPath = dir / "mask.tif";
-  const RenderResult r = renderToTiff(v, p.mesh, p.map, o, dir / "plane.tif", out);
+  const RenderResult r = renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out);
   EXPECT_EQ(r.coveredPixels, 28u * 28u);
   const ImageF mask = readTiffAsFloat(dir / "mask.tif");
   for (int y = 0; y < 28; ++y) {
@@ -144,7 +147,7 @@ TEST(Render, WritesATiledTiffAndLeavesNothingWhenCancelled) {
     for (int x = 0; x < 28; ++x) ASSERT_EQ(image.at(x, y), expected[std::size_t(y) * 28 + std::size_t(x)]);
   }
   o.progress = Progress([](double f, std::string_view) { return f < 0.3; });
-  test::expectError([&] { renderToTiff(v, p.mesh, p.map, o, dir / "cancelled.tif", out); }, Status::Cancelled, {});
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "cancelled.tif", out); }, Status::Cancelled, {});
   EXPECT_FALSE(std::filesystem::exists(dir / "cancelled.tif"));
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 1);
 }
@@ -157,9 +160,9 @@ TEST(Render, WritesALayerStackOnePlanePerOffset) {
   o.tileSize = 16;
   o.layers = 5;
   o.interval = 2.0;  // offsets −4, −2, 0, 2, 4 along +z
-  TiffOutput out;
+  RenderOutput out;
   out.sampleType = TileSampleType::Float32;
-  const RenderResult r = renderLayersToTiff(v, p.mesh, p.map, o, dir / "layers", out);
+  const RenderResult r = renderLayers(v, p.mesh, p.map, o, dir / "layers", out);
   EXPECT_EQ(r.samples, 5u * 28u * 28u);
   for (int k = 0; k < 5; ++k) {
     char name[16];
@@ -167,6 +170,7 @@ TEST(Render, WritesALayerStackOnePlanePerOffset) {
     TiffInfo info;
     const ImageF layer = readTiffAsFloat(dir / "layers" / name, &info);
     EXPECT_EQ(info.metadata.values.at("unfurl:method"), "layers");
+    EXPECT_EQ(std::stod(info.metadata.values.at("unfurl:layer_offset")), 2.0 * (k - 2));
     for (int y = 0; y < 28; y += 3) {
       for (int x = 0; x < 28; x += 3) {
         const Vec2d uv = r.grid.pixelCentre(x, y);
@@ -189,6 +193,343 @@ TEST(Render, RejectsMeshesOutsideTheVolumeAndBadOptions) {
   test::expectError([&] { renderTiles(v, p.mesh, p.map, o, [](const RenderedTile&) {}); }, Status::InvalidInput,
                     {"interval"});
   test::expectError([] { parseRenderMethod("splat"); }, Status::InvalidInput, {"splat", "composite"});
+}
+
+// A plane z = height over [x0, x1] × [2, 30] (2-voxel grid): a neighbouring surface.
+segment::Mesh planeAt(double height, double x0, double x1) {
+  segment::Mesh m = test::makeGrid(int(std::lround((x1 - x0) / 2.0)), 14, 2.0);
+  for (Vec3d& v : m.positions) v = {v.x + x0, v.y + 2.0, height};
+  return m;
+}
+
+bool sameBits(const ImageF& a, const ImageF& b) {
+  return a.width() == b.width() && a.height() == b.height() &&
+         std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+TEST(Render, WritesATiledExrHoldingTheRawValuesAsHalfOrFloat) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.method = RenderMethod::Intersection;
+  RenderOutput out;  // EXR default: half
+  out.exrCompression = ExrCompression::Piz;
+  out.previewPath = dir / "plane.png";
+  const RenderResult r = renderToImage(v, p.mesh, p.map, o, dir / "plane.exr", out);
+  EXPECT_EQ(r.coveredPixels, 28u * 28u);
+  EXPECT_TRUE(std::filesystem::exists(dir / "plane.png"));
+  ExrInfo info;
+  const ImageF half = readExr(dir / "plane.exr", &info);
+  EXPECT_EQ(info.sampleType, TileSampleType::Float16);
+  EXPECT_EQ(info.compression, ExrCompression::Piz);
+  EXPECT_EQ(info.tileWidth, 16);
+  EXPECT_EQ(info.metadata.values.at("unfurl:method"), "intersection");
+  EXPECT_EQ(info.metadata.values.count("unfurl:value_range"), 0u);  // raw values, no mapping
+  ASSERT_EQ(half.width(), 28);
+  ASSERT_EQ(half.height(), 28);
+  out.sampleType = TileSampleType::Float32;
+  out.exrCompression = ExrCompression::Zip;
+  out.previewPath.clear();
+  renderToImage(v, p.mesh, p.map, o, dir / "plane_f.EXR", out);  // the extension in any case
+  const ImageF full = readExr(dir / "plane_f.EXR", &info);
+  EXPECT_EQ(info.sampleType, TileSampleType::Float32);
+  const std::vector<float> expected = renderAll(v, p, o);
+  for (int y = 0; y < 28; ++y) {
+    for (int x = 0; x < 28; ++x) {
+      const Vec2d uv = r.grid.pixelCentre(x, y);
+      const double f = field(uv.x, uv.y, 20.0);  // 66 to 150: half keeps 11 significant bits
+      ASSERT_NEAR(half.at(x, y), f, std::ldexp(f, -11) + 2e-3) << x << " " << y;
+      ASSERT_NEAR(full.at(x, y), f, 2e-3);
+      ASSERT_EQ(full.at(x, y), expected[std::size_t(y) * 28 + std::size_t(x)]);
+    }
+  }
+}
+
+TEST(Render, RejectsUnknownExtensionsSampleTypesTheFormatCannotHoldAndSharedPaths) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.method = RenderMethod::Intersection;
+  RenderOutput out;
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.png", out); }, Status::InvalidInput,
+                    {"plane.png", "unknown image extension '.png'", ".tif, .tiff or .exr"});
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane", out); }, Status::InvalidInput,
+                    {"plane", "unknown image extension"});
+  out.sampleType = TileSampleType::UInt16;
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.exr", out); }, Status::InvalidInput,
+                    {"plane.exr", "uint16", "EXR"});
+  test::expectError([&] { renderLayers(v, p.mesh, p.map, o, dir / "stack.exr", out); }, Status::InvalidInput,
+                    {"stack.exr", "uint16"});
+  out.sampleType = TileSampleType::Float16;
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out); }, Status::InvalidInput,
+                    {"plane.tif", "half", "TIFF"});
+  out.sampleType.reset();
+  out.maskPath = dir / "mask.exr";
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out); }, Status::InvalidInput,
+                    {"mask.exr", "8-bit TIFF"});
+  out.maskPath.clear();
+  out.spacingPath = dir / "spacing.png";
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out); }, Status::InvalidInput,
+                    {"spacing.png", "unknown image extension"});
+  out.spacingPath = dir / "." / "plane.tif";
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out); }, Status::InvalidInput,
+                    {"plane.tif", "spacing map and the output name the same file"});
+  out.spacingPath = dir / "stack" / "01.tif";
+  test::expectError([&] { renderLayers(v, p.mesh, p.map, o, dir / "stack", out); }, Status::InvalidInput,
+                    {"01.tif", "same file"});
+  out.spacingPath.clear();
+  test::expectError([&] { renderLayers(v, p.mesh, p.map, o, dir / "stack.tif", out); }, Status::InvalidInput,
+                    {"stack.tif", "folder", ".exr"});
+  o.spacingMaxDistance = 0.0;
+  out.spacingPath = dir / "spacing.tif";
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out); }, Status::InvalidInput,
+                    {"spacingMaxDistance"});
+  o.spacingMaxDistance = 10.0;
+  o.neighbours = {nullptr};
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out); }, Status::InvalidInput,
+                    {"neighbour", "null"});
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
+}
+
+TEST(Render, CancelledExrRendersLeaveNoFileAndNoTemporary) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  const segment::Mesh above = planeAt(26.5, 2.0, 18.0);
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.layers = 3;
+  o.neighbours = {&above};
+  o.progress = Progress([](double f, std::string_view) { return f < 0.3; });
+  RenderOutput out;
+  out.maskPath = dir / "mask.tif";
+  out.spacingPath = dir / "spacing.exr";
+  out.spacingBackPath = dir / "back.tif";
+  out.previewPath = dir / "preview.png";
+  test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "cancelled.exr", out); }, Status::Cancelled, {});
+  test::expectError([&] { renderLayers(v, p.mesh, p.map, o, dir / "cancelled_stack.exr", out); }, Status::Cancelled,
+                    {});
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
+}
+
+TEST(Render, WritesALayerStackAsOneMultiPartExrInLayerOrder) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.layers = 5;
+  o.interval = 2.0;  // offsets −4, −2, 0, 2, 4 along +z
+  RenderOutput out;
+  out.sampleType = TileSampleType::Float32;
+  out.maskPath = dir / "mask.tif";
+  const RenderResult r = renderLayers(v, p.mesh, p.map, o, dir / "stack.exr", out);
+  EXPECT_EQ(r.samples, 5u * 28u * 28u);
+  for (int k = 0; k < 5; ++k) {
+    SCOPED_TRACE(k);
+    ExrInfo info;
+    const ImageF layer = readExr(dir / "stack.exr", &info, k);
+    EXPECT_EQ(info.parts, 5);
+    EXPECT_EQ(info.name, "layer_0" + std::to_string(k));
+    EXPECT_EQ(info.sampleType, TileSampleType::Float32);
+    EXPECT_EQ(info.metadata.values.at("unfurl:method"), "layers");
+    EXPECT_EQ(std::stod(info.metadata.values.at("unfurl:layer_offset")), 2.0 * (k - 2));
+    for (int y = 0; y < 28; ++y) {
+      for (int x = 0; x < 28; ++x) {
+        const Vec2d uv = r.grid.pixelCentre(x, y);
+        ASSERT_NEAR(layer.at(x, y), field(uv.x, uv.y, 20.0 + 2.0 * (k - 2)), 2e-3) << x << " " << y;
+      }
+    }
+  }
+  EXPECT_EQ(readTiffAsFloat(dir / "mask.tif").at(5, 5), 255.0f);
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 2);
+}
+
+TEST(Render, SpacingMapsOfParallelPlanesAreTheirDistanceAndNanWhereTheRaysMiss) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  // 6.5 voxels above over x < 18, 7.25 below over x > 10 (pixel centres are at half voxels).
+  const segment::Mesh above = planeAt(26.5, 2.0, 18.0), below = planeAt(12.75, 10.0, 30.0);
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.method = RenderMethod::Intersection;
+  o.neighbours = {&above, &below};
+  RenderOutput out;
+  out.spacingPath = dir / "spacing.tif";
+  out.spacingBackPath = dir / "back.exr";
+  int observed = 0;
+  out.observer = [&](const RenderedTile& t) { observed += t.spacing != nullptr && t.spacingBack != nullptr; };
+  const RenderResult r = renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out);
+  EXPECT_EQ(observed, 4);
+  EXPECT_EQ(r.spacingHits, 16u * 28u);      // centres x = 2.5 … 17.5
+  EXPECT_EQ(r.spacingBackHits, 20u * 28u);  // centres x = 10.5 … 29.5
+  TiffInfo tiffInfo;
+  const ImageF up = readTiffAsFloat(dir / "spacing.tif", &tiffInfo);
+  EXPECT_EQ(tiffInfo.sampleType, TileSampleType::Float32);
+  EXPECT_NE(tiffInfo.metadata.values.at("unfurl:quantity").find("+normal"), std::string::npos);
+  ExrInfo exrInfo;
+  const ImageF down = readExr(dir / "back.exr", &exrInfo);
+  EXPECT_EQ(exrInfo.sampleType, TileSampleType::Float32);
+  for (int y = 0; y < 28; ++y) {
+    for (int x = 0; x < 28; ++x) {
+      const double u = r.grid.pixelCentre(x, y).x;
+      if (u < 18.0) {
+        ASSERT_NEAR(up.at(x, y), 6.5, 1e-4) << x << " " << y;
+      } else {
+        ASSERT_TRUE(std::isnan(up.at(x, y))) << x << " " << y;
+      }
+      if (u > 10.0) {
+        ASSERT_NEAR(down.at(x, y), 7.25, 1e-4) << x << " " << y;
+      } else {
+        ASSERT_TRUE(std::isnan(down.at(x, y))) << x << " " << y;
+      }
+    }
+  }
+  // The rays' reach: the plane 7.25 below is out of reach of 7 voxels.
+  o.spacingMaxDistance = 7.0;
+  o.traceSpacing = true;
+  std::uint64_t hits = 0, backHits = 0, nans = 0;
+  const RenderResult near = renderTiles(v, p.mesh, p.map, o, [&](const RenderedTile& t) {
+    for (int i = 0; i < t.rect.width * t.rect.height; ++i) {
+      hits += std::abs(t.spacing[i] - 6.5f) < 1e-4f;
+      backHits += !std::isnan(t.spacingBack[i]);
+      nans += std::isnan(t.spacing[i]);
+    }
+  });
+  EXPECT_EQ(near.spacingHits, 16u * 28u);
+  EXPECT_EQ(near.spacingBackHits, 0u);
+  EXPECT_EQ(backHits, 0u);
+  EXPECT_EQ(hits + nans, 28u * 28u);
+  // No spacing asked: no planes.
+  o.traceSpacing = false;
+  renderTiles(v, p.mesh, p.map, o, [&](const RenderedTile& t) { EXPECT_EQ(t.spacing, nullptr); });
+}
+
+TEST(Render, ClampsTheSamplesBeforeANeighbourSurface) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  const segment::Mesh above = planeAt(26.5, 2.0, 18.0);
+  RenderOptions o;
+  o.tileSize = 16;
+  o.radius = 8.0;
+  o.direction = 1;
+  o.filter = Filter::Max;
+  o.clampToNeighbours = true;
+  o.neighbourMargin = 1.0;
+  o.neighbours = {&above};
+  RasterGrid grid;
+  const std::vector<float> clamped = renderAll(v, p, o, &grid);
+  for (int y = 0; y < 28; ++y) {
+    for (int x = 0; x < 28; ++x) {
+      const Vec2d uv = grid.pixelCentre(x, y);
+      // Under the neighbour: offsets up to 6.5 − 1 (5 at step 1); elsewhere the whole radius.
+      const double top = uv.x < 18.0 ? 25.0 : 28.0;
+      ASSERT_NEAR(clamped[std::size_t(y) * 28 + std::size_t(x)], field(uv.x, uv.y, top), 2e-3) << x << " " << y;
+    }
+  }
+}
+
+TEST(Render, WritesIdenticalBytesOnOneAndTwoThreads) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  const segment::Mesh above = planeAt(26.5, 2.0, 18.0);
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.filter = Filter::Median;
+  o.radius = 3.0;
+  o.layers = 4;
+  o.neighbours = {&above};
+  RenderOutput out;
+  for (int threads : {1, 2}) {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    const std::string n = std::to_string(threads);
+    out.maskPath = dir / ("mask" + n + ".tif");
+    out.spacingPath = dir / ("spacing" + n + ".exr");
+    out.spacingBackPath = dir / ("back" + n + ".tif");
+    out.previewPath = dir / ("preview" + n + ".png");
+    renderToImage(v, p.mesh, p.map, o, dir / ("image" + n + ".tif"), out);
+    out.maskPath.clear();
+    out.spacingPath.clear();
+    out.spacingBackPath.clear();
+    out.previewPath.clear();
+    renderToImage(v, p.mesh, p.map, o, dir / ("image" + n + ".exr"), out);
+    renderLayers(v, p.mesh, p.map, o, dir / ("stack" + n + ".exr"), out);
+  }
+  for (const char* name : {"image", "mask", "spacing", "back", "preview", "stack"}) {
+    for (const char* ext : {".tif", ".exr", ".png"}) {
+      const std::filesystem::path one = dir / (std::string(name) + "1" + ext),
+                                  two = dir / (std::string(name) + "2" + ext);
+      if (!std::filesystem::exists(one)) continue;
+      EXPECT_EQ(test::readFile(one), test::readFile(two)) << name << ext;
+    }
+  }
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 2 * 7);
+  EXPECT_TRUE(sameBits(readExr(dir / "spacing1.exr"), readExr(dir / "spacing2.exr")));
+}
+
+// The spacing along the normal of a phantom segment to the neighbouring wraps' segments is the
+// spiral's wrap spacing.
+TEST(Render, SpacingOfThePhantomsWrapsIsItsWrapSpacing) {
+  volume::PhantomVolumeParams params;
+  params.sheet.turns = 2.5;
+  params.sheet.innerRadius = 30.0;
+  params.sheet.outerRadius = 90.0;
+  params.sheet.height = 40.0;
+  params.sheet.waviness = 0.0;  // a pure Archimedean spiral: one spacing everywhere
+  params.sheet.center = {100.0, 100.0, 6.0};
+  params.text.marginTop = params.text.marginBottom = 4.0;
+  const volume::PhantomVolume phantom = volume::makePhantomVolume(params);
+  const segment::SpiralSheet sheet(params.sheet);
+  segment::PhantomSegmentOptions segOptions;
+  segOptions.segmentWidth = 150.0;
+  segOptions.overlap = 30.0;
+  segOptions.marginTop = segOptions.marginBottom = 2.0;
+  const auto segments = segment::makePhantomSegments(sheet, segOptions);
+  ASSERT_GT(segments.size(), 4u);
+  // Segment 2 (s in [240, 390]) has a wrap inside (s ≥ ~264) and outside it everywhere.
+  const auto& seg = segments[2];
+  RenderOptions o;
+  o.method = RenderMethod::Intersection;
+  for (const auto& other : segments) {  // the segments it does not overlap: the other wraps
+    if (other.s1 <= seg.s0 || other.s0 >= seg.s1) o.neighbours.push_back(&other.mesh);
+  }
+  ASSERT_GE(o.neighbours.size(), 3u);
+  // Farther than 1.5 wraps lies only the far side of the scroll, across its axis.
+  const double spacing = sheet.wrapSpacing();
+  ASSERT_NEAR(spacing, 24.0, 1e-9);
+  o.spacingMaxDistance = 1.5 * spacing;
+  o.traceSpacing = true;
+  flatten::UvMap map;
+  map.uv = seg.sheetCoords;
+  map.min = {seg.s0, seg.h0};
+  map.max = {seg.s1, seg.h1};
+  std::uint64_t upWrong = 0, downWrong = 0;
+  double upMax = 0.0, downMax = 0.0;
+  const RenderResult r = renderTiles(phantom.volume, seg.mesh, map, o, [&](const RenderedTile& t) {
+    for (int i = 0; i < t.rect.width * t.rect.height; ++i) {
+      if (!t.mask[i]) continue;
+      if (!std::isnan(t.spacing[i])) {
+        upMax = std::max(upMax, std::abs(t.spacing[i] - spacing));
+        upWrong += std::abs(t.spacing[i] - spacing) > 1.0;
+      }
+      if (!std::isnan(t.spacingBack[i])) {
+        downMax = std::max(downMax, std::abs(t.spacingBack[i] - spacing));
+        downWrong += std::abs(t.spacingBack[i] - spacing) > 1.0;
+      }
+    }
+  });
+  ASSERT_GT(r.coveredPixels, 4000u);
+  EXPECT_EQ(upWrong, 0u) << "largest deviation " << upMax;
+  EXPECT_EQ(downWrong, 0u) << "largest deviation " << downMax;
+  EXPECT_GT(double(r.spacingHits), 0.95 * double(r.coveredPixels));      // the outer wrap covers it all
+  EXPECT_GT(double(r.spacingBackHits), 0.75 * double(r.coveredPixels));  // the inner one from s ≈ 264 on
+  EXPECT_LT(r.spacingBackHits, r.coveredPixels);                         // and misses before
 }
 
 TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {

@@ -8,11 +8,15 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
 #include <optional>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "unfurl/core/error.hpp"
@@ -50,6 +54,17 @@ void validate(const RenderOptions& o) {
   if (!(o.neighbourMargin >= 0.0)) bad("neighbour margin must be >= 0");
   if (o.tilesInFlight < 0) bad("tilesInFlight must be >= 0");
   if (o.method == RenderMethod::Layers && (o.layers < 1 || o.layers > 1000)) bad("layers must be in [1, 1000]");
+  if (!(o.spacingMaxDistance > 0.0) || o.spacingMaxDistance > 1e6) bad("spacingMaxDistance must be in (0, 1e6] voxels");
+  for (const segment::Mesh* m : o.neighbours) {
+    if (m == nullptr) bad("a neighbour surface is null");
+  }
+}
+
+// The surfaces the normal rays see: the segment (surface 0), then the neighbours.
+std::vector<const segment::Mesh*> rayScene(const segment::Mesh& mesh, const RenderOptions& o) {
+  std::vector<const segment::Mesh*> scene{&mesh};
+  scene.insert(scene.end(), o.neighbours.begin(), o.neighbours.end());
+  return scene;
 }
 
 // Offsets along the normal of the samples of one pixel, from −normal to +normal.
@@ -94,14 +109,47 @@ struct TileWork {
   TileGeometry geometry;
   std::vector<float> values;
   std::vector<std::uint8_t> mask;
-  std::uint64_t samples = 0;
+  std::vector<float> spacing, spacingBack;  // with traceSpacing
+  std::uint64_t samples = 0, spacingHits = 0, spacingBackHits = 0;
   float minValue = std::numeric_limits<float>::infinity(), maxValue = -std::numeric_limits<float>::infinity();
+};
+
+// The rays along ±normal from a pixel's surface point, traced once for the clamping and the spacing
+// maps (a longer reach finds the same closest hits, so the clamping does not change with it).
+struct NormalRays {
+  RayHit up, down;  // misses when there is no tracer
 };
 
 struct PixelKernel {
   const RenderOptions& options;
   const std::vector<double>& offsets;
-  const SurfaceTracer* tracer;
+  const SurfaceTracer* tracer;  // with clampToNeighbours or traceSpacing
+
+  double rayReach() const {
+    double reach = 0.0;
+    if (options.clampToNeighbours) {
+      reach = std::max(std::abs(offsets.front()), std::abs(offsets.back())) + options.neighbourMargin + 1.0;
+    }
+    return options.traceSpacing ? std::max(reach, options.spacingMaxDistance) : reach;
+  }
+
+  NormalRays traceRays(const Vec3d& p, const Vec3d& nrm) const {
+    NormalRays rays;
+    if (tracer == nullptr || nrm == Vec3d{}) return rays;
+    const double reach = rayReach();
+    rays.up = tracer->trace(p, nrm, reach);
+    rays.down = tracer->trace(p, -nrm, reach);
+    return rays;
+  }
+
+  // The spacing planes of pixel i (NaN on a miss).
+  static void recordSpacing(TileWork& w, std::size_t i, const NormalRays& rays) {
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    w.spacing[i] = rays.up.surface >= 0 ? rays.up.distance : nan;
+    w.spacingBack[i] = rays.down.surface >= 0 ? rays.down.distance : nan;
+    w.spacingHits += rays.up.surface >= 0;
+    w.spacingBackHits += rays.down.surface >= 0;
+  }
 
   void run(volume::Sampler& sampler, TileWork& w, std::vector<float>& buffer, std::vector<float>& scratch) const {
     const TileGeometry& g = w.geometry;
@@ -109,7 +157,11 @@ struct PixelKernel {
     const bool layers = options.method == RenderMethod::Layers;
     w.values.assign(layers ? n * offsets.size() : n, 0.0f);
     w.mask.assign(n, 0);
-    w.samples = 0;
+    w.samples = w.spacingHits = w.spacingBackHits = 0;
+    if (options.traceSpacing) {
+      w.spacing.assign(n, std::numeric_limits<float>::quiet_NaN());
+      w.spacingBack.assign(n, std::numeric_limits<float>::quiet_NaN());
+    }
     w.minValue = std::numeric_limits<float>::infinity();
     w.maxValue = -w.minValue;
     for (std::size_t i = 0; i < n; ++i) {
@@ -117,6 +169,9 @@ struct PixelKernel {
       const Vec3d p = g.point[i], nrm = g.normal[i];
       // The offsets are evenly spaced: the samples of a pixel are one Sampler::sampleLine run.
       const Vec3d step = nrm * options.interval;
+      const bool needRays = options.traceSpacing || (options.clampToNeighbours && !layers);
+      const NormalRays rays = needRays ? traceRays(p, nrm) : NormalRays{};
+      if (options.traceSpacing) recordSpacing(w, i, rays);
       if (layers) {  // every offset its own plane, no filter
         buffer.resize(offsets.size());
         sampler.sampleLine(p + nrm * offsets.front(), step, int(offsets.size()), buffer.data());
@@ -131,16 +186,13 @@ struct PixelKernel {
       }
       // The sampled offsets, clamped to stay inside the sheet when asked.
       std::size_t first = 0, last = offsets.size();  // [first, last)
-      if (tracer != nullptr && nrm != Vec3d{}) {
-        const double reach =
-            std::max(std::abs(offsets.front()), std::abs(offsets.back())) + options.neighbourMargin + 1.0;
-        const RayHit up = tracer->trace(p, nrm, reach), down = tracer->trace(p, -nrm, reach);
-        if (down.surface >= 0) {
-          const double lo = -(down.distance - options.neighbourMargin);
+      if (options.clampToNeighbours) {
+        if (rays.down.surface >= 0) {
+          const double lo = -(rays.down.distance - options.neighbourMargin);
           first = std::size_t(std::lower_bound(offsets.begin(), offsets.end(), lo) - offsets.begin());
         }
-        if (up.surface >= 0) {
-          const double hi = up.distance - options.neighbourMargin;
+        if (rays.up.surface >= 0) {
+          const double hi = rays.up.distance - options.neighbourMargin;
           last = std::size_t(std::upper_bound(offsets.begin(), offsets.end(), hi) - offsets.begin());
         }
       }
@@ -172,7 +224,7 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
   rasterOptions.flatNormals = options.flatNormals;
   const UvRasterizer rasterizer(mesh, map, result.grid, rasterOptions);
   std::optional<SurfaceTracer> tracer;
-  if (options.clampToNeighbours) tracer.emplace(std::vector<const segment::Mesh*>{&mesh});
+  if (options.clampToNeighbours || options.traceSpacing) tracer.emplace(rayScene(mesh, options));
   const std::vector<double> offsets = sampleOffsets(options);
   const PixelKernel kernel{options, offsets, tracer ? &*tracer : nullptr};
 
@@ -213,9 +265,13 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
         return w;
       }) & tbb::make_filter<TileWork*, void>(tbb::filter_mode::serial_in_order, [&](TileWork* w) {
         sink({w->tx, w->ty, w->geometry.rect, w->values.data(), w->mask.data(), &w->geometry,
-              options.method == RenderMethod::Layers ? int(offsets.size()) : 1});
+              options.method == RenderMethod::Layers ? int(offsets.size()) : 1,
+              options.traceSpacing ? w->spacing.data() : nullptr,
+              options.traceSpacing ? w->spacingBack.data() : nullptr});
         result.coveredPixels += w->geometry.coveredCount;
         result.samples += w->samples;
+        result.spacingHits += w->spacingHits;
+        result.spacingBackHits += w->spacingBackHits;
         minValue = std::min(minValue, w->minValue);
         maxValue = std::max(maxValue, w->maxValue);
         ++done;
@@ -231,6 +287,40 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
 }
 
 namespace {
+
+namespace fs = std::filesystem;
+
+std::string lowerExtension(const fs::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+const char* sampleTypeName(TileSampleType type) {
+  switch (type) {
+    case TileSampleType::UInt8: return "uint8";
+    case TileSampleType::UInt16: return "uint16";
+    case TileSampleType::Float32: return "float32";
+    case TileSampleType::Float16: return "half";
+  }
+  return "unknown";
+}
+
+// The sample type of the rendered values in `format`: RenderOutput::sampleType's rule.
+TileSampleType valueSampleType(ImageFormat format, const RenderOutput& output, const fs::path& path) {
+  if (!output.sampleType) return format == ImageFormat::Exr ? TileSampleType::Float16 : TileSampleType::UInt16;
+  const TileSampleType type = *output.sampleType;
+  if (format == ImageFormat::Exr && type != TileSampleType::Float16 && type != TileSampleType::Float32) {
+    throw InvalidInputError(fileMessage(path, std::string("render: the sample type ") + sampleTypeName(type) +
+                                                  " is not one EXR stores (half or float32)"));
+  }
+  if (format == ImageFormat::Tiff && type == TileSampleType::Float16) {
+    throw InvalidInputError(fileMessage(path,
+                                        "render: the sample type half is not one TIFF stores (uint8, "
+                                        "uint16 or float32; half is for EXR)"));
+  }
+  return type;
+}
 
 // How float values become the output's samples: [lo, hi] → [0, maxOut], clamped (integers only).
 struct SampleEncoding {
@@ -257,12 +347,9 @@ struct SampleEncoding {
   }
 };
 
-SampleEncoding encodingFor(const volume::Volume& volume, const TiffOutput& output) {
-  if (output.sampleType == TileSampleType::Float16) {
-    throw InvalidInputError("render: TIFF output takes uint8, uint16 or float32 samples");
-  }
+SampleEncoding encodingFor(const volume::Volume& volume, TileSampleType type, const RenderOutput& output) {
   SampleEncoding e;
-  e.type = output.sampleType;
+  e.type = type;
   e.lo = output.lo;
   e.hi = output.hi;
   if (e.lo == e.hi) {
@@ -270,7 +357,7 @@ SampleEncoding encodingFor(const volume::Volume& volume, const TiffOutput& outpu
     const std::string& d = info.sourceDtype;
     if (d == "uint8" || d == "uint16" || d == "int8" || d == "int16") {
       e.lo = 0.0;
-      e.hi = (output.sampleType == TileSampleType::UInt8 && (d == "uint8" || d == "int8")) ? 255.0 : 65535.0;
+      e.hi = (type == TileSampleType::UInt8 && (d == "uint8" || d == "int8")) ? 255.0 : 65535.0;
     } else if (info.stats && info.stats->max > info.stats->min) {
       e.lo = info.stats->min;
       e.hi = info.stats->max;
@@ -279,19 +366,15 @@ SampleEncoding encodingFor(const volume::Volume& volume, const TiffOutput& outpu
       e.hi = 1.0;
     }
   }
-  e.maxOut = output.sampleType == TileSampleType::UInt8 ? 255.0 : 65535.0;
+  e.maxOut = type == TileSampleType::UInt8 ? 255.0 : 65535.0;
   e.gain = e.hi > e.lo ? e.maxOut / (e.hi - e.lo) : 0.0;
   return e;
 }
 
-TiledTiffOptions tiffOptionsFor(const volume::Volume& volume, const RenderOptions& options, const TiffOutput& output,
-                                const SampleEncoding& e) {
-  TiledTiffOptions tiff;
-  tiff.tileSize = options.tileSize;
-  tiff.sampleType = output.sampleType;
-  tiff.compression = output.compression;
-  tiff.metadata = output.metadata;
-  auto& m = tiff.metadata.values;
+// The metadata every output of a render carries.
+ImageMetadata renderMetadata(const volume::Volume& volume, const RenderOptions& options, const RenderOutput& output) {
+  ImageMetadata metadata = output.metadata;
+  auto& m = metadata.values;
   m["unfurl:method"] = renderMethodName(options.method);
   m["unfurl:filter"] = filterName(options.filter);
   m["unfurl:radius"] = std::to_string(options.radius);
@@ -301,115 +384,323 @@ TiledTiffOptions tiffOptionsFor(const volume::Volume& volume, const RenderOption
   m["unfurl:interpolation"] = volume::interpolationName(options.interpolation);
   m["unfurl:scale"] = std::to_string(options.scale);
   m["unfurl:voxel_size_um"] = std::to_string(volume.info().voxelSizeUm);
-  m["unfurl:value_range"] = std::to_string(e.lo) + " " + std::to_string(e.hi);
   m["unfurl:volume"] = volume.info().path.string();
-  return tiff;
+  if (!options.neighbours.empty()) m["unfurl:neighbours"] = std::to_string(options.neighbours.size());
+  return metadata;
+}
+
+// One output plane written tile by tile (clipped tiles, rows contiguous): a tiled TIFF (the floats
+// encoded to its sample type) or a tiled EXR (the raw floats).
+class PlaneWriter {
+public:
+  virtual ~PlaneWriter() = default;
+  virtual void writeTile(int tx, int ty, const float* values, int width, int height) = 0;
+  virtual void commit() = 0;
+};
+
+class TiffPlane final : public PlaneWriter {
+public:
+  TiffPlane(const fs::path& path, const RasterGrid& grid, const TiledTiffOptions& tiff, SampleEncoding encoding)
+      : m_encoding(std::move(encoding)), m_writer(path, grid.width, grid.height, tiff) {}
+  void writeTile(int tx, int ty, const float* values, int width, int height) override {
+    const std::size_t n = std::size_t(width) * std::size_t(height);
+    m_writer.writeTile(tx, ty, m_encoding.encode(values, n), std::size_t(width) * m_encoding.sampleSize());
+  }
+  void commit() override { m_writer.commit(); }
+
+private:
+  SampleEncoding m_encoding;
+  TiledTiffWriter m_writer;
+};
+
+class ExrPlane final : public PlaneWriter {
+public:
+  ExrPlane(const fs::path& path, const RasterGrid& grid, const TiledExrOptions& exr)
+      : m_writer(path, grid.width, grid.height, exr) {}
+  void writeTile(int tx, int ty, const float* values, int width, int) override {
+    m_writer.writeTile(tx, ty, values, std::size_t(width) * sizeof(float));
+  }
+  void commit() override { m_writer.commit(); }
+
+private:
+  TiledExrWriter m_writer;
+};
+
+// A plane of `type` in the format of `path`. TIFF integer types carry the encoding's value range.
+std::unique_ptr<PlaneWriter> openPlane(const fs::path& path, const RasterGrid& grid, int tileSize, TileSampleType type,
+                                       const SampleEncoding& encoding, const RenderOutput& output,
+                                       ImageMetadata metadata) {
+  if (imageFormatOf(path) == ImageFormat::Exr) {
+    TiledExrOptions exr;
+    exr.tileSize = tileSize;
+    exr.sampleType = type;
+    exr.compression = output.exrCompression;
+    exr.metadata = std::move(metadata);
+    return std::make_unique<ExrPlane>(path, grid, exr);
+  }
+  TiledTiffOptions tiff;
+  tiff.tileSize = tileSize;
+  tiff.sampleType = type;
+  tiff.compression = output.compression;
+  tiff.metadata = std::move(metadata);
+  if (type != TileSampleType::Float32) {
+    tiff.metadata.values["unfurl:value_range"] = std::to_string(encoding.lo) + " " + std::to_string(encoding.hi);
+  }
+  return std::make_unique<TiffPlane>(path, grid, tiff, encoding);
+}
+
+// Two outputs naming the same file would overwrite each other: an error before anything is written.
+void checkDistinct(const std::vector<std::pair<const char*, fs::path>>& outputs) {
+  std::vector<std::pair<const char*, fs::path>> seen;
+  for (const auto& [what, path] : outputs) {
+    if (path.empty()) continue;
+    std::error_code ec;
+    fs::path key = fs::weakly_canonical(fs::absolute(path, ec), ec);
+    if (ec) key = path.lexically_normal();
+    for (const auto& [otherWhat, otherKey] : seen) {
+      if (otherKey == key) {
+        throw InvalidInputError(
+            fileMessage(path, std::string("render: the ") + what + " and the " + otherWhat + " name the same file"));
+      }
+    }
+    seen.emplace_back(what, key);
+  }
+}
+
+// The outputs beside the rendered values: the validity mask and the spacing maps.
+class ExtraOutputs {
+public:
+  ExtraOutputs(const RasterGrid& grid, const RenderOptions& options, const RenderOutput& output,
+               const ImageMetadata& metadata) {
+    if (!output.maskPath.empty()) {
+      if (imageFormatOf(output.maskPath) != ImageFormat::Tiff) {
+        throw InvalidInputError(fileMessage(output.maskPath, "render: the mask is an 8-bit TIFF (.tif or .tiff)"));
+      }
+      TiledTiffOptions mask;
+      mask.tileSize = options.tileSize;
+      mask.sampleType = TileSampleType::UInt8;
+      mask.compression = TiffCompression::Deflate;
+      mask.metadata = metadata;
+      mask.metadata.values["unfurl:quantity"] = "validity mask: 255 = covered";
+      m_mask.emplace(output.maskPath, grid.width, grid.height, mask);
+    }
+    SampleEncoding raw;
+    raw.type = TileSampleType::Float32;
+    const auto spacing = [&](const fs::path& path, const char* direction) -> std::unique_ptr<PlaneWriter> {
+      if (path.empty()) return nullptr;
+      ImageMetadata m = metadata;
+      m.values["unfurl:quantity"] = std::string("sheet spacing along ") + direction +
+                                    " (voxels): the distance to the next surface; NaN where the ray "
+                                    "meets none within unfurl:spacing_max_distance or the pixel is not covered";
+      m.values["unfurl:spacing_max_distance"] = std::to_string(options.spacingMaxDistance);
+      return openPlane(path, grid, options.tileSize, TileSampleType::Float32, raw, output, std::move(m));
+    };
+    m_spacing = spacing(output.spacingPath, "+normal");
+    m_spacingBack = spacing(output.spacingBackPath, "-normal");
+  }
+
+  void add(const RenderedTile& t) {
+    const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
+    if (m_mask) {
+      m_maskBytes.resize(n);
+      for (std::size_t i = 0; i < n; ++i) m_maskBytes[i] = t.mask[i] ? 255 : 0;
+      m_mask->writeTile(t.tileX, t.tileY, m_maskBytes.data(), std::size_t(t.rect.width));
+    }
+    if (m_spacing) m_spacing->writeTile(t.tileX, t.tileY, t.spacing, t.rect.width, t.rect.height);
+    if (m_spacingBack) m_spacingBack->writeTile(t.tileX, t.tileY, t.spacingBack, t.rect.width, t.rect.height);
+  }
+
+  void commit() {
+    if (m_mask) m_mask->commit();
+    if (m_spacing) m_spacing->commit();
+    if (m_spacingBack) m_spacingBack->commit();
+  }
+
+private:
+  std::optional<TiledTiffWriter> m_mask;
+  std::vector<std::uint8_t> m_maskBytes;
+  std::unique_ptr<PlaneWriter> m_spacing, m_spacingBack;
+};
+
+// The PNG preview: block means at an integer reduction factor, stretched to their 0.5–99.5 % range.
+class PreviewBuilder {
+public:
+  PreviewBuilder(const RasterGrid& grid, const RenderOutput& output) : m_path(output.previewPath) {
+    if (m_path.empty()) return;
+    const int maxSide = std::max(1, output.previewMaxSide);
+    m_factor = std::max(1, (std::max(grid.width, grid.height) + maxSide - 1) / maxSide);
+    m_width = (grid.width + m_factor - 1) / m_factor;
+    m_height = (grid.height + m_factor - 1) / m_factor;
+    m_sum.assign(std::size_t(m_width) * std::size_t(m_height), 0.0);
+    m_count.assign(m_sum.size(), 0);
+  }
+
+  // Adds a tile's plane `values` (rect.width × rect.height).
+  void add(const RenderedTile& t, const float* values) {
+    if (m_sum.empty()) return;
+    for (int y = 0; y < t.rect.height; ++y) {
+      for (int x = 0; x < t.rect.width; ++x) {
+        const std::size_t i = std::size_t(y) * std::size_t(t.rect.width) + std::size_t(x);
+        if (!t.mask[i]) continue;
+        const std::size_t j =
+            std::size_t((t.rect.y0 + y) / m_factor) * std::size_t(m_width) + std::size_t((t.rect.x0 + x) / m_factor);
+        m_sum[j] += values[i];
+        ++m_count[j];
+      }
+    }
+  }
+
+  void write() const {
+    if (m_sum.empty()) return;
+    std::vector<float> covered;
+    for (std::size_t j = 0; j < m_sum.size(); ++j) {
+      if (m_count[j] > 0) covered.push_back(float(m_sum[j] / m_count[j]));
+    }
+    float plo = 0.0f, phi = 1.0f;
+    if (!covered.empty()) {
+      std::sort(covered.begin(), covered.end());
+      plo = covered[std::size_t(0.005 * double(covered.size() - 1))];
+      phi = covered[std::size_t(0.995 * double(covered.size() - 1))];
+    }
+    Image8 preview(m_width, m_height, 1, 0);
+    for (std::size_t j = 0; j < m_sum.size(); ++j) {
+      if (m_count[j] == 0) continue;
+      const double v = (m_sum[j] / m_count[j] - plo) / std::max(1e-30, double(phi - plo));
+      preview.data()[j] = std::uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0));
+    }
+    writePng(m_path, preview, {{"unfurl:preview_factor", std::to_string(m_factor)}});
+  }
+
+private:
+  fs::path m_path;
+  int m_factor = 1, m_width = 0, m_height = 0;
+  std::vector<double> m_sum;
+  std::vector<std::uint32_t> m_count;
+};
+
+// The options with the spacing rays on when an output asks for a spacing map.
+RenderOptions withSpacing(const RenderOptions& options, const RenderOutput& output) {
+  RenderOptions traced = options;
+  traced.traceSpacing = options.traceSpacing || !output.spacingPath.empty() || !output.spacingBackPath.empty();
+  return traced;
 }
 
 }  // namespace
 
-RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
-                          const RenderOptions& options, const std::filesystem::path& path, const TiffOutput& output) {
-  SampleEncoding encoding = encodingFor(volume, output);
+ImageFormat imageFormatOf(const std::filesystem::path& path) {
+  const std::string ext = lowerExtension(path);
+  if (ext == ".tif" || ext == ".tiff") return ImageFormat::Tiff;
+  if (ext == ".exr") return ImageFormat::Exr;
+  throw InvalidInputError(
+      fileMessage(path, "unknown image extension '" + path.extension().string() + "' (use .tif, .tiff or .exr)"));
+}
+
+RenderResult renderToImage(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                           const RenderOptions& renderOptions, const std::filesystem::path& path,
+                           const RenderOutput& output) {
+  const RenderOptions options = withSpacing(renderOptions, output);
+  validate(options);
+  const TileSampleType type = valueSampleType(imageFormatOf(path), output, path);
+  checkDistinct({{"output", path},
+                 {"mask", output.maskPath},
+                 {"spacing map", output.spacingPath},
+                 {"back spacing map", output.spacingBackPath},
+                 {"preview", output.previewPath}});
   const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
-  const TiledTiffOptions tiff = tiffOptionsFor(volume, options, output, encoding);
-  TiledTiffWriter writer(path, grid.width, grid.height, tiff);
-  // The validity mask (255 = covered) as a second tiled TIFF, streamed the same way.
-  std::optional<TiledTiffWriter> maskWriter;
-  if (!output.maskPath.empty()) {
-    TiledTiffOptions maskOptions = tiff;
-    maskOptions.sampleType = TileSampleType::UInt8;
-    maskOptions.compression = TiffCompression::Deflate;
-    maskWriter.emplace(output.maskPath, grid.width, grid.height, maskOptions);
-  }
-  std::vector<std::uint8_t> maskBytes;
-
-  // The preview: block means at an integer reduction factor.
-  const int factor = output.previewPath.empty()
-                         ? 1
-                         : std::max(1, (std::max(grid.width, grid.height) + std::max(1, output.previewMaxSide) - 1) /
-                                           std::max(1, output.previewMaxSide));
-  const int pw = (grid.width + factor - 1) / factor, ph = (grid.height + factor - 1) / factor;
-  std::vector<double> previewSum(output.previewPath.empty() ? 0 : std::size_t(pw) * std::size_t(ph));
-  std::vector<std::uint32_t> previewCount(previewSum.size());
-
+  const SampleEncoding encoding = encodingFor(volume, type, output);
+  const ImageMetadata metadata = renderMetadata(volume, options, output);
+  const std::unique_ptr<PlaneWriter> writer = openPlane(path, grid, options.tileSize, type, encoding, output, metadata);
+  ExtraOutputs extras(grid, options, output, metadata);
+  PreviewBuilder preview(grid, output);
   const RenderResult result = renderTiles(volume, mesh, map, options, [&](const RenderedTile& t) {
-    const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
-    if (!previewSum.empty()) {
-      for (int y = 0; y < t.rect.height; ++y) {
-        for (int x = 0; x < t.rect.width; ++x) {
-          const std::size_t i = std::size_t(y) * std::size_t(t.rect.width) + std::size_t(x);
-          if (!t.mask[i]) continue;
-          const std::size_t j =
-              std::size_t((t.rect.y0 + y) / factor) * std::size_t(pw) + std::size_t((t.rect.x0 + x) / factor);
-          previewSum[j] += t.values[i];
-          ++previewCount[j];
-        }
-      }
-    }
+    preview.add(t, t.values);
     if (output.observer) output.observer(t);
-    if (maskWriter) {
-      maskBytes.resize(n);
-      for (std::size_t i = 0; i < n; ++i) maskBytes[i] = t.mask[i] ? 255 : 0;
-      maskWriter->writeTile(t.tileX, t.tileY, maskBytes.data(), std::size_t(t.rect.width));
-    }
-    writer.writeTile(t.tileX, t.tileY, encoding.encode(t.values, n), std::size_t(t.rect.width) * encoding.sampleSize());
+    extras.add(t);
+    writer->writeTile(t.tileX, t.tileY, t.values, t.rect.width, t.rect.height);
   });
-  writer.commit();
-  if (maskWriter) maskWriter->commit();
-  if (!previewSum.empty()) {
-    std::vector<float> covered;
-    for (std::size_t j = 0; j < previewSum.size(); ++j) {
-      if (previewCount[j] > 0) covered.push_back(float(previewSum[j] / previewCount[j]));
-    }
-    float plo = 0.0f, phi = 1.0f;
-    if (!covered.empty()) {
-      std::vector<float> sorted = covered;
-      std::sort(sorted.begin(), sorted.end());
-      plo = sorted[std::size_t(0.005 * double(sorted.size() - 1))];
-      phi = sorted[std::size_t(0.995 * double(sorted.size() - 1))];
-    }
-    Image8 preview(pw, ph, 1, 0);
-    for (std::size_t j = 0; j < previewSum.size(); ++j) {
-      if (previewCount[j] == 0) continue;
-      const double v = (previewSum[j] / previewCount[j] - plo) / std::max(1e-30, double(phi - plo));
-      preview.data()[j] = std::uint8_t(std::lround(std::clamp(v, 0.0, 1.0) * 255.0));
-    }
-    writePng(output.previewPath, preview, {{"unfurl:preview_factor", std::to_string(factor)}});
-  }
+  writer->commit();
+  extras.commit();
+  preview.write();
   return result;
 }
 
-RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
-                                const RenderOptions& layerOptions, const std::filesystem::path& folder,
-                                const TiffOutput& output) {
-  RenderOptions options = layerOptions;
+RenderResult renderLayers(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                          const RenderOptions& layerOptions, const std::filesystem::path& target,
+                          const RenderOutput& output) {
+  RenderOptions options = withSpacing(layerOptions, output);
   options.method = RenderMethod::Layers;
   validate(options);
-  SampleEncoding encoding = encodingFor(volume, output);
-  const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
-  std::error_code ec;
-  std::filesystem::create_directories(folder, ec);
-  if (ec) throw IoError(fileMessage(folder, "cannot create the layer folder: " + ec.message()));
-  const std::vector<double> offsets = sampleOffsets(options);
-  std::vector<std::unique_ptr<TiledTiffWriter>> writers;
-  const int digits = options.layers > 100 ? 3 : 2;
-  for (std::size_t k = 0; k < offsets.size(); ++k) {
-    TiledTiffOptions tiff = tiffOptionsFor(volume, options, output, encoding);
-    tiff.metadata.values["unfurl:layer_offset"] = std::to_string(offsets[k]);
-    char name[32];
-    std::snprintf(name, sizeof name, "%0*zu.tif", digits, k);
-    writers.push_back(std::make_unique<TiledTiffWriter>(folder / name, grid.width, grid.height, tiff));
+  const std::string ext = lowerExtension(target);
+  if (ext == ".tif" || ext == ".tiff") {
+    throw InvalidInputError(
+        fileMessage(target, "render: a layer stack goes into a folder (00.tif ...) or one multi-part .exr file"));
   }
+  const bool exr = ext == ".exr";
+  const TileSampleType type = valueSampleType(exr ? ImageFormat::Exr : ImageFormat::Tiff, output, target);
+  const std::vector<double> offsets = sampleOffsets(options);
+  const int digits = options.layers > 100 ? 3 : 2;
+  const auto layerName = [&](const char* prefix, std::size_t k, const char* suffix) {
+    char name[48];
+    std::snprintf(name, sizeof name, "%s%0*zu%s", prefix, digits, k, suffix);
+    return std::string(name);
+  };
+  std::vector<std::pair<const char*, fs::path>> outputs{{"layer stack", target}};
+  if (!exr) {
+    outputs.clear();
+    for (std::size_t k = 0; k < offsets.size(); ++k) outputs.emplace_back("layer", target / layerName("", k, ".tif"));
+  }
+  outputs.insert(outputs.end(), {{"mask", output.maskPath},
+                                 {"spacing map", output.spacingPath},
+                                 {"back spacing map", output.spacingBackPath},
+                                 {"preview", output.previewPath}});
+  checkDistinct(outputs);
+
+  const RasterGrid grid = makeRasterGrid(map, options.scale, options.tileSize);
+  const SampleEncoding encoding = encodingFor(volume, type, output);
+  const ImageMetadata metadata = renderMetadata(volume, options, output);
+  std::optional<MultiPartExrWriter> stack;
+  std::vector<std::unique_ptr<PlaneWriter>> files;
+  if (exr) {
+    std::vector<ExrPartOptions> parts(offsets.size());
+    for (std::size_t k = 0; k < offsets.size(); ++k) {
+      parts[k].name = layerName("layer_", k, "");
+      parts[k].sampleType = type;
+      parts[k].compression = output.exrCompression;
+      parts[k].metadata = metadata;
+      parts[k].metadata.values["unfurl:layer_offset"] = std::to_string(offsets[k]);
+    }
+    stack.emplace(target, grid.width, grid.height, options.tileSize, std::move(parts));
+  } else {
+    std::error_code ec;
+    fs::create_directories(target, ec);
+    if (ec) throw IoError(fileMessage(target, "cannot create the layer folder: " + ec.message()));
+    for (std::size_t k = 0; k < offsets.size(); ++k) {
+      ImageMetadata m = metadata;
+      m.values["unfurl:layer_offset"] = std::to_string(offsets[k]);
+      files.push_back(openPlane(outputs[k].second, grid, options.tileSize, type, encoding, output, std::move(m)));
+    }
+  }
+  ExtraOutputs extras(grid, options, output, metadata);
+  // The preview shows the centre layer (the surface when the offset is 0).
+  PreviewBuilder preview(grid, output);
+  const std::size_t centre = (offsets.size() - 1) / 2;
   const RenderResult result = renderTiles(volume, mesh, map, options, [&](const RenderedTile& t) {
     const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
+    preview.add(t, t.values + centre * n);
     if (output.observer) output.observer(t);
-    for (std::size_t k = 0; k < writers.size(); ++k) {
-      writers[k]->writeTile(t.tileX, t.tileY, encoding.encode(t.values + k * n, n),
-                            std::size_t(t.rect.width) * encoding.sampleSize());
+    extras.add(t);
+    for (std::size_t k = 0; k < offsets.size(); ++k) {
+      if (stack) {
+        stack->writeTile(int(k), t.tileX, t.tileY, t.values + k * n, std::size_t(t.rect.width) * sizeof(float));
+      } else {
+        files[k]->writeTile(t.tileX, t.tileY, t.values + k * n, t.rect.width, t.rect.height);
+      }
     }
   });
-  for (auto& w : writers) w->commit();
+  if (stack) stack->commit();
+  for (auto& f : files) f->commit();
+  extras.commit();
+  preview.write();
   return result;
 }
 

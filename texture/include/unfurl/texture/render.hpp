@@ -7,7 +7,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "unfurl/core/progress.hpp"
 #include "unfurl/core/tiled_image.hpp"
@@ -44,11 +46,19 @@ struct RenderOptions {
   int tileSize = 256;        ///< output tile side (pixels; a multiple of 16 for TIFF output)
   bool flatNormals = false;  ///< face normals instead of interpolated vertex normals
   /// Stop the samples before the next surface along ±normal (the neighbouring wrap), `margin`
-  /// voxels short of it, using Embree rays against the segment itself.
+  /// voxels short of it, using Embree rays against the segment itself and `neighbours`.
   bool clampToNeighbours = false;
   double neighbourMargin = 1.0;
-  int tilesInFlight = 0;  ///< 0: 2 × the TBB concurrency
-  Progress progress;      ///< stage "render", per finished tile
+  /// Other surfaces the normal rays see (clampToNeighbours, traceSpacing), e.g. the segments of the
+  /// neighbouring wraps; the segment itself is always in the scene. Index space like the mesh; not
+  /// owned (they must outlive the call); null entries are an error.
+  std::vector<const segment::Mesh*> neighbours;
+  /// Trace the sheet spacing: RenderedTile::spacing / spacingBack per pixel (renderToImage and
+  /// renderLayers set it when RenderOutput asks for a spacing map). Off: no rays, no cost.
+  bool traceSpacing = false;
+  double spacingMaxDistance = 256.0;  ///< reach of the spacing rays (voxels); farther surfaces are misses
+  int tilesInFlight = 0;              ///< 0: 2 × the TBB concurrency
+  Progress progress;                  ///< stage "render", per finished tile
 };
 
 /// One finished tile: `values` and `mask` (1 = covered) are rect.width × rect.height, row-major
@@ -61,6 +71,13 @@ struct RenderedTile {
   const std::uint8_t* mask = nullptr;
   const TileGeometry* geometry = nullptr;  ///< the tile's per-pixel face, barycentrics, point, normal
   int layerCount = 1;
+  /// With RenderOptions::traceSpacing (else nullptr), one plane each: the distance (voxels) from the
+  /// pixel's surface point (before RenderOptions::offset) along +normal (`spacing`) and −normal
+  /// (`spacingBack`) to the next surface of the scene, the segment or a neighbour. NaN where the
+  /// ray misses within spacingMaxDistance (past a neighbour's edge, the outermost wrap) and on
+  /// uncovered pixels. Hits closer than SurfaceTracerOptions::selfOffset (0.25) are not seen.
+  const float* spacing = nullptr;
+  const float* spacingBack = nullptr;
 };
 
 struct RenderResult {
@@ -68,6 +85,8 @@ struct RenderResult {
   std::uint64_t coveredPixels = 0;
   std::uint64_t samples = 0;
   float minValue = 0.0f, maxValue = 0.0f;  ///< over covered pixels
+  /// With RenderOptions::traceSpacing: covered pixels whose +normal / −normal ray hit a surface.
+  std::uint64_t spacingHits = 0, spacingBackHits = 0;
   double seconds = 0.0;
 };
 
@@ -78,36 +97,63 @@ struct RenderResult {
 RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
                          const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink);
 
-struct TiffOutput {
-  TileSampleType sampleType = TileSampleType::UInt16;
-  TiffCompression compression = TiffCompression::Deflate;
-  /// Value range mapped linearly onto the integer types (ignored for float32): [lo, hi] → [0, max],
-  /// clamped. Default (lo = hi = 0): [0, 65535] when the volume came from 8/16-bit integer data
-  /// (16-bit output keeps its values), else the volume's recorded [min, max], else [0, 1].
+/// The image formats of the outputs, from a path's extension (any case): .tif / .tiff → Tiff
+/// (tiled BigTIFF when needed), .exr → Exr (tiled OpenEXR).
+enum class ImageFormat { Tiff, Exr };
+/// \throw InvalidInputError naming the path and the accepted extensions.
+ImageFormat imageFormatOf(const std::filesystem::path& path);
+
+/// Where and how renderToImage / renderLayers write.
+struct RenderOutput {
+  /// Sample type of the rendered values. Unset: UInt16 for TIFF, Float16 (half) for EXR. TIFF takes
+  /// UInt8, UInt16 or Float32, EXR Float16 or Float32; another type is an InvalidInputError naming
+  /// the output path and the sample type.
+  std::optional<TileSampleType> sampleType;
+  TiffCompression compression = TiffCompression::Deflate;  ///< for TIFF outputs (image, mask, spacing)
+  ExrCompression exrCompression = ExrCompression::Zip;     ///< for EXR outputs (image, layers, spacing)
+  /// Value range mapped linearly onto the integer types (TIFF uint8 / uint16 only; float32 and EXR
+  /// store the raw values): [lo, hi] → [0, max], clamped. Default (lo = hi = 0): [0, 65535] when
+  /// the volume came from 8/16-bit integer data (16-bit output keeps its values), else the
+  /// volume's recorded [min, max], else [0, 1].
   double lo = 0.0, hi = 0.0;
   ImageMetadata metadata;  ///< extra key/values; render options and version are added
-  /// Also write an 8-bit PNG preview here (empty: none): the render reduced by an integer factor
-  /// (mean of each block) so its longer side is at most previewMaxSide, stretched to its own
-  /// 0.5–99.5 % range. Memory: the preview only.
+  /// Also write an 8-bit PNG preview here (empty: none; renderLayers: of the centre layer): the
+  /// render reduced by an integer factor (mean of each block) so its longer side is at most
+  /// previewMaxSide, stretched to its own 0.5–99.5 % range. Memory: the preview only.
   std::filesystem::path previewPath;
   int previewMaxSide = 2048;
-  /// Also write the validity mask (8-bit tiled TIFF, 255 = covered) here (empty: none).
+  /// Also write the validity mask (8-bit tiled TIFF, 255 = covered) here (empty: none). TIFF only.
   std::filesystem::path maskPath;
+  /// Also write the sheet-spacing maps here (empty: none; each sets RenderOptions::traceSpacing):
+  /// RenderedTile::spacing (+normal) and spacingBack (−normal) as float32 in voxels, NaN where the
+  /// ray misses or the pixel is not covered; a tiled TIFF or EXR by the extension.
+  std::filesystem::path spacingPath;
+  std::filesystem::path spacingBackPath;
   /// Called with every tile as it is written (e.g. to compare it with a ground truth).
   std::function<void(const RenderedTile&)> observer;
 };
 
-/// Renders into a tiled TIFF (written under a temporary name, renamed when complete: a failed or
-/// cancelled render leaves nothing).
-RenderResult renderToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
-                          const RenderOptions& options, const std::filesystem::path& path,
-                          const TiffOutput& output = {});
+/// Renders into one image, a tiled TIFF or a tiled EXR chosen by imageFormatOf(path) (EXR holds
+/// the raw float values, rounded to half for Float16; uncovered pixels are 0), with the outputs'
+/// extras (mask, spacing maps, preview). Every file is written under a temporary name and renamed
+/// when the render is complete: a failed or cancelled render leaves nothing. Metadata (method,
+/// options, voxel size, volume, version, extra key/values) in TIFF tags / EXR attributes.
+/// \throw InvalidInputError for an unknown extension, a sample type the format does not take, two
+/// outputs naming the same file, bad options; IoError; CancelledError.
+RenderResult renderToImage(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                           const RenderOptions& options, const std::filesystem::path& path,
+                           const RenderOutput& output = {});
 
-/// Renders RenderMethod::Layers into `folder`/00.tif … NN.tif (two digits, three above 100
-/// layers), every layer a tiled TIFF like renderToTiff's (each under a temporary name, renamed when
-/// all are complete). The folder is created if missing. options.method is taken as Layers.
-RenderResult renderLayersToTiff(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
-                                const RenderOptions& options, const std::filesystem::path& folder,
-                                const TiffOutput& output = {});
+/// Renders RenderMethod::Layers (options.method is taken as Layers) into `target`:
+/// - a path ending in .exr (any case): one multi-part EXR file, one tiled part per layer named
+///   "layer_00" … (three digits above 100 layers), −normal first, each with its offset along the
+///   normal in the string attribute "unfurl:layer_offset" (voxels);
+/// - anything else but .tif / .tiff (an InvalidInputError): a folder (created if missing) of tiled
+///   TIFFs 00.tif … NN.tif (the same digits), each with "unfurl:layer_offset" in its metadata.
+/// The mask, spacing maps and preview (of the centre layer) as for renderToImage. Every file under
+/// a temporary name, renamed when all are complete.
+RenderResult renderLayers(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,
+                          const RenderOptions& options, const std::filesystem::path& target,
+                          const RenderOutput& output = {});
 
 }  // namespace unfurl::texture
