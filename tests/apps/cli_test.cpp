@@ -3,10 +3,13 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "test_support.hpp"
+#include "unfurl/core/tiled_image.hpp"
 #include "unfurl/segment/io.hpp"
 
 using namespace unfurl;
@@ -362,4 +365,85 @@ TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   EXPECT_EQ(nlohmann::json::parse(ppm.out)["width"], j["width"]);
   EXPECT_EQ(test::readFile(dir / "seg.ppm").rfind("width: ", 0), 0u);
   EXPECT_EQ(runCli("ppm frobnicate x.obj -o y.ppm").code, 2);
+}
+
+TEST(CliRender, WritesExrImagesMultiPartExrStacksAndSpacingMaps) {
+  test::TempDir dir;
+  // A pure spiral of 2.5 turns 24 voxels apart, cut into segments 150 long (120 apart).
+  ASSERT_EQ(runCli("phantom --turns 2.5 --inner-radius 30 --outer-radius 90 --height 64 --waviness 0 "
+                   "--segment-width 150 --overlap 30 --quiet -o " +
+                   shellQuote(dir.path().string()))
+                .code,
+            0);
+  const double wrapSpacing =
+      nlohmann::json::parse(test::readFile(dir / "phantom.json"))["sheet"].value("wrap_spacing", 0.0);
+  ASSERT_NEAR(wrapSpacing, 24.0, 1e-6);
+  // Segment 2's neighbours on the other wraps: every segment it does not overlap.
+  std::string neighbours;
+  for (int k = 0; fs::exists(dir / "segments" / ("segment_0" + std::to_string(k) + ".obj")); ++k) {
+    if (k >= 1 && k <= 3) continue;
+    neighbours +=
+        (neighbours.empty() ? "" : ",") + (dir / "segments" / ("segment_0" + std::to_string(k) + ".obj")).string();
+  }
+  const std::string base = "render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
+                           shellQuote((dir / "segments" / "segment_02.obj").string()) + " --method intersection";
+  const RunResult r =
+      runCli(base + " --exr-compression piz --neighbours " + shellQuote(neighbours) + " --spacing " +
+             shellQuote((dir / "spacing.tif").string()) + " --spacing-back " + shellQuote((dir / "back.exr").string()) +
+             " --spacing-max 36 -o " + shellQuote((dir / "seg.exr").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_GT(j["spacing_hits"].get<long long>(), 0);
+  EXPECT_GT(j["spacing_back_hits"].get<long long>(), 0);
+  ExrInfo info;
+  const ImageF image = readExr(dir / "seg.exr", &info);
+  EXPECT_EQ(info.sampleType, TileSampleType::Float16);  // the EXR default
+  EXPECT_EQ(info.compression, ExrCompression::Piz);
+  EXPECT_EQ(image.width(), j["width"].get<int>());
+  const auto sidecar = nlohmann::json::parse(test::readFile(dir / "seg.exr.json"));
+  EXPECT_EQ(sidecar["format"], "exr");
+  EXPECT_EQ(sidecar["bit_depth"], "half");
+  EXPECT_EQ(sidecar["neighbours"].size(), std::size_t(std::count(neighbours.begin(), neighbours.end(), ',') + 1));
+  EXPECT_EQ(sidecar["spacing"], (dir / "spacing.tif").string());
+  EXPECT_EQ(sidecar["spacing_back"], (dir / "back.exr").string());
+  EXPECT_EQ(sidecar["spacing_max_distance"], 36.0);
+  // The spacing maps: the wrap spacing where the rays meet the next wrap, NaN where they miss.
+  const ImageF up = readTiffAsFloat(dir / "spacing.tif"), down = readExr(dir / "back.exr");
+  for (const ImageF* map : {&up, &down}) {
+    std::size_t hits = 0, misses = 0, wrong = 0;
+    for (std::size_t i = 0; i < map->size(); ++i) {
+      const float d = map->data()[i];
+      if (std::isnan(d)) {
+        ++misses;
+      } else {
+        ++hits;
+        wrong += std::abs(d - wrapSpacing) > 1.0;
+      }
+    }
+    EXPECT_GT(hits, 2000u);
+    EXPECT_GT(misses, 0u);  // outside the segment's coverage at least
+    EXPECT_EQ(wrong, 0u);
+  }
+  // A layer stack as one multi-part EXR, float32.
+  const RunResult layers =
+      runCli(base + " --layer-count 3 --bit-depth float32 --layers " + shellQuote((dir / "stack.exr").string()));
+  ASSERT_EQ(layers.code, 0) << layers.err;
+  readExr(dir / "stack.exr", &info, 2);
+  EXPECT_EQ(info.parts, 3);
+  EXPECT_EQ(info.name, "layer_02");
+  EXPECT_EQ(info.sampleType, TileSampleType::Float32);
+  EXPECT_EQ(info.metadata.values.at("unfurl:layer_offset").rfind("1.0", 0), 0u);
+  EXPECT_TRUE(fs::exists(dir / "stack.exr.json"));
+  // Bad outputs: an unknown extension (exit 3), a bit depth the format cannot hold or a bad codec (exit 2).
+  const RunResult png = runCli(base + " -o " + shellQuote((dir / "seg.png").string()));
+  EXPECT_EQ(png.code, 3);
+  EXPECT_NE(png.err.find("seg.png: unknown image extension"), std::string::npos) << png.err;
+  const RunResult uint16 = runCli(base + " --bit-depth uint16 -o " + shellQuote((dir / "x.exr").string()));
+  EXPECT_EQ(uint16.code, 2);
+  EXPECT_NE(uint16.err.find("--bit-depth uint16"), std::string::npos) << uint16.err;
+  EXPECT_EQ(runCli(base + " --bit-depth half -o " + shellQuote((dir / "x.tif").string())).code, 2);
+  EXPECT_EQ(runCli(base + " --exr-compression lzw -o " + shellQuote((dir / "x.exr").string())).code, 2);
+  EXPECT_FALSE(fs::exists(dir / "x.exr"));
+  EXPECT_FALSE(fs::exists(dir / "x.tif"));
+  EXPECT_FALSE(fs::exists(dir / "seg.png"));
 }
