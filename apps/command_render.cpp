@@ -2,6 +2,7 @@
 // unfurl ppm export|import: Volume Cartographer per-pixel maps, written from a mesh or rendered from.
 
 #include <cstdio>
+#include <sstream>
 
 #include "cli.hpp"
 #include "unfurl/core/atomic_file.hpp"
@@ -21,7 +22,8 @@ TileSampleType sampleTypeFromName(const std::string& name) {
   if (name == "uint8" || name == "8") return TileSampleType::UInt8;
   if (name == "uint16" || name == "16") return TileSampleType::UInt16;
   if (name == "float32" || name == "float" || name == "32") return TileSampleType::Float32;
-  throw UsageError("--bit-depth wants uint8, uint16 or float32, got '" + name + "'");
+  if (name == "half" || name == "float16") return TileSampleType::Float16;
+  throw UsageError("--bit-depth wants uint8, uint16, float32 or half, got '" + name + "'");
 }
 
 TiffCompression compressionFromName(const std::string& name) {
@@ -29,6 +31,30 @@ TiffCompression compressionFromName(const std::string& name) {
   if (name == "lzw") return TiffCompression::Lzw;
   if (name == "deflate") return TiffCompression::Deflate;
   throw UsageError("--compression wants none, lzw or deflate, got '" + name + "'");
+}
+
+ExrCompression exrCompressionFromName(const std::string& name) {
+  if (name == "none") return ExrCompression::None;
+  if (name == "zip") return ExrCompression::Zip;
+  if (name == "piz") return ExrCompression::Piz;
+  throw UsageError("--exr-compression wants none, zip or piz, got '" + name + "'");
+}
+
+// A path ending in .exr (any case): --layers then writes one multi-part EXR file.
+bool isExrPath(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".exr";
+}
+
+// "A.obj,B.obj" → its non-empty items.
+std::vector<std::string> commaList(const std::string& text) {
+  std::vector<std::string> items;
+  std::istringstream list(text);
+  for (std::string item; std::getline(list, item, ',');) {
+    if (!item.empty()) items.push_back(item);
+  }
+  return items;
 }
 
 // The mesh and its uv map: the mesh's own texture coordinates (--uv-from-mesh) or a flattening
@@ -81,23 +107,27 @@ const std::vector<OptionSpec> kRenderOptions = {
     {"offset", 0, "D", "shift the samples D voxels along +normal (default 0), e.g. from a mid-surface to the ink"},
     {"interpolation", 0, "K", "nearest, trilinear, tricubic (default trilinear)"},
     {"tile", 0, "T", "tile size in pixels, a multiple of 16 (default 256)"},
-    {"bit-depth", 0, "B", "uint8, uint16 or float32 (default uint16)"},
-    {"compression", 0, "C", "none, lzw or deflate (default deflate)"},
-    {"preview", 0, "PNG", "also write a downsampled 8-bit preview"},
+    {"bit-depth", 0, "B", "TIFF: uint8, uint16, float32 (default uint16); EXR: half, float32 (default half)"},
+    {"compression", 0, "C", "TIFF: none, lzw or deflate (default deflate)"},
+    {"exr-compression", 0, "C", "EXR: none, zip or piz (default zip)"},
+    {"preview", 0, "PNG", "also write a downsampled 8-bit preview (of the centre layer with --layers)"},
     {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
-    {"layers", 0, "DIR", "write a layer stack DIR/00.tif ... instead (65 layers, -i apart)"},
+    {"layers", 0, "DIR|EXR", "write a layer stack DIR/00.tif ... or one multi-part OUT.exr instead"},
     {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
 };
 
-// What the kRenderOptions say: the render options, the TIFF output and where it goes.
+// What the kRenderOptions say: the render options, the output and where it goes.
 struct RenderSettings {
   texture::RenderOptions options;
-  texture::TiffOutput output;
-  bool stack = false;             ///< --layers DIR: a layer stack
-  std::filesystem::path target;   ///< -o, or DIR/00.tif for a stack
-  std::filesystem::path sidecar;  ///< the JSON sidecar: OUT.tif.json or DIR/layers.json
+  texture::RenderOutput output;
+  bool stack = false;             ///< --layers DIR|OUT.exr: a layer stack
+  bool exr = false;               ///< the image (or the stack) is EXR
+  std::filesystem::path target;   ///< -o, the multi-part EXR, or the stack's first layer
+  std::filesystem::path layers;   ///< --layers
+  std::filesystem::path sidecar;  ///< the JSON sidecar: OUT.json or DIR/layers.json
 };
 
+// Outputs the render would refuse are refused here, before any flattening or reading.
 RenderSettings parseRenderSettings(const Args& args) {
   RenderSettings s;
   texture::RenderOptions& options = s.options;
@@ -110,20 +140,41 @@ RenderSettings parseRenderSettings(const Args& args) {
   options.interpolation = volume::parseInterpolation(args.value("interpolation", "trilinear"));
   options.tileSize = int(args.integer("tile", 256));
   options.layers = int(args.integer("layer-count", 65));
-  s.output.sampleType = sampleTypeFromName(args.value("bit-depth", "uint16"));
-  s.output.compression = compressionFromName(args.value("compression", "deflate"));
-  s.output.previewPath = args.value("preview", "");
-  s.output.maskPath = args.value("mask", "");
+  texture::RenderOutput& output = s.output;
+  if (args.has("bit-depth")) output.sampleType = sampleTypeFromName(args.value("bit-depth"));
+  output.compression = compressionFromName(args.value("compression", "deflate"));
+  output.exrCompression = exrCompressionFromName(args.value("exr-compression", "zip"));
+  output.previewPath = args.value("preview", "");
+  output.maskPath = args.value("mask", "");
   s.stack = args.has("layers");
   if (s.stack) {
     options.method = texture::RenderMethod::Layers;
-    s.target = std::filesystem::path(args.value("layers")) / "00.tif";
-    s.sidecar = std::filesystem::path(args.value("layers")) / "layers.json";
+    s.layers = args.value("layers");
+    s.exr = isExrPath(s.layers);
+    s.target = s.exr ? s.layers : s.layers / (options.layers > 100 ? "000.tif" : "00.tif");
+    s.sidecar = s.exr ? std::filesystem::path(s.layers.string() + ".json") : s.layers / "layers.json";
   } else {
     s.target = args.value("output");
+    s.exr = texture::imageFormatOf(s.target) == texture::ImageFormat::Exr;
     s.sidecar = s.target.string() + ".json";
   }
+  if (output.sampleType) {
+    const TileSampleType t = *output.sampleType;
+    if (s.exr && (t == TileSampleType::UInt8 || t == TileSampleType::UInt16)) {
+      throw UsageError("--bit-depth " + args.value("bit-depth") + " is for TIFF: EXR stores half or float32");
+    }
+    if (!s.exr && t == TileSampleType::Float16) {
+      throw UsageError("--bit-depth half is for EXR: TIFF stores uint8, uint16 or float32");
+    }
+  }
   return s;
+}
+
+// One render into s.target or the stack, from whatever geometry `renderImage` / `renderStack` use.
+texture::RenderResult runRenderSettings(
+    const RenderSettings& s, const std::function<texture::RenderResult(const std::filesystem::path&)>& renderImage,
+    const std::function<texture::RenderResult(const std::filesystem::path&)>& renderStack) {
+  return s.stack ? renderStack(s.layers) : renderImage(s.target);
 }
 
 // The end both commands share: the JSON sidecar beside the texture (inputs, options, sizes, version)
@@ -153,7 +204,16 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
   sidecar["offset"] = options.offset;
   sidecar["interpolation"] = volume::interpolationName(options.interpolation);
   for (const auto& [key, value] : sidecarExtras.items()) sidecar[key] = value;
+  sidecar["output"] = s.target.string();
+  sidecar["format"] = s.exr ? "exr" : "tiff";
+  sidecar["bit_depth"] = args.value("bit-depth", s.exr ? "half" : "uint16");
   if (s.stack) sidecar["layers"] = options.layers;
+  if (!s.output.maskPath.empty()) sidecar["mask"] = s.output.maskPath.string();
+  if (!s.output.spacingPath.empty()) sidecar["spacing"] = s.output.spacingPath.string();
+  if (!s.output.spacingBackPath.empty()) sidecar["spacing_back"] = s.output.spacingBackPath.string();
+  if (!s.output.spacingPath.empty() || !s.output.spacingBackPath.empty()) {
+    sidecar["spacing_max_distance"] = options.spacingMaxDistance;
+  }
   writeTextFile(s.sidecar.string(), sidecar.dump(2) + "\n");
   const double megapixels = double(r.grid.width) * double(r.grid.height) / 1e6;
   if (args.json()) {
@@ -174,6 +234,14 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
     j["seconds"] = seconds;
     j["peak_rss_mb"] = peakRssMb();
     if (!s.output.previewPath.empty()) j["preview"] = s.output.previewPath.string();
+    if (!s.output.spacingPath.empty()) {
+      j["spacing"] = s.output.spacingPath.string();
+      j["spacing_hits"] = r.spacingHits;
+    }
+    if (!s.output.spacingBackPath.empty()) {
+      j["spacing_back"] = s.output.spacingBackPath.string();
+      j["spacing_back_hits"] = r.spacingBackHits;
+    }
     printJson(j);
   } else {
     char line[300];
@@ -189,10 +257,10 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
 int runPpmImport(const std::vector<std::string>& arguments) {
   std::vector<OptionSpec> specs = {{"volume", 'v', "V.vdb", "the volume (index space = the map's points)"}};
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
-  Args args("ppm import", "MAP.ppm --volume V.vdb -o OUT.tif [options]", specs);
+  Args args("ppm import", "MAP.ppm --volume V.vdb -o OUT.tif|OUT.exr [options]", specs);
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   if (!args.has("volume") || (!args.has("output") && !args.has("layers"))) {
-    throw UsageError("ppm import needs MAP.ppm, --volume and -o (or --layers DIR)");
+    throw UsageError("ppm import needs MAP.ppm, --volume and -o (or --layers DIR|OUT.exr)");
   }
   const Output out{args.json(), args.quiet()};
   RenderSettings s = parseRenderSettings(args);
@@ -201,9 +269,9 @@ int runPpmImport(const std::vector<std::string>& arguments) {
   s.options.progress = bar.progress();
   const std::filesystem::path ppmPath = args.positional()[0];
   const volume::Volume vol = volume::openVolume(args.value("volume"));
-  const texture::RenderResult r =
-      s.stack ? texture::renderPpmLayersToTiff(vol, ppmPath, s.options, args.value("layers"), s.output)
-              : texture::renderPpmToTiff(vol, ppmPath, s.options, s.target, s.output);
+  const texture::RenderResult r = runRenderSettings(
+      s, [&](const auto& path) { return texture::renderPpmToImage(vol, ppmPath, s.options, path, s.output); },
+      [&](const auto& path) { return texture::renderPpmLayers(vol, ppmPath, s.options, path, s.output); });
   bar.finish();
   reportRender(args, out, s, vol, r, {"ppm", ppmPath.string()}, {{"normalized_normals", r.normalizedNormals}},
                {{"normalized_normals", r.normalizedNormals}}, start);
@@ -220,13 +288,17 @@ int runRender(const std::vector<std::string>& arguments) {
       {"scale", 0, "S", "output pixels per voxel (default 1)"},
       {"clamp-to-neighbours", 0, "", "stop samples before the next wrap (Embree rays)"},
       {"margin", 0, "M", "voxels kept from the next wrap with --clamp-to-neighbours (default 1)"},
+      {"neighbours", 0, "A,B", "other surfaces the rays of --spacing and --clamp-to-neighbours see (other wraps)"},
+      {"spacing", 0, "TIF|EXR", "also write the sheet spacing along +normal (float32 voxels, NaN: no surface hit)"},
+      {"spacing-back", 0, "TIF|EXR", "also write the sheet spacing along -normal"},
+      {"spacing-max", 0, "D", "reach of the spacing rays in voxels (default 256)"},
   };
   specs.insert(specs.end(), own.begin(), own.end());
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
-  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif [options]", specs);
+  Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif|OUT.exr [options]", specs);
   if (!args.parse(arguments, 0, 0)) return kExitOk;
   if (!args.has("volume") || !args.has("mesh") || (!args.has("output") && !args.has("layers"))) {
-    throw UsageError("render needs --volume, --mesh and -o (or --layers DIR)");
+    throw UsageError("render needs --volume, --mesh and -o (or --layers DIR|OUT.exr)");
   }
   const Output out{args.json(), args.quiet()};
   RenderSettings s = parseRenderSettings(args);
@@ -234,6 +306,12 @@ int runRender(const std::vector<std::string>& arguments) {
   options.scale = args.number("scale", 1.0);
   options.clampToNeighbours = args.has("clamp-to-neighbours");
   options.neighbourMargin = args.number("margin", 1.0);
+  options.spacingMaxDistance = args.number("spacing-max", options.spacingMaxDistance);
+  s.output.spacingPath = args.value("spacing", "");
+  s.output.spacingBackPath = args.value("spacing-back", "");
+  for (const auto& extra : {s.output.spacingPath, s.output.spacingBackPath}) {
+    if (!extra.empty()) texture::imageFormatOf(extra);
+  }
   s.output.metadata.values["unfurl:mesh"] = args.value("mesh");
 
   const double start = nowSeconds();
@@ -242,13 +320,26 @@ int runRender(const std::vector<std::string>& arguments) {
   const std::filesystem::path meshPath = args.value("mesh");
   const volume::Volume vol = volume::openVolume(args.value("volume"));
   FlattenedMesh flat = loadFlattened(args, meshPath, out, progress.sub(0.0, 0.3));
+  // The other surfaces the rays see (read after the segment: its errors come first).
+  const std::vector<std::string> neighbourPaths = commaList(args.value("neighbours", ""));
+  std::vector<segment::Mesh> neighbours;
+  neighbours.reserve(neighbourPaths.size());
+  for (const std::string& path : neighbourPaths) {
+    segment::ReadResult neighbour = segment::readMesh(path);
+    for (const auto& w : neighbour.warnings) out.warn(path + ": " + w);
+    neighbours.push_back(std::move(neighbour.mesh));
+  }
+  for (const segment::Mesh& m : neighbours) options.neighbours.push_back(&m);
   options.progress = progress.sub(args.has("uv-from-mesh") ? 0.0 : 0.3, 1.0);
-  const texture::RenderResult r =
-      s.stack ? texture::renderLayersToTiff(vol, flat.read.mesh, flat.map, options, args.value("layers"), s.output)
-              : texture::renderToTiff(vol, flat.read.mesh, flat.map, options, s.target, s.output);
+  const texture::RenderResult r = runRenderSettings(
+      s,
+      [&](const auto& path) { return texture::renderToImage(vol, flat.read.mesh, flat.map, options, path, s.output); },
+      [&](const auto& path) { return texture::renderLayers(vol, flat.read.mesh, flat.map, options, path, s.output); });
   bar.finish();
   reportRender(args, out, s, vol, r, {"mesh", meshPath.string()},
-               {{"clamp_to_neighbours", options.clampToNeighbours}, {"flatten", flat.flattenJson}},
+               {{"clamp_to_neighbours", options.clampToNeighbours},
+                {"neighbours", neighbourPaths},
+                {"flatten", flat.flattenJson}},
                {{"flatten", flat.flattenJson}}, start);
   return kExitOk;
 }

@@ -140,7 +140,7 @@ int memoryChild(double megapixels, const std::filesystem::path& dir) {
   options.radius = 4.0;  // memory does not depend on the samples per pixel
   options.scale = std::sqrt(megapixels * 1e6 / ((s.seg.s1 - s.seg.s0) * (s.seg.h1 - s.seg.h0)));
   const texture::RenderResult r =
-      texture::renderToTiff(s.phantom.volume, s.seg.mesh, s.map, options, dir / "render.tif");
+      texture::renderToImage(s.phantom.volume, s.seg.mesh, s.map, options, dir / "render.tif");
   std::printf("%.1f %.1f %.1f %.2f\n", double(r.grid.width) * double(r.grid.height) / 1e6, peakRssMb(), before,
               r.seconds);
   std::filesystem::remove(dir / "render.tif");

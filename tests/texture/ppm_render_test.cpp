@@ -345,8 +345,8 @@ TEST(PpmRender, APointOutsideTheVolumeNamesTheFileThePixelAndThePoint) {
   fs::remove(dir / "blank.ppm");
   test::expectError([&] { renderMap(v, dir / "far.ppm", o); }, Status::InvalidInput,
                     {"far.ppm", "pixel (2, 3)", "(12, 100, 20)", "outside the volume's index bounds"});
-  TiffOutput out;
-  test::expectError([&] { renderPpmToTiff(v, dir / "far.ppm", o, dir / "far.tif", out); }, Status::InvalidInput,
+  RenderOutput out;
+  test::expectError([&] { renderPpmToImage(v, dir / "far.ppm", o, dir / "far.tif", out); }, Status::InvalidInput,
                     {"far.ppm", "pixel (2, 3)"});
   EXPECT_FALSE(fs::exists(dir / "far.tif"));
   EXPECT_EQ(filesIn(dir.path()), 2u);  // the two maps: no black image, no temporary
@@ -389,11 +389,11 @@ TEST(PpmRender, WritesTheTiffMaskAndMetadataAndLeavesNothingWhenCancelled) {
   RenderOptions o;
   o.tileSize = 16;
   o.method = RenderMethod::Intersection;
-  TiffOutput out;
+  RenderOutput out;
   out.sampleType = TileSampleType::Float32;
   out.maskPath = dir / "mask.tif";
   out.previewPath = dir / "preview.png";
-  const RenderResult r = renderPpmToTiff(v, dir / "p.ppm", o, dir / "p.tif", out);
+  const RenderResult r = renderPpmToImage(v, dir / "p.ppm", o, dir / "p.tif", out);
   TiffInfo info;
   const ImageF image = readTiffAsFloat(dir / "p.tif", &info);
   const ImageF mask = readTiffAsFloat(dir / "mask.tif");
@@ -415,7 +415,7 @@ TEST(PpmRender, WritesTheTiffMaskAndMetadataAndLeavesNothingWhenCancelled) {
   o.progress = Progress([](double f, std::string_view) { return f < 0.3; });
   out.maskPath = dir / "cancelled_mask.tif";
   out.previewPath.clear();
-  test::expectError([&] { renderPpmToTiff(v, dir / "p.ppm", o, dir / "cancelled.tif", out); }, Status::Cancelled, {});
+  test::expectError([&] { renderPpmToImage(v, dir / "p.ppm", o, dir / "cancelled.tif", out); }, Status::Cancelled, {});
   EXPECT_FALSE(fs::exists(dir / "cancelled.tif"));
   EXPECT_EQ(filesIn(dir.path()), before);
 }
@@ -428,9 +428,9 @@ TEST(PpmRender, ATruncatedMapIsAnIoErrorNamingTheFileAndNothingIsWritten) {
   fs::resize_file(dir / "t.ppm", fs::file_size(dir / "t.ppm") - 100);
   RenderOptions o;
   o.tileSize = 16;
-  test::expectError([&] { renderPpmToTiff(v, dir / "t.ppm", o, dir / "t.tif"); }, Status::Io, {"t.ppm", "truncated"});
+  test::expectError([&] { renderPpmToImage(v, dir / "t.ppm", o, dir / "t.tif"); }, Status::Io, {"t.ppm", "truncated"});
   EXPECT_FALSE(fs::exists(dir / "t.tif"));
-  test::expectError([&] { renderPpmToTiff(v, dir / "missing.ppm", o, dir / "t.tif"); }, Status::Io, {"missing.ppm"});
+  test::expectError([&] { renderPpmToImage(v, dir / "missing.ppm", o, dir / "t.tif"); }, Status::Io, {"missing.ppm"});
 }
 
 TEST(PpmRender, RejectsOptionsThatNeedAMeshOrAnotherGrid) {

@@ -169,8 +169,8 @@ RenderResult withWarnings(RenderResult result, const PpmTileSource& source) {
   return result;
 }
 
-TiffOutput withPpmMetadata(const TiffOutput& output, const fs::path& ppm) {
-  TiffOutput out = output;
+RenderOutput withPpmMetadata(const RenderOutput& output, const fs::path& ppm) {
+  RenderOutput out = output;
   out.metadata.values["unfurl:ppm"] = ppm.string();
   return out;
 }
@@ -183,18 +183,18 @@ RenderResult renderPpmTiles(const volume::Volume& volume, const std::filesystem:
   return withWarnings(renderTiles(volume, source, options, sink), source);
 }
 
-RenderResult renderPpmToTiff(const volume::Volume& volume, const std::filesystem::path& ppm,
-                             const RenderOptions& options, const std::filesystem::path& path,
-                             const TiffOutput& output) {
+RenderResult renderPpmToImage(const volume::Volume& volume, const std::filesystem::path& ppm,
+                              const RenderOptions& options, const std::filesystem::path& path,
+                              const RenderOutput& output) {
   PpmTileSource source = openSource(volume, ppm, options);
-  return withWarnings(renderToTiff(volume, source, options, path, withPpmMetadata(output, ppm)), source);
+  return withWarnings(renderToImage(volume, source, options, path, withPpmMetadata(output, ppm)), source);
 }
 
-RenderResult renderPpmLayersToTiff(const volume::Volume& volume, const std::filesystem::path& ppm,
-                                   const RenderOptions& options, const std::filesystem::path& folder,
-                                   const TiffOutput& output) {
+RenderResult renderPpmLayers(const volume::Volume& volume, const std::filesystem::path& ppm,
+                             const RenderOptions& options, const std::filesystem::path& folder,
+                             const RenderOutput& output) {
   PpmTileSource source = openSource(volume, ppm, options);
-  return withWarnings(renderLayersToTiff(volume, source, options, folder, withPpmMetadata(output, ppm)), source);
+  return withWarnings(renderLayers(volume, source, options, folder, withPpmMetadata(output, ppm)), source);
 }
 
 }  // namespace unfurl::texture

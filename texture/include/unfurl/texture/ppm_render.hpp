@@ -73,15 +73,15 @@ private:
 RenderResult renderPpmTiles(const volume::Volume& volume, const std::filesystem::path& ppm,
                             const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink);
 
-/// renderToTiff() from a PPM (the same TIFF, mask, preview and metadata, plus "unfurl:ppm"; written
+/// renderToImage() from a PPM (the same TIFF, mask, preview and metadata, plus "unfurl:ppm"; written
 /// under a temporary name: a failed or cancelled render leaves nothing).
-RenderResult renderPpmToTiff(const volume::Volume& volume, const std::filesystem::path& ppm,
-                             const RenderOptions& options, const std::filesystem::path& path,
-                             const TiffOutput& output = {});
+RenderResult renderPpmToImage(const volume::Volume& volume, const std::filesystem::path& ppm,
+                              const RenderOptions& options, const std::filesystem::path& path,
+                              const RenderOutput& output = {});
 
-/// renderLayersToTiff() from a PPM.
-RenderResult renderPpmLayersToTiff(const volume::Volume& volume, const std::filesystem::path& ppm,
-                                   const RenderOptions& options, const std::filesystem::path& folder,
-                                   const TiffOutput& output = {});
+/// renderLayers() from a PPM.
+RenderResult renderPpmLayers(const volume::Volume& volume, const std::filesystem::path& ppm,
+                             const RenderOptions& options, const std::filesystem::path& folder,
+                             const RenderOutput& output = {});
 
 }  // namespace unfurl::texture
