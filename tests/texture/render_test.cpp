@@ -101,6 +101,22 @@ TEST(Render, SamplesTheVolumeAtEachPixelsPointAndAlongTheNormal) {
   }
 }
 
+TEST(Render, ReportsTilesDoneAndTheirRate) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  RenderOptions o;
+  o.tileSize = 16;  // 2 x 2 tiles
+  std::vector<std::string> stages;
+  o.progress = Progress([&](double, std::string_view stage) {
+    stages.emplace_back(stage);
+    return true;
+  });
+  renderAll(v, p, o);
+  ASSERT_FALSE(stages.empty());
+  EXPECT_EQ(stages.back().rfind("render 4/4 tiles, ", 0), 0u) << stages.back();
+  EXPECT_NE(stages.back().find(" tiles/s"), std::string::npos) << stages.back();
+}
+
 TEST(Render, GivesTheSameValuesOnOneAndTwoThreads) {
   const volume::Volume v = linearVolume();
   const Plane p = plane();

@@ -285,7 +285,12 @@ RenderResult runPipeline(const volume::Volume& volume, TileGeometrySource& sourc
         minValue = std::min(minValue, w->minValue);
         maxValue = std::max(maxValue, w->maxValue);
         ++done;
-        options.progress.report(double(done) / double(tileCount), "render");
+        // "render 12/40 tiles, 8.5 tiles/s": what a progress bar shows.
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        char stage[80];
+        std::snprintf(stage, sizeof stage, "render %lld/%lld tiles, %.1f tiles/s", done, tileCount,
+                      elapsed > 0.0 ? double(done) / elapsed : 0.0);
+        options.progress.report(double(done) / double(tileCount), stage);
       }));
   options.progress.check();
   if (result.coveredPixels > 0) {
