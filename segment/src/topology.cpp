@@ -1,7 +1,12 @@
 #include "unfurl/segment/topology.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <numeric>
+#include <queue>
+#include <utility>
+#include <vector>
 
 namespace unfurl::segment {
 
@@ -51,6 +56,44 @@ std::vector<std::uint8_t> interiorVertexFlags(const Mesh& mesh) {
   }
   for (std::size_t v = 0; v < interior.size(); ++v) interior[v] = interior[v] && !notInterior[v];
   return interior;
+}
+
+std::vector<double> boundaryDistances(const Mesh& m) {
+  const std::size_t n = m.vertexCount();
+  std::vector<std::vector<std::pair<std::uint32_t, double>>> adjacent(n);
+  for (const Face& f : m.faces) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = f[std::size_t(k)], b = f[std::size_t((k + 1) % 3)];
+      const double len = norm(m.positions[a] - m.positions[b]);
+      adjacent[a].push_back({b, len});
+      adjacent[b].push_back({a, len});
+    }
+  }
+  const std::vector<std::uint8_t> interior = interiorVertexFlags(m);
+  std::vector<double> dist(n, std::numeric_limits<double>::infinity());
+  using Item = std::pair<double, std::uint32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (!adjacent[v].empty() && !interior[v]) {
+      dist[v] = 0.0;
+      queue.push({0.0, v});
+    }
+  }
+  while (!queue.empty()) {
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (d > dist[v]) continue;
+    for (const auto& [w, len] : adjacent[v]) {
+      if (d + len < dist[w]) {
+        dist[w] = d + len;
+        queue.push({dist[w], w});
+      }
+    }
+  }
+  for (double& d : dist) {
+    if (!std::isfinite(d)) d = 0.0;  // unreferenced, or a closed surface (no boundary)
+  }
+  return dist;
 }
 
 }  // namespace unfurl::segment

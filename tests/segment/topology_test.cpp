@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "test_support.hpp"
 
 using namespace unfurl;
@@ -47,4 +49,16 @@ TEST(Topology, InteriorVerticesHaveOnlyTwoFaceEdges) {
   const auto f = interiorVertexFlags(fan);
   EXPECT_EQ(f[0], 0);
   EXPECT_EQ(f[1], 0);
+}
+
+TEST(Topology, BoundaryDistanceOfAGridIsTheEdgeDistanceToTheNearestSide) {
+  // A 10 x 6 grid of spacing 2: along grid edges the nearest side is min(i, 10 − i, j, 6 − j) steps.
+  const Mesh grid = test::makeGrid(10, 6, 2.0);
+  const std::vector<double> d = boundaryDistances(grid);
+  ASSERT_EQ(d.size(), grid.vertexCount());
+  for (int j = 0; j <= 6; ++j) {
+    for (int i = 0; i <= 10; ++i) {
+      EXPECT_DOUBLE_EQ(d[std::size_t(j * 11 + i)], 2.0 * std::min({i, 10 - i, j, 6 - j})) << i << " " << j;
+    }
+  }
 }

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <queue>
 #include <string>
 #include <utility>
 
@@ -49,45 +48,6 @@ Vec3d faceGradient(const segment::Mesh& m, const std::vector<double>& perVertex,
   Vec3d g{};
   for (int i = 0; i < 3; ++i) g += cross(n, p[(i + 2) % 3] - p[(i + 1) % 3]) * (perVertex[face[std::size_t(i)]] / n2);
   return g;
-}
-
-// Per vertex, the distance to the boundary along mesh edges (Dijkstra from every boundary vertex).
-std::vector<double> boundaryDistances(const segment::Mesh& m) {
-  const std::size_t n = m.vertexCount();
-  std::vector<std::vector<std::pair<std::uint32_t, double>>> adjacent(n);
-  for (const segment::Face& f : m.faces) {
-    for (int k = 0; k < 3; ++k) {
-      const std::uint32_t a = f[std::size_t(k)], b = f[std::size_t((k + 1) % 3)];
-      const double len = norm(m.positions[a] - m.positions[b]);
-      adjacent[a].push_back({b, len});
-      adjacent[b].push_back({a, len});
-    }
-  }
-  const std::vector<std::uint8_t> interior = segment::interiorVertexFlags(m);
-  std::vector<double> dist(n, std::numeric_limits<double>::infinity());
-  using Item = std::pair<double, std::uint32_t>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
-  for (std::uint32_t v = 0; v < n; ++v) {
-    if (!adjacent[v].empty() && !interior[v]) {
-      dist[v] = 0.0;
-      queue.push({0.0, v});
-    }
-  }
-  while (!queue.empty()) {
-    const auto [d, v] = queue.top();
-    queue.pop();
-    if (d > dist[v]) continue;
-    for (const auto& [w, len] : adjacent[v]) {
-      if (d + len < dist[w]) {
-        dist[w] = d + len;
-        queue.push({dist[w], w});
-      }
-    }
-  }
-  for (double& d : dist) {
-    if (!std::isfinite(d)) d = 0.0;  // unreferenced, or a closed surface (no boundary)
-  }
-  return dist;
 }
 
 std::vector<Vec2d> applyPlacement(const CanvasPlacement& p, const std::vector<Vec2d>& uv, bool transformOnly) {
@@ -258,7 +218,7 @@ MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOp
     MergedSegment& m = result.segments[i];
     m.l2 = flatten::computeMetrics(*segments[i].mesh, m.canvasUv, {false}).l2;
     m.independentL2 = flatten::computeMetrics(*segments[i].mesh, segments[i].uv, {false}).l2;
-    boundary[i] = boundaryDistances(*segments[i].mesh);
+    boundary[i] = segment::boundaryDistances(*segments[i].mesh);
   }
   double sum2 = 0.0, weights = 0.0;
   for (std::size_t p = 0; p < result.pairs.size(); ++p) {

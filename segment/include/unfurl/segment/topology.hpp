@@ -17,4 +17,9 @@ std::size_t faceComponents(const Mesh& mesh, std::vector<std::uint32_t>* faceLab
 /// neither on the boundary nor on a non-manifold edge), else 0.
 std::vector<std::uint8_t> interiorVertexFlags(const Mesh& mesh);
 
+/// Per vertex: the distance to the boundary along mesh edges (3D edge lengths; Dijkstra from every
+/// vertex interiorVertexFlags calls not interior). 0 for boundary and unreferenced vertices, and
+/// for every vertex of a component without boundary.
+std::vector<double> boundaryDistances(const Mesh& mesh);
+
 }  // namespace unfurl::segment
