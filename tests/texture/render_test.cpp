@@ -101,6 +101,28 @@ TEST(Render, SamplesTheVolumeAtEachPixelsPointAndAlongTheNormal) {
   }
 }
 
+TEST(Render, APointRendererGivesThePixelsValues) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  RenderOptions o;
+  o.radius = 3.0;
+  o.filter = Filter::Mean;
+  o.direction = 1;
+  o.offset = -1.0;
+  RasterGrid grid;
+  const std::vector<float> image = renderAll(v, p, o, &grid);
+  PointRenderer point(v, o);
+  EXPECT_EQ(point.samplesPerPoint(), 4u);
+  for (int y = 0; y < 28; y += 5) {
+    for (int x = 0; x < 28; x += 5) {
+      const Vec2d uv = grid.pixelCentre(x, y);
+      EXPECT_FLOAT_EQ(point({uv.x, uv.y, 20.0}, {0.0, 0.0, 1.0}), image[std::size_t(y) * 28 + std::size_t(x)]);
+    }
+  }
+  o.method = RenderMethod::Layers;
+  test::expectError([&] { PointRenderer(v, o); }, Status::InvalidInput, {"point renderer"});
+}
+
 TEST(Render, ReportsTilesDoneAndTheirRate) {
   const volume::Volume v = linearVolume();
   const Plane p = plane();

@@ -329,6 +329,23 @@ RenderResult renderTiles(const volume::Volume& volume, TileGeometrySource& sourc
   return runPipeline(volume, source, options, nullptr, t0, sink);
 }
 
+PointRenderer::PointRenderer(const volume::Volume& volume, const RenderOptions& options)
+    : m_options(options), m_sampler(volume.sampler(options.interpolation)) {
+  validate(options);
+  if (options.method == RenderMethod::Layers) {
+    throw InvalidInputError("render: a point renderer gives one value per point (composite or intersection)");
+  }
+  m_offsets = sampleOffsets(options);
+  m_buffer.resize(m_offsets.size());
+  m_scratch.resize(m_offsets.size());
+}
+
+float PointRenderer::operator()(const Vec3d& point, const Vec3d& normal) {
+  m_sampler.sampleLine(point + normal * m_offsets.front(), normal * m_options.interval, int(m_offsets.size()),
+                       m_buffer.data());
+  return applyFilter(m_options.filter, m_buffer.data(), m_buffer.size(), m_scratch.data(), m_options.integral);
+}
+
 namespace {
 
 namespace fs = std::filesystem;

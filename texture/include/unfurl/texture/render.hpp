@@ -108,6 +108,24 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
 RenderResult renderTiles(const volume::Volume& volume, TileGeometrySource& source, const RenderOptions& options,
                          const std::function<void(const RenderedTile&)>& sink);
 
+/// The value a render gives at one surface point: the options' samples along `normal` (unit) from
+/// `point` (index space), filtered as RenderMethod::Composite / Intersection do (no neighbour
+/// clamping). For measuring renders at scattered points (e.g. the merge's image agreement) and for
+/// renderers of other layouts. Not thread-safe: it holds a Sampler and buffers (one per thread).
+class PointRenderer {
+public:
+  /// \throw InvalidInputError for bad options or RenderMethod::Layers.
+  PointRenderer(const volume::Volume& volume, const RenderOptions& options);
+  float operator()(const Vec3d& point, const Vec3d& normal);
+  std::size_t samplesPerPoint() const noexcept { return m_offsets.size(); }
+
+private:
+  RenderOptions m_options;
+  std::vector<double> m_offsets;
+  volume::Sampler m_sampler;
+  std::vector<float> m_buffer, m_scratch;
+};
+
 /// The image formats of the outputs, from a path's extension (any case): .tif / .tiff → Tiff
 /// (tiled BigTIFF when needed), .exr → Exr (tiled OpenEXR).
 enum class ImageFormat { Tiff, Exr };
