@@ -2,6 +2,7 @@ unfurl_module(NAME unfurl_texture
   SOURCES
     src/dependency_info.cpp
     src/alignment.cpp
+    src/composite.cpp
     src/filters.cpp
     src/merge.cpp
     src/ppm.cpp

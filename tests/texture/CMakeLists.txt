@@ -8,3 +8,4 @@ unfurl_test(texture_render_test LABEL texture SOURCES render_test.cpp LIBS unfur
 unfurl_test(texture_alignment_test LABEL texture SOURCES alignment_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_seam_metrics_test LABEL texture SOURCES seam_metrics_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_merge_test LABEL texture SOURCES merge_test.cpp LIBS unfurl_texture)
+unfurl_test(texture_composite_test LABEL texture SOURCES composite_test.cpp LIBS unfurl_texture TBB::tbb)

@@ -20,6 +20,7 @@
 #include <utility>
 #include <vector>
 
+#include "render_grid.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/image.hpp"
 #include "unfurl/core/version.hpp"
@@ -645,11 +646,13 @@ RenderOptions withSpacing(const RenderOptions& options, const RenderOutput& outp
   return traced;
 }
 
-// Runs a render (renderTiles over some geometry) with the given tile sink.
-using TileSink = std::function<void(const RenderedTile&)>;
-using TileRenderer = std::function<RenderResult(const TileSink&)>;
+}  // namespace
 
-// renderToImage over the tiles of `grid` that `render` produces (options with the spacing rays set).
+namespace detail {
+
+void checkMeshInside(const volume::Volume& volume, const segment::Mesh& mesh) { checkInside(volume, mesh); }
+void validateRenderOptions(const RenderOptions& options) { validate(options); }
+
 RenderResult renderGridToImage(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
                                const fs::path& path, const RenderOutput& output, const TileRenderer& render) {
   validate(options);
@@ -675,6 +678,14 @@ RenderResult renderGridToImage(const volume::Volume& volume, const RasterGrid& g
   preview.write();
   return result;
 }
+
+}  // namespace detail
+
+namespace {
+
+using detail::renderGridToImage;
+using detail::TileRenderer;
+using detail::TileSink;
 
 // renderLayers over the tiles of `grid` that `render` produces (options: Layers, spacing rays set).
 RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,

@@ -1,0 +1,30 @@
+#pragma once
+// Internal: the image writing of renderToImage for renderers of other tile layouts (the merge's
+// composite), so every output goes through one writer stage.
+#include <filesystem>
+#include <functional>
+
+#include "unfurl/texture/render.hpp"
+
+namespace unfurl::texture::detail {
+
+/// Runs a render over some geometry, handing each tile (row-major order, one thread at a time) to
+/// the sink.
+using TileSink = std::function<void(const RenderedTile&)>;
+using TileRenderer = std::function<RenderResult(const TileSink&)>;
+
+/// renderToImage's output stage over the tiles of `grid` that `render` produces: the image (TIFF or
+/// EXR by extension), mask, spacing maps (when the tiles carry them) and preview, all under
+/// temporary names renamed when complete. `options` are validated; options.traceSpacing must be set
+/// when `output` asks for spacing maps.
+RenderResult renderGridToImage(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
+                               const std::filesystem::path& path, const RenderOutput& output,
+                               const TileRenderer& render);
+
+/// renderTiles' check of a mesh against the volume's index bounds. \throw InvalidInputError.
+void checkMeshInside(const volume::Volume& volume, const segment::Mesh& mesh);
+
+/// renderTiles' option checks. \throw InvalidInputError naming the option.
+void validateRenderOptions(const RenderOptions& options);
+
+}  // namespace unfurl::texture::detail
