@@ -218,7 +218,7 @@ TEST(Render, TakesItsGeometryFromAnyTileSource) {
   // A source that fills the wrong sizes is caught; clamping needs a mesh.
   source.breakSizes = true;
   test::expectError([&] { renderTiles(v, source, o, [](const RenderedTile&) {}); }, Status::Internal,
-                    {"tile (0, 0)", "do not match"});
+                    {"filled tile (", "do not match"});  // whichever tile a thread reaches first
   o.clampToNeighbours = true;
   test::expectError([&] { renderTiles(v, plain, o, [](const RenderedTile&) {}); }, Status::InvalidInput, {"mesh"});
   o.clampToNeighbours = false;
