@@ -94,6 +94,31 @@ TEST(Merge, RecoversAKnownRotationAndMeasuresTheNaiveMergesShift) {
   ASSERT_EQ(d.size(), r.pairs[0].correspondences);
 }
 
+TEST(Merge, RendersAgreeAfterAlignmentAndNotBefore) {
+  // A textured volume; the rotated pair at z = 5: the naive (translation) merge puts different
+  // texture on top of each other, the rigid one the same.
+  volume::VolumeBuilder builder(110, 50, {});
+  std::vector<float> slice(110 * 50);
+  for (int z = 0; z < 12; ++z) {
+    for (int y = 0; y < 50; ++y) {
+      for (int x = 0; x < 110; ++x)
+        slice[std::size_t(y) * 110 + std::size_t(x)] = float(std::sin(x / 3.0) * std::cos(y / 4.0));
+    }
+    builder.addSlice(z, slice.data());
+  }
+  const volume::Volume v = builder.finish();
+  FlatPair p = flatPair(0.35, {-12.0, 5.0});
+  for (segment::Mesh* m : {&p.a, &p.b}) {
+    for (Vec3d& q : m->positions) q.z = 5.0;
+  }
+  MergeResult r = mergeSegments(p.inputs);
+  RenderOptions o;
+  o.method = RenderMethod::Intersection;
+  measureImageAgreement(v, p.inputs, r, o);
+  EXPECT_GT(r.pairs[0].nccAfter, 0.999);
+  EXPECT_LT(r.pairs[0].nccBefore, 0.5);
+}
+
 TEST(Merge, PhantomSeamMetricsEqualTheGroundTruthDerivedOnes) {
   segment::SpiralSheetParams params;
   const segment::SpiralSheet sheet(params);

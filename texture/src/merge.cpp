@@ -9,7 +9,9 @@
 #include <utility>
 
 #include "unfurl/core/error.hpp"
+#include "unfurl/core/math.hpp"
 #include "unfurl/flatten/metrics.hpp"
+#include "unfurl/segment/normals.hpp"
 #include "unfurl/segment/topology.hpp"
 
 namespace unfurl::texture {
@@ -54,6 +56,79 @@ std::vector<Vec2d> applyPlacement(const CanvasPlacement& p, const std::vector<Ve
   std::vector<Vec2d> out(uv.size());
   for (std::size_t i = 0; i < uv.size(); ++i) out[i] = transformOnly ? p.transform.apply(uv[i]) : p.apply(uv[i]);
   return out;
+}
+
+// Finds the face of a 2D triangulation (a mesh's uv) containing a point: faces bucketed on a grid
+// over the uv box; the lowest face index wins on shared edges.
+class UvLocator {
+public:
+  UvLocator(const segment::Mesh& mesh, const std::vector<Vec2d>& uv) : m_mesh(mesh), m_uv(uv) {
+    m_lo = {1e300, 1e300};
+    Vec2d hi{-1e300, -1e300};
+    for (const Vec2d& p : uv) {
+      m_lo = {std::min(m_lo.x, p.x), std::min(m_lo.y, p.y)};
+      hi = {std::max(hi.x, p.x), std::max(hi.y, p.y)};
+    }
+    const double area = std::max(1e-12, (hi.x - m_lo.x) * (hi.y - m_lo.y));
+    m_cell = std::max(1e-9, std::sqrt(4.0 * area / double(std::max<std::size_t>(1, mesh.faceCount()))));
+    m_nx = std::max(1, int((hi.x - m_lo.x) / m_cell) + 1);
+    m_ny = std::max(1, int((hi.y - m_lo.y) / m_cell) + 1);
+    m_cells.resize(std::size_t(m_nx) * std::size_t(m_ny));
+    for (std::uint32_t f = 0; f < mesh.faceCount(); ++f) {
+      Vec2d a = uv[mesh.faces[f][0]], b = a;
+      for (const std::uint32_t v : mesh.faces[f]) {
+        a = {std::min(a.x, uv[v].x), std::min(a.y, uv[v].y)};
+        b = {std::max(b.x, uv[v].x), std::max(b.y, uv[v].y)};
+      }
+      const int x0 = cellX(a.x), x1 = cellX(b.x), y0 = cellY(a.y), y1 = cellY(b.y);
+      for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) m_cells[std::size_t(y) * std::size_t(m_nx) + std::size_t(x)].push_back(f);
+      }
+    }
+  }
+
+  /// The face containing p and its barycentrics, or false.
+  bool locate(Vec2d p, std::uint32_t& face, std::array<double, 3>& bary) const {
+    if (!(p.x >= m_lo.x && p.y >= m_lo.y)) return false;
+    const int x = cellX(p.x), y = cellY(p.y);
+    if (x >= m_nx || y >= m_ny) return false;
+    for (const std::uint32_t f : m_cells[std::size_t(y) * std::size_t(m_nx) + std::size_t(x)]) {
+      const segment::Face& t = m_mesh.faces[f];
+      const Vec2d a = m_uv[t[0]], b = m_uv[t[1]], c = m_uv[t[2]];
+      const double d = cross(b - a, c - a);
+      if (d == 0.0) continue;
+      const double l1 = cross(p - a, c - a) / d, l2 = cross(b - a, p - a) / d, l0 = 1.0 - l1 - l2;
+      constexpr double eps = -1e-9;
+      if (l0 >= eps && l1 >= eps && l2 >= eps) {
+        face = f;
+        bary = {l0, l1, l2};
+        return true;
+      }
+    }
+    return false;
+  }
+
+private:
+  int cellX(double x) const { return std::min(m_nx - 1, std::max(0, int((x - m_lo.x) / m_cell))); }
+  int cellY(double y) const { return std::min(m_ny - 1, std::max(0, int((y - m_lo.y) / m_cell))); }
+
+  const segment::Mesh& m_mesh;
+  const std::vector<Vec2d>& m_uv;
+  Vec2d m_lo;
+  double m_cell = 1.0;
+  int m_nx = 1, m_ny = 1;
+  std::vector<std::vector<std::uint32_t>> m_cells;
+};
+
+Vec3d interpolateVec3(const segment::Mesh& m, const std::vector<Vec3d>& perVertex, std::uint32_t f,
+                      const std::array<double, 3>& bary) {
+  const segment::Face& face = m.faces[f];
+  return perVertex[face[0]] * bary[0] + perVertex[face[1]] * bary[1] + perVertex[face[2]] * bary[2];
+}
+
+Vec3d unit(Vec3d v) {
+  const double n = norm(v);
+  return n > 0.0 ? v / n : v;
 }
 
 std::string pairName(const std::vector<MergeInput>& s, std::size_t a, std::size_t b) {
@@ -265,6 +340,51 @@ MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOp
   progress.report(1.0, "merge");
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+void measureImageAgreement(const volume::Volume& volume, const std::vector<MergeInput>& segments, MergeResult& result,
+                           const RenderOptions& options, std::size_t maxPoints) {
+  PointRenderer render(volume, options);
+  const std::size_t n = segments.size();
+  // Vertex normals (the mesh's own when it has them).
+  std::vector<std::vector<Vec3d>> normals(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (segments[i].mesh->hasNormals()) {
+      normals[i] = segments[i].mesh->normals;
+    } else {
+      segment::Mesh copy = *segments[i].mesh;
+      segment::computeVertexNormals(copy);
+      normals[i] = std::move(copy.normals);
+    }
+  }
+  for (std::size_t p = 0; p < result.pairs.size(); ++p) {
+    PairSeam& seam = result.pairs[p];
+    if (!seam.overlaps) continue;
+    const segment::Mesh& ma = *segments[seam.a].mesh;
+    const segment::Mesh& mb = *segments[seam.b].mesh;
+    const MergedSegment& a = result.segments[seam.a];
+    const MergedSegment& b = result.segments[seam.b];
+    const UvLocator after(mb, b.canvasUv), before(mb, b.beforeUv);
+    const auto& corr = result.overlaps[p].correspondences;
+    const std::size_t stride =
+        std::max<std::size_t>(1, (corr.size() + maxPoints - 1) / std::max<std::size_t>(1, maxPoints));
+    Correlation nccAfter, nccBefore;
+    for (std::size_t k = 0; k < corr.size(); k += stride) {
+      const segment::Correspondence& c = corr[k];
+      const float va = render(c.pointA, unit(interpolateVec3(ma, normals[seam.a], c.faceA, c.baryA)));
+      const auto valueOfB = [&](const UvLocator& locator, Vec2d at, Correlation& ncc) {
+        std::uint32_t f = 0;
+        std::array<double, 3> bary{};
+        if (!locator.locate(at, f, bary)) return;
+        ncc.add(va, render(interpolateVec3(mb, mb.positions, f, bary),
+                           unit(interpolateVec3(mb, normals[seam.b], f, bary))));
+      };
+      valueOfB(after, segment::interpolateUv(ma, a.canvasUv, c.faceA, c.baryA), nccAfter);
+      valueOfB(before, segment::interpolateUv(ma, a.beforeUv, c.faceA, c.baryA), nccBefore);
+    }
+    seam.nccAfter = nccAfter.n > 1 ? nccAfter.value() : std::numeric_limits<double>::quiet_NaN();
+    seam.nccBefore = nccBefore.n > 1 ? nccBefore.value() : std::numeric_limits<double>::quiet_NaN();
+  }
 }
 
 }  // namespace unfurl::texture

@@ -30,6 +30,7 @@
 #include "unfurl/segment/mesh.hpp"
 #include "unfurl/segment/overlap.hpp"
 #include "unfurl/texture/alignment.hpp"
+#include "unfurl/texture/render.hpp"
 #include "unfurl/texture/seam_metrics.hpp"
 
 namespace unfurl::texture {
@@ -105,5 +106,13 @@ MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOp
 /// with the given canvas uv per segment (e.g. MergedSegment::canvasUv or ::beforeUv).
 std::vector<Vec2d> pairDisplacements(const std::vector<MergeInput>& segments, const MergeResult& result,
                                      std::size_t pair, bool before = false);
+
+/// Fills every overlapping pair's nccBefore / nccAfter: at each correspondence (at most
+/// maxPoints per pair, evenly strided), A's render at its point (PointRenderer with `options`, along
+/// A's interpolated vertex normal) against B's render at the point B puts at the same canvas
+/// position (found in B's canvas map; before: the naive merge's). Positions B does not cover are
+/// skipped. \throw InvalidInputError for bad render options (Layers is refused).
+void measureImageAgreement(const volume::Volume& volume, const std::vector<MergeInput>& segments, MergeResult& result,
+                           const RenderOptions& options, std::size_t maxPoints = 20000);
 
 }  // namespace unfurl::texture
