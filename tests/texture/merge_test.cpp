@@ -153,6 +153,12 @@ TEST(Merge, PhantomSeamMetricsEqualTheGroundTruthDerivedOnes) {
   EXPECT_NEAR(got.max, gt.max, 0.1);
   EXPECT_NEAR(got.mean.x, gt.mean.x, 0.1);
   EXPECT_NEAR(got.baselineShift, gt.baselineShift, 0.1);
+  // The heatmap covers the overlap with the pair's range.
+  double range = 0.0;
+  const Image8 heat = seamHeatmap(inputs, r, 0, 0.0, &range);
+  EXPECT_NEAR(range, got.max, 1e-9);
+  EXPECT_GT(heat.width(), 100);
+  EXPECT_EQ(heat.channels(), 3);
 }
 
 // A spherical cap cut into two overlapping halves, each flattened by LSCM on its own: the two

@@ -10,6 +10,7 @@
 
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/math.hpp"
+#include "unfurl/flatten/error_images.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/segment/normals.hpp"
 #include "unfurl/segment/topology.hpp"
@@ -385,6 +386,35 @@ void measureImageAgreement(const volume::Volume& volume, const std::vector<Merge
     seam.nccAfter = nccAfter.n > 1 ? nccAfter.value() : std::numeric_limits<double>::quiet_NaN();
     seam.nccBefore = nccBefore.n > 1 ? nccBefore.value() : std::numeric_limits<double>::quiet_NaN();
   }
+}
+
+Image8 seamHeatmap(const std::vector<MergeInput>& segments, const MergeResult& result, std::size_t pair,
+                   double rangeMax, double* rangeUsed) {
+  const PairSeam& seam = result.pairs.at(pair);
+  const segment::Mesh& a = *segments[seam.a].mesh;
+  const std::vector<Vec2d> d = pairDisplacements(segments, result, pair);
+  const auto& corr = result.overlaps[pair].correspondences;
+  std::vector<double> sum(a.faceCount(), 0.0), weight(a.faceCount(), 0.0);
+  double largest = 0.0;
+  for (std::size_t k = 0; k < corr.size(); ++k) {
+    sum[corr[k].faceA] += corr[k].area * norm(d[k]);
+    weight[corr[k].faceA] += corr[k].area;
+    largest = std::max(largest, norm(d[k]));
+  }
+  // A's layout with only its overlap faces painted: the rest of A stays as a grey outline box.
+  segment::Mesh overlap;
+  overlap.positions = a.positions;
+  std::vector<double> values;
+  for (std::uint32_t f = 0; f < a.faceCount(); ++f) {
+    if (weight[f] <= 0.0) continue;
+    overlap.faces.push_back(a.faces[f]);
+    values.push_back(sum[f] / weight[f]);
+  }
+  const double hi = rangeMax > 0.0 ? rangeMax : std::max(1e-3, largest);
+  if (rangeUsed) *rangeUsed = hi;
+  if (overlap.faces.empty())
+    throw InvalidInputError("merge: " + pairName(segments, seam.a, seam.b) + " do not overlap");
+  return flatten::paintFaceValues(overlap, result.segments[seam.a].canvasUv, values, 0.0, hi);
 }
 
 }  // namespace unfurl::texture

@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "unfurl/core/image.hpp"
 #include "unfurl/core/math.hpp"
 #include "unfurl/core/progress.hpp"
 #include "unfurl/flatten/isometric.hpp"
@@ -114,5 +115,12 @@ std::vector<Vec2d> pairDisplacements(const std::vector<MergeInput>& segments, co
 /// skipped. \throw InvalidInputError for bad render options (Layers is refused).
 void measureImageAgreement(const volume::Volume& volume, const std::vector<MergeInput>& segments, MergeResult& result,
                            const RenderOptions& options, std::size_t maxPoints = 20000);
+
+/// The seam heatmap of pair `pair`: |d| (after; canvas units) averaged per face of segment A that
+/// holds correspondences, painted over A's canvas layout with a colour bar (flatten::paintFaceValues,
+/// grey where A has no overlap), range [0, rangeMax] (rangeMax ≤ 0: the pair's max |d|, at least
+/// 1e-3). Returns the range used through `rangeUsed`.
+Image8 seamHeatmap(const std::vector<MergeInput>& segments, const MergeResult& result, std::size_t pair,
+                   double rangeMax = 0.0, double* rangeUsed = nullptr);
 
 }  // namespace unfurl::texture
