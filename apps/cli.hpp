@@ -122,6 +122,7 @@ int runIngest(const std::vector<std::string>& arguments);
 int runRender(const std::vector<std::string>& arguments);
 int runPpm(const std::vector<std::string>& arguments);
 int runOverlap(const std::vector<std::string>& arguments);
+int runMerge(const std::vector<std::string>& arguments);
 
 }  // namespace unfurl::cli
 

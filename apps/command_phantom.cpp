@@ -30,6 +30,8 @@ std::vector<OptionSpec> phantomOptions() {
       {"height", 0, "H", "sheet height in voxels (default 200)"},
       {"waviness", 0, "A", "radial waviness amplitude in voxels (default 1.5)"},
       {"seed", 0, "S", "seed of the waviness (default 1)"},
+      {"bump-amplitude", 0, "A", "bumps along the normal in voxels, not developable (default 0)"},
+      {"bump-wavelength", 0, "L", "wavelength of the bumps in voxels (default 60)"},
       {"segment-width", 0, "W", "arc length of one segment in voxels (default 360)"},
       {"overlap", 0, "W", "arc length shared by neighbouring segments (default 60)"},
       {"edge-length", 0, "L", "mesh grid spacing in voxels (default 2)"},
@@ -57,6 +59,8 @@ PhantomSetup setupFromArgs(const Args& args) {
   s.sheet.outerRadius = args.number("outer-radius", s.sheet.outerRadius);
   s.sheet.height = args.number("height", s.sheet.height);
   s.sheet.waviness = args.number("waviness", s.sheet.waviness);
+  s.sheet.bumpAmplitude = args.number("bump-amplitude", s.sheet.bumpAmplitude);
+  s.sheet.bumpWavelength = args.number("bump-wavelength", s.sheet.bumpWavelength);
   const long long seed = args.integer("seed", 1);
   if (seed < 0) throw UsageError("--seed must be ≥ 0");
   s.sheet.seed = std::uint64_t(seed);
@@ -201,6 +205,8 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
                    {"height", p.height},
                    {"center", {p.center.x, p.center.y, p.center.z}},
                    {"waviness", p.waviness},
+                   {"bump_amplitude", p.bumpAmplitude},
+                   {"bump_wavelength", p.bumpWavelength},
                    {"waviness_harmonics", p.wavinessHarmonics},
                    {"seed", p.seed},
                    {"length", sheet.length()},

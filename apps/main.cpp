@@ -30,6 +30,7 @@ const char* kUsage =
     "  metrics   distortion metrics (and error images) of a mesh with texture coordinates\n"
     "  compare   every method on every mesh: the paper's tables, OBJs, error images, wireframes\n"
     "  overlap   the overlap of two segments: areas, fractions, correspondences, distances\n"
+    "  merge     overlapping segments in one canvas with the seam measured (and rendered with --volume)\n"
     "  version   versions of unfurl and the libraries it uses\n"
     "\n"
     "Every command takes -o/--output, --threads N, --json, --quiet and -h/--help.\n"
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
     if (command == "render") return runRender(arguments);
     if (command == "ppm") return runPpm(arguments);
     if (command == "overlap") return runOverlap(arguments);
+    if (command == "merge") return runMerge(arguments);
     std::fprintf(stderr, "unfurl: error: unknown command '%s'\n%s", command.c_str(), kUsage);
     return kExitUsage;
   } catch (const UsageError& e) {

@@ -565,3 +565,75 @@ TEST(CliRender, WritesExrImagesMultiPartExrStacksAndSpacingMaps) {
   EXPECT_FALSE(fs::exists(dir / "x.tif"));
   EXPECT_FALSE(fs::exists(dir / "seg.png"));
 }
+
+// A small phantom (1.5 turns, 64 voxels high) into dir, with or without its volume.
+std::string smallPhantom(const std::filesystem::path& dir, const std::string& extra) {
+  return "phantom -o " + shellQuote(dir.string()) +
+         " --turns 1.5 --inner-radius 30 --outer-radius 90 --height 64 --segment-width 150 --overlap 40 -q " + extra;
+}
+
+TEST(CliMerge, MeasuresTheSeamOfBumpySegmentsAndSeamAwareFlatteningClosesIt) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli(smallPhantom(dir / "p", "--no-volume --bump-amplitude 4")).code, 0);
+  const fs::path seg = dir / "p" / "segments";
+  const std::string files = shellQuote((seg / "segment_00.obj").string()) + " " +
+                            shellQuote((seg / "segment_01.obj").string()) + " " +
+                            shellQuote((seg / "segment_02.obj").string());
+  const RunResult r = runCli("merge " + files + " -o " + shellQuote((dir / "out").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["segments"].size(), 3u);
+  ASSERT_EQ(j["pairs"].size(), 3u);  // (0,1), (0,2), (1,2)
+  const auto& p01 = j["pairs"][0];
+  EXPECT_EQ(p01["a"], 0);
+  EXPECT_EQ(p01["b"], 1);
+  EXPECT_TRUE(p01["overlaps"].get<bool>());
+  EXPECT_NEAR(p01["overlap_area"].get<double>(), 40.0 * 48.0, 0.05 * 40.0 * 48.0);
+  EXPECT_GT(p01["correspondences"].get<int>(), 1000);
+  for (const char* key : {"mean", "rms", "p95", "max", "baseline_shift"}) {
+    EXPECT_TRUE(p01["seam"].contains(key)) << key;
+    EXPECT_TRUE(p01["seam_line"].contains(key)) << key;
+  }
+  EXPECT_FALSE(j["pairs"][1]["overlaps"].get<bool>());  // segments 0 and 2 do not touch
+  const double independent = p01["seam"]["rms"].get<double>();
+  EXPECT_GT(independent, 0.1);  // the bumps are not developable: the flattenings disagree (0.17 here)
+  EXPECT_TRUE(fs::exists(dir / "out" / "seams.json"));
+  EXPECT_TRUE(fs::exists(dir / "out" / "segment_01_merged.obj"));
+  EXPECT_TRUE(fs::exists(fs::path(p01["heatmap"].get<std::string>())));
+  const RunResult aware =
+      runCli("merge " + files + " -o " + shellQuote((dir / "aware").string()) + " --seam-aware --json");
+  ASSERT_EQ(aware.code, 0) << aware.err;
+  const auto a = nlohmann::json::parse(aware.out);
+  EXPECT_LT(a["pairs"][0]["seam"]["rms"].get<double>(), 0.1 * independent);
+  for (const auto& s : a["placements"]) {
+    EXPECT_LT(s["L2"].get<double>(), 1.01 * s["independent_L2"].get<double>()) << s["name"];
+  }
+}
+
+TEST(CliMerge, RendersTheMergedCanvasFromAVolume) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli(smallPhantom(dir / "p", "")).code, 0);
+  const fs::path seg = dir / "p" / "segments";
+  const RunResult r = runCli(
+      "merge " + shellQuote((seg / "segment_00.obj").string()) + " " + shellQuote((seg / "segment_01.obj").string()) +
+      " --volume " + shellQuote((dir / "p" / "volume.vdb").string()) + " -o " +
+      shellQuote((dir / "merged.tif").string()) + " --sources " + shellQuote((dir / "from.tif").string()) +
+      " --preview " + shellQuote((dir / "merged.png").string()) + " -r 3 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["output"], (dir / "merged.tif").string());
+  EXPECT_TRUE(fs::exists(dir / "merged.tif"));
+  EXPECT_TRUE(fs::exists(dir / "merged.png"));
+  EXPECT_TRUE(fs::exists(dir / "merged.tif.seams.json"));
+  const ImageF from = readTiffAsFloat(dir / "from.tif");
+  const ImageF merged = readTiffAsFloat(dir / "merged.tif");
+  EXPECT_EQ(from.width(), merged.width());
+  EXPECT_GT(j["pairs"][0]["ncc_after"].get<double>(), 0.9);  // the same surface, rendered twice
+  // A missing volume: exit 4 naming it, and nothing written.
+  const RunResult missing = runCli("merge " + shellQuote((seg / "segment_00.obj").string()) + " " +
+                                   shellQuote((seg / "segment_01.obj").string()) + " --volume /nonexistent.vdb -o " +
+                                   shellQuote((dir / "none.tif").string()));
+  EXPECT_EQ(missing.code, 4);
+  EXPECT_NE(missing.err.find("nonexistent.vdb"), std::string::npos) << missing.err;
+  EXPECT_FALSE(fs::exists(dir / "none.tif"));
+}

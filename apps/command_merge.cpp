@@ -1,0 +1,240 @@
+// unfurl merge SEG1 SEG2 ... -o OUT: overlapping segments placed in one canvas, the seam measured;
+// with --volume the merged canvas rendered (composite), else the aligned uv meshes and the report.
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+#include "render_args.hpp"
+#include "unfurl/core/atomic_file.hpp"
+#include "unfurl/core/version.hpp"
+#include "unfurl/texture/composite.hpp"
+#include "unfurl/texture/merge.hpp"
+#include "unfurl/volume/volume.hpp"
+
+namespace unfurl::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+Json statsJson(const texture::DisplacementStats& s, double voxelSizeUm) {
+  Json j = {{"mean", {s.mean.x, s.mean.y}},      {"rms", s.rms},    {"p95", s.p95}, {"max", s.max},
+            {"baseline_shift", s.baselineShift}, {"count", s.count}};
+  if (voxelSizeUm > 0.0) {
+    j["rms_um"] = s.rms * voxelSizeUm;
+    j["baseline_shift_um"] = s.baselineShift * voxelSizeUm;
+  }
+  return j;
+}
+
+Json nullableNumber(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+// The seam report (FORMATS.md: segments, pairs, output) plus the placement of every segment.
+Json reportJson(const std::vector<fs::path>& paths, const std::vector<texture::MergeInput>& inputs,
+                const texture::MergeResult& r, const texture::MergeOptions& options, double voxelSizeUm,
+                const std::vector<std::string>& heatmaps, const std::string& output) {
+  Json j;
+  j["unfurl_version"] = versionString();
+  Json segs = Json::array();
+  for (const fs::path& p : paths) segs.push_back(p.string());
+  j["segments"] = segs;
+  j["model"] = texture::alignmentModelName(options.alignment.model);
+  j["warp"] = options.alignment.warp;
+  j["seam_aware"] = options.seamAware;
+  j["canvas"] = {{"min", {r.canvasMin.x, r.canvasMin.y}}, {"max", {r.canvasMax.x, r.canvasMax.y}}};
+  Json placements = Json::array();
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    const auto& t = r.alignment.placements[i].transform;
+    const auto& m = r.segments[i];
+    Json e = {{"name", inputs[i].name},
+              {"placed", m.placed},
+              {"angle_deg", t.angle() * 180.0 / M_PI},
+              {"scale", t.scale()},
+              {"translation", {t.t.x, t.t.y}},
+              {"L2", m.l2},
+              {"independent_L2", m.independentL2}};
+    if (options.seamAware) {
+      e["iterations"] = m.iterations;
+      e["converged"] = m.converged;
+      e["constraint_rms"] = m.constraintRms;
+    }
+    placements.push_back(e);
+  }
+  j["placements"] = placements;
+  Json pairs = Json::array();
+  for (std::size_t p = 0; p < r.pairs.size(); ++p) {
+    const auto& s = r.pairs[p];
+    Json e = {{"a", s.a},
+              {"b", s.b},
+              {"overlaps", s.overlaps},
+              {"overlap_area", s.areaA},
+              {"overlap_area_b", s.areaB},
+              {"fraction_a", s.fractionA},
+              {"fraction_b", s.fractionB},
+              {"correspondences", s.correspondences}};
+    if (s.overlaps) {
+      e["seam"] = statsJson(s.after, voxelSizeUm);
+      e["seam_line"] = statsJson(s.seamLine, voxelSizeUm);
+      e["seam_before"] = statsJson(s.before, voxelSizeUm);
+      e["ncc_before"] = nullableNumber(s.nccBefore);
+      e["ncc_after"] = nullableNumber(s.nccAfter);
+      if (p < heatmaps.size() && !heatmaps[p].empty()) e["heatmap"] = heatmaps[p];
+    }
+    pairs.push_back(e);
+  }
+  j["pairs"] = pairs;
+  j["seam_rms"] = r.seamRms;
+  j["units"] = "canvas units = voxels (x render scale for pixels)";
+  j["output"] = output;
+  j["seconds"] = r.seconds;
+  return j;
+}
+
+}  // namespace
+
+int runMerge(const std::vector<std::string>& arguments) {
+  std::vector<OptionSpec> specs = kUvOptions;
+  const std::vector<OptionSpec> own = {
+      {"volume", 'v', "V.vdb", "render the merged canvas from this volume into -o OUT.tif|OUT.exr"},
+      {"seam-aware", 0, "", "re-flatten each segment with its overlap held to its placed neighbours"},
+      {"seam-weight", 0, "W", "seam-aware constraint weight per voxel^2 of overlap (default 10)"},
+      {"model", 0, "M", "translation, rigid or similarity placement (default rigid)"},
+      {"warp", 0, "", "add a thin-plate-spline residual warp per segment"},
+      {"fixed", 0, "K", "index of the segment that keeps its frame (default 0)"},
+      {"tolerance", 0, "T", "voxels: how far overlapping surfaces may lie apart (default 2)"},
+      {"spacing", 0, "S", "voxels between overlap samples (default 1)"},
+      {"report", 0, "JSON", "seam report path (default OUT/seams.json, or OUT.seams.json with --volume)"},
+      {"composite", 0, "MODE", "with --volume: feather or stretch (default feather)"},
+      {"feather", 0, "W", "with --volume: voxels of blend across the seam (default 4)"},
+      {"sources", 0, "TIF", "with --volume: also write which segment each pixel came from"},
+      {"scale", 0, "S", "with --volume: output pixels per voxel (default 1)"},
+  };
+  specs.insert(specs.end(), own.begin(), own.end());
+  specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
+  Args args("merge", "SEG1 SEG2 [...] -o OUT [--volume V.vdb] [--seam-aware] [options]", specs);
+  if (!args.parse(arguments, 2, 1 << 20)) return kExitOk;
+  if (!args.has("output")) throw UsageError("merge needs -o (a folder, or OUT.tif|OUT.exr with --volume)");
+  if (args.has("layers")) throw UsageError("merge renders one canvas: --layers is for unfurl render");
+  const Output out{args.json(), args.quiet()};
+  const bool render = args.has("volume");
+  const fs::path output = args.value("output");
+  texture::MergeOptions options;
+  options.overlap.tolerance = args.number("tolerance", options.overlap.tolerance);
+  options.overlap.spacing = args.number("spacing", options.overlap.spacing);
+  options.alignment.model = texture::parseAlignmentModel(args.value("model", "rigid"));
+  options.alignment.warp = args.has("warp");
+  options.alignment.fixedSegment = std::size_t(args.integer("fixed", 0));
+  options.seamAware = args.has("seam-aware");
+  options.seamWeight = args.number("seam-weight", options.seamWeight);
+  RenderSettings settings;
+  texture::CompositeOptions composite;
+  if (render) {
+    settings = parseRenderSettings(args);
+    settings.options.scale = args.number("scale", 1.0);
+    composite.mode = texture::parseCompositeMode(args.value("composite", "feather"));
+    composite.featherWidth = args.number("feather", composite.featherWidth);
+    composite.sourceImagePath = args.value("sources", "");
+  }
+  const fs::path report = args.has("report") ? fs::path(args.value("report"))
+                          : render           ? fs::path(output.string() + ".seams.json")
+                                             : output / "seams.json";
+
+  const double start = nowSeconds();
+  ProgressBar bar(!args.quiet());
+  const Progress progress = bar.progress();
+  std::optional<volume::Volume> vol;
+  if (render) vol = volume::openVolume(args.value("volume"));
+  // Every segment with its own flattening.
+  std::vector<fs::path> paths;
+  for (const std::string& p : args.positional()) paths.emplace_back(p);
+  const std::size_t n = paths.size();
+  std::vector<FlattenedMesh> flat;
+  flat.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    flat.push_back(
+        loadFlattened(args, paths[i], out, progress.sub(0.3 * double(i) / double(n), 0.3 * double(i + 1) / double(n))));
+  }
+  std::vector<texture::MergeInput> inputs;
+  for (std::size_t i = 0; i < n; ++i) inputs.push_back({paths[i].stem().string(), &flat[i].read.mesh, flat[i].map.uv});
+  options.progress = progress.sub(0.3, render ? 0.6 : 1.0);
+  texture::MergeResult merged = texture::mergeSegments(inputs, options);
+
+  std::string written;
+  std::error_code ec;
+  if (!render) {
+    fs::create_directories(output, ec);
+    if (ec) throw IoError(fileMessage(output, "cannot create the output folder: " + ec.message()));
+    // The aligned uv meshes: each segment's canvas layout as an OBJ (unfurl flatten's format).
+    for (std::size_t i = 0; i < n; ++i) {
+      flatten::UvMap map;
+      map.uv = merged.segments[i].canvasUv;
+      map.min = merged.canvasMin;
+      map.max = merged.canvasMax;
+      flatten::writeUvObj(output / (inputs[i].name + "_merged.obj"), *inputs[i].mesh, map, {},
+                          "{\"merge\": \"canvas layout\"}");
+    }
+    written = output.string();
+  } else {
+    const texture::RenderOptions& ro = settings.options;
+    texture::measureImageAgreement(*vol, inputs, merged, ro);
+    std::vector<texture::CompositeSource> sources;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (merged.segments[i].placed) sources.push_back({inputs[i].mesh, merged.segments[i].canvasUv});
+    }
+    texture::RenderOptions co = ro;
+    co.progress = progress.sub(0.6, 1.0);
+    settings.output.metadata.values["unfurl:merge"] = std::to_string(sources.size()) + " segments";
+    texture::renderComposite(*vol, sources, merged.canvasMin, merged.canvasMax, co, composite, settings.target,
+                             settings.output);
+    written = settings.target.string();
+  }
+  // Heatmaps beside the report: <report stem>_<a>_<b>.png.
+  std::vector<std::string> heatmaps(merged.pairs.size());
+  const double voxelSize = vol ? vol->info().voxelSizeUm : 0.0;
+  for (std::size_t p = 0; p < merged.pairs.size(); ++p) {
+    if (!merged.pairs[p].overlaps) continue;
+    double range = 0.0;
+    const Image8 heat = texture::seamHeatmap(inputs, merged, p, 0.0, &range);
+    const fs::path file = report.parent_path() / (report.stem().string() + "_" + inputs[merged.pairs[p].a].name + "_" +
+                                                  inputs[merged.pairs[p].b].name + ".png");
+    writePng(file, heat,
+             {{"unfurl:quantity", "seam displacement |d| (voxels)"}, {"unfurl:range", "0 " + std::to_string(range)}});
+    heatmaps[p] = file.string();
+  }
+  const Json j = reportJson(paths, inputs, merged, options, voxelSize, heatmaps, written);
+  writeTextFile(report.string(), j.dump(2) + "\n");
+  bar.finish();
+  if (args.json()) {
+    Json summary = j;
+    summary["report"] = report.string();
+    summary["seconds"] = nowSeconds() - start;
+    summary["peak_rss_mb"] = peakRssMb();
+    printJson(summary);
+    return kExitOk;
+  }
+  char line[300];
+  std::snprintf(line, sizeof line, "%zu segments, %s placement%s%s; seam RMS %.3f voxels over all overlaps", n,
+                texture::alignmentModelName(options.alignment.model), options.alignment.warp ? " + warp" : "",
+                options.seamAware ? ", seam-aware" : "", merged.seamRms);
+  out.say(line);
+  for (const auto& s : merged.pairs) {
+    if (!s.overlaps) continue;
+    std::snprintf(line, sizeof line,
+                  "  %s + %s: overlap %.0f vx² (%.0f%% / %.0f%%), seam RMS %.3f (naive %.3f), p95 %.3f, max %.3f, "
+                  "baseline shift %+.3f, ncc %.3f -> %.3f",
+                  inputs[s.a].name.c_str(), inputs[s.b].name.c_str(), s.areaA, 100.0 * s.fractionA, 100.0 * s.fractionB,
+                  s.after.rms, s.before.rms, s.after.p95, s.after.max, s.after.baselineShift, s.nccBefore, s.nccAfter);
+    out.say(line);
+  }
+  std::size_t apart = 0;
+  for (const auto& s : merged.pairs) apart += s.overlaps ? 0 : 1;
+  if (merged.alignment.unplaced > 0) {
+    out.warn(std::to_string(merged.alignment.unplaced) + " segment(s) overlap no chain to the fixed one: left out");
+  }
+  out.say("wrote " + written + " and " + report.string() + " (" + std::to_string(apart) + " pair(s) without overlap)");
+  return kExitOk;
+}
+
+}  // namespace unfurl::cli
