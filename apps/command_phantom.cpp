@@ -15,6 +15,8 @@
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/segment/phantom.hpp"
+#include "unfurl/texture/composite.hpp"
+#include "unfurl/texture/merge.hpp"
 #include "unfurl/texture/render.hpp"
 #include "unfurl/volume/phantom_volume.hpp"
 #include "unfurl/volume/volume.hpp"
@@ -335,6 +337,16 @@ std::vector<FlattenedSegment> flattenSegments(const PhantomRun& run, const Progr
   return out;
 }
 
+// The ink band of the demo's renders: composite mean over ±1 voxel around the ink layer's centre.
+texture::RenderOptions inkBand(const PhantomRun& run) {
+  texture::RenderOptions band;
+  band.filter = texture::Filter::Mean;
+  band.offset = run.inkOffset;
+  band.radius = 1.0;
+  band.interval = 0.5;
+  return band;
+}
+
 // Correlation of rendered tiles with the ground-truth ink, each pixel looked up through its face and
 // barycentrics (→ its sheet coordinates) in the GT image.
 struct GroundTruthCheck {
@@ -372,11 +384,7 @@ void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std
     segment::Mesh mesh = seg.mesh;
     if (!f.result.orientedFaces.empty()) mesh.faces = f.result.orientedFaces;
     const Progress part = progress.sub(double(i) / double(flat.size()), double(i + 1) / double(flat.size()));
-    texture::RenderOptions band;
-    band.filter = texture::Filter::Mean;
-    band.offset = run.inkOffset;
-    band.radius = 1.0;
-    band.interval = 0.5;
+    texture::RenderOptions band = inkBand(run);
     band.progress = part.sub(0.0, 0.4);
     texture::RenderOutput output;
     f.texture = dir / "segments" / (seg.name + ".tif");
@@ -402,6 +410,105 @@ void renderSegments(const std::filesystem::path& dir, const PhantomRun& run, std
     f.layers = dir / "layers" / seg.name;
     texture::renderLayers(vol, mesh, f.result.map, layers, f.layers);
   }
+}
+
+// The demo's merge stages.
+struct DemoMerge {
+  // The demo's own segments, merged and rendered as one canvas (merged.tif / merged.png).
+  texture::MergeResult merged;
+  std::filesystem::path texture, preview, report;
+  texture::CompositeResult composite;
+  // A bumped (non-developable) sheet, geometry only: independent vs seam-aware flattening.
+  double bumpAmplitude = 4.0;
+  texture::MergeResult independent, aware;
+  double seconds = 0.0;
+};
+
+DemoMerge mergeStage(const std::filesystem::path& dir, const PhantomRun& run, const std::vector<FlattenedSegment>& flat,
+                     const PhantomSetup& setup, const Progress& progress) {
+  const double start = nowSeconds();
+  DemoMerge m;
+  std::vector<segment::Mesh> meshes;
+  meshes.reserve(flat.size());
+  for (std::size_t i = 0; i < flat.size(); ++i) {
+    meshes.push_back(run.segments[i].mesh);
+    if (!flat[i].result.orientedFaces.empty()) meshes.back().faces = flat[i].result.orientedFaces;
+  }
+  std::vector<texture::MergeInput> inputs;
+  for (std::size_t i = 0; i < flat.size(); ++i) inputs.push_back({flat[i].name, &meshes[i], flat[i].result.map.uv});
+  texture::MergeOptions options;
+  options.progress = progress.sub(0.0, 0.3);
+  m.merged = texture::mergeSegments(inputs, options);
+  const volume::Volume vol = volume::openVolume(dir / "volume.vdb");
+  const texture::RenderOptions band = inkBand(run);
+  texture::measureImageAgreement(vol, inputs, m.merged, band);
+  std::vector<texture::CompositeSource> sources;
+  for (std::size_t i = 0; i < flat.size(); ++i) sources.push_back({&meshes[i], m.merged.segments[i].canvasUv});
+  texture::RenderOptions co = band;
+  co.progress = progress.sub(0.3, 0.5);
+  texture::RenderOutput output;
+  m.texture = dir / "merged.tif";
+  m.preview = dir / "merged.png";
+  output.previewPath = m.preview;
+  texture::CompositeOptions composite;
+  composite.sourceImagePath = dir / "merged_sources.tif";
+  m.composite =
+      texture::renderComposite(vol, sources, m.merged.canvasMin, m.merged.canvasMax, co, composite, m.texture, output);
+
+  // The bumped sheet: the same spiral with bumps along the normal, each segment flattened with
+  // ABF++, merged with independent flattenings and seam-aware.
+  segment::SpiralSheetParams bumped = setup.sheet;
+  bumped.bumpAmplitude = m.bumpAmplitude;
+  auto segments = segment::makePhantomSegments(segment::SpiralSheet(bumped), setup.segments);
+  if (segments.size() > 4) segments.resize(4);  // three seams are enough to show it, and quicker
+  std::vector<texture::MergeInput> bumpy;
+  std::vector<segment::Mesh> bumpyMeshes(segments.size());
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    flatten::FlattenOptions fo;
+    fo.normalize.up = {0.0, 0.0, 1.0};
+    flatten::FlattenResult r = flatten::flatten(segments[i].mesh, fo);
+    bumpyMeshes[i] = segments[i].mesh;
+    if (!r.orientedFaces.empty()) bumpyMeshes[i].faces = r.orientedFaces;
+    bumpy.push_back({segments[i].name, &bumpyMeshes[i], r.map.uv});
+  }
+  texture::MergeOptions bumpyOptions;
+  bumpyOptions.progress = progress.sub(0.5, 0.7);
+  m.independent = texture::mergeSegments(bumpy, bumpyOptions);
+  bumpyOptions.seamAware = true;
+  bumpyOptions.isometric.maxIterations = 100;
+  bumpyOptions.progress = progress.sub(0.7, 1.0);
+  m.aware = texture::mergeSegments(bumpy, bumpyOptions);
+
+  // The report of the demo's own merge, with a heatmap per overlapping pair.
+  std::error_code ec;
+  std::filesystem::create_directories(dir / "merge", ec);
+  Json pairs = Json::array();
+  for (std::size_t p = 0; p < m.merged.pairs.size(); ++p) {
+    const auto& s = m.merged.pairs[p];
+    if (!s.overlaps) continue;
+    const std::filesystem::path heat = dir / "merge" / (inputs[s.a].name + "_" + inputs[s.b].name + ".png");
+    writePng(heat, texture::seamHeatmap(inputs, m.merged, p));
+    pairs.push_back({{"a", inputs[s.a].name},
+                     {"b", inputs[s.b].name},
+                     {"overlap_area", s.areaA},
+                     {"seam_rms", s.after.rms},
+                     {"seam_line_rms", s.seamLine.rms},
+                     {"baseline_shift", s.after.baselineShift},
+                     {"ncc_before", s.nccBefore},
+                     {"ncc_after", s.nccAfter},
+                     {"heatmap", heat.string()}});
+  }
+  m.report = dir / "merge" / "seams.json";
+  writeTextFile(m.report, Json{{"pairs", pairs}, {"seam_rms", m.merged.seamRms}}.dump(2) + "\n");
+  m.seconds = nowSeconds() - start;
+  return m;
+}
+
+// Per segment of a merge: the largest relative change of its L2 stretch against its own flattening.
+double largestL2Change(const texture::MergeResult& r) {
+  double worst = 0.0;
+  for (const auto& s : r.segments) worst = std::max(worst, std::abs(s.l2 / s.independentL2 - 1.0));
+  return worst;
 }
 
 Json runJson(const std::filesystem::path& dir, const PhantomRun& run, const std::vector<FlattenedSegment>& flat,
@@ -504,14 +611,45 @@ int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
   const Progress progress = bar.progress();
   const PhantomRun run = writePhantom(dir, setup, demo ? progress.sub(0.0, 0.2) : progress);
   std::vector<FlattenedSegment> flat;
+  std::optional<DemoMerge> merge;
   if (demo) {
-    flat = flattenSegments(run, progress.sub(0.2, run.volume ? 0.8 : 1.0));
-    if (run.volume) renderSegments(dir, run, flat, progress.sub(0.8, 1.0));
+    flat = flattenSegments(run, progress.sub(0.2, run.volume ? 0.5 : 1.0));
+    if (run.volume) {
+      renderSegments(dir, run, flat, progress.sub(0.5, 0.7));
+      if (flat.size() >= 2) merge = mergeStage(dir, run, flat, setup, progress.sub(0.7, 1.0));
+    }
   }
   bar.finish();
   const double seconds = nowSeconds() - start;
   if (args.json()) {
-    printJson(runJson(dir, run, flat, seconds));
+    Json j = runJson(dir, run, flat, seconds);
+    if (merge) {
+      const auto rmsOf = [](const texture::MergeResult& r) { return r.seamRms; };
+      Json pairs = Json::array();
+      for (const auto& p : merge->merged.pairs) {
+        if (p.overlaps) {
+          pairs.push_back({{"a", p.a},
+                           {"b", p.b},
+                           {"seam_rms", p.after.rms},
+                           {"ncc_before", p.nccBefore},
+                           {"ncc_after", p.nccAfter}});
+        }
+      }
+      j["merge"] = {{"texture", merge->texture.string()},
+                    {"preview", merge->preview.string()},
+                    {"report", merge->report.string()},
+                    {"width", merge->composite.render.grid.width},
+                    {"height", merge->composite.render.grid.height},
+                    {"seam_rms", rmsOf(merge->merged)},
+                    {"pairs", pairs},
+                    {"bumped",
+                     {{"bump_amplitude", merge->bumpAmplitude},
+                      {"seam_rms_independent", rmsOf(merge->independent)},
+                      {"seam_rms_seam_aware", rmsOf(merge->aware)},
+                      {"l2_change_seam_aware", largestL2Change(merge->aware)}}},
+                    {"seconds", merge->seconds}};
+    }
+    printJson(j);
     return kExitOk;
   }
   char line[400];
@@ -552,9 +690,33 @@ int runPhantomLike(const std::vector<std::string>& arguments, bool demo) {
       }
     }
     out.say("");
-    out.say("The demo runs what exists so far: the phantom's segment geometry (written as OBJ, read back and");
-    out.say("diagnosed), its CT volume with ground-truth ink, ABF++ flattening and rendering. Merging joins");
-    out.say("it when it lands.");
+    if (merge) {
+      const DemoMerge& m = *merge;
+      out.say("");
+      std::snprintf(line, sizeof line,
+                    "merged all segments in one canvas (rigid placement from their overlaps): %d x %d px, %s",
+                    m.composite.render.grid.width, m.composite.render.grid.height, m.preview.c_str());
+      out.say(line);
+      for (const auto& p : m.merged.pairs) {
+        if (!p.overlaps) continue;
+        std::snprintf(line, sizeof line,
+                      "  %s + %s: overlap %.0f vx², seam RMS %.4f vx, ncc of the renders %.3f -> %.3f",
+                      flat[p.a].name.c_str(), flat[p.b].name.c_str(), p.areaA, p.after.rms, p.nccBefore, p.nccAfter);
+        out.say(line);
+      }
+      std::snprintf(
+          line, sizeof line,
+          "4 segments of the spiral with %.0f-voxel bumps (not developable) merged: seam RMS %.3f vx with independent",
+          m.bumpAmplitude, m.independent.seamRms);
+      out.say(line);
+      std::snprintf(line, sizeof line,
+                    "ABF++ flattenings, %.4f vx seam-aware (L2 stretch within %.2f %% of each segment's own); %s",
+                    m.aware.seamRms, 100.0 * largestL2Change(m.aware), m.report.c_str());
+      out.say(line);
+    }
+    out.say("");
+    out.say("The demo ran the whole pipeline: phantom geometry (written as OBJ, read back and diagnosed), CT");
+    out.say("volume with ground-truth ink, ABF++ flattening, rendering, and merging with the seam measured.");
   }
   std::snprintf(line, sizeof line, "done in %.2f s, wrote %s", seconds, (dir / "phantom.json").c_str());
   out.say(line);

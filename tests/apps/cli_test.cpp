@@ -153,6 +153,16 @@ TEST(CliDemo, WritesTheDiagnosedPhantomSegments) {
     EXPECT_GE(s["render"]["ncc"].get<double>(), 0.95) << s["name"];  // the fidelity target
     EXPECT_TRUE(fs::exists(fs::path(s["render"]["layers"].get<std::string>()) / "12.tif")) << s["name"];
   }
+  // The segments merged into one canvas, and the bumped sheet's seam closed by seam-aware flattening.
+  ASSERT_TRUE(j.contains("merge"));
+  const auto& m = j["merge"];
+  EXPECT_TRUE(fs::exists(m["texture"].get<std::string>()));
+  EXPECT_TRUE(fs::exists(m["report"].get<std::string>()));
+  EXPECT_EQ(m["pairs"].size(), j["segments"].size() - 1);
+  EXPECT_LT(m["seam_rms"].get<double>(), 0.01);  // the phantom is developable
+  EXPECT_GT(m["bumped"]["seam_rms_independent"].get<double>(), 0.5);
+  EXPECT_LE(m["bumped"]["seam_rms_seam_aware"].get<double>(), 0.5);  // the goal
+  EXPECT_LE(m["bumped"]["l2_change_seam_aware"].get<double>(), 0.01);
 }
 
 TEST(CliPhantom, NoVolumeWritesGeometryOnly) {
