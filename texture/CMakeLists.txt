@@ -13,3 +13,4 @@ unfurl_module(NAME unfurl_texture
     src/surface_tracer.cpp
   PUBLIC_DEPS unfurl_flatten unfurl_volume unfurl_segment
   PRIVATE_DEPS embree OpenEXR::OpenEXR TBB::tbb Eigen3::Eigen)
+target_include_directories(unfurl_texture PRIVATE ${PROJECT_SOURCE_DIR}/segment/src)  # embree_support.hpp

@@ -4,10 +4,8 @@
 #include "unfurl/segment/overlap.hpp"
 
 #include <embree3/rtcore.h>
-#include <pmmintrin.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <xmmintrin.h>
 
 #include <algorithm>
 #include <atomic>
@@ -18,6 +16,7 @@
 #include <mutex>
 #include <string>
 
+#include "embree_support.hpp"
 #include "mesh_topology.hpp"
 #include "unfurl/core/error.hpp"
 
@@ -36,45 +35,10 @@ constexpr double kCosineSlack = 1e-12;
 constexpr double kMaxCoordinate = 1e18;
 constexpr const char* kStage = "overlap";
 
-// Embree wants flush-to-zero / denormals-are-zero in the threads that query; set them for the
-// duration of a work unit and restore the thread's mode.
-class DenormalsOff {
-public:
-  DenormalsOff() : m_saved(_mm_getcsr()) {
-    _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
-    _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
-  }
-  ~DenormalsOff() { _mm_setcsr(m_saved); }
-  DenormalsOff(const DenormalsOff&) = delete;
-  DenormalsOff& operator=(const DenormalsOff&) = delete;
-
-private:
-  unsigned m_saved;
-};
-
-struct DeviceErrors {
-  std::mutex mutex;
-  std::string message;
-};
-
-void onDeviceError(void* user, RTCError code, const char* text) {
-  auto* errors = static_cast<DeviceErrors*>(user);
-  std::lock_guard<std::mutex> lock(errors->mutex);
-  if (errors->message.empty()) {
-    errors->message = "Embree error " + std::to_string(int(code)) + (text ? std::string(": ") + text : "");
-  }
-}
-
-bool onBuildProgress(void* user, double fraction) {
-  const auto* progress = static_cast<const Progress*>(user);
-  if (progress->cancelled()) return false;
-  try {
-    progress->report(fraction, kStage);
-  } catch (...) {
-    return false;  // cancelled: Embree stops the build, the caller throws
-  }
-  return true;
-}
+using unfurl::detail::DenormalsOff;
+using unfurl::detail::DeviceErrors;
+using unfurl::detail::onBuildProgress;
+using unfurl::detail::onDeviceError;
 
 /// Where on a triangle its closest point to a query lies.
 enum class Feature : std::uint8_t { Interior, Edge0, Edge1, Edge2, Vertex0, Vertex1, Vertex2 };
@@ -252,7 +216,8 @@ public:
     rtcCommitGeometry(geometry);
     rtcAttachGeometry(m_scene, geometry);
     rtcReleaseGeometry(geometry);
-    rtcSetSceneProgressMonitorFunction(m_scene, onBuildProgress, &m_progress);
+    unfurl::detail::BuildProgress build{&m_progress, kStage};
+    rtcSetSceneProgressMonitorFunction(m_scene, onBuildProgress, &build);
     {
       DenormalsOff denormals;
       rtcCommitScene(m_scene);

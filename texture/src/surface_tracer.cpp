@@ -3,57 +3,20 @@
 #include "unfurl/texture/surface_tracer.hpp"
 
 #include <embree3/rtcore.h>
-#include <pmmintrin.h>
-#include <xmmintrin.h>
 
 #include <cmath>
 #include <mutex>
 #include <string>
 
+#include "embree_support.hpp"
 #include "unfurl/core/error.hpp"
 
 namespace unfurl::texture {
-namespace {
 
-// Embree wants flush-to-zero / denormals-are-zero in the threads that trace; set them for the
-// duration of a call and restore the caller's mode.
-class DenormalsOff {
-public:
-  DenormalsOff() : m_saved(_mm_getcsr()) {
-    _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
-    _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
-  }
-  ~DenormalsOff() { _mm_setcsr(m_saved); }
-
-private:
-  unsigned m_saved;
-};
-
-struct DeviceErrors {
-  std::mutex mutex;
-  std::string message;
-};
-
-void onDeviceError(void* user, RTCError code, const char* text) {
-  auto* errors = static_cast<DeviceErrors*>(user);
-  std::lock_guard<std::mutex> lock(errors->mutex);
-  if (errors->message.empty()) {
-    errors->message = "Embree error " + std::to_string(int(code)) + (text ? std::string(": ") + text : "");
-  }
-}
-
-bool onBuildProgress(void* user, double fraction) {
-  const auto* progress = static_cast<const Progress*>(user);
-  if (progress->cancelled()) return false;
-  try {
-    progress->report(fraction, "surface BVH");
-  } catch (...) {
-    return false;  // cancelled: Embree stops the build, the constructor throws
-  }
-  return true;
-}
-
-}  // namespace
+using unfurl::detail::DenormalsOff;
+using unfurl::detail::DeviceErrors;
+using unfurl::detail::onBuildProgress;
+using unfurl::detail::onDeviceError;
 
 struct SurfaceTracer::Impl {
   DeviceErrors errors;
@@ -119,8 +82,9 @@ SurfaceTracer::SurfaceTracer(const std::vector<const segment::Mesh*>& meshes, co
     rtcAttachGeometryByID(impl.scene, geometry, unsigned(m));
     rtcReleaseGeometry(geometry);
   }
-  Progress progress = options.progress;
-  rtcSetSceneProgressMonitorFunction(impl.scene, onBuildProgress, &progress);
+  const Progress progress = options.progress;
+  unfurl::detail::BuildProgress build{&progress, "surface BVH"};
+  rtcSetSceneProgressMonitorFunction(impl.scene, onBuildProgress, &build);
   {
     DenormalsOff denormals;
     rtcCommitScene(impl.scene);
