@@ -5,6 +5,8 @@
 #include <atomic>
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -75,6 +77,23 @@ segment::Mesh makeSphericalCap(int n, double radius, double extent) {
     p = {x, y, std::sqrt(radius * radius - x * x - y * y)};
   }
   return mesh;
+}
+
+segment::Mesh submesh(const segment::Mesh& mesh, const std::function<bool(const Vec3d&)>& keep) {
+  segment::Mesh out;
+  std::map<std::uint32_t, std::uint32_t> index;
+  for (const segment::Face& f : mesh.faces) {
+    const Vec3d c = (mesh.positions[f[0]] + mesh.positions[f[1]] + mesh.positions[f[2]]) / 3.0;
+    if (!keep(c)) continue;
+    segment::Face g{};
+    for (std::size_t k = 0; k < 3; ++k) {
+      auto [it, inserted] = index.try_emplace(f[k], std::uint32_t(out.positions.size()));
+      if (inserted) out.positions.push_back(mesh.positions[f[k]]);
+      g[k] = it->second;
+    }
+    out.faces.push_back(g);
+  }
+  return out;
 }
 
 segment::Mesh makeTetrahedron() {

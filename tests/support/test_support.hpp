@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 #include <initializer_list>
 #include <optional>
 #include <string>
@@ -80,6 +81,9 @@ segment::Mesh makeCylinderPatch(int nu, int nv, double radius, double angle, dou
 /// A grid on the sphere of radius r over the square [−e, e]² (z = sqrt(r² − x² − y²)): not
 /// developable. n × n quads.
 segment::Mesh makeSphericalCap(int n, double radius, double extent);
+/// The faces of `mesh` whose centroid passes `keep`, with their vertices renumbered in order of
+/// first use (positions only).
+segment::Mesh submesh(const segment::Mesh& mesh, const std::function<bool(const Vec3d&)>& keep);
 /// A closed tetrahedron (4 vertices, 4 consistently oriented faces).
 segment::Mesh makeTetrahedron();
 

@@ -6,7 +6,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
-#include <map>
+#include <functional>
 #include <vector>
 
 #include "test_support.hpp"
@@ -28,22 +28,11 @@ volume::Volume linearVolume() {
   return builder.finish();
 }
 
-// The faces of a grid whose centroid passes `keep`, renumbered, at z = 20 and offset (2, 2).
-template <typename Keep>
-CompositeSource piece(segment::Mesh& out, Keep keep) {
-  segment::Mesh grid = test::makeGrid(50, 20, 2.0);
-  std::map<std::uint32_t, std::uint32_t> index;
-  for (const segment::Face& f : grid.faces) {
-    const Vec3d c = (grid.positions[f[0]] + grid.positions[f[1]] + grid.positions[f[2]]) / 3.0;
-    if (!keep(c)) continue;
-    segment::Face g{};
-    for (int k = 0; k < 3; ++k) {
-      auto [it, inserted] = index.try_emplace(f[std::size_t(k)], std::uint32_t(out.positions.size()));
-      if (inserted) out.positions.push_back(grid.positions[f[std::size_t(k)]] + Vec3d{2.0, 2.0, 20.0});
-      g[std::size_t(k)] = it->second;
-    }
-    out.faces.push_back(g);
-  }
+// The faces of a 50 x 20 grid (spacing 2) whose centroid passes `keep`, moved to z = 20 and by
+// (2, 2), with canvas uv = (x, y).
+CompositeSource piece(segment::Mesh& out, const std::function<bool(const Vec3d&)>& keep) {
+  out = test::submesh(test::makeGrid(50, 20, 2.0), keep);
+  for (Vec3d& p : out.positions) p = p + Vec3d{2.0, 2.0, 20.0};
   CompositeSource s{&out, {}};
   for (const Vec3d& p : out.positions) s.canvasUv.push_back({p.x, p.y});
   return s;

@@ -17,25 +17,6 @@
 namespace unfurl::texture {
 namespace {
 
-// The faces of `mesh` whose centroid passes `keep`, with their vertices renumbered.
-template <typename Keep>
-segment::Mesh submesh(const segment::Mesh& mesh, Keep keep) {
-  segment::Mesh out;
-  std::map<std::uint32_t, std::uint32_t> index;
-  for (const segment::Face& f : mesh.faces) {
-    const Vec3d c = (mesh.positions[f[0]] + mesh.positions[f[1]] + mesh.positions[f[2]]) / 3.0;
-    if (!keep(c)) continue;
-    segment::Face g{};
-    for (int k = 0; k < 3; ++k) {
-      auto [it, inserted] = index.try_emplace(f[std::size_t(k)], std::uint32_t(out.positions.size()));
-      if (inserted) out.positions.push_back(mesh.positions[f[std::size_t(k)]]);
-      g[std::size_t(k)] = it->second;
-    }
-    out.faces.push_back(g);
-  }
-  return out;
-}
-
 Vec2d rotate(Vec2d p, double angle) {
   return {std::cos(angle) * p.x - std::sin(angle) * p.y, std::sin(angle) * p.x + std::cos(angle) * p.y};
 }
@@ -50,8 +31,8 @@ struct FlatPair {
 FlatPair flatPair(double angle, Vec2d shift) {
   FlatPair p;
   const segment::Mesh sheet = test::makeGrid(50, 20, 2.0);
-  p.a = submesh(sheet, [](Vec3d c) { return c.x < 60.0; });
-  p.b = submesh(sheet, [](Vec3d c) { return c.x > 40.0; });
+  p.a = test::submesh(sheet, [](Vec3d c) { return c.x < 60.0; });
+  p.b = test::submesh(sheet, [](Vec3d c) { return c.x > 40.0; });
   MergeInput a{"A", &p.a, {}}, b{"B", &p.b, {}};
   for (const Vec3d& q : p.a.positions) a.uv.push_back({q.x, q.y});
   for (const Vec3d& q : p.b.positions) b.uv.push_back(rotate({q.x - 40.0, q.y}, angle) + shift);
@@ -170,8 +151,8 @@ struct CurvedPair {
 CurvedPair curvedPair() {
   CurvedPair p;
   const segment::Mesh cap = test::makeSphericalCap(30, 25.0, 12.0);
-  p.a = submesh(cap, [](Vec3d c) { return c.x < 4.0; });
-  p.b = submesh(cap, [](Vec3d c) { return c.x > -4.0; });
+  p.a = test::submesh(cap, [](Vec3d c) { return c.x < 4.0; });
+  p.b = test::submesh(cap, [](Vec3d c) { return c.x > -4.0; });
   p.inputs = {{"a", &p.a, flatten::lscm(p.a).uv}, {"b", &p.b, flatten::lscm(p.b).uv}};
   return p;
 }
