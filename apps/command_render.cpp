@@ -1,6 +1,8 @@
 // unfurl render --volume V.vdb --mesh SEG.obj -o OUT.tif: a flattened segment's texture;
 // unfurl ppm export|import: Volume Cartographer per-pixel maps, written from a mesh or rendered from.
 
+#include <tbb/task_arena.h>
+
 #include <cstdio>
 
 #include "cli.hpp"
@@ -70,6 +72,8 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
     j["height"] = r.grid.height;
     j["tiles"] = r.grid.tilesX() * r.grid.tilesY();
     j["covered_pixels"] = r.coveredPixels;
+    j["pixels_valid"] = r.coveredPixels;  // FORMATS.md's name for the covered pixels
+    j["threads"] = tbb::this_task_arena::max_concurrency();
     j["samples"] = r.samples;
     j["min"] = r.minValue;
     j["max"] = r.maxValue;

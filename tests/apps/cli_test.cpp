@@ -409,6 +409,12 @@ TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_GT(j["width"].get<int>(), 100);
   EXPECT_GT(j["covered_pixels"].get<long long>(), 1000);
+  // FORMATS.md's render keys.
+  for (const char* key : {"width", "height", "pixels_valid", "seconds", "megapixels_per_second", "threads", "output",
+                          "method", "filter"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_EQ(j["pixels_valid"], j["covered_pixels"]);
   EXPECT_GT(j["max"].get<double>(), j["min"].get<double>());
   EXPECT_EQ(j["flatten"]["method"], "abfpp");
   EXPECT_TRUE(fs::exists(dir / "seg.tif"));
