@@ -294,6 +294,9 @@ TEST(Render, RejectsMeshesOutsideTheVolumeAndBadOptions) {
   for (Vec3d& x : p.mesh.positions) x = x * 100.0;  // a mesh in another unit
   test::expectError([&] { renderTiles(v, p.mesh, p.map, o, [](const RenderedTile&) {}); }, Status::InvalidInput,
                     {"outside the volume", "another space or scale"});
+  for (Vec3d& x : p.mesh.positions) x = x * 1e-4 + Vec3d{5.0, 5.0, 5.0};  // in mm, say: inside but tiny
+  test::expectError([&] { renderTiles(v, p.mesh, p.map, o, [](const RenderedTile&) {}); }, Status::InvalidInput,
+                    {"faces average", "another unit"});
   p = plane();
   o.interval = 0.0;
   test::expectError([&] { renderTiles(v, p.mesh, p.map, o, [](const RenderedTile&) {}); }, Status::InvalidInput,

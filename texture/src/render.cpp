@@ -86,6 +86,9 @@ std::vector<double> sampleOffsets(const RenderOptions& o) {
 
 // The mesh must lie in the volume (index space): a segment 100× off or in another space gives an
 // error, not an empty image.
+/// Below this mean face area (voxels²) a mesh is taken to be in another unit than the volume.
+constexpr double kMinMeanFaceArea = 1e-3;
+
 void checkInside(const volume::Volume& volume, const segment::Mesh& mesh) {
   const Box3d vb = volume.indexBounds();
   Box3d mb;
@@ -101,6 +104,19 @@ void checkInside(const volume::Volume& volume, const segment::Mesh& mesh) {
                   "bounds [%.0f, %.0f] x [%.0f, %.0f] x [%.0f, %.0f] (voxels): a mesh in another space or scale?",
                   mb.min.x, mb.max.x, mb.min.y, mb.max.y, mb.min.z, mb.max.z, vb.min.x, vb.max.x, vb.min.y, vb.max.y,
                   vb.min.z, vb.max.z);
+    throw InvalidInputError(text);
+  }
+  // Inside the bounds but far too small: a mesh in millimetres (or µm) against a volume in voxels
+  // squeezes into a corner. Scroll segments have faces of a few voxels² (VC: 1–200).
+  double area = 0.0;
+  for (std::size_t f = 0; f < mesh.faceCount(); ++f) area += segment::faceArea(mesh, f);
+  const double meanFaceArea = mesh.faceCount() > 0 ? area / double(mesh.faceCount()) : 0.0;
+  if (mesh.faceCount() > 0 && meanFaceArea < kMinMeanFaceArea) {
+    char text[300];
+    std::snprintf(text, sizeof text,
+                  "render: the mesh's faces average %.3g voxels² (%zu faces over %.3g voxels²), far below a voxel: a "
+                  "mesh in another unit (mm, um) than the volume's voxels?",
+                  meanFaceArea, mesh.faceCount(), area);
     throw InvalidInputError(text);
   }
 }
