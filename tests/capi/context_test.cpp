@@ -6,8 +6,8 @@
 
 #include <algorithm>
 #include <cstddef>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <set>
 #include <string>
 #include <thread>
@@ -58,12 +58,13 @@ TEST(CApiErrors, NullHandlesAndOutPointersAreInvalidArgumentsWithAMessage) {
                 UNFURL_STATUS_INVALID_ARGUMENT, {"unfurl_mesh_get_counts", "mesh is NULL"});
   expectFailure(outcome(nullptr, [&] { return unfurl_volume_sample(nullptr, nullptr, 1, point, &value); }),
                 UNFURL_STATUS_INVALID_ARGUMENT, {"unfurl_volume_sample", "volume is NULL"});
-  expectFailure(outcome(nullptr, [&] { return unfurl_flatten(nullptr, nullptr, &uv); }),
-                UNFURL_STATUS_INVALID_ARGUMENT, {"unfurl_flatten", "mesh is NULL"});
+  expectFailure(outcome(nullptr, [&] { return unfurl_flatten(nullptr, nullptr, &uv); }), UNFURL_STATUS_INVALID_ARGUMENT,
+                {"unfurl_flatten", "mesh is NULL"});
   EXPECT_EQ(uv, nullptr);
-  expectFailure(outcome(nullptr, [&] { return unfurl_render_region(nullptr, nullptr, nullptr, nullptr, &value, 1,
-                                                                   nullptr, nullptr); }),
-                UNFURL_STATUS_INVALID_ARGUMENT, {"unfurl_render_region", "is NULL"});
+  expectFailure(
+      outcome(nullptr,
+              [&] { return unfurl_render_region(nullptr, nullptr, nullptr, nullptr, &value, 1, nullptr, nullptr); }),
+      UNFURL_STATUS_INVALID_ARGUMENT, {"unfurl_render_region", "is NULL"});
   expectFailure(outcome(nullptr, [&] { return unfurl_mesh_load(nullptr, "a.obj", nullptr, &mesh); }),
                 UNFURL_STATUS_INVALID_ARGUMENT, {"unfurl_mesh_load", "ctx is NULL"});
   // With a live context the failure is recorded for that context.
@@ -200,14 +201,15 @@ TEST(CApiStructs, ANewerLargerStructIsAcceptedOnlyWithItsExtraBytesZero) {
   unfurl_context_release(ctx);
   newer.newField = 7;
   ctx = nullptr;
-  expectFailure(outcome(nullptr, [&] { return unfurl_context_create(&newer.known, &ctx); }),
-                UNFURL_STATUS_UNSUPPORTED, {"sets fields beyond", "newer unfurl.h"});
+  expectFailure(outcome(nullptr, [&] { return unfurl_context_create(&newer.known, &ctx); }), UNFURL_STATUS_UNSUPPORTED,
+                {"sets fields beyond", "newer unfurl.h"});
   EXPECT_EQ(ctx, nullptr);
 }
 
 TEST(CApiStructs, ResultStructsAreWrittenOnlyUpToTheCallersSize) {
   const Context ctx = makeContext(1);
-  const Volume volume = apiVolume(ctx.get(), 3, 4, 5, [](int, int, int) { return 2.0; }, 7.5);
+  const Volume volume = apiVolume(
+      ctx.get(), 3, 4, 5, [](int, int, int) { return 2.0; }, 7.5);
   unfurl_volume_info_t info;
   std::memset(&info, 0xee, sizeof info);
   info.struct_size = offsetof(unfurl_volume_info_t, dims);  // an older caller: only index_min

@@ -15,8 +15,8 @@ namespace {
 TEST(CApiFlatten, EveryMethodFlattensAPlaneWithoutDistortion) {
   const Context ctx = makeContext(2);
   const Mesh plane = apiMesh(ctx.get(), test::makeGrid(8, 5, 1.0));  // 8 × 5 voxels
-  for (int32_t method : {UNFURL_FLATTEN_ABF, UNFURL_FLATTEN_ABFPP, UNFURL_FLATTEN_LSCM, UNFURL_FLATTEN_MM,
-                         UNFURL_FLATTEN_ISOMETRIC}) {
+  for (int32_t method :
+       {UNFURL_FLATTEN_ABF, UNFURL_FLATTEN_ABFPP, UNFURL_FLATTEN_LSCM, UNFURL_FLATTEN_MM, UNFURL_FLATTEN_ISOMETRIC}) {
     SCOPED_TRACE(unfurl_flatten_method_string(method));
     const UvMap uv = flattenWith(plane.get(), method, ctx.get());
     ASSERT_NE(uv, nullptr);
@@ -58,12 +58,11 @@ TEST(CApiFlatten, PerFaceMetricsComeThroughASizeQueryAndAgreeWithTheTotals) {
   EXPECT_EQ(count, cap.faceCount());
   std::vector<double> small(count - 1, -1.0);
   size_t needed = 0;
-  expectFailure(outcome(ctx.get(),
-                        [&] {
-                          return unfurl_uvmap_get_face_metric(uv.get(), UNFURL_FACE_L2, small.data(), small.size(),
-                                                              &needed);
-                        }),
-                UNFURL_STATUS_BUFFER_TOO_SMALL, {"199 doubles", "200 faces"});
+  expectFailure(
+      outcome(
+          ctx.get(),
+          [&] { return unfurl_uvmap_get_face_metric(uv.get(), UNFURL_FACE_L2, small.data(), small.size(), &needed); }),
+      UNFURL_STATUS_BUFFER_TOO_SMALL, {"199 doubles", "200 faces"});
   EXPECT_EQ(needed, count);
   EXPECT_EQ(small, std::vector<double>(count - 1, -1.0));
   std::vector<double> faceL2(count);

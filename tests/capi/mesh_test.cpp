@@ -43,11 +43,10 @@ TEST(CApiMesh, ABadFaceIndexIsInvalidInputWithTheCoresMessage) {
   const std::vector<double> positions = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const std::vector<std::uint32_t> faces = {0, 1, 2, 0, 2, 10};
   unfurl_mesh_t* mesh = nullptr;
-  expectFailure(outcome(ctx.get(),
-                        [&] {
-                          return unfurl_mesh_create(ctx.get(), 3, positions.data(), 2, faces.data(), nullptr, &mesh);
-                        }),
-                UNFURL_STATUS_INVALID_INPUT, {"unfurl_mesh_create", "face 1", "10"});
+  expectFailure(
+      outcome(ctx.get(),
+              [&] { return unfurl_mesh_create(ctx.get(), 3, positions.data(), 2, faces.data(), nullptr, &mesh); }),
+      UNFURL_STATUS_INVALID_INPUT, {"unfurl_mesh_create", "face 1", "10"});
   EXPECT_EQ(mesh, nullptr);
 }
 

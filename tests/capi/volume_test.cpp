@@ -45,7 +45,8 @@ void writeNrrd(const std::filesystem::path& path) {
 
 TEST(CApiVolume, SamplesABatchOfPointsInIndexAndWorldSpaceExactlyOnALinearField) {
   const Context ctx = makeContext(2);
-  const Volume v = apiVolume(ctx.get(), 9, 8, 7, [](int x, int y, int z) { return linearField(x, y, z); }, 2.0);
+  const Volume v = apiVolume(
+      ctx.get(), 9, 8, 7, [](int x, int y, int z) { return linearField(x, y, z); }, 2.0);
   std::vector<double> index, world;
   for (int i = 0; i < 20000; ++i) {  // several sampler chunks
     const double x = 0.5 + 7.0 * ((i * 37) % 1000) / 1000.0, y = 0.25 + 6.5 * ((i * 91) % 1000) / 1000.0,
@@ -73,7 +74,8 @@ TEST(CApiVolume, SamplesABatchOfPointsInIndexAndWorldSpaceExactlyOnALinearField)
   EXPECT_EQ(n[1], 0.0f);
   // The same values on one thread.
   const Context one = makeContext(1);
-  const Volume w = apiVolume(one.get(), 9, 8, 7, [](int x, int y, int z) { return linearField(x, y, z); }, 2.0);
+  const Volume w = apiVolume(
+      one.get(), 9, 8, 7, [](int x, int y, int z) { return linearField(x, y, z); }, 2.0);
   EXPECT_EQ(sample(w.get(), UNFURL_SPACE_INDEX, UNFURL_INTERPOLATION_TRILINEAR, index), a);
 }
 
@@ -82,8 +84,9 @@ TEST(CApiVolume, ANonFinitePointIsAnInvalidArgumentNamingItAndNothingIsWritten) 
   const Volume v = apiVolume(ctx.get(), 4, 4, 4, [](int, int, int) { return 1.0; });
   const std::vector<double> points = {1, 1, 1, 2, 2, 2, 1, NAN, 1};
   std::vector<float> values(3, -7.0f);
-  expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_sample(v.get(), nullptr, 3, points.data(), values.data()); }),
-                UNFURL_STATUS_INVALID_ARGUMENT, {"unfurl_volume_sample", "point 2"});
+  expectFailure(
+      outcome(ctx.get(), [&] { return unfurl_volume_sample(v.get(), nullptr, 3, points.data(), values.data()); }),
+      UNFURL_STATUS_INVALID_ARGUMENT, {"unfurl_volume_sample", "point 2"});
   EXPECT_EQ(values, std::vector<float>(3, -7.0f));
   unfurl_sample_options_t o;
   unfurl_sample_options_init(&o, sizeof o);
@@ -105,7 +108,8 @@ TEST(CApiVolume, CreateRefusesEmptyDimensions) {
 TEST(CApiVolume, WritesAndOpensAVdbWithItsInfo) {
   test::TempDir dir;
   const Context ctx = makeContext(1);
-  const Volume v = apiVolume(ctx.get(), 6, 5, 4, [](int x, int y, int z) { return 1.0 + linearField(x, y, z); }, 3.5);
+  const Volume v = apiVolume(
+      ctx.get(), 6, 5, 4, [](int x, int y, int z) { return 1.0 + linearField(x, y, z); }, 3.5);
   const std::string path = (dir / "v.vdb").string();
   ASSERT_EQ(unfurl_volume_write(v.get(), path.c_str(), nullptr), UNFURL_STATUS_OK) << unfurl_last_error(ctx.get());
   unfurl_volume_t* opened = nullptr;
@@ -194,8 +198,8 @@ TEST(CApiVolume, ACancelledIngestReturnsCancelledAndLeavesNoFile) {
   unfurl_volume_t* v = nullptr;
   expectFailure(outcome(ctx.get(),
                         [&] {
-                          return unfurl_volume_ingest(ctx.get(), (dir / "scan.nrrd").c_str(),
-                                                      (dir / "out.vdb").c_str(), nullptr, &v);
+                          return unfurl_volume_ingest(ctx.get(), (dir / "scan.nrrd").c_str(), (dir / "out.vdb").c_str(),
+                                                      nullptr, &v);
                         }),
                 UNFURL_STATUS_CANCELLED, {"cancelled"});
   EXPECT_EQ(v, nullptr);
@@ -210,9 +214,10 @@ TEST(CApiVolume, IngestOfABadSourceKeepsTheCoresStatusAndMessage) {
   test::writeFile(dir / "bad.nrrd", "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 5 4 3\nendian: little\n\n");
   const Context ctx = makeContext(1);
   unfurl_volume_t* v = nullptr;
-  expectFailure(outcome(ctx.get(),
-                        [&] { return unfurl_volume_ingest(ctx.get(), (dir / "bad.nrrd").c_str(), nullptr, nullptr, &v); }),
-                UNFURL_STATUS_INVALID_INPUT, {"bad.nrrd", "encoding"});
+  expectFailure(
+      outcome(ctx.get(),
+              [&] { return unfurl_volume_ingest(ctx.get(), (dir / "bad.nrrd").c_str(), nullptr, nullptr, &v); }),
+      UNFURL_STATUS_INVALID_INPUT, {"bad.nrrd", "encoding"});
 }
 
 }  // namespace

@@ -1,0 +1,139 @@
+// C API merging: a plane cut into two overlapping pieces, each flattened in its own frame, merges
+// back with a zero seam (a known answer), the seam report's JSON and the canvas uvs; bad inputs.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "capi_test_support.hpp"
+
+namespace unfurl::capi_test {
+namespace {
+
+// The faces of `mesh` whose centroid passes `keep`, vertices renumbered.
+template <typename Keep>
+segment::Mesh submesh(const segment::Mesh& mesh, Keep keep) {
+  segment::Mesh out;
+  std::map<std::uint32_t, std::uint32_t> index;
+  for (const segment::Face& f : mesh.faces) {
+    const Vec3d c = (mesh.positions[f[0]] + mesh.positions[f[1]] + mesh.positions[f[2]]) / 3.0;
+    if (!keep(c)) continue;
+    segment::Face g{};
+    for (std::size_t k = 0; k < 3; ++k) {
+      auto [it, inserted] = index.try_emplace(f[k], std::uint32_t(out.positions.size()));
+      if (inserted) out.positions.push_back(mesh.positions[f[k]]);
+      g[k] = it->second;
+    }
+    out.faces.push_back(g);
+  }
+  return out;
+}
+
+struct Pair {
+  Context ctx = makeContext(2);
+  segment::Mesh a, b;
+  Mesh meshA, meshB;
+  UvMap uvA, uvB;
+};
+
+// The plane z = 0 over [0, 100] × [0, 40] cut into [0, 60] and [40, 100]: a 20 × 40 overlap.
+Pair flatPair() {
+  Pair p;
+  const segment::Mesh sheet = test::makeGrid(50, 20, 2.0);
+  p.a = submesh(sheet, [](Vec3d c) { return c.x < 60.0; });
+  p.b = submesh(sheet, [](Vec3d c) { return c.x > 40.0; });
+  p.meshA = apiMesh(p.ctx.get(), p.a);
+  p.meshB = apiMesh(p.ctx.get(), p.b);
+  p.uvA = flattenWith(p.meshA.get(), UNFURL_FLATTEN_LSCM, p.ctx.get());
+  p.uvB = flattenWith(p.meshB.get(), UNFURL_FLATTEN_LSCM, p.ctx.get());
+  return p;
+}
+
+TEST(CApiMerge, TwoPiecesOfAPlaneMergeWithAZeroSeamAndAReport) {
+  const Pair p = flatPair();
+  const unfurl_uvmap_t* segments[] = {p.uvA.get(), p.uvB.get()};
+  const char* names[] = {"left", nullptr};
+  unfurl_merge_t* raw = nullptr;
+  ASSERT_EQ(unfurl_merge_segments(p.ctx.get(), 2, segments, names, nullptr, &raw), UNFURL_STATUS_OK)
+      << unfurl_last_error(p.ctx.get());
+  const Merge merge(raw);
+  unfurl_merge_info_t info;
+  info.struct_size = sizeof info;
+  ASSERT_EQ(unfurl_merge_get_info(merge.get(), &info), UNFURL_STATUS_OK);
+  EXPECT_EQ(info.segments, 2u);
+  EXPECT_EQ(info.pairs, 1u);
+  EXPECT_EQ(info.overlapping_pairs, 1u);
+  EXPECT_EQ(info.unplaced, 0u);
+  EXPECT_LT(info.seam_rms, 1e-6);
+  // The canvas is the whole plane: 100 × 40 voxels.
+  EXPECT_NEAR(info.canvas_max[0] - info.canvas_min[0], 100.0, 1e-6);
+  EXPECT_NEAR(info.canvas_max[1] - info.canvas_min[1], 40.0, 1e-6);
+
+  const char* text = nullptr;
+  ASSERT_EQ(unfurl_merge_get_report_json(merge.get(), &text), UNFURL_STATUS_OK);
+  const nlohmann::json report = nlohmann::json::parse(text);
+  ASSERT_EQ(report["pairs"].size(), 1u);
+  const auto& pair = report["pairs"][0];
+  EXPECT_EQ(pair["a"], 0);
+  EXPECT_EQ(pair["b"], 1);
+  EXPECT_EQ(pair["name_a"], "left");
+  EXPECT_EQ(pair["name_b"], "segment_1");
+  EXPECT_TRUE(pair["overlaps"].get<bool>());
+  EXPECT_NEAR(pair["overlap_area"].get<double>(), 20.0 * 40.0, 1e-6);
+  EXPECT_LT(pair["seam"]["rms"].get<double>(), 1e-6);
+  EXPECT_GT(pair["seam_line"]["count"].get<int>(), 0);
+  EXPECT_TRUE(pair["ncc_before"].is_null());
+  EXPECT_EQ(report["segments"][0]["name"], "left");
+  EXPECT_TRUE(report["segments"][1]["placed"].get<bool>());
+
+  // Canvas uv: the same surface points land on the same canvas point in both segments.
+  const double *ca = nullptr, *cb = nullptr;
+  size_t na = 0, nb = 0;
+  ASSERT_EQ(unfurl_merge_get_canvas_uvs(merge.get(), 0, &ca, &na), UNFURL_STATUS_OK);
+  ASSERT_EQ(unfurl_merge_get_canvas_uvs(merge.get(), 1, &cb, &nb), UNFURL_STATUS_OK);
+  EXPECT_EQ(na, p.a.vertexCount());
+  EXPECT_EQ(nb, p.b.vertexCount());
+  int shared = 0;
+  for (std::size_t i = 0; i < na; ++i) {
+    for (std::size_t j = 0; j < nb; ++j) {
+      if (!(p.a.positions[i] == p.b.positions[j])) continue;
+      ++shared;
+      ASSERT_NEAR(ca[2 * i], cb[2 * j], 1e-6);
+      ASSERT_NEAR(ca[2 * i + 1], cb[2 * j + 1], 1e-6);
+    }
+  }
+  EXPECT_EQ(shared, 11 * 21);  // the vertices of the overlap strip x ∈ [40, 60]
+  expectFailure(outcome(p.ctx.get(), [&] { return unfurl_merge_get_canvas_uvs(merge.get(), 2, &ca, &na); }),
+                UNFURL_STATUS_INVALID_ARGUMENT, {"index 2"});
+}
+
+TEST(CApiMerge, BadInputsAreRefusedWithTheCoresOrTheApisMessage) {
+  const Pair p = flatPair();
+  const unfurl_uvmap_t* one[] = {p.uvA.get()};
+  unfurl_merge_t* merge = nullptr;
+  expectFailure(
+      outcome(p.ctx.get(), [&] { return unfurl_merge_segments(p.ctx.get(), 1, one, nullptr, nullptr, &merge); }),
+      UNFURL_STATUS_INVALID_INPUT, {"merge: needs at least two segments, got 1"});
+  const unfurl_uvmap_t* two[] = {p.uvA.get(), p.uvB.get()};
+  unfurl_merge_options_t o;
+  unfurl_merge_options_init(&o, sizeof o);
+  o.fixed_segment = 5;
+  expectFailure(outcome(p.ctx.get(), [&] { return unfurl_merge_segments(p.ctx.get(), 2, two, nullptr, &o, &merge); }),
+                UNFURL_STATUS_INVALID_ARGUMENT, {"fixed_segment 5"});
+  const unfurl_uvmap_t* withNull[] = {p.uvA.get(), nullptr};
+  expectFailure(
+      outcome(p.ctx.get(), [&] { return unfurl_merge_segments(p.ctx.get(), 2, withNull, nullptr, nullptr, &merge); }),
+      UNFURL_STATUS_INVALID_ARGUMENT, {"segments[1] is NULL"});
+  unfurl_merge_options_init(&o, sizeof o);
+  o.model = 7;
+  expectFailure(outcome(p.ctx.get(), [&] { return unfurl_merge_segments(p.ctx.get(), 2, two, nullptr, &o, &merge); }),
+                UNFURL_STATUS_INVALID_ARGUMENT, {"model is 7"});
+  EXPECT_EQ(merge, nullptr);
+}
+
+}  // namespace
+}  // namespace unfurl::capi_test
