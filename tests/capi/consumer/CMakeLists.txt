@@ -1,0 +1,17 @@
+# A tiny project consuming an installed unfurl through find_package(unfurl): the C API always, the
+# C++ library with -DCONSUMER_CXX=ON. Built by the capi_install_* tests against a temporary prefix.
+cmake_minimum_required(VERSION 3.25)
+option(CONSUMER_CXX "Also build the C++ consumer (find_package(unfurl COMPONENTS CXX))" OFF)
+if(CONSUMER_CXX)
+  project(unfurl_consumer LANGUAGES C CXX)
+  find_package(unfurl 0.1 REQUIRED COMPONENTS CXX)
+  add_executable(consumer_cxx consumer.cpp)
+  target_link_libraries(consumer_cxx PRIVATE unfurl::unfurl)
+else()
+  project(unfurl_consumer LANGUAGES C)
+  find_package(unfurl 0.1 REQUIRED)
+endif()
+add_executable(consumer_c consumer.c)
+set_target_properties(consumer_c PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(consumer_c PRIVATE -Wall -Wextra -pedantic -Werror)
+target_link_libraries(consumer_c PRIVATE unfurl::unfurl_c)
