@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "capi_test_support.hpp"
+#include "unfurl/segment/io.hpp"
 
 namespace unfurl::capi_test {
 namespace {
@@ -82,8 +83,10 @@ TEST(CApiMesh, ReadErrorsKeepTheirStatusAndNameTheFile) {
   const Context ctx = makeContext(1);
   unfurl_mesh_t* mesh = nullptr;
   const std::string bad = (dir / "bad.obj").string(), missing = (dir / "missing.obj").string();
-  expectFailure(outcome(ctx.get(), [&] { return unfurl_mesh_load(ctx.get(), bad.c_str(), nullptr, &mesh); }),
-                UNFURL_STATUS_INVALID_INPUT, {bad, "line 4"});
+  const Outcome o = outcome(ctx.get(), [&] { return unfurl_mesh_load(ctx.get(), bad.c_str(), nullptr, &mesh); });
+  expectFailure(o, UNFURL_STATUS_INVALID_INPUT, {bad, "line 4"});
+  // Word for word what the C++ core says.
+  EXPECT_EQ(o.message, test::errorOf([&] { segment::readMesh(bad); }));
   expectFailure(outcome(ctx.get(), [&] { return unfurl_mesh_load(ctx.get(), missing.c_str(), nullptr, &mesh); }),
                 UNFURL_STATUS_IO, {missing});
   EXPECT_EQ(mesh, nullptr);

@@ -353,8 +353,13 @@ unfurl_status_t unfurl_render_region(const unfurl_volume_t* volume, const unfurl
                           std::to_string(grid.height) + " pixel image");
     }
     const int planes = ro.method == texture::RenderMethod::Layers ? ro.layers : 1;
-    if (planes < 1) throw InvalidInputError("render: layers must be in [1, 1000]");
-    const std::size_t needed = std::size_t(rect.width) * std::size_t(rect.height) * std::size_t(planes);
+    if (planes < 1 || planes > 1000) throw InvalidInputError("render: layers must be in [1, 1000]");
+    const std::size_t pixels = std::size_t(rect.width) * std::size_t(rect.height);
+    if (pixels > std::numeric_limits<std::size_t>::max() / sizeof(float) / std::size_t(planes)) {
+      throw ArgumentError(std::string(fn) + ": the region's " + std::to_string(pixels) + " pixels x " +
+                          std::to_string(planes) + " planes do not fit in memory");
+    }
+    const std::size_t needed = pixels * std::size_t(planes);
     if (values == nullptr) throw ArgumentError(std::string(fn) + ": values is NULL");
     if (capacity < needed) {
       throw BufferTooSmallError(std::string(fn) + ": values holds " + std::to_string(capacity) + " floats, the " +

@@ -156,8 +156,9 @@ UNFURL_API unfurl_status_t unfurl_context_create(const unfurl_context_options_t*
 UNFURL_API void unfurl_context_retain(unfurl_context_t* ctx);
 UNFURL_API void unfurl_context_release(unfurl_context_t* ctx);
 
-/* Replace a callback (fn NULL removes it). Calls already running keep the callback they started
- * with. Thread safety: any thread, also while other calls run on the context. */
+/* Replace the progress, log (with its level) or error callback (fn NULL removes it). Calls already
+ * running keep the callbacks they started with. Thread safety: each of the three may be called from
+ * any thread, also while other calls run on the context. */
 UNFURL_API unfurl_status_t unfurl_context_set_progress_callback(unfurl_context_t* ctx, unfurl_progress_fn fn,
                                                                 void* user);
 UNFURL_API unfurl_status_t unfurl_context_set_log_callback(unfurl_context_t* ctx, unfurl_log_fn fn, void* user,
@@ -183,6 +184,8 @@ typedef struct unfurl_volume_open_options {
   int32_t delayed_load;  /* 1 (default): read leaf data on demand (volumes larger than RAM) */
   int32_t reserved_;
 } unfurl_volume_open_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_volume_open_options_init(unfurl_volume_open_options_t* options, size_t struct_size);
 
 /* Opens a .vdb file. IO if unreadable or not a VDB file; INVALID_INPUT naming the grids present if
@@ -201,6 +204,8 @@ typedef struct unfurl_ingest_options {
   double voxel_size_um;  /* > 0: overrides the source's voxel size; 0 (default): the source's, else 1 */
   const char* grid_name; /* NULL (default): "intensity" */
 } unfurl_ingest_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_ingest_options_init(unfurl_ingest_options_t* options, size_t struct_size);
 
 /* Ingests scanner data (a TIFF stack folder or multi-page TIFF, .nrrd/.nhdr, .mhd/.mha) slice by
@@ -220,6 +225,8 @@ typedef struct unfurl_volume_create_options {
   double background;     /* value of inactive and outside voxels; default 0 */
   const char* source;    /* free text recorded as the volume's source; NULL: "unfurl_volume_create" */
 } unfurl_volume_create_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_volume_create_options_init(unfurl_volume_create_options_t* options,
                                                              size_t struct_size);
 
@@ -229,6 +236,8 @@ UNFURL_API unfurl_status_t unfurl_volume_create_options_init(unfurl_volume_creat
 UNFURL_API unfurl_status_t unfurl_volume_create(unfurl_context_t* ctx, const int32_t dims[3], const float* values,
                                                 const unfurl_volume_create_options_t* options, unfurl_volume_t** out);
 
+/* Reference counting: retain adds a reference, release drops one (freeing the handle with the
+ * last); both do nothing for NULL. Thread safety: any thread (atomic counts). */
 UNFURL_API void unfurl_volume_retain(unfurl_volume_t* volume);
 UNFURL_API void unfurl_volume_release(unfurl_volume_t* volume);
 
@@ -237,6 +246,8 @@ typedef struct unfurl_volume_write_options {
   int32_t save_as_half; /* default 0; refused for volumes from > 8-bit data */
   int32_t compress;     /* Blosc compression, default 1 */
 } unfurl_volume_write_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_volume_write_options_init(unfurl_volume_write_options_t* options, size_t struct_size);
 /* Writes the volume (with its metadata) to a .vdb, under a temporary name renamed when complete.
  * Thread safety: any thread (distinct paths). */
@@ -267,6 +278,8 @@ typedef struct unfurl_sample_options {
   int32_t space;         /* UNFURL_SPACE_INDEX (default) or UNFURL_SPACE_WORLD */
   int32_t interpolation; /* UNFURL_INTERPOLATION_*, default TRILINEAR */
 } unfurl_sample_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_sample_options_init(unfurl_sample_options_t* options, size_t struct_size);
 
 /* Samples `count` points: points[3i .. 3i+2] (x, y, z) → values[i] (caller buffer of count floats).
@@ -295,6 +308,8 @@ typedef struct unfurl_mesh_load_options {
   double stl_weld_tolerance;     /* voxels; default 0 (bit-identical corners) */
   double tifxyz_scale_tolerance; /* default 2 */
 } unfurl_mesh_load_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_mesh_load_options_init(unfurl_mesh_load_options_t* options, size_t struct_size);
 
 /* Reads OBJ, PLY, OFF, STL or a tifxyz folder. Accepted oddities go to the log callback as
@@ -310,6 +325,8 @@ UNFURL_API unfurl_status_t unfurl_mesh_create(unfurl_context_t* ctx, size_t vert
                                               size_t face_count, const uint32_t* faces, const double* uvs,
                                               unfurl_mesh_t** out);
 
+/* Reference counting: retain adds a reference, release drops one (freeing the handle with the
+ * last); both do nothing for NULL. Thread safety: any thread (atomic counts). */
 UNFURL_API void unfurl_mesh_retain(unfurl_mesh_t* mesh);
 UNFURL_API void unfurl_mesh_release(unfurl_mesh_t* mesh);
 
@@ -321,7 +338,7 @@ UNFURL_API unfurl_status_t unfurl_mesh_save(const unfurl_mesh_t* mesh, const cha
 UNFURL_API unfurl_status_t unfurl_mesh_get_counts(const unfurl_mesh_t* mesh, size_t* vertices, size_t* faces);
 /* Borrowed arrays (valid until the mesh's last release): positions and normals 3 doubles per
  * vertex, uvs 2 per vertex, faces 3 uint32 per face. *normals / *uvs are NULL when the mesh has
- * none (status OK). Thread safety: any thread. */
+ * none (status OK), every array NULL for an empty mesh. Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_mesh_get_positions(const unfurl_mesh_t* mesh, const double** positions);
 UNFURL_API unfurl_status_t unfurl_mesh_get_faces(const unfurl_mesh_t* mesh, const uint32_t** faces);
 UNFURL_API unfurl_status_t unfurl_mesh_get_normals(const unfurl_mesh_t* mesh, const double** normals);
@@ -379,6 +396,8 @@ typedef struct unfurl_cleanup_options {
   int32_t keep_largest_component;     /* default 0 */
   int32_t drop_unreferenced_vertices; /* default 1 */
 } unfurl_cleanup_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_cleanup_options_init(unfurl_cleanup_options_t* options, size_t struct_size);
 
 typedef struct unfurl_cleanup_report {
@@ -405,6 +424,8 @@ typedef struct unfurl_normal_options {
   int32_t weighting;           /* UNFURL_NORMALS_*, default ANGLE */
   int32_t orient_consistently; /* default 1 */
 } unfurl_normal_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_normal_options_init(unfurl_normal_options_t* options, size_t struct_size);
 /* A copy of `mesh` with unit per-vertex normals in *out. Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_mesh_compute_normals(const unfurl_mesh_t* mesh,
@@ -440,6 +461,8 @@ typedef struct unfurl_flatten_options {
   double isometric_exponent; /* default 3 */
   double component_gap;      /* voxels between packed components; default 10 */
 } unfurl_flatten_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_flatten_options_init(unfurl_flatten_options_t* options, size_t struct_size);
 
 /* Flattens the mesh into a uv map (area-preserving scale, orientation kept, normalized to start at
@@ -454,6 +477,8 @@ UNFURL_API unfurl_status_t unfurl_flatten(const unfurl_mesh_t* mesh, const unfur
  * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_uvmap_create(const unfurl_mesh_t* mesh, const double* uvs, unfurl_uvmap_t** out);
 
+/* Reference counting: retain adds a reference, release drops one (freeing the handle with the
+ * last); both do nothing for NULL. Thread safety: any thread (atomic counts). */
 UNFURL_API void unfurl_uvmap_retain(unfurl_uvmap_t* uvmap);
 UNFURL_API void unfurl_uvmap_release(unfurl_uvmap_t* uvmap);
 
@@ -571,6 +596,8 @@ typedef struct unfurl_render_options {
   const char* spacing_back_path; /* ... and along -normal */
   double spacing_max_distance;   /* reach of the spacing rays (voxels); default 256 */
 } unfurl_render_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_render_options_init(unfurl_render_options_t* options, size_t struct_size);
 
 /* The output image grid: pixel (x, y) has its centre at u = uv_min[0] + (x + 0.5) / scale,
@@ -623,7 +650,8 @@ typedef struct unfurl_region {
  * same pixels of a float32 file render. Only the tiles the region touches are rendered (with
  * clamp_to_neighbours: every tile of the image). The file-output fields of options are ignored.
  * INVALID_ARGUMENT for a region outside the grid or an empty one; BUFFER_TOO_SMALL when capacity <
- * width x height x planes. info may be NULL. Progress and threads as for unfurl_render_to_file.
+ * width x height x planes (nothing written). On a later failure (cancel included) the buffers'
+ * contents are unspecified. info may be NULL. Progress and threads as for unfurl_render_to_file.
  * Thread safety: any thread (distinct buffers). */
 UNFURL_API unfurl_status_t unfurl_render_region(const unfurl_volume_t* volume, const unfurl_uvmap_t* uvmap,
                                                 const unfurl_render_options_t* options, const unfurl_region_t* region,
@@ -651,6 +679,8 @@ typedef struct unfurl_merge_options {
   double huber_delta;          /* robust loss threshold (voxels); default 1 */
   double text_direction[2];    /* for the baseline shift; default (1, 0) */
 } unfurl_merge_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_merge_options_init(unfurl_merge_options_t* options, size_t struct_size);
 
 /* Merges `count` >= 2 flattened segments (each uv map with its mesh as flattened; read during the
@@ -661,6 +691,8 @@ UNFURL_API unfurl_status_t unfurl_merge_options_init(unfurl_merge_options_t* opt
 UNFURL_API unfurl_status_t unfurl_merge_segments(unfurl_context_t* ctx, size_t count,
                                                  const unfurl_uvmap_t* const* segments, const char* const* names,
                                                  const unfurl_merge_options_t* options, unfurl_merge_t** out);
+/* Reference counting: retain adds a reference, release drops one (freeing the handle with the
+ * last); both do nothing for NULL. Thread safety: any thread (atomic counts). */
 UNFURL_API void unfurl_merge_retain(unfurl_merge_t* merge);
 UNFURL_API void unfurl_merge_release(unfurl_merge_t* merge);
 
@@ -722,12 +754,16 @@ typedef struct unfurl_phantom_options {
   int32_t with_volume;  /* default 1; 0: geometry only (fast) */
   int32_t reserved_;
 } unfurl_phantom_options_t;
+/* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
+ * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_phantom_options_init(unfurl_phantom_options_t* options, size_t struct_size);
 
 /* Generates the phantom (what `unfurl phantom` writes, in memory). Progress stage "phantom volume".
  * Runs on the context's threads. Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_phantom_create(unfurl_context_t* ctx, const unfurl_phantom_options_t* options,
                                                  unfurl_phantom_t** out);
+/* Reference counting: retain adds a reference, release drops one (freeing the handle with the
+ * last); both do nothing for NULL. Thread safety: any thread (atomic counts). */
 UNFURL_API void unfurl_phantom_retain(unfurl_phantom_t* phantom);
 UNFURL_API void unfurl_phantom_release(unfurl_phantom_t* phantom);
 
