@@ -22,7 +22,6 @@ target_compile_definitions(unfurl_c PRIVATE
   UNFURL_PROJECT_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(unfurl_c PRIVATE
   unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core TBB::tbb nlohmann_json::nlohmann_json)
-target_compile_features(unfurl_c PUBLIC c_std_99)
 set(UNFURL_C_VERSION_SCRIPT "${CMAKE_CURRENT_SOURCE_DIR}/unfurl.map")
 target_link_options(unfurl_c PRIVATE "LINKER:--version-script=${UNFURL_C_VERSION_SCRIPT}" "LINKER:--no-undefined")
 set_target_properties(unfurl_c PROPERTIES
