@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <map>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -13,25 +13,6 @@
 
 namespace unfurl::capi_test {
 namespace {
-
-// The faces of `mesh` whose centroid passes `keep`, vertices renumbered.
-template <typename Keep>
-segment::Mesh submesh(const segment::Mesh& mesh, Keep keep) {
-  segment::Mesh out;
-  std::map<std::uint32_t, std::uint32_t> index;
-  for (const segment::Face& f : mesh.faces) {
-    const Vec3d c = (mesh.positions[f[0]] + mesh.positions[f[1]] + mesh.positions[f[2]]) / 3.0;
-    if (!keep(c)) continue;
-    segment::Face g{};
-    for (std::size_t k = 0; k < 3; ++k) {
-      auto [it, inserted] = index.try_emplace(f[k], std::uint32_t(out.positions.size()));
-      if (inserted) out.positions.push_back(mesh.positions[f[k]]);
-      g[k] = it->second;
-    }
-    out.faces.push_back(g);
-  }
-  return out;
-}
 
 struct Pair {
   Context ctx = makeContext(2);
@@ -44,8 +25,8 @@ struct Pair {
 Pair flatPair() {
   Pair p;
   const segment::Mesh sheet = test::makeGrid(50, 20, 2.0);
-  p.a = submesh(sheet, [](Vec3d c) { return c.x < 60.0; });
-  p.b = submesh(sheet, [](Vec3d c) { return c.x > 40.0; });
+  p.a = test::submesh(sheet, [](Vec3d c) { return c.x < 60.0; });
+  p.b = test::submesh(sheet, [](Vec3d c) { return c.x > 40.0; });
   p.meshA = apiMesh(p.ctx.get(), p.a);
   p.meshB = apiMesh(p.ctx.get(), p.b);
   p.uvA = flattenWith(p.meshA.get(), UNFURL_FLATTEN_LSCM, p.ctx.get());
@@ -109,6 +90,48 @@ TEST(CApiMerge, TwoPiecesOfAPlaneMergeWithAZeroSeamAndAReport) {
   EXPECT_EQ(shared, 11 * 21);  // the vertices of the overlap strip x ∈ [40, 60]
   expectFailure(outcome(p.ctx.get(), [&] { return unfurl_merge_get_canvas_uvs(merge.get(), 2, &ca, &na); }),
                 UNFURL_STATUS_INVALID_ARGUMENT, {"index 2"});
+}
+
+TEST(CApiMerge, RendersTheMergedCanvasAndMeasuresTheRendersAgreement) {
+  const Pair p = flatPair();
+  const unfurl_uvmap_t* segments[] = {p.uvA.get(), p.uvB.get()};
+  unfurl_merge_t* raw = nullptr;
+  ASSERT_EQ(unfurl_merge_segments(p.ctx.get(), 2, segments, nullptr, nullptr, &raw), UNFURL_STATUS_OK);
+  const Merge merge(raw);
+  const Volume volume = apiVolume(p.ctx.get(), 110, 50, 6,
+                                  [](int x, int y, int) { return float(std::sin(x / 3.0) * std::cos(y / 4.0)); });
+  unfurl_render_options_t options;
+  ASSERT_EQ(unfurl_render_options_init(&options, sizeof options), UNFURL_STATUS_OK);
+  options.method = UNFURL_RENDER_INTERSECTION;
+  options.sample_type = UNFURL_SAMPLE_FLOAT32;
+  unfurl_composite_options_t composite;
+  ASSERT_EQ(unfurl_composite_options_init(&composite, sizeof composite), UNFURL_STATUS_OK);
+  EXPECT_EQ(composite.mode, UNFURL_COMPOSITE_FEATHER);
+  test::TempDir dir;
+  const std::string sources = (dir / "from.tif").string();
+  composite.sources_path = sources.c_str();
+  unfurl_render_info_t info;
+  info.struct_size = sizeof info;
+  const std::string path = (dir / "merged.tif").string();
+  ASSERT_EQ(unfurl_merge_render(merge.get(), volume.get(), &options, &composite, path.c_str(), &info), UNFURL_STATUS_OK)
+      << unfurl_last_error(p.ctx.get());
+  EXPECT_NEAR(info.width, 100, 1);  // the canvas: LSCM's layout of the 100 x 40 plane
+  EXPECT_NEAR(info.height, 40, 1);
+  EXPECT_GE(info.covered_pixels, 3900u);
+  EXPECT_TRUE(std::filesystem::exists(path));
+  EXPECT_TRUE(std::filesystem::exists(sources));
+  const char* text = nullptr;
+  ASSERT_EQ(unfurl_merge_get_report_json(merge.get(), &text), UNFURL_STATUS_OK);
+  const nlohmann::json report = nlohmann::json::parse(text);
+  EXPECT_GT(report["pairs"][0]["ncc_after"].get<double>(), 0.999);  // the same surface, the same texture
+  options.method = UNFURL_RENDER_LAYERS;
+  expectFailure(outcome(p.ctx.get(),
+                        [&] {
+                          return unfurl_merge_render(merge.get(), volume.get(), &options, nullptr,
+                                                     (dir / "x.tif").string().c_str(), nullptr);
+                        }),
+                UNFURL_STATUS_INVALID_INPUT, {"composite or intersection"});
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.tif"));
 }
 
 TEST(CApiMerge, BadInputsAreRefusedWithTheCoresOrTheApisMessage) {

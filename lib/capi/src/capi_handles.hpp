@@ -100,4 +100,15 @@ std::unique_ptr<unfurl_mesh> newMesh(const unfurl_context* ctx, MeshPtr mesh);
 /// UNFURL_INTERPOLATION_* → the core's, INVALID_ARGUMENT otherwise.
 volume::Interpolation toInterpolation(std::int32_t value, const char* function);
 
+/// The caller's render options as the core's: sampling options, file outputs, and the neighbour
+/// meshes the options point at (kept alive for the call). render.cpp.
+struct CoreRender {
+  texture::RenderOptions options;
+  texture::RenderOutput output;
+  std::vector<MeshPtr> neighbours;
+};
+CoreRender coreRender(const unfurl_render_options_t* in, const unfurl_context& ctx, const char* fn);
+/// Writes a render's numbers into the caller's info (NULL: nothing). render.cpp.
+void fillInfo(unfurl_render_info_t* info, int width, int height, const texture::RenderResult& r, const char* fn);
+
 }  // namespace unfurl::capi

@@ -1,13 +1,13 @@
 // C API: merging flattened segments into one canvas, with the seam report as JSON.
 //
-// The composite rendering of the merged canvas is not wrapped yet (see the RESERVED block in
-// unfurl.h): it belongs here once the core's composite renderer lands.
+// And the merged canvas rendered (the core's composite renderer) with the seam's image agreement.
 
 #include <cmath>
 #include <nlohmann/json.hpp>
 
 #include "capi_handles.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/texture/composite.hpp"
 
 using namespace unfurl;
 using namespace unfurl::capi;
@@ -212,6 +212,53 @@ unfurl_status_t unfurl_merge_get_canvas_uvs(const unfurl_merge_t* merge, size_t 
     const std::vector<Vec2d>& uv = m.result.segments[index].canvasUv;
     *uvs = uv.empty() ? nullptr : &uv.front().x;
     *count = uv.size();
+  });
+}
+
+unfurl_status_t unfurl_composite_options_init(unfurl_composite_options_t* options, size_t struct_size) {
+  const texture::CompositeOptions core;
+  unfurl_composite_options_t d{};
+  d.mode = UNFURL_COMPOSITE_FEATHER;
+  d.feather_width = core.featherWidth;
+  return initOptions(options, struct_size, d, "unfurl_composite_options_init");
+}
+
+unfurl_status_t unfurl_merge_render(unfurl_merge_t* merge, const unfurl_volume_t* volume,
+                                    const unfurl_render_options_t* options, const unfurl_composite_options_t* composite,
+                                    const char* path, unfurl_render_info_t* info) {
+  constexpr const char* fn = "unfurl_merge_render";
+  return entry(contextOf(merge), [&] {
+    unfurl_merge& m = const_cast<unfurl_merge&>(handle(static_cast<const unfurl_merge_t*>(merge), fn, "merge"));
+    const unfurl_volume& v = handle(volume, fn, "volume");
+    notNull(path, fn, "path");
+    CoreRender c = coreRender(options, *m.ctx, fn);
+    unfurl_composite_options_t d{};
+    unfurl_composite_options_init(&d, sizeof d);
+    const unfurl_composite_options_t o = readOptions(composite, d, fn, "composite");
+    texture::CompositeOptions co;
+    if (o.mode != UNFURL_COMPOSITE_FEATHER && o.mode != UNFURL_COMPOSITE_LOWER_STRETCH) {
+      badEnum(fn, "composite.mode", o.mode, "UNFURL_COMPOSITE_FEATHER, _LOWER_STRETCH");
+    }
+    co.mode =
+        o.mode == UNFURL_COMPOSITE_FEATHER ? texture::CompositeMode::Feather : texture::CompositeMode::LowerStretch;
+    co.featherWidth = o.feather_width;
+    if (o.sources_path != nullptr) co.sourceImagePath = std::filesystem::u8path(o.sources_path);
+    std::vector<texture::CompositeSource> sources;
+    for (std::size_t i = 0; i < m.inputs.size(); ++i) {
+      if (m.result.segments[i].placed) sources.push_back({m.inputs[i].mesh, m.result.segments[i].canvasUv});
+    }
+    texture::CompositeResult r;
+    texture::MergeResult measured = m.result;
+    m.ctx->run([&] {
+      texture::RenderOptions agreement = c.options;
+      agreement.progress = {};
+      texture::measureImageAgreement(v.volume, m.inputs, measured, agreement);
+      r = texture::renderComposite(v.volume, sources, measured.canvasMin, measured.canvasMax, c.options, co,
+                                   std::filesystem::u8path(path), c.output);
+    });
+    m.result = std::move(measured);
+    m.json = reportJson(m.inputs, m.result);
+    fillInfo(info, r.render.grid.width, r.render.grid.height, r.render, fn);
   });
 }
 

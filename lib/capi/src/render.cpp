@@ -76,13 +76,9 @@ std::filesystem::path optionalPath(const char* path) {
   return path != nullptr ? std::filesystem::u8path(path) : std::filesystem::path();
 }
 
-// The caller's options as the core's: sampling options, file outputs, and the neighbour meshes the
-// options point at (kept alive for the call).
-struct CoreRender {
-  texture::RenderOptions options;
-  texture::RenderOutput output;
-  std::vector<MeshPtr> neighbours;
-};
+}  // namespace
+
+namespace unfurl::capi {
 
 CoreRender coreRender(const unfurl_render_options_t* in, const unfurl_context& ctx, const char* fn) {
   unfurl_render_options_t d{};
@@ -138,6 +134,10 @@ void fillInfo(unfurl_render_info_t* info, int width, int height, const texture::
   i.seconds = r.seconds;
   writeResult(info, i, fn, "info");
 }
+
+}  // namespace unfurl::capi
+
+namespace {
 
 // The mesh must lie in the volume's index bounds (the same rule and slack as the core's render of
 // a mesh): a mesh in another space or scale is an error, not an empty image.

@@ -725,10 +725,32 @@ UNFURL_API unfurl_status_t unfurl_merge_get_report_json(const unfurl_merge_t* me
 UNFURL_API unfurl_status_t unfurl_merge_get_canvas_uvs(const unfurl_merge_t* merge, size_t index, const double** uvs,
                                                        size_t* count);
 
-/* RESERVED: rendering the merged canvas (every placed segment composited into one image, streamed,
- * with the seam heat map) comes with the composite renderer now being written for the C++ core;
- * its functions (unfurl_merge_render_*, taking an unfurl_merge_t, a volume and
- * unfurl_render_options_t) will be declared here. Nothing is declared for it yet. */
+/* Rendering the merged canvas: every placed segment of `merge`, each through its canvas uvs,
+ * composited into one image streamed by tiles (texture/composite.hpp). */
+enum { UNFURL_COMPOSITE_FEATHER = 0, UNFURL_COMPOSITE_LOWER_STRETCH = 1 };
+
+typedef struct unfurl_composite_options {
+  size_t struct_size;
+  int32_t mode; /* UNFURL_COMPOSITE_*: default FEATHER (blend across the seam by boundary distance) */
+  int32_t reserved_;
+  double feather_width;     /* voxels of blend across the seam (FEATHER); default 4; 0 picks the deepest segment */
+  const char* sources_path; /* also an 8-bit TIFF of 1 + the segment each pixel came from (0: none); NULL: none */
+} unfurl_composite_options_t;
+/* Fills the first struct_size bytes with the defaults, sets struct_size. Thread safety: any thread. */
+UNFURL_API unfurl_status_t unfurl_composite_options_init(unfurl_composite_options_t* options, size_t struct_size);
+
+/* Renders the merged canvas from `volume` into `path` (TIFF or EXR by the extension, with the
+ * render options' preview and mask; the method must be composite or intersection; no spacing maps,
+ * layers or neighbour clamping), and measures the seam's image agreement: afterwards the merge's
+ * report JSON (unfurl_merge_get_report_json; the previously returned pointer becomes invalid) holds
+ * every overlapping pair's ncc_before / ncc_after of the two segments' renders. Written under a
+ * temporary name and renamed when complete; a cancelled or failed render leaves nothing. info may
+ * be NULL. Runs on the merge's context's threads. Thread safety: not with other calls on the same
+ * merge (it updates its report). */
+UNFURL_API unfurl_status_t unfurl_merge_render(unfurl_merge_t* merge, const unfurl_volume_t* volume,
+                                               const unfurl_render_options_t* options,
+                                               const unfurl_composite_options_t* composite, const char* path,
+                                               unfurl_render_info_t* info);
 
 /* ---------------------------------------------------------------------------------------------
  * The synthetic scroll phantom: segments with ground truth, CT volume, ground-truth ink
