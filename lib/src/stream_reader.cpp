@@ -21,7 +21,9 @@ StreamReader::StreamReader(std::filesystem::path path, std::size_t bufferSize) :
   m_file = std::fopen(m_path.c_str(), "rb");
   if (!m_file) throw IoError(fileMessage(m_path, std::string("cannot open: ") + std::strerror(errno)));
   m_fileSize = std::uint64_t(st.st_size);
-  m_buffer.resize(std::max<std::size_t>(bufferSize, 4096));
+  // A small file gets a small buffer (fill() grows it if the file grows while being read).
+  const std::uint64_t wanted = std::min<std::uint64_t>(std::max<std::size_t>(bufferSize, 4096), m_fileSize + 1);
+  m_buffer.resize(std::max<std::size_t>(std::size_t(wanted), 4096));
 }
 
 StreamReader::~StreamReader() {

@@ -417,7 +417,11 @@ std::int64_t decodeInteger(const char* p, PlyType type, bool swap) {
 /// A chunk buffer over the binary body: take(n) hands out n contiguous bytes or nullptr at the end.
 class BinaryInput {
 public:
-  BinaryInput(StreamReader& in, const Progress& progress) : m_in(in), m_progress(progress), m_buffer(kBinaryChunk) {}
+  // A small body gets a small buffer (refill() grows it when an entry needs more).
+  BinaryInput(StreamReader& in, const Progress& progress)
+      : m_in(in),
+        m_progress(progress),
+        m_buffer(std::size_t(std::clamp<std::uint64_t>(in.remaining(), 64, kBinaryChunk))) {}
 
   const char* take(std::size_t n) {
     if (m_end - m_pos < n && !refill(n)) return nullptr;
