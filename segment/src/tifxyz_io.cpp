@@ -102,6 +102,18 @@ public:
   std::uint16_t sampleFormat() const { return m_format; }
   std::string sizeString() const { return sizeText(m_width, m_height); }
 
+  /// Checks that the strips or tiles can hold the image the header declares, before a buffer of its
+  /// size is allocated. \throw InvalidInputError naming the file (a huge image in a small file).
+  void checkStorage() const {
+    const std::uint64_t bytes = std::uint64_t(m_width) * m_height * m_samples * ((m_bits + 7u) / 8u);
+    std::error_code ec;
+    const std::uint64_t fileSize = fs::file_size(m_path, ec);
+    if (const std::string problem = tiffStorageProblem(m_tiff, ec ? 0 : fileSize, bytes); !problem.empty()) {
+      throw InvalidInputError(
+          fileMessage(m_path, "corrupt or truncated TIFF of " + sizeString() + " pixels: " + problem));
+    }
+  }
+
   /// "float32", "uint16", "int8", ... (with " x N channels" for several samples per pixel).
   std::string typeString() const {
     std::string kind = m_format == SAMPLEFORMAT_IEEEFP ? "float"
@@ -440,6 +452,8 @@ TifxyzGrid readTifxyzGrid(const std::filesystem::path& folder, const ReadOptions
                                                      " cells"));
   }
 
+  for (const TiffReader* t : {&x, &y, &z}) t->checkStorage();
+
   std::optional<TiffReader> mask;
   std::uint32_t maskFactorX = 1, maskFactorY = 1;
   if (fs::exists(folder / "mask.tif", ec)) {
@@ -455,6 +469,7 @@ TifxyzGrid readTifxyzGrid(const std::filesystem::path& folder, const ReadOptions
                                                             x.path().string() + ") is " + x.sizeString() +
                                                             " cells: expected the same size or an integer multiple"));
     }
+    mask->checkStorage();
     maskFactorX = mask->width() / x.width();
     maskFactorY = mask->height() / x.height();
   }

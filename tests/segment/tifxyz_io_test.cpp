@@ -580,6 +580,33 @@ TEST(TifxyzReader, RejectsAMaskOfAnotherSizeOrType) {
   EXPECT_TRUE(contains(m, "mask.tif: sample type is float32")) << m;
 }
 
+// Below the cell limit but far beyond the data: 30000 x 30000 cells (21.6 GB as points) whose
+// Deflate strips hold 16 bytes. Refused before the grid is allocated, naming the file.
+TEST(TifxyzReader, RefusesGridsWhoseDataCannotHoldTheDeclaredSize) {
+  TempDir dir;
+  fs::create_directories(dir / "lying");
+  for (const char* name : {"x.tif", "y.tif", "z.tif"}) {
+    TIFF* tiff = TIFFOpen((dir / "lying" / name).c_str(), "w");
+    ASSERT_NE(tiff, nullptr);
+    TIFFSetField(tiff, TIFFTAG_IMAGEWIDTH, std::uint32_t(30000));
+    TIFFSetField(tiff, TIFFTAG_IMAGELENGTH, std::uint32_t(30000));
+    TIFFSetField(tiff, TIFFTAG_BITSPERSAMPLE, std::uint16_t(32));
+    TIFFSetField(tiff, TIFFTAG_SAMPLESPERPIXEL, std::uint16_t(1));
+    TIFFSetField(tiff, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_IEEEFP);
+    TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(tiff, TIFFTAG_ROWSPERSTRIP, std::uint32_t(30000));
+    TIFFSetField(tiff, TIFFTAG_COMPRESSION, COMPRESSION_ADOBE_DEFLATE);
+    char raw[16] = {};
+    ASSERT_EQ(TIFFWriteRawStrip(tiff, 0, raw, sizeof(raw)), tmsize_t(sizeof(raw)));
+    TIFFClose(tiff);
+  }
+  writeFile(dir / "lying" / "meta.json", metaJson(0.05, 0.05));
+  const std::string m = errorOf([&] { readTifxyzGrid(dir / "lying"); }, Status::InvalidInput);
+  EXPECT_TRUE(contains(m, (dir / "lying" / "x.tif").string())) << m;
+  EXPECT_TRUE(contains(m, "30000 x 30000")) << m;
+  EXPECT_TRUE(contains(m, "too few for 3600000000 bytes of Deflate data")) << m;
+}
+
 TEST(TifxyzReader, RefusesGridsOverTheCellLimitBeforeAllocating) {
   // 32769 x 32768 float images (2^30 + 2^15 cells) whose single Deflate strip is 16 raw bytes: the
   // header is valid, the data could never be decoded, and the reader must stop before either.

@@ -343,6 +343,32 @@ TEST(TiffSource, ReportsCorruptCompressedDataWithLibtiffsReason) {
   EXPECT_TRUE(contains(message, "ZIP")) << message;  // libtiff's module name for Deflate
 }
 
+// A header declaring a 40000 x 40000 uint16 slice (3.2 GB) over a few bytes of data: refused when
+// the source is opened, before ingest allocates a slice, naming the file and what does not fit.
+TEST(TiffSource, RefusesAHugeDeclaredSliceInASmallFileWhenOpened) {
+  TempDir dir;
+  for (const std::uint16_t compression : {COMPRESSION_NONE, COMPRESSION_ADOBE_DEFLATE}) {
+    SCOPED_TRACE(compression);
+    const fs::path path = dir / "huge.tif";
+    TIFF* tiff = TIFFOpen(path.c_str(), "w");
+    ASSERT_NE(tiff, nullptr);
+    TIFFSetField(tiff, TIFFTAG_IMAGEWIDTH, std::uint32_t(40000));
+    TIFFSetField(tiff, TIFFTAG_IMAGELENGTH, std::uint32_t(40000));
+    TIFFSetField(tiff, TIFFTAG_BITSPERSAMPLE, std::uint16_t(16));
+    TIFFSetField(tiff, TIFFTAG_SAMPLESPERPIXEL, std::uint16_t(1));
+    TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
+    TIFFSetField(tiff, TIFFTAG_COMPRESSION, compression);
+    TIFFSetField(tiff, TIFFTAG_ROWSPERSTRIP, std::uint32_t(40000));
+    char raw[64] = {};
+    ASSERT_EQ(TIFFWriteRawStrip(tiff, 0, raw, sizeof(raw)), tmsize_t(sizeof(raw)));
+    TIFFClose(tiff);
+    const std::string m = errorOf([&] { openTiffSource(path); }, Status::Io);
+    EXPECT_TRUE(contains(m, path.string())) << m;
+    EXPECT_TRUE(contains(m, "40000 x 40000 uint16")) << m;
+    EXPECT_TRUE(contains(m, compression == COMPRESSION_NONE ? "past the end of the file" : "Deflate data")) << m;
+  }
+}
+
 TEST(TiffSource, RejectsMissingPathsAndNonTiffFiles) {
   TempDir dir;
   expectError([&] { openTiffSource(dir / "nothing.tif"); }, Status::Io, {"nothing.tif", "no such file"});

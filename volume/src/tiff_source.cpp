@@ -53,6 +53,7 @@ public:
       throw IoError(fileMessage(m_path, std::string("cannot open: ") + std::strerror(errno)));
     }
     // "m": no memory mapping, so a file truncated under us is a read error, not a SIGBUS.
+    m_size = std::uint64_t(st.st_size);
     m_tiff = openTiffCapturing(m_path, "rm", &m_messages);
     if (!m_tiff) {
       throw IoError(fileMessage(m_path, (st.st_size == 0 ? std::string("empty file, not a TIFF: ")
@@ -68,6 +69,8 @@ public:
 
   TIFF* get() const noexcept { return m_tiff; }
   const fs::path& path() const noexcept { return m_path; }
+  /// Bytes in the file when it was opened.
+  std::uint64_t size() const noexcept { return m_size; }
   /// libtiff's first error (or warning) since the last clear, for an exception message.
   std::string message() const { return m_messages.reason(); }
   void clearMessages() { m_messages = {}; }
@@ -76,6 +79,7 @@ private:
   fs::path m_path;
   TiffMessages m_messages;
   TIFF* m_tiff = nullptr;
+  std::uint64_t m_size = 0;
 };
 
 /// What readSlice needs from a TIFF directory (image).
@@ -155,6 +159,12 @@ TiffHeader readHeader(TiffFile& file, const std::string& where) {
   } else {
     TIFFGetFieldDefaulted(tiff, TIFFTAG_ROWSPERSTRIP, &h.rowsPerStrip);
     if (h.rowsPerStrip == 0 || h.rowsPerStrip > h.height) h.rowsPerStrip = h.height;
+  }
+  // A header declaring a huge image in a small file fails here, before a slice buffer is allocated.
+  const std::uint64_t bytes = std::uint64_t(h.width) * h.height * sampleBytes(h.type);
+  if (const std::string problem = tiffStorageProblem(tiff, file.size(), bytes); !problem.empty()) {
+    throw IoError(fileMessage(file.path(), where + "corrupt or truncated TIFF of " + h.sizeString() + " " +
+                                               sampleTypeName(h.type) + " pixels: " + problem));
   }
   return h;
 }
