@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 #include <openvdb/io/File.h>
 #include <openvdb/openvdb.h>
+#include <sys/resource.h>
 
 #include <cmath>
+#include <csignal>
+#include <filesystem>
 #include <vector>
 
 #include "test_support.hpp"
@@ -143,6 +146,34 @@ TEST(VolumeFile, ReportsUnreadableAndUnwritablePaths) {
   test::expectError([&] { openVolume(dir.path()); }, Status::Io, {"not a regular file"});
   test::expectError([&] { writeVolume(dir / "missing" / "v.vdb", smallVolume("uint16")); }, Status::Io,
                     {"v.vdb", "output folder does not exist"});
+}
+
+// A full disk (this process may write only 4 KiB per file for the moment; SIGXFSZ ignored so the
+// write fails with EFBIG): an I/O error naming the file, and no truncated .vdb left behind.
+// (OpenVDB's own io::File::write ignores such errors.)
+TEST(VolumeFile, AFullDiskIsAnIoErrorAndLeavesNoTruncatedFile) {
+  test::TempDir dir;
+  const Volume v = smallVolume("uint16");
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+  const auto oldHandler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit tiny = saved;
+  tiny.rlim_cur = 4096;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &tiny), 0);
+  std::string message;
+  try {
+    writeVolume(dir / "full.vdb", v);
+  } catch (const Error& e) {
+    message = e.what();
+    EXPECT_EQ(e.status(), Status::Io) << message;
+  }
+  ::setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, oldHandler);
+  EXPECT_NE(message.find("full.vdb"), std::string::npos) << message;
+  EXPECT_NE(message.find("write failed"), std::string::npos) << message;
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 0);
+  writeVolume(dir / "fits.vdb", v);  // and with the limit lifted it is written and reads back
+  expectSameVoxels(openVolume(dir / "fits.vdb"), v);
 }
 
 }  // namespace

@@ -1,9 +1,13 @@
 // The Volume handle, its metadata, and .vdb reading (with delayed loading) and writing.
 
+#include <openvdb/io/Archive.h>
 #include <openvdb/io/File.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
@@ -211,6 +215,18 @@ Volume openVolume(const std::filesystem::path& path, const OpenOptions& options)
   return detail::makeVolume(grid, path);
 }
 
+namespace {
+
+/// io::Archive's writer (protected there) on a caller's stream, as io::File::write uses it.
+class WritingArchive : public openvdb::io::Archive {
+public:
+  void writeSeekable(std::ostream& os, const openvdb::GridCPtrVec& grids) const {
+    Archive::write(os, grids, /*seekable=*/true);
+  }
+};
+
+}  // namespace
+
 void writeVolume(const std::filesystem::path& path, const Volume& volume, const WriteOptions& options) {
   openvdb::initialize();
   const Volume::Impl& impl = *volume.impl();
@@ -250,13 +266,26 @@ void writeVolume(const std::filesystem::path& path, const Volume& volume, const 
     }
   }
 
-  TemporaryOutput output(path);  // OpenVDB writes by name; removed unless committed
+  TemporaryOutput output(path);  // removed unless committed
   try {
-    openvdb::io::File file(output.path().string());
-    file.setCompression(options.compress ? openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK
-                                         : openvdb::io::COMPRESS_NONE);
-    file.write(openvdb::GridCPtrVec{grid});
-    file.close();
+    // What io::File::write does, but on a stream whose state is checked: io::File ignores write
+    // errors, so a full disk would leave a truncated .vdb that reads as corrupt.
+    WritingArchive archive;
+    archive.setCompression(options.compress ? openvdb::io::COMPRESS_BLOSC | openvdb::io::COMPRESS_ACTIVE_MASK
+                                            : openvdb::io::COMPRESS_NONE);
+    std::ofstream stream(output.path(), std::ios::binary | std::ios::trunc);
+    if (!stream) throw IoError(fileMessage(path, std::string("cannot write: ") + std::strerror(errno)));
+    errno = 0;
+    archive.writeSeekable(stream, openvdb::GridCPtrVec{grid});
+    stream.flush();
+    const int flushErrno = errno;
+    stream.close();
+    if (!stream) {
+      throw IoError(fileMessage(path, std::string("write failed: ") +
+                                          (flushErrno ? std::strerror(flushErrno) : "stream error (disk full?)")));
+    }
+  } catch (const Error&) {
+    throw;
   } catch (const std::exception& e) {
     throw IoError(fileMessage(path, std::string("cannot write: ") + e.what()));
   }
