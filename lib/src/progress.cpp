@@ -29,12 +29,11 @@ void Progress::report(double fraction, std::string_view stage) const {
   bool keepGoing = true;
   {
     std::lock_guard lock(m_state->mutex);
+    check();  // another thread may have cancelled while this one waited: no call after a cancel
     keepGoing = m_state->callback(f, stage);
+    if (!keepGoing) m_state->cancelled = true;  // under the lock: a waiting thread sees it
   }
-  if (!keepGoing) {
-    m_state->cancelled = true;
-    check();
-  }
+  if (!keepGoing) check();
 }
 
 void Progress::check() const {

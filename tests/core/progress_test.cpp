@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <string>
 #include <thread>
 #include <vector>
@@ -63,4 +65,25 @@ TEST(Progress, ReportIsSafeFromSeveralThreads) {
   }
   for (auto& t : threads) t.join();
   EXPECT_EQ(calls, 4000);
+}
+
+// A thread that waits for the callback while another one cancels must not call it again: after a
+// cancel the callback is never entered (what the cancel-at-any-report tests rely on).
+TEST(Progress, NoCallbackAfterACancelFromAnotherThread) {
+  std::atomic<int> calls{0};
+  std::atomic<bool> firstEntered{false};
+  const Progress progress([&](double, std::string_view) {
+    if (++calls == 1) {
+      firstEntered = true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the other thread queues up
+      return false;
+    }
+    return true;
+  });
+  std::thread canceller([&] { EXPECT_THROW(progress.report(0.1, "a"), CancelledError); });
+  while (!firstEntered) std::this_thread::yield();
+  std::thread waiter([&] { EXPECT_THROW(progress.report(0.2, "b"), CancelledError); });
+  canceller.join();
+  waiter.join();
+  EXPECT_EQ(calls.load(), 1);
 }
