@@ -1,8 +1,10 @@
 // The unfurl command-line tool.
 
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <iostream>
 #include <new>
 #include <string>
 #include <vector>
@@ -46,17 +48,9 @@ int printVersions() {
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+/// Runs the subcommand; every failure becomes one error line and its exit code.
+int run(const std::string& command, const std::vector<std::string>& arguments) {
   using namespace unfurl::cli;
-  if (argc < 2) {
-    std::fprintf(stderr, "%s", kUsage);
-    return kExitUsage;
-  }
-  const std::string command = argv[1];
-  const std::vector<std::string> arguments(argv + 2, argv + argc);
-  installInterruptHandler();
   try {
     if (command == "-h" || command == "--help" || command == "help") {
       std::printf("%s", kUsage);
@@ -85,4 +79,26 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "unfurl: error: unknown failure\n");
     return kExitOther;
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace unfurl::cli;
+  if (argc < 2) {
+    std::fprintf(stderr, "%s", kUsage);
+    return kExitUsage;
+  }
+  installInterruptHandler();
+  const int code = run(argv[1], std::vector<std::string>(argv + 2, argv + argc));
+  // What went to stdout (a report, --json) must have been written: a full disk or a closed pipe is
+  // an I/O error, not a silent success.
+  std::cout.flush();
+  errno = 0;
+  const bool written = std::fflush(stdout) == 0 && !std::ferror(stdout) && !std::cout.fail();
+  if (!written && code == kExitOk) {
+    std::fprintf(stderr, "unfurl: error: stdout: write failed: %s\n", errno ? std::strerror(errno) : "stream error");
+    return kExitIo;
+  }
+  return code;
 }
