@@ -2,3 +2,12 @@ unfurl_test(apps_cli_test LABEL apps SOURCES cli_test.cpp LIBS unfurl_segment nl
 target_link_libraries(apps_cli_test PRIVATE unfurl_flatten)
 target_compile_definitions(apps_cli_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>")
 add_dependencies(apps_cli_test unfurl)
+
+# The malformed-input corpus and the fault tests run the CLI too.
+unfurl_test(apps_cli_malformed_test LABEL apps SOURCES cli_malformed_test.cpp LIBS unfurl_segment)
+target_compile_definitions(apps_cli_malformed_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>"
+                           UNFURL_MALFORMED_DIR="${PROJECT_SOURCE_DIR}/tests/data/malformed")
+add_dependencies(apps_cli_malformed_test unfurl)
+unfurl_test(apps_cli_faults_test LABEL apps SOURCES cli_faults_test.cpp LIBS unfurl_segment)
+target_compile_definitions(apps_cli_faults_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>")
+add_dependencies(apps_cli_faults_test unfurl)
