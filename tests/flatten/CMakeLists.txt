@@ -8,3 +8,4 @@ target_include_directories(flatten_sparse_cholesky_test PRIVATE ${PROJECT_SOURCE
 target_link_libraries(flatten_sparse_cholesky_test PRIVATE Eigen3::Eigen)
 target_link_libraries(flatten_metrics_test PRIVATE TBB::tbb)
 target_link_libraries(flatten_error_images_test PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(flatten_flatten_test PRIVATE TBB::tbb)

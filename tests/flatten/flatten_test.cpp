@@ -1,9 +1,13 @@
 #include "unfurl/flatten/flatten.hpp"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <random>
 
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
@@ -277,4 +281,49 @@ TEST(Flatten, MassSpringUnrollsACylinderPatchThroughTheDriver) {
   EXPECT_EQ(m.flips, 0u);
   EXPECT_EQ(methodFromName("mm"), Method::Mm);
   EXPECT_EQ(methodFromName("isometric"), Method::Isometric);
+}
+
+// Cancelled at any of its progress reports (a few chosen at random over a full run's count), every
+// method stops with CancelledError (ASan checks that nothing leaks on the way out).
+TEST(Flatten, StopsWithCancelledAtAnyProgressReport) {
+  const segment::Mesh mesh = test::makeCylinderPatch(24, 16, 20.0, 2.0, 30.0);
+  std::mt19937 random(7);
+  for (const Method method : {Method::Abf, Method::AbfPlusPlus, Method::Lscm, Method::Isometric, Method::Mm}) {
+    SCOPED_TRACE(methodName(method));
+    FlattenOptions options;
+    options.method = method;
+    std::atomic<int> reports{0};
+    options.progress = Progress([&](double, std::string_view) {
+      ++reports;
+      return true;
+    });
+    unfurl::flatten::flatten(mesh, options);
+    const int total = reports.load();
+    ASSERT_GE(total, 2);
+    for (int trial = 0; trial < 4; ++trial) {
+      const int stopAt = std::uniform_int_distribution<int>(1, total)(random);
+      std::atomic<int> seen{0};
+      options.progress = Progress([&](double, std::string_view) { return ++seen < stopAt; });
+      test::expectError([&] { unfurl::flatten::flatten(mesh, options); }, Status::Cancelled, {});
+      EXPECT_EQ(seen.load(), stopAt) << "went on reporting after the cancel";
+    }
+  }
+}
+
+// Parallel assembly (ABF's per-face blocks, the isometric solver's chunked sums) must not change a
+// single bit of the map between 1 and 2 threads.
+TEST(Flatten, GivesBitIdenticalMapsOnOneAndTwoThreads) {
+  const segment::Mesh mesh = test::makeSphericalCap(30, 40.0, 20.0);  // not developable: real work
+  for (const Method method : {Method::Abf, Method::AbfPlusPlus, Method::Lscm, Method::Isometric, Method::Mm}) {
+    SCOPED_TRACE(methodName(method));
+    FlattenOptions options;
+    options.method = method;
+    std::vector<Vec2d> maps[2];
+    for (int threads : {1, 2}) {
+      tbb::global_control control(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+      maps[threads - 1] = unfurl::flatten::flatten(mesh, options).map.uv;
+    }
+    ASSERT_EQ(maps[0].size(), maps[1].size());
+    EXPECT_EQ(std::memcmp(maps[0].data(), maps[1].data(), maps[0].size() * sizeof(Vec2d)), 0);
+  }
 }

@@ -7,9 +7,11 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -665,6 +667,49 @@ TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
   const double ncc = correlation.value();
   // 0.96 here: the text is aligned and upright; noise and the ink's 1-voxel edges keep it below 1.
   EXPECT_GT(ncc, 0.95) << "normalized cross-correlation of the render with the ground-truth ink";
+}
+
+// Cancelled at any progress report (a few chosen at random over a full run's count), on 1 or 2
+// threads, a render to TIFF (with its mask) or to a multi-part EXR stack stops with CancelledError
+// and leaves no file, not even a temporary.
+TEST(Render, CancelledAtAnyProgressReportLeavesNothing) {
+  const volume::Volume v = linearVolume();
+  const Plane p = plane();
+  test::TempDir dir;
+  RenderOptions o;
+  o.tileSize = 16;
+  o.layers = 3;
+  RenderOutput out;
+  out.maskPath = dir / "mask.tif";
+  // The number of reports of a full run of each (image with mask, layer stack).
+  int totals[2] = {0, 0};
+  for (int kind = 0; kind < 2; ++kind) {
+    o.progress = Progress([&](double, std::string_view) { return ++totals[kind] > 0; });
+    if (kind == 0) {
+      renderToImage(v, p.mesh, p.map, o, dir / "image.tif", out);
+    } else {
+      renderLayers(v, p.mesh, p.map, o, dir / "stack.exr", out);
+    }
+    ASSERT_GE(totals[kind], 4);
+  }
+  for (const auto& e : std::filesystem::directory_iterator(dir.path())) std::filesystem::remove(e.path());
+  std::mt19937 random(11);
+  for (int trial = 0; trial < 8; ++trial) {
+    const int kind = trial % 2, threads = 1 + (trial / 2) % 2;
+    const int stopAt = std::uniform_int_distribution<int>(1, totals[kind])(random);
+    SCOPED_TRACE(std::string(kind == 0 ? "image" : "stack") + ": cancel at report " + std::to_string(stopAt) + " of " +
+                 std::to_string(totals[kind]) + ", " + std::to_string(threads) + " threads");
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    std::atomic<int> seen{0};
+    o.progress = Progress([&](double, std::string_view) { return ++seen < stopAt; });
+    if (kind == 0) {
+      test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "image.tif", out); }, Status::Cancelled, {});
+    } else {
+      test::expectError([&] { renderLayers(v, p.mesh, p.map, o, dir / "stack.exr", out); }, Status::Cancelled, {});
+    }
+    EXPECT_EQ(seen.load(), stopAt) << "reported after the cancel";
+    EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 0);
+  }
 }
 
 }  // namespace

@@ -1,0 +1,290 @@
+// Faults through the CLI: unwritable and missing output folders, a full disk (a child whose file
+// size limit is tiny, and stdout on /dev/full), SIGINT at random points of `unfurl render` and
+// `unfurl flatten` (exit 6, nothing left behind), and byte-identical outputs for 1 and 2 threads.
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "test_support.hpp"
+#include "unfurl/segment/io.hpp"
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace unfurl;
+
+struct RunResult {
+  int code = -1;  ///< exit code, or -1 when killed by a signal
+  std::string out, err;
+};
+
+std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+/// Runs `prefix; unfurl arguments` in sh (the prefix sets limits, e.g. ulimit -f).
+RunResult runCli(const std::string& arguments, const std::string& prefix = "", const std::string& stdoutTo = "") {
+  test::TempDir io;
+  const std::string out = stdoutTo.empty() ? shellQuote((io / "out").string()) : stdoutTo;
+  const std::string command = (prefix.empty() ? "" : prefix + "; ") + "exec " + shellQuote(UNFURL_CLI) + " " +
+                              arguments + " >" + out + " 2>" + shellQuote((io / "err").string()) + " </dev/null";
+  const int status = std::system(command.c_str());
+  RunResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (stdoutTo.empty()) r.out = test::readFile(io / "out");
+  r.err = test::readFile(io / "err");
+  return r;
+}
+
+/// Starts the CLI directly (no shell), sends SIGINT after `delay` (none if 0), returns its exit code
+/// or -N when signal N ended it.
+int runInterrupted(const std::vector<std::string>& arguments, std::chrono::milliseconds delay, std::string* err) {
+  test::TempDir io;
+  const std::string errPath = (io / "err").string();
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  std::vector<std::string> args{UNFURL_CLI};
+  args.insert(args.end(), arguments.begin(), arguments.end());
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int spawned = posix_spawn(&pid, UNFURL_CLI, &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0) {
+    ADD_FAILURE() << "cannot start " << UNFURL_CLI;
+    return -2;
+  }
+  if (delay.count() > 0) {
+    std::this_thread::sleep_for(delay);
+    ::kill(pid, SIGINT);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  if (err) *err = test::readFile(errPath);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : WIFSIGNALED(status) ? -WTERMSIG(status) : -1000;
+}
+
+std::size_t entries(const fs::path& dir) {
+  return std::size_t(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
+}
+
+/// A 60 × 40 sheet bent into a cylinder patch: flattens in well under a second.
+fs::path writeSheet(const test::TempDir& dir) {
+  const fs::path path = dir / "sheet.obj";
+  segment::writeObj(path, test::makeCylinderPatch(60, 40, 30.0, 2.0, 40.0));
+  return path;
+}
+
+void expectOneErrorLineNaming(const RunResult& r, const std::string& what) {
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(r.err.rfind("unfurl: error: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find(what), std::string::npos) << "'" << what << "' not in: " << r.err;
+}
+
+TEST(CliFaults, MissingOutputFolderIsAnIoErrorNamingIt) {
+  test::TempDir dir;
+  const fs::path mesh = writeSheet(dir);
+  const fs::path target = dir / "no" / "such" / "folder" / "flat.obj";
+  const RunResult r = runCli("flatten " + shellQuote(mesh.string()) + " -o " + shellQuote(target.string()));
+  EXPECT_EQ(r.code, 4) << r.err;
+  expectOneErrorLineNaming(r, target.string());
+  EXPECT_NE(r.err.find("output folder does not exist"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "no"));
+}
+
+TEST(CliFaults, UnwritableOutputFolderIsAnIoErrorAndLeavesNothing) {
+  test::TempDir dir;
+  const fs::path mesh = writeSheet(dir);
+  // Permission bits do not stop root: then /proc (never writable) is the unwritable folder.
+  fs::path folder = dir / "read-only";
+  if (::geteuid() == 0) {
+    folder = "/proc";
+  } else {
+    fs::create_directory(folder);
+    fs::permissions(folder, fs::perms::owner_read | fs::perms::owner_exec);
+  }
+  const fs::path target = folder / "unfurl-faults-test.obj";
+  const RunResult r = runCli("flatten " + shellQuote(mesh.string()) + " -o " + shellQuote(target.string()));
+  EXPECT_EQ(r.code, 4) << r.err;
+  expectOneErrorLineNaming(r, target.string());
+  EXPECT_FALSE(fs::exists(target));
+  if (folder != "/proc") {
+    EXPECT_EQ(entries(folder), 0u);
+    fs::permissions(folder, fs::perms::owner_all);
+  }
+}
+
+// A full disk: the child may write only 16 KiB per file (RLIMIT_FSIZE, SIGXFSZ ignored so the
+// write fails with EFBIG instead of killing it). Every writer must fail with an I/O error naming
+// its output and remove its temporary.
+TEST(CliFaults, AFullDiskIsAnIoErrorAndLeavesNoPartialFile) {
+  test::TempDir dir;
+  const fs::path mesh = writeSheet(dir);
+  const fs::path out = dir / "out";
+  fs::create_directory(out);
+  const std::string limit = "trap '' XFSZ; ulimit -f 16";
+  {
+    SCOPED_TRACE("flatten");
+    const RunResult r = runCli(
+        "flatten " + shellQuote(mesh.string()) + " --method lscm -o " + shellQuote((out / "flat.obj").string()), limit);
+    EXPECT_EQ(r.code, 4) << r.err;
+    expectOneErrorLineNaming(r, (out / "flat.obj").string());
+    EXPECT_EQ(entries(out), 0u);
+  }
+  {
+    SCOPED_TRACE("ingest");
+    std::string nrrd = "NRRD0004\ntype: float\ndimension: 3\nsizes: 64 64 16\nendian: little\nencoding: raw\n\n";
+    for (int i = 0; i < 64 * 64 * 16; ++i) {
+      const float v = float(i % 977) + 0.25f;
+      nrrd.append(reinterpret_cast<const char*>(&v), 4);
+    }
+    test::writeFile(dir / "v.nrrd", nrrd);
+    const RunResult r = runCli(
+        "ingest " + shellQuote((dir / "v.nrrd").string()) + " -o " + shellQuote((out / "v.vdb").string()), limit);
+    EXPECT_EQ(r.code, 4) << r.err;
+    expectOneErrorLineNaming(r, (out / "v.vdb").string());
+    EXPECT_EQ(entries(out), 0u);
+  }
+  ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 60 -o " + shellQuote((dir / "p").string())).code,
+            0);
+  const std::string volume = shellQuote((dir / "p" / "volume.vdb").string());
+  const std::string segment = shellQuote((dir / "p" / "segments" / "segment_00.obj").string());
+  for (const char* name : {"r.tif", "r.exr"}) {
+    SCOPED_TRACE(std::string("render ") + name);
+    const RunResult r = runCli(
+        "render --volume " + volume + " --mesh " + segment + " --flatten abfpp -o " + shellQuote((out / name).string()),
+        limit);
+    EXPECT_EQ(r.code, 4) << r.err;
+    expectOneErrorLineNaming(r, (out / name).string());
+    EXPECT_EQ(entries(out), 0u);
+  }
+  {
+    SCOPED_TRACE("ppm export");
+    const RunResult r =
+        runCli("ppm export " + segment + " --flatten abfpp -o " + shellQuote((out / "m.ppm").string()), limit);
+    EXPECT_EQ(r.code, 4) << r.err;
+    expectOneErrorLineNaming(r, (out / "m.ppm").string());
+    EXPECT_EQ(entries(out), 0u);
+  }
+}
+
+// Output on /dev/full: what the CLI prints (here --json) fails to be written; that is an error,
+// not a silent success.
+TEST(CliFaults, StdoutOnAFullDeviceIsAnError) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "/dev/full not available";
+  test::TempDir dir;
+  const fs::path mesh = writeSheet(dir);
+  const RunResult r = runCli("info --json " + shellQuote(mesh.string()), "", "/dev/full");
+  EXPECT_EQ(r.code, 4) << r.err;
+  expectOneErrorLineNaming(r, "stdout");
+}
+
+// Interrupted at random moments (uniform over the middle of an uninterrupted run's duration), a
+// render or a flatten exits with CANCELLED (6) and leaves no file, not even a temporary. A signal
+// that comes before main() installs its handler ends the process before it wrote anything (also
+// checked); one that comes after the end finds the full output written, equal to the reference.
+TEST(CliFaults, SigintAtRandomPointsOfRenderAndFlattenLeavesNothing) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 60 -o " + shellQuote((dir / "p").string())).code,
+            0);
+  const fs::path segmentPath = dir / "p" / "segments" / "segment_00.obj";
+  ASSERT_TRUE(fs::exists(segmentPath));
+  // Big enough that the isometric flatten takes a while after the start-up.
+  const fs::path sheet = dir / "big_sheet.obj";
+  segment::writeObj(sheet, test::makeCylinderPatch(120, 80, 60.0, 2.0, 80.0));
+  const auto command = [&](bool render, const fs::path& out) -> std::vector<std::string> {
+    if (render) {
+      return {"render",
+              "--volume",
+              (dir / "p" / "volume.vdb").string(),
+              "--mesh",
+              segmentPath.string(),
+              "--flatten",
+              "abfpp",
+              "--method",
+              "composite",
+              "--filter",
+              "median",
+              "-r",
+              "4",
+              "--scale",
+              "2",
+              "-o",
+              (out / "r.tif").string(),
+              "--mask",
+              (out / "mask.tif").string()};
+    }
+    return {"flatten", sheet.string(), "--method", "isometric", "-o", (out / "f.obj").string()};
+  };
+  std::mt19937 random(20240917);
+  int cancelled = 0;
+  for (const bool render : {true, false}) {
+    const char* name = render ? "render" : "flatten";
+    const fs::path reference = dir / (std::string(name) + "_reference");
+    fs::create_directory(reference);
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_EQ(runInterrupted(command(render, reference), std::chrono::milliseconds(0), nullptr), 0) << name;
+    const double full = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const fs::path result = render ? "r.tif" : "f.obj";
+    for (int trial = 0; trial < 4; ++trial) {
+      const fs::path out = dir / (std::string(name) + std::to_string(trial));
+      fs::create_directory(out);
+      const auto delay =
+          std::chrono::milliseconds(int(std::uniform_real_distribution<double>(0.2, 0.9)(random) * full));
+      std::string err;
+      const int code = runInterrupted(command(render, out), delay, &err);
+      SCOPED_TRACE(std::string(name) + " interrupted after " + std::to_string(delay.count()) + " of " +
+                   std::to_string(int(full)) + " ms, exit " + std::to_string(code) + ": " + err);
+      if (code == 0) {
+        EXPECT_EQ(test::readFile(out / result), test::readFile(reference / result));
+        for (const auto& e : fs::directory_iterator(out)) EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
+        continue;
+      }
+      EXPECT_TRUE(code == 6 || code == -SIGINT);
+      EXPECT_EQ(entries(out), 0u) << "left behind in " << out;
+      if (code == 6) {
+        ++cancelled;
+        EXPECT_EQ(err.rfind("unfurl: error: ", 0), 0u);
+        EXPECT_TRUE(err.size() > 10 && err.substr(err.size() - 10) == "cancelled\n");
+      }
+    }
+  }
+  EXPECT_GT(cancelled, 0) << "no run was cancelled: the delays miss the work on this machine";
+}
+
+TEST(CliFaults, FlattenWritesIdenticalBytesOnOneAndTwoThreads) {
+  test::TempDir dir;
+  const fs::path sheet = writeSheet(dir);
+  for (const char* method : {"abfpp", "lscm", "isometric"}) {
+    SCOPED_TRACE(method);
+    for (const char* threads : {"1", "2"}) {
+      const fs::path out = dir / (std::string(method) + threads + ".obj");
+      const RunResult r = runCli("flatten " + shellQuote(sheet.string()) + " --method " + method + " --threads " +
+                                 threads + " -o " + shellQuote(out.string()));
+      ASSERT_EQ(r.code, 0) << r.err;
+    }
+    EXPECT_EQ(test::readFile(dir / (std::string(method) + "1.obj")),
+              test::readFile(dir / (std::string(method) + "2.obj")));
+  }
+}
+
+}  // namespace
