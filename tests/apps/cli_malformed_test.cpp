@@ -145,6 +145,15 @@ void runCase(const Case& c, const fs::path& path) {
     expectCleanFailure(runCli("ppm import " + p + " --volume " + shellQuote(volume.string()) + " -o " +
                               shellQuote((out / "r.tif").string())),
                        c.code, path.string(), c.fragments);
+  } else if (c.kind == "render") {
+    // A surface that reads fine but whose render would be absurdly large: the output is named.
+    SCOPED_TRACE("render");
+    test::TempDir work;
+    const fs::path volume = tinyVolume(work);
+    const fs::path image = out / "r.tif";
+    expectCleanFailure(runCli("render --volume " + shellQuote(volume.string()) + " --mesh " + p +
+                              " --flatten abfpp -o " + shellQuote(image.string())),
+                       c.code, image.string(), c.fragments);
   } else {
     ADD_FAILURE() << "unknown kind " << c.kind;
   }
@@ -174,7 +183,7 @@ INSTANTIATE_TEST_SUITE_P(Corpus, MalformedInput, testing::ValuesIn(loadManifest(
 TEST(MalformedCorpus, HasAtLeastThirtyCasesOfEveryKind) {
   const std::vector<Case> cases = loadManifest();
   EXPECT_GE(cases.size(), 30u);
-  for (const char* kind : {"mesh", "volume", "ppm"}) {
+  for (const char* kind : {"mesh", "volume", "volume-data", "ppm", "render"}) {
     EXPECT_TRUE(std::any_of(cases.begin(), cases.end(), [&](const Case& c) { return c.kind == kind; })) << kind;
   }
   for (const Case& c : cases) EXPECT_TRUE(fs::exists(kCorpus / c.path)) << c.path;

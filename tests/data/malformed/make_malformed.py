@@ -166,6 +166,10 @@ def surfaces():
     case("tifxyz/bad_meta_json", "mesh", 3, ["meta.json", "not valid JSON"], "truncated JSON")
     tifxyz("tifxyz/mask_wrong_size", META, xs, ys, zs, 4, 3, mask=tiff(3, 3, 8, 1, b"\xff" * 9))
     case("tifxyz/mask_wrong_size", "mesh", 3, ["mask.tif", "3 x 3"], "a mask of another size")
+    hx, hy_, hz = grid_planes(4, 3, step=1e6)
+    tifxyz("tifxyz/huge_scale", META.replace("[1.0, 1.0]", "[1e-06, 1e-06]"), hx, hy_, hz, 4, 3)
+    case("tifxyz/huge_scale", "render", 3, ["3000001 x 2000001", "exceeds the limit"],
+         "a consistent scale of 1e-6 cells per voxel: a 3e6 x 2e6-pixel (12 TB) render")
     big = 30000  # 9 x 10^8 cells (21.6 GB as points), below the 2^30-cell limit: the data must be checked
     write("tifxyz/huge_grid/meta.json", META)
     for name in ("x.tif", "y.tif", "z.tif"):
@@ -247,7 +251,8 @@ def main():
     with open(os.path.join(HERE, "manifest.tsv"), "w") as f:
         f.write("# Written by make_malformed.py. One case per line, tab-separated:\n"
                 "# path (relative to this folder)  kind (mesh: info + flatten; volume: info + ingest; volume-data:\n"
-                "#   ingest only, the problem is in data info does not read; ppm: ppm import)\n"
+                "#   ingest only, the problem is in data info does not read; ppm: ppm import; render: render\n"
+                "#   --flatten abfpp, the message names the output)\n"
                 "# exit code  message fragments (|-separated; the path is always expected too)  what it is\n")
         for path, kind, code, fragments, what in CASES:
             f.write("%s\t%s\t%d\t%s\t%s\n" % (path, kind, code, "|".join(fragments), what))
