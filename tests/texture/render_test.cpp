@@ -141,6 +141,25 @@ TEST(Render, ReportsTilesDoneAndTheirRate) {
   EXPECT_NE(stages.back().find(" tiles/s"), std::string::npos) << stages.back();
 }
 
+TEST(Render, AConstantVolumeRendersConstantWithEveryFilterAndInterpolation) {
+  volume::VolumeBuilder builder(40, 40, {});
+  const std::vector<float> slice(40 * 40, 7.5f);
+  for (int z = 0; z < 40; ++z) builder.addSlice(z, slice.data());
+  const volume::Volume v = builder.finish();
+  const Plane p = plane();
+  for (const Filter filter : {Filter::Max, Filter::Min, Filter::Mean, Filter::Median, Filter::TrimmedMean}) {
+    for (const auto interpolation :
+         {volume::Interpolation::Nearest, volume::Interpolation::Trilinear, volume::Interpolation::Tricubic}) {
+      RenderOptions o;
+      o.tileSize = 16;
+      o.radius = 4.0;
+      o.filter = filter;
+      o.interpolation = interpolation;
+      for (const float value : renderAll(v, p, o)) ASSERT_FLOAT_EQ(value, 7.5f) << filterName(filter);
+    }
+  }
+}
+
 TEST(Render, GivesTheSameValuesOnOneAndTwoThreads) {
   const volume::Volume v = linearVolume();
   const Plane p = plane();
