@@ -6,7 +6,6 @@
 #include <cmath>
 #include <fstream>
 #include <map>
-#include <map>
 #include <sstream>
 #include <stdexcept>
 
