@@ -50,7 +50,7 @@ Json reportJson(const std::vector<fs::path>& paths, const std::vector<texture::M
     const auto& m = r.segments[i];
     Json e = {{"name", inputs[i].name},
               {"placed", m.placed},
-              {"angle_deg", t.angle() * 180.0 / M_PI},
+              {"angle_deg", t.angle() * 180.0 / kPi},
               {"scale", t.scale()},
               {"translation", {t.t.x, t.t.y}},
               {"L2", m.l2},

@@ -89,7 +89,7 @@ CompositeResult renderComposite(const volume::Volume& volume, const std::vector<
       throw InvalidInputError("composite: source " + std::to_string(s) + " has " + std::to_string(src.canvasUv.size()) +
                               " uv for " + std::to_string(src.mesh->vertexCount()) + " vertices");
     }
-    detail::checkMeshInside(volume, *src.mesh);
+    checkMeshInVolume(volume, *src.mesh);
     Source& p = prepared[s];
     p.map.uv = src.canvasUv;
     p.map.min = canvasMin;

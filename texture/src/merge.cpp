@@ -18,17 +18,11 @@
 namespace unfurl::texture {
 namespace {
 
-struct Box {
-  Vec3d lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
-  void add(Vec3d p) {
-    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
-  }
-  bool near(const Box& o, double d) const {
-    return lo.x <= o.hi.x + d && o.lo.x <= hi.x + d && lo.y <= o.hi.y + d && o.lo.y <= hi.y + d && lo.z <= o.hi.z + d &&
-           o.lo.z <= hi.z + d;
-  }
-};
+// Whether two boxes come within d of each other.
+bool near(const Box3d& a, const Box3d& b, double d) {
+  return a.min.x <= b.max.x + d && b.min.x <= a.max.x + d && a.min.y <= b.max.y + d && b.min.y <= a.max.y + d &&
+         a.min.z <= b.max.z + d && b.min.z <= a.max.z + d;
+}
 
 Vec3d faceNormal(const segment::Mesh& m, std::uint32_t f) {
   const segment::Face& face = m.faces[f];
@@ -162,7 +156,7 @@ MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOp
   if (!(options.seamBand >= 0.0) || !std::isfinite(options.seamBand)) {
     throw InvalidInputError("merge: seamBand must be >= 0");
   }
-  std::vector<Box> boxes(n);
+  std::vector<Box3d> boxes(n);
   for (std::size_t i = 0; i < n; ++i) {
     const MergeInput& s = segments[i];
     if (s.mesh == nullptr) throw InvalidInputError("merge: segment '" + s.name + "' has no mesh");
@@ -186,7 +180,7 @@ MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOp
       seam.a = a;
       seam.b = b;
       segment::OverlapResult overlap;
-      if (boxes[a].near(boxes[b], options.overlap.tolerance)) {
+      if (near(boxes[a], boxes[b], options.overlap.tolerance)) {
         segment::OverlapOptions o = options.overlap;
         o.progress = progress.sub(0.6 * double(done) / double(pairCount), 0.6 * double(done + 1) / double(pairCount));
         overlap = segment::findOverlap(*segments[a].mesh, *segments[b].mesh, o);

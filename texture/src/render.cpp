@@ -84,12 +84,12 @@ std::vector<double> sampleOffsets(const RenderOptions& o) {
   return t;
 }
 
-// The mesh must lie in the volume (index space): a segment 100× off or in another space gives an
-// error, not an empty image.
 /// Below this mean face area (voxels²) a mesh is taken to be in another unit than the volume.
 constexpr double kMinMeanFaceArea = 1e-3;
 
-void checkInside(const volume::Volume& volume, const segment::Mesh& mesh) {
+}  // namespace
+
+void checkMeshInVolume(const volume::Volume& volume, const segment::Mesh& mesh) {
   const Box3d vb = volume.indexBounds();
   Box3d mb;
   for (const Vec3d& p : mesh.positions) mb.add(p);
@@ -120,6 +120,8 @@ void checkInside(const volume::Volume& volume, const segment::Mesh& mesh) {
     throw InvalidInputError(text);
   }
 }
+
+namespace {
 
 // One tile's worth of buffers, reused by the pipeline's tokens.
 struct TileWork {
@@ -324,7 +326,7 @@ RenderResult renderTiles(const volume::Volume& volume, const segment::Mesh& mesh
                          const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink) {
   const auto t0 = std::chrono::steady_clock::now();
   validate(options);
-  checkInside(volume, mesh);
+  checkMeshInVolume(volume, mesh);
   RasterOptions rasterOptions;
   rasterOptions.flatNormals = options.flatNormals;
   UvRasterizer rasterizer(mesh, map, makeRasterGrid(map, options.scale, options.tileSize), rasterOptions);
@@ -666,7 +668,6 @@ RenderOptions withSpacing(const RenderOptions& options, const RenderOutput& outp
 
 namespace detail {
 
-void checkMeshInside(const volume::Volume& volume, const segment::Mesh& mesh) { checkInside(volume, mesh); }
 void validateRenderOptions(const RenderOptions& options) { validate(options); }
 
 RenderResult renderGridToImage(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,

@@ -21,9 +21,6 @@ RenderResult renderGridToImage(const volume::Volume& volume, const RasterGrid& g
                                const std::filesystem::path& path, const RenderOutput& output,
                                const TileRenderer& render);
 
-/// renderTiles' check of a mesh against the volume's index bounds. \throw InvalidInputError.
-void checkMeshInside(const volume::Volume& volume, const segment::Mesh& mesh);
-
 /// renderTiles' option checks. \throw InvalidInputError naming the option.
 void validateRenderOptions(const RenderOptions& options);
 

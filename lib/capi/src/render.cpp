@@ -139,27 +139,6 @@ void fillInfo(unfurl_render_info_t* info, int width, int height, const texture::
 
 namespace {
 
-// The mesh must lie in the volume's index bounds (the same rule and slack as the core's render of
-// a mesh): a mesh in another space or scale is an error, not an empty image.
-void checkMeshInVolume(const volume::Volume& volume, const segment::Mesh& mesh) {
-  const Box3d vb = volume.indexBounds();
-  Box3d mb;
-  for (const Vec3d& p : mesh.positions) mb.add(p);
-  if (vb.empty()) throw InvalidInputError("render: the volume is empty");
-  const double slack = 2.0;
-  const bool inside = mb.min.x >= vb.min.x - slack && mb.min.y >= vb.min.y - slack && mb.min.z >= vb.min.z - slack &&
-                      mb.max.x <= vb.max.x + slack && mb.max.y <= vb.max.y + slack && mb.max.z <= vb.max.z + slack;
-  if (!inside) {
-    char text[400];
-    std::snprintf(text, sizeof text,
-                  "render: the mesh [%.1f, %.1f] x [%.1f, %.1f] x [%.1f, %.1f] lies outside the volume's index "
-                  "bounds [%.0f, %.0f] x [%.0f, %.0f] x [%.0f, %.0f] (voxels): a mesh in another space or scale?",
-                  mb.min.x, mb.max.x, mb.min.y, mb.max.y, mb.min.z, mb.max.z, vb.min.x, vb.max.x, vb.min.y, vb.max.y,
-                  vb.min.z, vb.max.z);
-    throw InvalidInputError(text);
-  }
-}
-
 bool inside(const texture::PixelRect& r, int x, int y) {
   return x >= r.x0 && y >= r.y0 && x - r.x0 < r.width && y - r.y0 < r.height;
 }
@@ -378,7 +357,7 @@ unfurl_status_t unfurl_render_region(const unfurl_volume_t* volume, const unfurl
         copy.region = rect;
         r = texture::renderTiles(v.volume, *u.mesh, u.map, ro, [&](const texture::RenderedTile& t) { copy.add(t); });
       } else {
-        checkMeshInVolume(v.volume, *u.mesh);
+        texture::checkMeshInVolume(v.volume, *u.mesh);
         texture::RasterOptions raster;
         raster.flatNormals = ro.flatNormals;
         const texture::UvRasterizer full(*u.mesh, u.map, grid, raster);

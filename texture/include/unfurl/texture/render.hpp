@@ -93,6 +93,11 @@ struct RenderResult {
   std::vector<std::string> warnings;  ///< things the caller should tell the user (each names its file)
 };
 
+/// The check every render of a mesh makes first: the mesh must lie in the volume's index bounds
+/// (2 voxels of slack) and its faces must not be far below a voxel (mean area ≥ 1e-3 voxel²): a mesh
+/// in another space or unit is an error, not an empty image. \throw InvalidInputError naming both.
+void checkMeshInVolume(const volume::Volume& volume, const segment::Mesh& mesh);
+
 /// Renders every tile and hands each, in row-major tile order, to `sink` (called from one thread
 /// at a time). Deterministic: the same inputs give the same values whatever the thread count.
 /// \throw InvalidInputError for bad options (naming them) or a mesh outside the volume's bounds;
