@@ -9,24 +9,14 @@
 #include <functional>
 #include <vector>
 
+#include "linear_volume.hpp"
 #include "test_support.hpp"
 
 namespace unfurl::texture {
 namespace {
 
-double field(double x, double y, double z) { return x + 2.0 * y + 3.0 * z; }
-
-volume::Volume linearVolume() {
-  volume::VolumeBuilder builder(110, 50, {});
-  std::vector<float> slice(110 * 50);
-  for (int z = 0; z < 30; ++z) {
-    for (int y = 0; y < 50; ++y) {
-      for (int x = 0; x < 110; ++x) slice[std::size_t(y) * 110 + std::size_t(x)] = float(field(x, y, z));
-    }
-    builder.addSlice(z, slice.data());
-  }
-  return builder.finish();
-}
+using test::linearField;
+volume::Volume linearVolume() { return test::linearVolume(110, 50, 30); }
 
 // The faces of a 50 x 20 grid (spacing 2) whose centroid passes `keep`, moved to z = 20 and by
 // (2, 2), with canvas uv = (x, y).
@@ -75,7 +65,7 @@ TEST(Composite, TwoSourcesOfOnePlaneGiveTheFieldAndSplitAtTheSeam) {
   for (int y = 0; y < 40; ++y) {
     for (int x = 0; x < 100; ++x) {
       const Vec2d uv = r.render.grid.pixelCentre(x, y);
-      ASSERT_NEAR(image.at(x, y), field(uv.x, uv.y, 20.0), 2e-3) << x << " " << y;
+      ASSERT_NEAR(image.at(x, y), linearField(uv.x, uv.y, 20.0), 2e-3) << x << " " << y;
       // Away from the top and bottom edges (where both distances are the edge's), the deeper
       // source: A left of x = 52, B right of it.
       if (y >= 12 && y < 28 && std::abs(uv.x - 52.0) > 1.0) {

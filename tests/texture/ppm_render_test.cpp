@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "linear_volume.hpp"
 #include "test_support.hpp"
 
 namespace unfurl::texture {
@@ -19,20 +20,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The linear-ramp volume of render_test.cpp: 40³ voxels, value x + 2y + 3z.
-double field(double x, double y, double z) { return x + 2.0 * y + 3.0 * z; }
-
-volume::Volume linearVolume() {
-  volume::VolumeBuilder builder(40, 40, {});
-  std::vector<float> slice(40 * 40);
-  for (int z = 0; z < 40; ++z) {
-    for (int y = 0; y < 40; ++y) {
-      for (int x = 0; x < 40; ++x) slice[std::size_t(y) * 40 + std::size_t(x)] = float(field(x, y, z));
-    }
-    builder.addSlice(z, slice.data());
-  }
-  return builder.finish();
-}
+using test::linearField;
+volume::Volume linearVolume() { return test::linearVolume(); }
 
 struct Segment {
   segment::Mesh mesh;
@@ -170,7 +159,7 @@ TEST(PpmRender, AnExportedPlaneRendersLikeTheMeshWithEveryMethod) {
         ASSERT_EQ(surface.values[i], 0.0f);
         continue;
       }
-      ASSERT_NEAR(surface.values[i], field(2.0 + x + 0.5, 30.0 - y - 0.5, 20.0), 2e-3) << x << " " << y;
+      ASSERT_NEAR(surface.values[i], linearField(2.0 + x + 0.5, 30.0 - y - 0.5, 20.0), 2e-3) << x << " " << y;
     }
   }
   EXPECT_GT(uncovered, 0u);  // the removed face
@@ -331,7 +320,7 @@ TEST(PpmRender, APointOutsideTheVolumeNamesTheFileThePixelAndThePoint) {
   EXPECT_EQ(ok.mask[0 * 5 + 0], 1);  // x = −1.5 and z = 41 are within the slack
   EXPECT_EQ(ok.mask[3 * 5 + 4], 1);
   EXPECT_EQ(ok.mask[1 * 5 + 1], 0);
-  EXPECT_NEAR(ok.values[2 * 5 + 3], field(13.0, 12.0, 20.0), 2e-3);
+  EXPECT_NEAR(ok.values[2 * 5 + 3], linearField(13.0, 12.0, 20.0), 2e-3);
 
   map.pixel(2, 3)[1] = 100.0;  // 60 voxels beyond y = 39
   writePpm(dir / "far.ppm", map);

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "linear_volume.hpp"
 #include "test_support.hpp"
 #include "unfurl/segment/phantom.hpp"
 #include "unfurl/volume/phantom_volume.hpp"
@@ -22,19 +23,8 @@
 namespace unfurl::texture {
 namespace {
 
-double field(double x, double y, double z) { return x + 2.0 * y + 3.0 * z; }
-
-volume::Volume linearVolume() {
-  volume::VolumeBuilder builder(40, 40, {});
-  std::vector<float> slice(40 * 40);
-  for (int z = 0; z < 40; ++z) {
-    for (int y = 0; y < 40; ++y) {
-      for (int x = 0; x < 40; ++x) slice[std::size_t(y) * 40 + std::size_t(x)] = float(field(x, y, z));
-    }
-    builder.addSlice(z, slice.data());
-  }
-  return builder.finish();
-}
+using test::linearField;
+volume::Volume linearVolume() { return test::linearVolume(); }
 
 // A plane z = 20 over [2, 30]² with uv = (x, y).
 struct Plane {
@@ -93,12 +83,12 @@ TEST(Render, SamplesTheVolumeAtEachPixelsPointAndAlongTheNormal) {
     for (int x = 0; x < 28; ++x) {
       const Vec2d uv = grid.pixelCentre(x, y);
       const std::size_t i = std::size_t(y) * 28 + std::size_t(x);
-      ASSERT_NEAR(surface[i], field(uv.x, uv.y, 20.0), 2e-3) << x << " " << y;
-      ASSERT_NEAR(maxAlong[i], field(uv.x, uv.y, 24.0), 2e-3);  // the normal is +z
-      ASSERT_NEAR(mean[i], field(uv.x, uv.y, 20.0), 2e-3);
-      ASSERT_NEAR(meanFront[i], field(uv.x, uv.y, 22.0), 2e-3);
-      ASSERT_NEAR(meanShifted[i], field(uv.x, uv.y, 19.0), 2e-3);
-      ASSERT_NEAR(surfaceShifted[i], field(uv.x, uv.y, 17.0), 2e-3);
+      ASSERT_NEAR(surface[i], linearField(uv.x, uv.y, 20.0), 2e-3) << x << " " << y;
+      ASSERT_NEAR(maxAlong[i], linearField(uv.x, uv.y, 24.0), 2e-3);  // the normal is +z
+      ASSERT_NEAR(mean[i], linearField(uv.x, uv.y, 20.0), 2e-3);
+      ASSERT_NEAR(meanFront[i], linearField(uv.x, uv.y, 22.0), 2e-3);
+      ASSERT_NEAR(meanShifted[i], linearField(uv.x, uv.y, 19.0), 2e-3);
+      ASSERT_NEAR(surfaceShifted[i], linearField(uv.x, uv.y, 17.0), 2e-3);
     }
   }
 }
@@ -222,7 +212,7 @@ TEST(Render, TakesItsGeometryFromAnyTileSource) {
   for (int y = 0; y < 28; ++y) {
     for (int x = 0; x < 28; ++x) {
       const Vec2d uv = r.grid.pixelCentre(x, y);
-      ASSERT_NEAR(image[std::size_t(y) * 28 + std::size_t(x)], field(uv.x, uv.y, 21.0), 2e-3);
+      ASSERT_NEAR(image[std::size_t(y) * 28 + std::size_t(x)], linearField(uv.x, uv.y, 21.0), 2e-3);
     }
   }
   // The rasterizer itself is a source: the same values as the mesh overload.
@@ -301,7 +291,7 @@ TEST(Render, WritesALayerStackOnePlanePerOffset) {
     for (int y = 0; y < 28; y += 3) {
       for (int x = 0; x < 28; x += 3) {
         const Vec2d uv = r.grid.pixelCentre(x, y);
-        ASSERT_NEAR(layer.at(x, y), field(uv.x, uv.y, 20.0 + 2.0 * (k - 2)), 2e-3) << k;
+        ASSERT_NEAR(layer.at(x, y), linearField(uv.x, uv.y, 20.0 + 2.0 * (k - 2)), 2e-3) << k;
       }
     }
   }
@@ -369,7 +359,7 @@ TEST(Render, WritesATiledExrHoldingTheRawValuesAsHalfOrFloat) {
   for (int y = 0; y < 28; ++y) {
     for (int x = 0; x < 28; ++x) {
       const Vec2d uv = r.grid.pixelCentre(x, y);
-      const double f = field(uv.x, uv.y, 20.0);  // 66 to 150: half keeps 11 significant bits
+      const double f = linearField(uv.x, uv.y, 20.0);  // 66 to 150: half keeps 11 significant bits
       ASSERT_NEAR(half.at(x, y), f, std::ldexp(f, -11) + 2e-3) << x << " " << y;
       ASSERT_NEAR(full.at(x, y), f, 2e-3);
       ASSERT_EQ(full.at(x, y), expected[std::size_t(y) * 28 + std::size_t(x)]);
@@ -471,7 +461,7 @@ TEST(Render, WritesALayerStackAsOneMultiPartExrInLayerOrder) {
     for (int y = 0; y < 28; ++y) {
       for (int x = 0; x < 28; ++x) {
         const Vec2d uv = r.grid.pixelCentre(x, y);
-        ASSERT_NEAR(layer.at(x, y), field(uv.x, uv.y, 20.0 + 2.0 * (k - 2)), 2e-3) << x << " " << y;
+        ASSERT_NEAR(layer.at(x, y), linearField(uv.x, uv.y, 20.0 + 2.0 * (k - 2)), 2e-3) << x << " " << y;
       }
     }
   }
@@ -559,7 +549,7 @@ TEST(Render, ClampsTheSamplesBeforeANeighbourSurface) {
       const Vec2d uv = grid.pixelCentre(x, y);
       // Under the neighbour: offsets up to 6.5 − 1 (5 at step 1); elsewhere the whole radius.
       const double top = uv.x < 18.0 ? 25.0 : 28.0;
-      ASSERT_NEAR(clamped[std::size_t(y) * 28 + std::size_t(x)], field(uv.x, uv.y, top), 2e-3) << x << " " << y;
+      ASSERT_NEAR(clamped[std::size_t(y) * 28 + std::size_t(x)], linearField(uv.x, uv.y, top), 2e-3) << x << " " << y;
     }
   }
 }
