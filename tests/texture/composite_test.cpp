@@ -9,7 +9,7 @@
 #include <functional>
 #include <vector>
 
-#include "linear_volume.hpp"
+#include "render_fixtures.hpp"
 #include "test_support.hpp"
 
 namespace unfurl::texture {

@@ -12,7 +12,7 @@
 #include <filesystem>
 #include <vector>
 
-#include "linear_volume.hpp"
+#include "render_fixtures.hpp"
 #include "test_support.hpp"
 
 namespace unfurl::texture {
@@ -23,20 +23,11 @@ namespace fs = std::filesystem;
 using test::linearField;
 volume::Volume linearVolume() { return test::linearVolume(); }
 
-struct Segment {
-  segment::Mesh mesh;
-  flatten::UvMap map;
-};
+using Segment = test::FlatSegment;
 
-// The plane z = 20 over [2, 30]² with uv = (x, y) (render_test.cpp's), one face removed so that
-// some pixels are uncovered.
+// render_test.cpp's plane with one face removed, so that some pixels are uncovered.
 Segment plane() {
-  Segment s;
-  s.mesh = test::makeGrid(14, 14, 2.0);
-  for (Vec3d& v : s.mesh.positions) v = {v.x + 2.0, v.y + 2.0, 20.0};
-  for (const Vec3d& v : s.mesh.positions) s.map.uv.push_back({v.x, v.y});
-  s.map.min = {2.0, 2.0};
-  s.map.max = {30.0, 30.0};
+  Segment s = test::linearPlane();
   s.mesh.faces.erase(s.mesh.faces.begin() + 100);
   return s;
 }

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "linear_volume.hpp"
+#include "render_fixtures.hpp"
 #include "test_support.hpp"
 #include "unfurl/segment/phantom.hpp"
 #include "unfurl/volume/phantom_volume.hpp"
@@ -26,20 +26,8 @@ namespace {
 using test::linearField;
 volume::Volume linearVolume() { return test::linearVolume(); }
 
-// A plane z = 20 over [2, 30]² with uv = (x, y).
-struct Plane {
-  segment::Mesh mesh;
-  flatten::UvMap map;
-};
-Plane plane() {
-  Plane p;
-  p.mesh = test::makeGrid(14, 14, 2.0);
-  for (Vec3d& v : p.mesh.positions) v = {v.x + 2.0, v.y + 2.0, 20.0};
-  for (const Vec3d& v : p.mesh.positions) p.map.uv.push_back({v.x, v.y});
-  p.map.min = {2.0, 2.0};
-  p.map.max = {30.0, 30.0};
-  return p;
-}
+using Plane = test::FlatSegment;
+Plane plane() { return test::linearPlane(); }
 
 std::vector<float> renderAll(const volume::Volume& v, const Plane& p, const RenderOptions& o,
                              RasterGrid* grid = nullptr) {
