@@ -33,20 +33,24 @@ include(cmake/UnfurlModule.cmake)
 include(cmake/Sanitizers.cmake)
 
 add_subdirectory(lib)
-add_subdirectory(volume)
 add_subdirectory(segment)
+if(UNFURL_FUZZ)
+  # The fuzz build compiles only what the harnesses run (fuzz/CMakeLists.txt takes the reader
+  # sources of the volume and texture modules directly): no OpenVDB, no CLI, no tests.
+  enable_testing()
+  add_subdirectory(fuzz)
+  return()
+endif()
+add_subdirectory(volume)
 add_subdirectory(flatten)
 add_subdirectory(texture)
 add_subdirectory(apps)
 if(UNFURL_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
-if(UNFURL_BUILD_TESTS OR UNFURL_FUZZ)
-  enable_testing()
-endif()
 if(UNFURL_BUILD_TESTS)
+  enable_testing()
   add_subdirectory(tests)
 endif()
-# The fuzz harnesses: libFuzzer binaries with UNFURL_FUZZ, replay executables of the seed and
-# regression corpora (ctest label `fuzz`) in the normal build.
+# The replay executables of the fuzz harnesses' seed and regression corpora (ctest label `fuzz`).
 add_subdirectory(fuzz)
