@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <string>
 
@@ -219,7 +220,7 @@ public:
     const Mesh& mesh = *surface.mesh;
     m_origin = (surface.bounds.min + surface.bounds.max) * 0.5;
     m_margin = 8.0 * FLT_EPSILON * (norm(surface.bounds.extent()) + tolerance) + 1e-30;
-    m_scene = rtcNewScene(device.get());
+    m_scene.reset(rtcNewScene(device.get()));
     if (!m_scene) {
       device.check("Embree scene");
       throw InternalError("Embree: cannot create a scene");
@@ -250,30 +251,31 @@ public:
       for (int k = 0; k < 3; ++k) indices[3 * f + std::size_t(k)] = unsigned(mesh.faces[f][std::size_t(k)]);
     }
     rtcCommitGeometry(geometry);
-    rtcAttachGeometry(m_scene, geometry);
+    rtcAttachGeometry(m_scene.get(), geometry);
     rtcReleaseGeometry(geometry);
-    rtcSetSceneProgressMonitorFunction(m_scene, onBuildProgress, &m_progress);
+    rtcSetSceneProgressMonitorFunction(m_scene.get(), onBuildProgress, &m_progress);
     {
       DenormalsOff denormals;
-      rtcCommitScene(m_scene);
+      rtcCommitScene(m_scene.get());
     }
-    rtcSetSceneProgressMonitorFunction(m_scene, nullptr, nullptr);
+    rtcSetSceneProgressMonitorFunction(m_scene.get(), nullptr, nullptr);
     m_progress.check();
     device.check("Embree BVH of " + surface.name);  // a cancelled build reports an error too
-  }
-  ~Bvh() {
-    if (m_scene) rtcReleaseScene(m_scene);
   }
   Bvh(const Bvh&) = delete;
   Bvh& operator=(const Bvh&) = delete;
 
-  RTCScene scene() const noexcept { return m_scene; }
+  RTCScene scene() const noexcept { return m_scene.get(); }
   const Vec3d& origin() const noexcept { return m_origin; }
   double margin() const noexcept { return m_margin; }
 
 private:
   Progress m_progress;
-  RTCScene m_scene = nullptr;
+  struct SceneRelease {
+    void operator()(RTCScene scene) const noexcept { rtcReleaseScene(scene); }
+  };
+  // Owned by a unique_ptr: a constructor that throws (a cancelled build) still releases it.
+  std::unique_ptr<RTCSceneTy, SceneRelease> m_scene;
   Vec3d m_origin;
   double m_margin = 0.0;
 };
