@@ -195,10 +195,14 @@ TEST(Render, TakesItsGeometryFromAnyTileSource) {
     viaMesh.insert(viaMesh.end(), t.values, t.values + t.rect.width * t.rect.height);
   });
   EXPECT_EQ(direct, viaMesh);
-  // A source that fills the wrong sizes is caught; clamping needs a mesh.
+  // A source that fills the wrong sizes is caught; clamping needs a mesh. (On one thread: with
+  // several, whichever bad tile is filled first is the one reported.)
   source.breakSizes = true;
-  test::expectError([&] { renderTiles(v, source, o, [](const RenderedTile&) {}); }, Status::Internal,
-                    {"tile (0, 0)", "do not match"});
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    test::expectError([&] { renderTiles(v, source, o, [](const RenderedTile&) {}); }, Status::Internal,
+                      {"tile (0, 0)", "do not match"});
+  }
   o.clampToNeighbours = true;
   test::expectError([&] { renderTiles(v, plain, o, [](const RenderedTile&) {}); }, Status::InvalidInput, {"mesh"});
   o.clampToNeighbours = false;
