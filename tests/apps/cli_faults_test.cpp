@@ -1,6 +1,7 @@
 // Faults through the CLI: unwritable and missing output folders, a full disk (a child whose file
-// size limit is tiny, and stdout on /dev/full), SIGINT at random points of `unfurl render` and
-// `unfurl flatten` (exit 6, nothing left behind), and byte-identical outputs for 1 and 2 threads.
+// size limit is tiny, and stdout on /dev/full), SIGINT at random points of `unfurl render`,
+// `unfurl flatten` and `unfurl merge` (exit 6, nothing left behind), and byte-identical outputs
+// for 1 and 2 threads (flatten, merge) and across runs (merge).
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <random>
 #include <string>
 #include <thread>
@@ -199,61 +201,53 @@ TEST(CliFaults, StdoutOnAFullDeviceIsAnError) {
 }
 
 // Interrupted at random moments (uniform over the middle of an uninterrupted run's duration), a
-// render or a flatten exits with CANCELLED (6) and leaves no file, not even a temporary. A signal
-// that comes before main() installs its handler ends the process before it wrote anything (also
-// checked); one that comes after the end finds the full output written, equal to the reference.
-TEST(CliFaults, SigintAtRandomPointsOfRenderAndFlattenLeavesNothing) {
+// render, a flatten or a merge exits with CANCELLED (6) and leaves no file, not even a temporary. A
+// signal that comes before main() installs its handler ends the process before it wrote anything
+// (also checked); one that comes after the end finds the full output written, equal to the reference.
+TEST(CliFaults, SigintAtRandomPointsOfRenderFlattenAndMergeLeavesNothing) {
   test::TempDir dir;
   ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 60 -o " + shellQuote((dir / "p").string())).code,
             0);
-  const fs::path segmentPath = dir / "p" / "segments" / "segment_00.obj";
-  ASSERT_TRUE(fs::exists(segmentPath));
+  const fs::path segments = dir / "p" / "segments", volume = dir / "p" / "volume.vdb";
+  ASSERT_TRUE(fs::exists(segments / "segment_00.obj"));
   // Big enough that the isometric flatten takes a while after the start-up.
   const fs::path sheet = dir / "big_sheet.obj";
   segment::writeObj(sheet, test::makeCylinderPatch(120, 80, 60.0, 2.0, 80.0));
-  const auto command = [&](bool render, const fs::path& out) -> std::vector<std::string> {
-    if (render) {
-      return {"render",
-              "--volume",
-              (dir / "p" / "volume.vdb").string(),
-              "--mesh",
-              segmentPath.string(),
-              "--flatten",
-              "abfpp",
-              "--method",
-              "composite",
-              "--filter",
-              "median",
-              "-r",
-              "4",
-              "--scale",
-              "2",
-              "-o",
-              (out / "r.tif").string(),
-              "--mask",
-              (out / "mask.tif").string()};
+  const std::vector<std::string> renderOptions{"--method", "composite", "--filter", "median",
+                                               "-r",       "4",         "--scale",  "2"};
+  const auto command = [&](const std::string& name, const fs::path& out) {
+    std::vector<std::string> c{name};
+    if (name == "render") {
+      c.insert(c.end(), {"--volume", volume.string(), "--mesh", (segments / "segment_00.obj").string(), "--flatten",
+                         "abfpp", "--mask", (out / "mask.tif").string()});
+    } else if (name == "flatten") {
+      c.insert(c.end(), {sheet.string(), "--method", "isometric"});
+    } else {
+      for (const char* s : {"segment_00.obj", "segment_01.obj", "segment_02.obj"}) c.push_back((segments / s).string());
+      c.insert(c.end(), {"--seam-aware", "--volume", volume.string(), "--sources", (out / "from.tif").string()});
     }
-    return {"flatten", sheet.string(), "--method", "isometric", "-o", (out / "f.obj").string()};
+    if (name != "flatten") c.insert(c.end(), renderOptions.begin(), renderOptions.end());
+    c.insert(c.end(), {"-o", (out / (name == "flatten" ? "f.obj" : "r.tif")).string()});
+    return c;
   };
   std::mt19937 random(20240917);
-  int cancelled = 0;
-  for (const bool render : {true, false}) {
-    const char* name = render ? "render" : "flatten";
-    const fs::path reference = dir / (std::string(name) + "_reference");
+  for (const std::string name : {"render", "flatten", "merge"}) {
+    const fs::path reference = dir / (name + "_reference");
     fs::create_directory(reference);
     const auto t0 = std::chrono::steady_clock::now();
-    ASSERT_EQ(runInterrupted(command(render, reference), std::chrono::milliseconds(0), nullptr), 0) << name;
+    ASSERT_EQ(runInterrupted(command(name, reference), std::chrono::milliseconds(0), nullptr), 0) << name;
     const double full = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    const fs::path result = render ? "r.tif" : "f.obj";
+    const fs::path result = name == "flatten" ? "f.obj" : "r.tif";
+    int cancelled = 0;
     for (int trial = 0; trial < 4; ++trial) {
-      const fs::path out = dir / (std::string(name) + std::to_string(trial));
+      const fs::path out = dir / (name + std::to_string(trial));
       fs::create_directory(out);
       const auto delay =
           std::chrono::milliseconds(int(std::uniform_real_distribution<double>(0.2, 0.9)(random) * full));
       std::string err;
-      const int code = runInterrupted(command(render, out), delay, &err);
-      SCOPED_TRACE(std::string(name) + " interrupted after " + std::to_string(delay.count()) + " of " +
-                   std::to_string(int(full)) + " ms, exit " + std::to_string(code) + ": " + err);
+      const int code = runInterrupted(command(name, out), delay, &err);
+      SCOPED_TRACE(name + " interrupted after " + std::to_string(delay.count()) + " of " + std::to_string(int(full)) +
+                   " ms, exit " + std::to_string(code) + ": " + err);
       if (code == 0) {
         EXPECT_EQ(test::readFile(out / result), test::readFile(reference / result));
         for (const auto& e : fs::directory_iterator(out)) EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
@@ -267,8 +261,8 @@ TEST(CliFaults, SigintAtRandomPointsOfRenderAndFlattenLeavesNothing) {
         EXPECT_TRUE(err.size() > 10 && err.substr(err.size() - 10) == "cancelled\n");
       }
     }
+    EXPECT_GT(cancelled, 0) << name << ": no run was cancelled: the delays miss the work on this machine";
   }
-  EXPECT_GT(cancelled, 0) << "no run was cancelled: the delays miss the work on this machine";
 }
 
 TEST(CliFaults, FlattenWritesIdenticalBytesOnOneAndTwoThreads) {
@@ -284,6 +278,50 @@ TEST(CliFaults, FlattenWritesIdenticalBytesOnOneAndTwoThreads) {
     }
     EXPECT_EQ(test::readFile(dir / (std::string(method) + "1.obj")),
               test::readFile(dir / (std::string(method) + "2.obj")));
+  }
+}
+
+// Every file a merge writes (the canvas render, its sources map and mask, the seam report and
+// heatmaps) is byte-identical on 1 and 2 threads and across runs; only the report's timing (and the
+// paths it names) differ.
+TEST(CliFaults, MergeWritesIdenticalBytesOnOneAndTwoThreadsAndAcrossRuns) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 60 -o " + shellQuote((dir / "p").string())).code,
+            0);
+  const fs::path segments = dir / "p" / "segments";
+  std::string inputs;
+  for (const char* s : {"segment_00.obj", "segment_01.obj", "segment_02.obj"})
+    inputs += shellQuote((segments / s).string()) + " ";
+  // The report without its timing and with the run's folder (in the paths it names) as "OUT".
+  const auto normalized = [](std::string text, const std::string& folder) {
+    const std::size_t at = text.find("\"seconds\":");
+    if (at != std::string::npos) text.erase(at, text.find_first_of(",\n}", at) - at);
+    for (std::size_t k = text.find(folder); k != std::string::npos; k = text.find(folder, k))
+      text.replace(k, folder.size(), "OUT");
+    return text;
+  };
+  std::vector<std::map<std::string, std::string>> runs;
+  for (const char* threads : {"1", "2", "2"}) {
+    const fs::path out = dir / ("run" + std::to_string(runs.size()));
+    fs::create_directory(out);
+    const RunResult r = runCli(
+        "merge " + inputs + "--seam-aware --volume " + shellQuote((dir / "p" / "volume.vdb").string()) + " --sources " +
+        shellQuote((out / "from.tif").string()) + " --mask " + shellQuote((out / "mask.tif").string()) + " --threads " +
+        threads + " -o " + shellQuote((out / "m.tif").string()));
+    ASSERT_EQ(r.code, 0) << r.err;
+    std::map<std::string, std::string> files;
+    for (const auto& e : fs::directory_iterator(out)) {
+      const std::string name = e.path().filename().string();
+      files[name] = name.size() > 5 && name.substr(name.size() - 5) == ".json"
+                        ? normalized(test::readFile(e.path()), out.string())
+                        : test::readFile(e.path());
+    }
+    ASSERT_GE(files.size(), 5u);  // m.tif, from.tif, mask.tif, the report, at least one heatmap
+    runs.push_back(std::move(files));
+  }
+  for (std::size_t k = 1; k < runs.size(); ++k) {
+    ASSERT_EQ(runs[k].size(), runs[0].size());
+    for (const auto& [name, bytes] : runs[0]) EXPECT_TRUE(runs[k].at(name) == bytes) << name << ", run " << k;
   }
 }
 

@@ -1,11 +1,13 @@
 // C API merging: a plane cut into two overlapping pieces, each flattened in its own frame, merges
-// back with a zero seam (a known answer), the seam report's JSON and the canvas uvs; bad inputs.
+// back with a zero seam (a known answer), the seam report's JSON and the canvas uvs; bad inputs;
+// cancelled at any progress report, a merge and its render return CANCELLED and leave nothing.
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -132,6 +134,55 @@ TEST(CApiMerge, RendersTheMergedCanvasAndMeasuresTheRendersAgreement) {
                         }),
                 UNFURL_STATUS_INVALID_INPUT, {"composite or intersection"});
   EXPECT_FALSE(std::filesystem::exists(dir / "x.tif"));
+}
+
+// Counts the reports and cancels at the `stopAt`-th (0: never).
+struct CancelAt {
+  int stopAt = 0, seen = 0;
+  static int callback(void* user, double, const char*) {
+    auto* self = static_cast<CancelAt*>(user);
+    return ++self->seen == self->stopAt ? 0 : 1;
+  }
+};
+
+// Merges the pair and renders the canvas into dir/merged.tif (+ sources); the first failing status.
+unfurl_status_t mergeAndRender(const Pair& p, const Volume& volume, const test::TempDir& dir) {
+  const unfurl_uvmap_t* segments[] = {p.uvA.get(), p.uvB.get()};
+  unfurl_merge_t* raw = nullptr;
+  const unfurl_status_t merged = unfurl_merge_segments(p.ctx.get(), 2, segments, nullptr, nullptr, &raw);
+  if (merged != UNFURL_STATUS_OK) return merged;
+  const Merge merge(raw);
+  unfurl_render_options_t options;
+  unfurl_render_options_init(&options, sizeof options);
+  options.tile_size = 16;  // several tiles: reports during the render
+  unfurl_composite_options_t composite;
+  unfurl_composite_options_init(&composite, sizeof composite);
+  const std::string sources = (dir / "from.tif").string(), path = (dir / "merged.tif").string();
+  composite.sources_path = sources.c_str();
+  return unfurl_merge_render(merge.get(), volume.get(), &options, &composite, path.c_str(), nullptr);
+}
+
+TEST(CApiMerge, CancelAtAnyReportReturnsCancelledAndLeavesNoFile) {
+  const Pair p = flatPair();
+  const Volume volume = apiVolume(p.ctx.get(), 110, 50, 6, [](int x, int y, int) { return float(x + y); });
+  CancelAt cancel;
+  ASSERT_EQ(unfurl_context_set_progress_callback(p.ctx.get(), CancelAt::callback, &cancel), UNFURL_STATUS_OK);
+  {
+    test::TempDir dir;
+    ASSERT_EQ(mergeAndRender(p, volume, dir), UNFURL_STATUS_OK) << unfurl_last_error(p.ctx.get());
+  }
+  const int total = cancel.seen;
+  ASSERT_GE(total, 4);
+  std::mt19937 random(3);
+  for (int trial = 0; trial < 6; ++trial) {
+    test::TempDir dir;
+    cancel = {trial == 0 ? total : std::uniform_int_distribution<int>(1, total)(random), 0};
+    SCOPED_TRACE("cancelled at report " + std::to_string(cancel.stopAt) + " of " + std::to_string(total));
+    expectFailure(outcome(p.ctx.get(), [&] { return mergeAndRender(p, volume, dir); }), UNFURL_STATUS_CANCELLED,
+                  {"cancelled"});
+    EXPECT_EQ(cancel.seen, cancel.stopAt) << "went on reporting after the cancel";
+    EXPECT_TRUE(std::filesystem::is_empty(dir.path()));  // no image, no sources map, no temporary
+  }
 }
 
 TEST(CApiMerge, BadInputsAreRefusedWithTheCoresOrTheApisMessage) {

@@ -1,13 +1,18 @@
 // Merging in 2D: exact recovery of known offsets and rotations on a flat sheet cut in two, the
 // phantom's seam metrics against ground-truth-derived ones, seam-aware flattening on a curved pair,
-// non-overlapping and oppositely oriented segments.
+// non-overlapping and oppositely oriented segments, cancellation at any report and bit-identical
+// results on 1 and 2 threads.
 
 #include "unfurl/texture/merge.hpp"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstring>
 #include <map>
+#include <random>
 #include <vector>
 
 #include "test_support.hpp"
@@ -198,6 +203,76 @@ TEST(Merge, ReportsNonOverlappingSegmentsAndRefusesOppositeOrientation) {
   std::vector<MergeInput> shortUv = p.inputs;
   shortUv[1].uv.pop_back();
   test::expectError([&] { mergeSegments(shortUv); }, Status::InvalidInput, {"'B'", "uv"});
+}
+
+}  // namespace
+}  // namespace unfurl::texture
+
+namespace unfurl::texture {
+namespace {
+
+TEST(Merge, StopsWithCancelledAtAnyProgressReport) {
+  const CurvedPair p = curvedPair();
+  std::mt19937 random(11);
+  for (const bool seamAware : {false, true}) {
+    SCOPED_TRACE(seamAware ? "seam-aware" : "independent");
+    MergeOptions options;
+    options.overlap.tolerance = 0.5;
+    options.seamAware = seamAware;
+    std::atomic<int> reports{0};
+    options.progress = Progress([&](double, std::string_view) {
+      ++reports;
+      return true;
+    });
+    mergeSegments(p.inputs, options);
+    const int total = reports.load();
+    ASSERT_GE(total, 3);
+    for (int trial = 0; trial < 4; ++trial) {
+      const int stopAt = std::uniform_int_distribution<int>(1, total)(random);
+      std::atomic<int> seen{0};
+      options.progress = Progress([&](double, std::string_view) { return ++seen < stopAt; });
+      test::expectError([&] { mergeSegments(p.inputs, options); }, Status::Cancelled, {});
+      EXPECT_EQ(seen.load(), stopAt) << "went on reporting after the cancel";
+    }
+  }
+}
+
+// The overlap queries, the seam-aware re-flattening and the metrics run in parallel: not a bit of
+// the canvas maps or the seam numbers may depend on the thread count, nor change between runs.
+TEST(Merge, GivesBitIdenticalResultsOnOneAndTwoThreadsAndAcrossRuns) {
+  const CurvedPair p = curvedPair();
+  for (const bool seamAware : {false, true}) {
+    SCOPED_TRACE(seamAware ? "seam-aware" : "independent");
+    MergeOptions options;
+    options.overlap.tolerance = 0.5;
+    options.seamAware = seamAware;
+    std::vector<MergeResult> runs;
+    for (const int threads : {1, 2, 2}) {
+      tbb::global_control control(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+      runs.push_back(mergeSegments(p.inputs, options));
+    }
+    for (std::size_t k = 1; k < runs.size(); ++k) {
+      SCOPED_TRACE(k == 1 ? "1 vs 2 threads" : "second run on 2 threads");
+      for (std::size_t s = 0; s < runs[0].segments.size(); ++s) {
+        const std::vector<Vec2d>&a = runs[0].segments[s].canvasUv, &b = runs[k].segments[s].canvasUv;
+        ASSERT_EQ(a.size(), b.size());
+        EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec2d)), 0) << "segment " << s;
+      }
+      const auto& ca = runs[0].overlaps[0].correspondences;
+      const auto& cb = runs[k].overlaps[0].correspondences;
+      ASSERT_EQ(ca.size(), cb.size());
+      for (std::size_t c = 0; c < ca.size(); ++c) {
+        ASSERT_EQ(ca[c].faceA, cb[c].faceA) << c;
+        ASSERT_EQ(ca[c].faceB, cb[c].faceB) << c;
+      }
+      const PairSeam &x = runs[0].pairs[0], &y = runs[k].pairs[0];
+      EXPECT_EQ(x.after.rms, y.after.rms);
+      EXPECT_EQ(x.after.max, y.after.max);
+      EXPECT_EQ(x.seamLine.rms, y.seamLine.rms);
+      EXPECT_EQ(x.before.rms, y.before.rms);
+      EXPECT_EQ(runs[0].seamRms, runs[k].seamRms);
+    }
+  }
 }
 
 }  // namespace
