@@ -1,7 +1,7 @@
 // Faults through the CLI: unwritable and missing output folders, a full disk (a child whose file
 // size limit is tiny, and stdout on /dev/full), SIGINT at random points of `unfurl render`,
 // `unfurl flatten` and `unfurl merge` (exit 6, nothing left behind), and byte-identical outputs
-// for 1 and 2 threads (flatten, merge) and across runs (merge).
+// for 1 and 2 threads and across runs (flatten, render, merge).
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -14,6 +14,7 @@
 #include <chrono>
 #include <map>
 #include <random>
+#include <regex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -265,64 +266,77 @@ TEST(CliFaults, SigintAtRandomPointsOfRenderFlattenAndMergeLeavesNothing) {
   }
 }
 
-TEST(CliFaults, FlattenWritesIdenticalBytesOnOneAndTwoThreads) {
-  test::TempDir dir;
-  const fs::path sheet = writeSheet(dir);
-  for (const char* method : {"abfpp", "lscm", "isometric"}) {
-    SCOPED_TRACE(method);
-    for (const char* threads : {"1", "2"}) {
-      const fs::path out = dir / (std::string(method) + threads + ".obj");
-      const RunResult r = runCli("flatten " + shellQuote(sheet.string()) + " --method " + method + " --threads " +
-                                 threads + " -o " + shellQuote(out.string()));
-      ASSERT_EQ(r.code, 0) << r.err;
-    }
-    EXPECT_EQ(test::readFile(dir / (std::string(method) + "1.obj")),
-              test::readFile(dir / (std::string(method) + "2.obj")));
+// Runs `unfurl <arguments> --threads N` with N = 1, 2 and 2 again, each writing into its own folder
+// (the arguments name it as OUT: "OUT/m.tif"), and expects every file the three runs wrote to be
+// byte-identical; JSON files are compared without what a run measures of itself (timings, memory,
+// threads) and with the folder's name as OUT.
+void expectIdenticalFilesOnOneAndTwoThreadsAndAcrossRuns(const test::TempDir& dir, const std::string& name,
+                                                         const std::string& arguments) {
+  SCOPED_TRACE(name);
+  const auto normalized = [](std::string text, const std::string& folder) {
+    // What a run measures of itself: its timings, its memory, its thread count.
+    static const std::regex measured(R"re("[a-z_]*(seconds|rss_mb|threads)": [^,\n}]*)re");
+    text = std::regex_replace(text, measured, "");
+  for (std::size_t k = text.find(folder); k != std::string::npos; k = text.find(folder, k))
+    text.replace(k, folder.size(), "OUT");
+  return text;
+};
+std::vector<std::map<std::string, std::string>> runs;
+for (const char* threads : {"1", "2", "2"}) {
+  const fs::path out = dir / (name + std::to_string(runs.size()));
+  fs::create_directory(out);
+  std::string command = arguments;
+  for (std::size_t k = command.find("OUT"); k != std::string::npos; k = command.find("OUT", k + 1))
+    command.replace(k, 3, out.string());
+  const RunResult r = runCli(command + " --threads " + threads);
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::map<std::string, std::string> files;
+  for (const auto& e : fs::directory_iterator(out)) {
+    const std::string file = e.path().filename().string(), bytes = test::readFile(e.path());
+    files[file] = file.size() > 5 && file.substr(file.size() - 5) == ".json" ? normalized(bytes, out.string()) : bytes;
   }
+  ASSERT_FALSE(files.empty());
+  runs.push_back(std::move(files));
+}
+for (std::size_t k = 1; k < runs.size(); ++k) {
+  ASSERT_EQ(runs[k].size(), runs[0].size());
+  for (const auto& [file, bytes] : runs[0]) EXPECT_TRUE(runs[k].at(file) == bytes) << file << ", run " << k;
+}
 }
 
-// Every file a merge writes (the canvas render, its sources map and mask, the seam report and
-// heatmaps) is byte-identical on 1 and 2 threads and across runs; only the report's timing (and the
-// paths it names) differ.
-TEST(CliFaults, MergeWritesIdenticalBytesOnOneAndTwoThreadsAndAcrossRuns) {
+TEST(CliFaults, FlattenWritesIdenticalBytesOnOneAndTwoThreadsAndAcrossRuns) {
+  test::TempDir dir;
+  const std::string sheet = shellQuote(writeSheet(dir).string());
+  for (const std::string method : {"abfpp", "lscm", "isometric", "mm"})
+    expectIdenticalFilesOnOneAndTwoThreadsAndAcrossRuns(dir, method,
+                                                        "flatten " + sheet + " --method " + method + " -o OUT/f.obj");
+}
+
+// The render (image, mask, preview, spacing maps) and the merge (canvas render, sources map, mask,
+// seam report and heatmaps) of the phantom.
+TEST(CliFaults, RenderAndMergeWriteIdenticalBytesOnOneAndTwoThreadsAndAcrossRuns) {
   test::TempDir dir;
   ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 60 -o " + shellQuote((dir / "p").string())).code,
             0);
+  const std::string volume = shellQuote((dir / "p" / "volume.vdb").string());
   const fs::path segments = dir / "p" / "segments";
+  const std::string segment = shellQuote((segments / "segment_00.obj").string());
+  expectIdenticalFilesOnOneAndTwoThreadsAndAcrossRuns(
+      dir, "render",
+      "render --volume " + volume + " --mesh " + segment + " --neighbours " +
+          shellQuote((segments / "segment_01.obj").string()) +
+          " --method composite --filter median -r 3 --tile 64 --mask OUT/mask.tif --preview OUT/p.png"
+          " --spacing OUT/front.tif --spacing-back OUT/back.tif -o OUT/r.tif");
+  expectIdenticalFilesOnOneAndTwoThreadsAndAcrossRuns(
+      dir, "render_exr",
+      "render --volume " + volume + " --mesh " + segment + " --layers OUT/l.exr --layer-count 5 --tile 64");
   std::string inputs;
   for (const char* s : {"segment_00.obj", "segment_01.obj", "segment_02.obj"})
     inputs += shellQuote((segments / s).string()) + " ";
-  // The report without its timing and with the run's folder (in the paths it names) as "OUT".
-  const auto normalized = [](std::string text, const std::string& folder) {
-    const std::size_t at = text.find("\"seconds\":");
-    if (at != std::string::npos) text.erase(at, text.find_first_of(",\n}", at) - at);
-    for (std::size_t k = text.find(folder); k != std::string::npos; k = text.find(folder, k))
-      text.replace(k, folder.size(), "OUT");
-    return text;
-  };
-  std::vector<std::map<std::string, std::string>> runs;
-  for (const char* threads : {"1", "2", "2"}) {
-    const fs::path out = dir / ("run" + std::to_string(runs.size()));
-    fs::create_directory(out);
-    const RunResult r = runCli(
-        "merge " + inputs + "--seam-aware --volume " + shellQuote((dir / "p" / "volume.vdb").string()) + " --sources " +
-        shellQuote((out / "from.tif").string()) + " --mask " + shellQuote((out / "mask.tif").string()) + " --threads " +
-        threads + " -o " + shellQuote((out / "m.tif").string()));
-    ASSERT_EQ(r.code, 0) << r.err;
-    std::map<std::string, std::string> files;
-    for (const auto& e : fs::directory_iterator(out)) {
-      const std::string name = e.path().filename().string();
-      files[name] = name.size() > 5 && name.substr(name.size() - 5) == ".json"
-                        ? normalized(test::readFile(e.path()), out.string())
-                        : test::readFile(e.path());
-    }
-    ASSERT_GE(files.size(), 5u);  // m.tif, from.tif, mask.tif, the report, at least one heatmap
-    runs.push_back(std::move(files));
-  }
-  for (std::size_t k = 1; k < runs.size(); ++k) {
-    ASSERT_EQ(runs[k].size(), runs[0].size());
-    for (const auto& [name, bytes] : runs[0]) EXPECT_TRUE(runs[k].at(name) == bytes) << name << ", run " << k;
-  }
+  expectIdenticalFilesOnOneAndTwoThreadsAndAcrossRuns(
+      dir, "merge",
+      "merge " + inputs + "--seam-aware --volume " + volume +
+          " --tile 64 --sources OUT/from.tif --mask OUT/mask.tif -o OUT/m.tif");
 }
 
 }  // namespace
