@@ -4,6 +4,7 @@
 #include "unfurl/flatten/uv_map.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <nlohmann/json.hpp>
@@ -230,6 +231,10 @@ std::vector<Vec2d> physicalUvs(const std::filesystem::path& objPath, const Mesh&
   if (!meshWithUvs.hasUvs()) {
     throw InvalidInputError(fileMessage(objPath, "the mesh has no per-vertex texture coordinates (vt)"));
   }
+  // Only writeUvObj's OBJs hold a normalization header; a tifxyz folder's uvs are its grid in voxels.
+  std::string ext = objPath.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (ext != ".obj" || std::filesystem::is_directory(objPath)) return meshWithUvs.uvs;
   StreamReader reader(objPath);
   std::string_view line;
   while (reader.nextLine(line)) {

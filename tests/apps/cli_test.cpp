@@ -11,6 +11,7 @@
 #include "test_support.hpp"
 #include "unfurl/core/tiled_image.hpp"
 #include "unfurl/segment/io.hpp"
+#include "unfurl/segment/tifxyz.hpp"
 
 using namespace unfurl;
 namespace fs = std::filesystem;
@@ -499,6 +500,28 @@ TEST(CliOverlap, SegmentWithoutAreaExitsWith3NamingTheFile) {
   EXPECT_EQ(r.code, 3);
   EXPECT_EQ(lineCount(r.err), 1u) << r.err;
   EXPECT_NE(r.err.find("line.obj: no face has a non-zero area"), std::string::npos) << r.err;
+}
+
+// A tifxyz folder renders with its own grid uvs (--uv-from-mesh): one pixel per grid cell at scale 1.
+TEST(CliRender, RendersATifxyzFolderWithItsGridUvs) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -o " + shellQuote(dir.path().string())).code, 0);
+  segment::TifxyzGrid grid;  // a 41 x 31 cell patch of the plane z = 40, one cell per 2 voxels
+  grid.width = 41;
+  grid.height = 31;
+  grid.scale = {0.5, 0.5};
+  for (int r = 0; r < grid.height; ++r)
+    for (int c = 0; c < grid.width; ++c) grid.points.push_back({60.0 + 2.0 * c, 60.0 + 2.0 * r, 40.0});
+  grid.valid.assign(grid.points.size(), 1);
+  segment::writeTifxyz(dir / "surface", grid);
+  const RunResult r = runCli("render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
+                             shellQuote((dir / "surface").string()) + " --uv-from-mesh -o " +
+                             shellQuote((dir / "surface.tif").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["width"].get<int>(), 80, 1);  // 40 cells of 2 voxels
+  EXPECT_NEAR(j["height"].get<int>(), 60, 1);
+  EXPECT_TRUE(fs::exists(dir / "surface.tif"));
 }
 
 TEST(CliRender, WritesExrImagesMultiPartExrStacksAndSpacingMaps) {

@@ -10,6 +10,7 @@
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/io.hpp"
+#include "unfurl/segment/tifxyz.hpp"
 
 namespace {
 
@@ -232,6 +233,24 @@ TEST(UvMap, PhysicalUvsOfAnOrdinaryObjAreItsVt) {
     EXPECT_NE(std::string(e.what()).find("plain.obj"), std::string::npos) << e.what();
   }
   EXPECT_THROW(physicalUvs(dir / "absent.obj", mesh), unfurl::IoError);
+}
+
+// A tifxyz folder (no OBJ header to read) keeps its grid uvs: (col / scale, row / scale) in voxels.
+TEST(UvMap, PhysicalUvsOfATifxyzFolderAreItsGridUvs) {
+  unfurl::test::TempDir dir;
+  unfurl::segment::TifxyzGrid grid;
+  grid.width = 4;
+  grid.height = 3;
+  grid.scale = {0.5, 0.5};
+  for (int r = 0; r < grid.height; ++r)
+    for (int c = 0; c < grid.width; ++c) grid.points.push_back({2.0 * c, 2.0 * r, 5.0});
+  grid.valid.assign(grid.points.size(), 1);
+  unfurl::segment::writeTifxyz(dir / "surface", grid);
+  const Mesh mesh = unfurl::segment::readTifxyz(dir / "surface").mesh;
+  ASSERT_TRUE(mesh.hasUvs());
+  const std::vector<Vec2d> uv = physicalUvs(dir / "surface", mesh);
+  EXPECT_EQ(uv, mesh.uvs);
+  EXPECT_EQ(uv.back().x - uv.front().x, 6.0);  // 3 columns of 2 voxels
 }
 
 TEST(UvMap, MalformedNormalizationCommentNamesTheFileAndLine) {

@@ -52,7 +52,7 @@ void writeUvObj(const std::filesystem::path& path, const segment::Mesh& mesh, co
                 const UvObjOptions& options = {}, const std::string& extraJson = "{}");
 
 /// Reads the physical UVs back from an OBJ written by writeUvObj (vt × the extent in the header);
-/// for other OBJs with vt, the vt as they are.
+/// for other OBJs with vt and other sources (a tifxyz folder's grid uvs, a PLY's), the uvs as they are.
 /// \throw InvalidInputError if the mesh has no per-vertex UVs.
 std::vector<Vec2d> physicalUvs(const std::filesystem::path& objPath, const segment::Mesh& meshWithUvs);
 
