@@ -21,7 +21,7 @@ option(UNFURL_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(UNFURL_BUILD_BENCH "Build the benchmarks" ON)
 option(UNFURL_BUILD_EXAMPLES "Build the C API examples (examples/c)" ON)
 option(UNFURL_WERROR "Treat warnings as errors" OFF)
-option(UNFURL_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang only; instruments everything with ASan+UBSan)" OFF)
+option(UNFURL_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang only; instruments everything with ASan+UBSan and coverage)" OFF)
 set(UNFURL_SANITIZE "" CACHE STRING "Sanitizers for every target: 'address,undefined' or 'thread' (empty: none)")
 
 add_compile_options(-Wall -Wextra)
@@ -36,13 +36,6 @@ include(cmake/Sanitizers.cmake)
 
 add_subdirectory(lib)
 add_subdirectory(segment)
-if(UNFURL_FUZZ)
-  # The fuzz build compiles only what the harnesses run (fuzz/CMakeLists.txt takes the reader
-  # sources of the volume and texture modules directly): no OpenVDB, no CLI, no tests.
-  enable_testing()
-  add_subdirectory(fuzz)
-  return()
-endif()
 add_subdirectory(volume)
 add_subdirectory(flatten)
 add_subdirectory(texture)
@@ -55,9 +48,12 @@ endif()
 if(UNFURL_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
-if(UNFURL_BUILD_TESTS)
+if(UNFURL_BUILD_TESTS OR UNFURL_FUZZ)
   enable_testing()
+endif()
+if(UNFURL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
-# The replay executables of the fuzz harnesses' seed and regression corpora (ctest label `fuzz`).
+# The fuzz harnesses (UNFURL_FUZZ), or with tests the replay executables of their seed and
+# regression corpora (ctest label `fuzz`).
 add_subdirectory(fuzz)

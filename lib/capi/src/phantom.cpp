@@ -10,6 +10,18 @@
 using namespace unfurl;
 using namespace unfurl::capi;
 
+namespace {
+
+const PhantomSegmentRecord& segmentAt(const unfurl_phantom& p, std::size_t index, const char* fn) {
+  if (index >= p.segments.size()) {
+    throw ArgumentError(std::string(fn) + ": index " + std::to_string(index) + " is not one of the phantom's " +
+                        std::to_string(p.segments.size()) + " segments");
+  }
+  return p.segments[index];
+}
+
+}  // namespace
+
 extern "C" {
 
 unfurl_status_t unfurl_phantom_options_init(unfurl_phantom_options_t* options, size_t struct_size) {
@@ -119,18 +131,6 @@ unfurl_status_t unfurl_phantom_get_info(const unfurl_phantom_t* phantom, unfurl_
     writeResult(info, i, fn, "info");
   });
 }
-
-namespace {
-
-const PhantomSegmentRecord& segmentAt(const unfurl_phantom& p, std::size_t index, const char* fn) {
-  if (index >= p.segments.size()) {
-    throw ArgumentError(std::string(fn) + ": index " + std::to_string(index) + " is not one of the phantom's " +
-                        std::to_string(p.segments.size()) + " segments");
-  }
-  return p.segments[index];
-}
-
-}  // namespace
 
 unfurl_status_t unfurl_phantom_get_segment(const unfurl_phantom_t* phantom, size_t index, unfurl_mesh_t** mesh,
                                            const char** name) {
