@@ -12,6 +12,7 @@ unfurl_module(NAME unfurl_volume
     src/slice_source.cpp
     src/tiff_source.cpp
     src/volume_builder.cpp
+    src/vdb_layout.cpp
     src/volume_file.cpp
   PUBLIC_DEPS unfurl_core unfurl_segment
   PRIVATE_DEPS OpenVDB::openvdb TBB::tbb TIFF::TIFF ZLIB::ZLIB nlohmann_json::nlohmann_json)

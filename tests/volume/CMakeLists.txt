@@ -19,3 +19,7 @@ foreach(_source IN ITEMS tiff_source nrrd_source metaimage_source raw_reader sli
 endforeach()
 unfurl_test(volume_ingest_test LABEL volume SOURCES ingest_test.cpp LIBS unfurl_volume)
 unfurl_test(volume_phantom_volume_test LABEL volume SOURCES phantom_volume_test.cpp LIBS unfurl_volume)
+# The .vdb layout check (internal header volume/src/vdb_layout.hpp) on files OpenVDB writes.
+unfurl_test(volume_vdb_layout_test LABEL volume SOURCES vdb_layout_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
+target_include_directories(volume_vdb_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
+set_target_properties(volume_vdb_layout_test PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)

@@ -142,7 +142,7 @@ TEST(VolumeFile, ReportsUnreadableAndUnwritablePaths) {
   test::TempDir dir;
   test::expectError([&] { openVolume(dir / "none.vdb"); }, Status::Io, {"none.vdb", "no such file"});
   test::writeFile(dir / "text.vdb", "this is not a VDB file at all, just some text\n");
-  test::expectError([&] { openVolume(dir / "text.vdb"); }, Status::Io, {"text.vdb", "OpenVDB"});
+  test::expectError([&] { openVolume(dir / "text.vdb"); }, Status::InvalidInput, {"text.vdb", "not an OpenVDB file"});
   test::expectError([&] { openVolume(dir.path()); }, Status::Io, {"not a regular file"});
   test::expectError([&] { writeVolume(dir / "missing" / "v.vdb", smallVolume("uint16")); }, Status::Io,
                     {"v.vdb", "output folder does not exist"});

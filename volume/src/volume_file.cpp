@@ -3,6 +3,7 @@
 #include <openvdb/io/Archive.h>
 #include <openvdb/io/File.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +13,7 @@
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/version.hpp"
+#include "vdb_layout.hpp"
 #include "volume_impl.hpp"
 
 namespace unfurl::volume {
@@ -175,12 +177,39 @@ Volume makeVolume(openvdb::GridBase::ConstPtr grid, const std::filesystem::path&
 
 }  // namespace detail
 
+namespace {
+
+/// detail::checkVdbTree of the grid io::File::readGrid(name) reads (an instance's parent's tree).
+void checkTreeOf(const std::filesystem::path& path, const std::vector<detail::VdbGridLayout>& layouts,
+                 const std::string& name, bool leafData) {
+  const auto byName = [&](auto matches) { return std::find_if(layouts.begin(), layouts.end(), matches); };
+  auto it = byName([&](const detail::VdbGridLayout& g) { return g.name == name || g.uniqueName == name; });
+  if (it == layouts.end()) throw InvalidInputError(fileMessage(path, "no grid named '" + name + "'"));
+  if (!detail::isScalarTree(*it)) {
+    throw InvalidInputError(fileMessage(
+        path, "grid '" + name + "' is a " + it->treeType + " grid; unfurl reads scalar float or double grids"));
+  }
+  if (!it->instanceParent.empty()) {
+    const std::string parent = it->instanceParent;
+    it = byName([&](const detail::VdbGridLayout& g) { return g.uniqueName == parent; });
+    if (it == layouts.end() || !it->instanceParent.empty() || !detail::isScalarTree(*it)) {
+      throw InvalidInputError(fileMessage(
+          path, "grid '" + name + "' is an instance of '" + parent + "', which is not a scalar grid of this file"));
+    }
+  }
+  detail::checkVdbTree(path, *it, leafData);
+}
+
+}  // namespace
+
 Volume openVolume(const std::filesystem::path& path, const OpenOptions& options) {
   openvdb::initialize();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     throw IoError(fileMessage(path, std::filesystem::exists(path, ec) ? "not a regular file" : "no such file"));
   }
+  // OpenVDB trusts every size the file declares: check them all before it reads anything.
+  const std::vector<detail::VdbGridLayout> layouts = detail::checkVdbHeaders(path);
   openvdb::GridBase::Ptr grid;
   try {
     openvdb::io::File file(path.string());
@@ -207,6 +236,7 @@ Volume openVolume(const std::filesystem::path& path, const OpenOptions& options)
     } else if (!file.hasGrid(chosen)) {
       throw InvalidInputError(fileMessage(path, "no grid named '" + chosen + "' (grids: " + names + ")"));
     }
+    checkTreeOf(path, layouts, chosen, !options.delayedLoad);
     grid = file.readGrid(chosen);
     file.close();
   } catch (const openvdb::Exception& e) {
