@@ -140,20 +140,23 @@ private:
     if (n < 2) fail("the counts line needs the number of vertices and faces");
     vertexCount = counts[0];
     faceCount = counts[1];
+    if (vertexCount == 0) fail("the header declares no vertices");
+    if (faceCount == 0) fail("the header declares no faces");
+    // Checked before anything is allocated: every element needs a few bytes of the file (a
+    // count beyond the bytes that follow is a truncated file or a lying header, not a big mesh).
+    const std::uint64_t remaining = m_reader.remaining();
+    const bool truncated = vertexCount > remaining || faceCount > remaining ||
+                           vertexCount * kMinVertexBytes + faceCount * kMinFaceBytes > remaining + 1;
+    if (truncated) {
+      fail("file is truncated: the header declares " + std::to_string(vertexCount) + " vertices and " +
+           std::to_string(faceCount) + " faces (at least " + std::to_string(kMinVertexBytes) + " and " +
+           std::to_string(kMinFaceBytes) + " bytes each), but only " + std::to_string(remaining) + " bytes follow");
+    }
     if (vertexCount > kMaxCount || faceCount > kMaxCount) {
       throw OutOfMemoryError(lineMessage(m_path, m_reader.lineNumber(),
                                          "the header declares " + std::to_string(vertexCount) + " vertices and " +
                                              std::to_string(faceCount) + " faces; at most " +
                                              std::to_string(kMaxCount) + " of each are supported"));
-    }
-    if (vertexCount == 0) fail("the header declares no vertices");
-    if (faceCount == 0) fail("the header declares no faces");
-    // Checked before anything is allocated: every element needs a few bytes of the file.
-    const std::uint64_t needed = vertexCount * kMinVertexBytes + faceCount * kMinFaceBytes;
-    if (needed > m_reader.remaining() + 1) {
-      fail("file is truncated: the header declares " + std::to_string(vertexCount) + " vertices and " +
-           std::to_string(faceCount) + " faces (at least " + std::to_string(needed) + " bytes), but only " +
-           std::to_string(m_reader.remaining()) + " bytes follow");
     }
   }
 

@@ -445,14 +445,14 @@ TifxyzGrid readTifxyzGrid(const std::filesystem::path& folder, const ReadOptions
           t->path(), "is " + t->sizeString() + " cells, but " + x.path().string() + " is " + x.sizeString()));
     }
   }
+  // The TIFFs must hold their declared sizes (a lying header is malformed, not too big).
+  for (const TiffReader* t : {&x, &y, &z}) t->checkStorage();
   const std::uint64_t cells = std::uint64_t(x.width()) * x.height();
   if (cells > kMaxCells) {
     throw OutOfMemoryError(fileMessage(x.path(), "grid of " + x.sizeString() + " = " + std::to_string(cells) +
                                                      " cells exceeds the limit of " + std::to_string(kMaxCells) +
                                                      " cells"));
   }
-
-  for (const TiffReader* t : {&x, &y, &z}) t->checkStorage();
 
   std::optional<TiffReader> mask;
   std::uint32_t maskFactorX = 1, maskFactorY = 1;

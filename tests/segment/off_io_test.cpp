@@ -124,9 +124,10 @@ TEST(OffReader, RejectsTruncatedFaces) {
 
 TEST(OffReader, RejectsCountsLargerThanTheFileBeforeAllocating) {
   expectInvalidOff("OFF\n1000000 2000000 0\n0 0 0\n3 0 0 0\n", 2, "only 14 bytes follow");
-  test::TempDir dir;
-  test::writeFile(dir / "huge.off", "OFF\n1000000000000 1 0\n0 0 0\n");
-  expectError([&] { readOff(dir / "huge.off"); }, Status::OutOfMemory, {"huge.off", "line 2", "1000000000000"});
+  // Beyond the 32-bit index limit too: a short file is truncated (a lying header), not a mesh too
+  // big for unfurl (OutOfMemory is for counts the file's bytes could hold).
+  expectInvalidOff("OFF\n1000000000000 1 0\n0 0 0\n", 2, "truncated: the header declares 1000000000000 vertices");
+  expectInvalidOff("OFF\n1 42949672951 0\n0 0 0\n", 2, "42949672951 faces");
 }
 
 TEST(OffReader, RejectsVerticesWithTooFewValues) {

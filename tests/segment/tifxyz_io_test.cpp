@@ -608,8 +608,9 @@ TEST(TifxyzReader, RefusesGridsWhoseDataCannotHoldTheDeclaredSize) {
 }
 
 TEST(TifxyzReader, RefusesGridsOverTheCellLimitBeforeAllocating) {
-  // 32769 x 32768 float images (2^30 + 2^15 cells) whose single Deflate strip is 16 raw bytes: the
-  // header is valid, the data could never be decoded, and the reader must stop before either.
+  // 32769 x 32768 float images (2^30 + 2^15 cells) whose single Deflate strip is 4.2 MB, enough
+  // for Deflate's largest ratio (a shorter strip is a corrupt file: InvalidInput): the reader must
+  // stop at the cell limit before decoding or allocating anything.
   TempDir dir;
   fs::create_directories(dir / "huge");
   for (const char* name : {"x.tif", "y.tif", "z.tif"}) {
@@ -623,8 +624,8 @@ TEST(TifxyzReader, RefusesGridsOverTheCellLimitBeforeAllocating) {
     TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
     TIFFSetField(tiff, TIFFTAG_ROWSPERSTRIP, std::uint32_t(32768));
     TIFFSetField(tiff, TIFFTAG_COMPRESSION, COMPRESSION_ADOBE_DEFLATE);
-    char raw[16] = {};
-    ASSERT_EQ(TIFFWriteRawStrip(tiff, 0, raw, sizeof(raw)), tmsize_t(sizeof(raw)));
+    std::vector<char> raw(4200000);
+    ASSERT_EQ(TIFFWriteRawStrip(tiff, 0, raw.data(), tmsize_t(raw.size())), tmsize_t(raw.size()));
     TIFFClose(tiff);
   }
   writeFile(dir / "huge" / "meta.json", metaJson(0.05, 0.05));
