@@ -197,6 +197,10 @@ TEST(MetaImageSource, RejectsMalformedHeaders) {
   check("NDims = 3\nDimSize = 2 2 2\nElementDataFile = LOCAL\n", {"no ElementType"});
   check("\x89PNG garbage\n", {"line 1", "Key = Value"});
   check(mhd("MET_UCHAR", "2 2 2", "NDims = 3\n", "LOCAL"), {"line 6", "given twice"});
+  // A NUL would cut the data file's name (and messages) short.
+  std::string nul = "scan.raw?.txt";
+  nul[nul.find('?')] = '\0';
+  check(mhd("MET_UCHAR", "2 2 2", "", nul), {"m.mha", "NUL byte in a header line"});
 }
 
 }  // namespace

@@ -364,6 +364,10 @@ TEST(NrrdSource, RejectsMalformedHeaders) {
     writeFile(dir / "m.nrrd", text);
     expectError([&] { openNrrdSource(dir / "m.nrrd"); }, status, parts);
   };
+  // A NUL would cut the data file's name (and messages) short.
+  std::string nul = "encoding: raw\ndata file: v.raw?.txt\n";
+  nul[nul.find('?')] = '\0';
+  check(header("uchar", "2 2 2", nul), {"m.nrrd", "NUL byte in a header line"});
   std::string data(17, '\0');  // a blank line, then 16 bytes (written so to avoid GCC 12's -Wrestrict)
   data[0] = '\n';
   check("PNG\nfoo\n", {"m.nrrd", "not a NRRD file", "NRRD0001 to NRRD0005"});

@@ -75,6 +75,8 @@ Header readHeader(const fs::path& path) {
       throw InvalidInputError(fileMessage(path, "header longer than " + std::to_string(kMaxHeaderLines) +
                                                     " lines without the blank line that ends it"));
     }
+    // A NUL would cut a file name (and the message naming it) short: a header is text.
+    if (line.find('\0') != std::string_view::npos) in.failAtLine("a NUL byte in a header line (a header is text)");
     const std::string_view text = trimSpaces(line);
     if (text.empty()) {
       header.attached = true;
