@@ -126,7 +126,7 @@ fs::path tinyVolume(const test::TempDir& dir) {
 void runCase(const Case& c, const fs::path& path) {
   const std::string p = shellQuote(path.string());
   test::TempDir out;
-  if (c.kind == "mesh" || c.kind == "volume") {
+  if (c.kind == "mesh" || c.kind == "volume" || c.kind == "vdb") {
     SCOPED_TRACE("info");
     expectCleanFailure(runCli("info " + p), c.code, path.string(), c.fragments);
   }
@@ -144,6 +144,14 @@ void runCase(const Case& c, const fs::path& path) {
     const fs::path volume = tinyVolume(work);
     expectCleanFailure(runCli("ppm import " + p + " --volume " + shellQuote(volume.string()) + " -o " +
                               shellQuote((out / "r.tif").string())),
+                       c.code, path.string(), c.fragments);
+  } else if (c.kind == "vdb") {
+    // A volume unfurl opens (not ingests): render a valid triangle with it.
+    SCOPED_TRACE("render");
+    test::TempDir work;
+    test::writeFile(work / "tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    expectCleanFailure(runCli("render --volume " + p + " --mesh " + shellQuote((work / "tri.obj").string()) +
+                              " --flatten abfpp -o " + shellQuote((out / "r.tif").string())),
                        c.code, path.string(), c.fragments);
   } else if (c.kind == "render") {
     // A surface that reads fine but whose render would be absurdly large: the output is named.
@@ -183,7 +191,7 @@ INSTANTIATE_TEST_SUITE_P(Corpus, MalformedInput, testing::ValuesIn(loadManifest(
 TEST(MalformedCorpus, HasAtLeastThirtyCasesOfEveryKind) {
   const std::vector<Case> cases = loadManifest();
   EXPECT_GE(cases.size(), 30u);
-  for (const char* kind : {"mesh", "volume", "volume-data", "ppm", "render"}) {
+  for (const char* kind : {"mesh", "volume", "volume-data", "vdb", "ppm", "render"}) {
     EXPECT_TRUE(std::any_of(cases.begin(), cases.end(), [&](const Case& c) { return c.kind == kind; })) << kind;
   }
   for (const Case& c : cases) EXPECT_TRUE(fs::exists(kCorpus / c.path)) << c.path;

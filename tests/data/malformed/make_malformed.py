@@ -128,7 +128,7 @@ def meshes():
     write("off/lying_counts.off", "OFF\n10 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
     case("off/lying_counts.off", "mesh", 3, ["10 vertices"], "a header that says 10 vertices for 3")
     write("off/huge_counts.off", "OFF\n1000000000000 1000000000000 0\n0 0 0\n")
-    case("off/huge_counts.off", "mesh", 1, ["1000000000000"], "a header claiming 10^12 vertices")
+    case("off/huge_counts.off", "mesh", 3, ["1000000000000", "truncated"], "a header claiming 10^12 vertices")
     write("off/negative_index.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 -1\n")
     case("off/negative_index.off", "mesh", 3, ["line 6"], "a negative vertex index")
     write("off/inf_vertex.off", "OFF\n3 1 0\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n")
@@ -226,6 +226,46 @@ def volumes():
     case("tiff/stack_sizes", "volume-data", 3, ["slice_0001.tif", "3 x 3"], "slices of different sizes")
 
 
+def vdb_topology_offset(data):
+    """The byte offset of the first grid's topology in a .vdb written by unfurl ingest: the walk
+    of volume/src/vdb_layout.cpp, cut down to what that file holds."""
+    def u32(at):
+        return struct.unpack_from("<I", data, at)[0]
+    pos = 8 + 4 + 8 + 1 + 36  # magic, format, library version, offsets flag, UUID
+    pos += 4  # the file metadata map (empty)
+    pos += 4  # the grid count
+    for _ in range(3):  # unique name, type, instance parent
+        pos += 4 + u32(pos)
+    grid_pos = struct.unpack_from("<q", data, pos)[0]
+    pos = grid_pos + 4  # the compression flags
+    count = u32(pos)
+    pos += 4
+    for _ in range(count):
+        pos += 4 + u32(pos)  # name
+        pos += 4 + u32(pos)  # type
+        pos += 4 + u32(pos)  # value
+    map_type = data[pos + 4:pos + 4 + u32(pos)].decode()
+    pos += 4 + u32(pos)  # the transform's map type, then its data
+    return pos + {"UniformScaleMap": 120, "UniformScaleTranslateMap": 144, "AffineMap": 128}[map_type]
+
+
+def vdbs():
+    with open(os.path.join(HERE, "..", "..", "..", "fuzz", "corpus", "capi_volume", "small.vdb"), "rb") as f:
+        good = f.read()
+    write("vdb/truncated.vdb", good[:400])
+    case("vdb/truncated.vdb", "vdb", 3, ["out of order or past the end of the file"], "a .vdb cut short")
+    name = good.index(b"\x05\x00\x00\x00class")
+    write("vdb/huge_metadata_string.vdb", good[:name] + struct.pack("<I", 0x7fffffff) + good[name + 4:])
+    case("vdb/huge_metadata_string.vdb", "vdb", 3, ["a metadata name", "2147483647 bytes"],
+         "a metadata name declaring 2 GB (OpenVDB would allocate it)")
+    children = vdb_topology_offset(good) + 12  # after the buffer count, background and tile count
+    write("vdb/root_children.vdb", good[:children] + struct.pack("<I", 10**9) + good[children + 4:])
+    case("vdb/root_children.vdb", "vdb", 3, ["root child", "past the end of the grid's topology"],
+         "a root claiming 10^9 children (OpenVDB would allocate a node for each)")
+    write("vdb/not_vdb.vdb", "just some text, long enough for a header\n")
+    case("vdb/not_vdb.vdb", "vdb", 3, ["not an OpenVDB file"], "a .vdb without the magic number")
+
+
 def maps():
     head = "width: %s\nheight: %s\ndim: 6\nordered: true\ntype: double\nversion: 1\n<>\n"
     px = struct.pack("<6d", 1, 1, 1, 0, 0, 1)
@@ -242,17 +282,18 @@ def maps():
 
 
 def main():
-    for sub in ("obj", "ply", "off", "stl", "tifxyz", "nrrd", "metaimage", "tiff", "ppm"):
+    for sub in ("obj", "ply", "off", "stl", "tifxyz", "nrrd", "metaimage", "tiff", "vdb", "ppm"):
         shutil.rmtree(os.path.join(HERE, sub), ignore_errors=True)
     meshes()
     surfaces()
     volumes()
+    vdbs()
     maps()
     with open(os.path.join(HERE, "manifest.tsv"), "w") as f:
         f.write("# Written by make_malformed.py. One case per line, tab-separated:\n"
                 "# path (relative to this folder)  kind (mesh: info + flatten; volume: info + ingest; volume-data:\n"
-                "#   ingest only, the problem is in data info does not read; ppm: ppm import; render: render\n"
-                "#   --flatten abfpp, the message names the output)\n"
+                "#   ingest only, the problem is in data info does not read; vdb: info + render with it; ppm: ppm\n"
+                "#   import; render: render --flatten abfpp, the message names the output)\n"
                 "# exit code  message fragments (|-separated; the path is always expected too)  what it is\n")
         for path, kind, code, fragments, what in CASES:
             f.write("%s\t%s\t%d\t%s\t%s\n" % (path, kind, code, "|".join(fragments), what))
