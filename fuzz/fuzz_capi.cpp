@@ -145,7 +145,10 @@ void fuzzVolume(std::string_view input) {
   unfurl_volume_info_t info;
   info.struct_size = sizeof info;
   if (unfurl_volume_get_info(volume, &info) != UNFURL_STATUS_OK) unfurl::fuzz::fail("unfurl_volume_get_info failed");
-  if (info.dims[0] < 1 || info.dims[1] < 1 || info.dims[2] < 1) unfurl::fuzz::fail("a volume of empty size");
+  // Every size at least 1, or an empty volume (a grid without active voxels): all 0.
+  const bool empty = info.dims[0] == 0 && info.dims[1] == 0 && info.dims[2] == 0;
+  if (!empty && (info.dims[0] < 1 || info.dims[1] < 1 || info.dims[2] < 1))
+    unfurl::fuzz::fail("a volume whose extent is not a box");
   if (!sample) return unfurl_volume_release(volume);
   // The corners and the centre of the extent, and a point outside.
   double points[3 * 4];

@@ -138,6 +138,27 @@ TEST(VolumeFile, ReadsGridsWrittenByOpenVdbItself) {
                     {"vectors.vdb", "no float or double grid"});
 }
 
+TEST(VolumeFile, RefusesARecordedExtentThatIsNotABoxOfVoxels) {
+  test::TempDir dir;
+  openvdb::initialize();
+  const auto write = [&](const openvdb::Vec3i& indexMin, const openvdb::Vec3i& dims) {
+    auto grid = openvdb::FloatGrid::create(0.0f);
+    grid->setName("intensity");
+    grid->getAccessor().setValue(openvdb::Coord(1, 1, 1), 5.0f);
+    grid->insertMeta("unfurl:index_min", openvdb::Vec3IMetadata(indexMin));
+    grid->insertMeta("unfurl:dims", openvdb::Vec3IMetadata(dims));
+    openvdb::io::File((dir / "v.vdb").string()).write({grid});
+  };
+  write({0, 0, 0}, {4, 3, 2});
+  EXPECT_EQ(openVolume(dir / "v.vdb").info().dims, (std::array<int, 3>{4, 3, 2}));
+  write({0, 0, 0}, {0, 3, 2});
+  test::expectError([&] { openVolume(dir / "v.vdb"); }, Status::InvalidInput,
+                    {"v.vdb", "grid 'intensity'", "unfurl:dims", "0 x 3 x 2", "not a box of voxels"});
+  write({2147483647, 0, 0}, {2, 1, 1});
+  test::expectError([&] { openVolume(dir / "v.vdb"); }, Status::InvalidInput,
+                    {"v.vdb", "(2147483647, 0, 0)", "within 32-bit coordinates"});
+}
+
 TEST(VolumeFile, ReportsUnreadableAndUnwritablePaths) {
   test::TempDir dir;
   test::expectError([&] { openVolume(dir / "none.vdb"); }, Status::Io, {"none.vdb", "no such file"});

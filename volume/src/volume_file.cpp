@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
@@ -135,9 +136,24 @@ Volume makeVolume(openvdb::GridBase::ConstPtr grid, const std::filesystem::path&
 
   const auto indexMin = metaValue<openvdb::Vec3i>(*grid, kMetaIndexMin);
   const auto dims = metaValue<openvdb::Vec3i>(*grid, kMetaDims);
+  // The extent a file records must be a box of voxels within 32-bit coordinates.
+  const auto setExtent = [&](const std::array<std::int64_t, 3>& lo, const std::array<std::int64_t, 3>& size,
+                             const char* source) {
+    for (int a = 0; a < 3; ++a) {
+      if (size[a] < 1 || lo[a] + size[a] - 1 > std::numeric_limits<std::int32_t>::max()) {
+        throw InvalidInputError(fileMessage(path, "grid '" + info.gridName + "': its " + source + " (from (" +
+                                                      std::to_string(lo[0]) + ", " + std::to_string(lo[1]) + ", " +
+                                                      std::to_string(lo[2]) + "), " + std::to_string(size[0]) + " x " +
+                                                      std::to_string(size[1]) + " x " + std::to_string(size[2]) +
+                                                      " voxels) is not a box of voxels within 32-bit coordinates"));
+      }
+    }
+    info.indexMin = {int(lo[0]), int(lo[1]), int(lo[2])};
+    info.dims = {int(size[0]), int(size[1]), int(size[2])};
+  };
   if (indexMin && dims) {
-    info.indexMin = {(*indexMin)[0], (*indexMin)[1], (*indexMin)[2]};
-    info.dims = {(*dims)[0], (*dims)[1], (*dims)[2]};
+    setExtent({(*indexMin)[0], (*indexMin)[1], (*indexMin)[2]}, {(*dims)[0], (*dims)[1], (*dims)[2]},
+              "metadata unfurl:index_min and unfurl:dims");
   } else {
     // Written elsewhere: the bounding box the file records, else the active voxels' (topology
     // only: no leaf data is loaded).
@@ -150,8 +166,11 @@ Volume makeVolume(openvdb::GridBase::ConstPtr grid, const std::filesystem::path&
       box = grid->evalActiveVoxelBoundingBox();
     }
     if (!box.empty()) {
-      info.indexMin = {box.min().x(), box.min().y(), box.min().z()};
-      info.dims = {box.dim().x(), box.dim().y(), box.dim().z()};
+      const auto& a = box.min();
+      const auto& b = box.max();
+      setExtent({a.x(), a.y(), a.z()},
+                {std::int64_t(b.x()) - a.x() + 1, std::int64_t(b.y()) - a.y() + 1, std::int64_t(b.z()) - a.z() + 1},
+                "bounding box");
     }
   }
   if (auto count = metaValue<openvdb::Int64>(*grid, openvdb::GridBase::META_FILE_VOXEL_COUNT)) {
