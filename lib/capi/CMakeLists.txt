@@ -23,7 +23,12 @@ target_compile_definitions(unfurl_c PRIVATE
 target_link_libraries(unfurl_c PRIVATE
   unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core TBB::tbb nlohmann_json::nlohmann_json)
 set(UNFURL_C_VERSION_SCRIPT "${CMAKE_CURRENT_SOURCE_DIR}/unfurl.map")
-target_link_options(unfurl_c PRIVATE "LINKER:--version-script=${UNFURL_C_VERSION_SCRIPT}" "LINKER:--no-undefined")
+target_link_options(unfurl_c PRIVATE "LINKER:--version-script=${UNFURL_C_VERSION_SCRIPT}")
+# Every symbol resolved at link time, except under clang's sanitizers: their runtime is linked
+# into the executable, and an instrumented shared library leaves its entry points undefined.
+if(NOT (UNFURL_SANITIZE AND CMAKE_CXX_COMPILER_ID MATCHES "Clang"))
+  target_link_options(unfurl_c PRIVATE "LINKER:--no-undefined")
+endif()
 set_target_properties(unfurl_c PROPERTIES
   OUTPUT_NAME unfurl
   VERSION ${PROJECT_VERSION}

@@ -16,11 +16,20 @@ unfurl_capi_test(capi_phantom_test phantom_test.cpp)
 add_test(NAME capi_exports
   COMMAND ${CMAKE_COMMAND} -DLIBRARY=$<TARGET_FILE:unfurl_c> -DNM=${CMAKE_NM} -DOBJDUMP=${CMAKE_OBJDUMP}
           -DSOVERSION=${PROJECT_VERSION_MAJOR} -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)
+set_tests_properties(capi_exports PROPERTIES LABELS capi)
 
 # The C example, compiled as C (examples/c), runs phantom → flatten → render and prints the metrics.
 if(TARGET unfurl_example_c)
   add_test(NAME capi_example_c COMMAND unfurl_example_c ${CMAKE_CURRENT_BINARY_DIR}/example_c.tif)
   set_tests_properties(capi_example_c PROPERTIES PASS_REGULAR_EXPRESSION "metrics: L2 1\\.0000" LABELS capi)
+endif()
+
+# The Python ctypes client and the consumers of an installed tree load libunfurl.so into programs
+# that are not instrumented: not in sanitizer builds (the GoogleTest suites above are their tests
+# there).
+if(NOT UNFURL_SANITIZE STREQUAL "")
+  message(STATUS "unfurl: sanitizer build: the C API's Python client and install tests are not run")
+  return()
 endif()
 
 # The Python ctypes client, with the system python3.
@@ -50,5 +59,5 @@ add_test(NAME capi_install_pkg_config
 set_tests_properties(capi_install PROPERTIES FIXTURES_SETUP capi_installed)
 set_tests_properties(capi_install_find_package_c capi_install_find_package_cxx capi_install_pkg_config
                      PROPERTIES FIXTURES_REQUIRED capi_installed)
-set_tests_properties(capi_exports capi_python capi_install capi_install_find_package_c
+set_tests_properties(capi_python capi_install capi_install_find_package_c
                      capi_install_find_package_cxx capi_install_pkg_config PROPERTIES LABELS capi)
