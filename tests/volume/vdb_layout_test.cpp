@@ -149,6 +149,8 @@ TEST(VdbLayout, RefusesDeclaredSizesTheFileDoesNotHold) {
   // 10⁹ root children (OpenVDB would allocate one node each from an ended stream).
   expectRefused(patched(bytes, std::size_t(grid.topologyPos) + 12, std::uint32_t(1000000000)),
                 {"grid 'density'", "past the end of the grid's topology"});
+  // A tree of two buffers (OpenVDB warns on stderr and goes on).
+  expectRefused(patched(bytes, std::size_t(grid.topologyPos), std::int32_t(2)), {"a tree of 2 buffers"});
   // An unaligned root child (the first one, after the root's tiles of 12 + 4 + 1 bytes each).
   std::uint32_t tiles = 0;
   std::memcpy(&tiles, bytes.data() + grid.topologyPos + 8, 4);

@@ -159,6 +159,29 @@ TEST(VolumeFile, RefusesARecordedExtentThatIsNotABoxOfVoxels) {
                     {"v.vdb", "(2147483647, 0, 0)", "within 32-bit coordinates"});
 }
 
+TEST(VolumeFile, RefusesASingularOrNonFiniteTransform) {
+  // OpenVDB will not build such a transform, but reads one from a file: patch the scale of a
+  // UniformScaleMap (its first Vec3d) to 0 or NaN along x.
+  test::TempDir dir;
+  openvdb::initialize();
+  auto grid = openvdb::FloatGrid::create(0.0f);
+  grid->setName("intensity");
+  grid->getAccessor().setValue(openvdb::Coord(1, 1, 1), 5.0f);
+  grid->setTransform(openvdb::math::Transform::createLinearTransform(2.0));
+  openvdb::io::File((dir / "ok.vdb").string()).write({grid});
+  EXPECT_EQ(openVolume(dir / "ok.vdb").info().voxelSizeUm, 2.0);
+  const std::string bytes = test::readFile(dir / "ok.vdb");
+  const std::size_t scale = bytes.find("UniformScaleMap") + std::string("UniformScaleMap").size();
+  ASSERT_LT(scale, bytes.size());
+  for (const double x : {0.0, std::nan("")}) {
+    std::string patched = bytes;
+    std::memcpy(patched.data() + scale, &x, sizeof x);
+    test::writeFile(dir / "v.vdb", patched);
+    test::expectError([&] { openVolume(dir / "v.vdb"); }, Status::InvalidInput,
+                      {"v.vdb", "grid 'intensity'", "no usable size or position"});
+  }
+}
+
 TEST(VolumeFile, ReportsUnreadableAndUnwritablePaths) {
   test::TempDir dir;
   test::expectError([&] { openVolume(dir / "none.vdb"); }, Status::Io, {"none.vdb", "no such file"});

@@ -241,7 +241,10 @@ public:
 
   /// Tree::readTopology / RootNode::readTopology (format >= 213).
   void topology() {
-    m_in.skip(4, "the tree's buffer count");
+    const std::int64_t countAt = m_in.pos();
+    if (const auto buffers = m_in.value<std::int32_t>("the tree's buffer count"); buffers != 1) {
+      m_in.failAt(countAt, "a tree of " + std::to_string(buffers) + " buffers (OpenVDB writes 1)");
+    }
     m_in.skip(m_valueSize, "the background value");
     const auto tiles = m_in.value<std::uint32_t>("the root's tile count");
     const auto children = m_in.value<std::uint32_t>("the root's child count");

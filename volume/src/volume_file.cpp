@@ -118,9 +118,26 @@ Volume makeVolume(openvdb::GridBase::ConstPtr grid, const std::filesystem::path&
     throw InvalidInputError(fileMessage(path, "grid '" + info.gridName + "' has a non-linear transform (" +
                                                   transform.mapType() + "); unfurl needs an affine one"));
   }
-  const openvdb::Mat4d toWorld = transform.baseMap()->getAffineMap()->getMat4();
+  // A file's transform must map voxels to a finite, invertible frame (OpenVDB throws
+  // ArithmeticError for a singular one, and passes NaN through).
+  const auto badTransform = [&](const std::string& what) {
+    return InvalidInputError(fileMessage(path, "grid '" + info.gridName + "' has " + what + " (" + transform.mapType() +
+                                                   "): its voxels have no usable size or position"));
+  };
+  openvdb::Mat4d toWorld, toIndex;
+  try {
+    toWorld = transform.baseMap()->getAffineMap()->getMat4();
+    toIndex = toWorld.inverse();
+  } catch (const openvdb::ArithmeticError&) {
+    throw badTransform("a singular transform");
+  }
   impl->indexToWorld = affineOf(toWorld);
-  impl->worldToIndex = affineOf(toWorld.inverse());
+  impl->worldToIndex = affineOf(toIndex);
+  for (const auto* m : {&impl->indexToWorld, &impl->worldToIndex}) {
+    if (!std::all_of(m->begin(), m->end(), [](double v) { return std::isfinite(v); })) {
+      throw badTransform("a transform with non-finite entries");
+    }
+  }
 
   info.storedAsHalf = grid->saveFloatAsHalf();
   if (auto v = metaNumber(*grid, kMetaVoxelSize); v && *v > 0.0) {
