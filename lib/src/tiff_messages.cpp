@@ -56,7 +56,13 @@ std::string tiffStorageProblem(TIFF* tiff, std::uint64_t fileSize, std::uint64_t
     case COMPRESSION_LZW: ratio = 4096, codec = "LZW"; break;
     case COMPRESSION_ADOBE_DEFLATE:
     case COMPRESSION_DEFLATE: ratio = 1032, codec = "Deflate"; break;
-    default: break;
+    default:
+      // No ratio bound known; a scheme libtiff cannot decode would fail only after the image's
+      // buffers are allocated.
+      if (!TIFFIsCODECConfigured(compression)) {
+        return "compression scheme " + std::to_string(compression) + " is not one this libtiff decodes";
+      }
+      break;
   }
   std::uint64_t stored = 0;
   for (std::uint64_t i = 0; i < count; ++i) {

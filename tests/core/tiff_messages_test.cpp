@@ -7,6 +7,7 @@
 #include <tiffio.h>
 
 #include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -78,6 +79,31 @@ TEST(TiffStorage, CompressedStripsAreBoundedByTheCodecsLargestRatio) {
   EXPECT_EQ(problemOf(dir / "t.tif", 1000 * 1000), "");
   const std::string problem = problemOf(dir / "t.tif", std::uint64_t(100) << 20);
   EXPECT_NE(problem.find("too few for 104857600 bytes of Deflate data"), std::string::npos) << problem;
+}
+
+TEST(TiffStorage, ACompressionSchemeLibtiffCannotDecodeIsNamed) {
+  // Without a ratio bound a short file could declare any size: a scheme libtiff cannot decode
+  // would fail only after the image's buffers were allocated.
+  test::TempDir dir;
+  writeTiff(dir / "t.tif", 100, 100, COMPRESSION_NONE, 100);
+  std::string bytes = test::readFile(dir / "t.tif");
+  std::uint32_t ifd = 0;
+  std::memcpy(&ifd, bytes.data() + 4, 4);
+  std::uint16_t entries = 0;
+  std::memcpy(&entries, bytes.data() + ifd, 2);
+  bool patched = false;
+  for (std::uint16_t i = 0; i < entries; ++i) {
+    char* entry = bytes.data() + ifd + 2 + 12 * i;
+    std::uint16_t tag = 0;
+    std::memcpy(&tag, entry, 2);
+    if (tag != TIFFTAG_COMPRESSION) continue;
+    const std::uint16_t unknown = 65528;
+    std::memcpy(entry + 8, &unknown, 2);
+    patched = true;
+  }
+  ASSERT_TRUE(patched);
+  test::writeFile(dir / "t.tif", bytes);
+  EXPECT_EQ(problemOf(dir / "t.tif", 100 * 100), "compression scheme 65528 is not one this libtiff decodes");
 }
 
 TEST(TiffStorage, AStripPastTheEndOfTheFileIsNamed) {
