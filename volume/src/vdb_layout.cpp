@@ -7,7 +7,6 @@
 
 #include "vdb_layout.hpp"
 
-#include <algorithm>
 #include <array>
 #include <bit>
 #include <fstream>
