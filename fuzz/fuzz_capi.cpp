@@ -4,8 +4,9 @@
 //           "OFF"/"COFF", an ascii "solid" or a binary STL's size, else OBJ); an input made of
 //           fuzz::kSeparator-joined parts is a tifxyz folder (meta.json, x.tif, y.tif, z.tif, mask.tif).
 //   Volume: unfurl_volume_open of a .vdb (OpenVDB's magic first; delayed loading on and off), else
-//           unfurl_volume_ingest in memory of a .nrrd ("NRRD"), a .tif (a TIFF byte-order mark) or a
-//           .mha; then every accepted volume's info and (unless delay-loaded) a few samples.
+//           unfurl_volume_ingest in memory of NRRD ("NRRD"), TIFF (a byte-order mark, or a stack's
+//           meta.json) or MetaImage, laid out by fuzz::writeVolumeInput (attached or detached data,
+//           slice folders); then every accepted volume's info and (unless delay-loaded) samples.
 // A refusal must be INVALID_INPUT, IO or (meshes) TOPOLOGY, with a message naming the input;
 // INVALID_ARGUMENT, INTERNAL, OUT_OF_MEMORY or an empty message abort. What is accepted must hold
 // the API's promises (faces index existing vertices, every array finite; a volume of non-zero
@@ -41,8 +42,6 @@ unfurl_context_t* context() {
   return ctx;
 }
 
-bool startsWith(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
-
 void checkRefusal(unfurl_status_t status, const fs::path& input) {
   const bool expected = status == UNFURL_STATUS_INVALID_INPUT || status == UNFURL_STATUS_IO ||
                         (kKind == Kind::Mesh && status == UNFURL_STATUS_TOPOLOGY);
@@ -58,22 +57,14 @@ void checkRefusal(unfurl_status_t status, const fs::path& input) {
 }
 
 fs::path writeMeshInput(std::string_view input) {
-  const fs::path dir = unfurl::fuzz::scratchDir();
-  unfurl::fuzz::clearScratch();
-  if (input.find(unfurl::fuzz::kSeparator) != std::string_view::npos) {
-    static const char* const kNames[] = {"meta.json", "x.tif", "y.tif", "z.tif", "mask.tif"};
-    const fs::path folder = dir / "surface";
-    fs::create_directories(folder);
-    const auto parts = unfurl::fuzz::splitParts(input, 5);
-    for (std::size_t i = 0; i < parts.size(); ++i) unfurl::fuzz::writeFile(folder / kNames[i], parts[i]);
-    return folder;
-  }
+  if (input.find(unfurl::fuzz::kSeparator) != std::string_view::npos) return unfurl::fuzz::writeTifxyzInput(input);
   const bool binaryStl = input.size() >= 84 && (input.size() - 84) % 50 == 0;
-  const char* ext = startsWith(input, "ply")                                       ? "ply"
-                    : startsWith(input, "OFF") || startsWith(input, "COFF")        ? "off"
-                    : startsWith(input, "solid") || (binaryStl && input[0] != 'v') ? "stl"
+  const char* ext = input.starts_with("ply")                                       ? "ply"
+                    : input.starts_with("OFF") || input.starts_with("COFF")        ? "off"
+                    : input.starts_with("solid") || (binaryStl && input[0] != 'v') ? "stl"
                                                                                    : "obj";
-  const fs::path path = dir / (std::string("mesh.") + ext);
+  unfurl::fuzz::clearScratch();
+  const fs::path path = unfurl::fuzz::scratchDir() / (std::string("mesh.") + ext);
   unfurl::fuzz::writeFile(path, input);
   return path;
 }
@@ -113,15 +104,21 @@ void fuzzMesh(std::string_view input) {
 }
 
 void fuzzVolume(std::string_view input) {
-  const fs::path dir = unfurl::fuzz::scratchDir();
-  unfurl::fuzz::clearScratch();
-  const bool vdb = startsWith(input, std::string_view("\x20\x42\x44\x56", 4));
-  const char* ext = vdb                                                  ? "vdb"
-                    : startsWith(input, "NRRD")                          ? "nrrd"
-                    : startsWith(input, "II") || startsWith(input, "MM") ? "tif"
-                                                                         : "mha";
-  const fs::path path = dir / (std::string("volume.") + ext);
-  unfurl::fuzz::writeFile(path, input);
+  // The format from the first part's first bytes; the readers' inputs laid out as fuzz_volume's.
+  using unfurl::fuzz::VolumeFormat;
+  const bool vdb = input.starts_with(std::string_view("\x20\x42\x44\x56", 4));
+  fs::path path;
+  if (vdb) {
+    unfurl::fuzz::clearScratch();
+    path = unfurl::fuzz::scratchDir() / "volume.vdb";
+    unfurl::fuzz::writeFile(path, input);
+  } else {
+    const VolumeFormat format = input.starts_with("NRRD") ? VolumeFormat::Nrrd
+                                : input.starts_with("II") || input.starts_with("MM") || input.starts_with("{")
+                                    ? VolumeFormat::Tiff
+                                    : VolumeFormat::MetaImage;
+    path = unfurl::fuzz::writeVolumeInput(input, format);
+  }
   unfurl_volume_t* volume = nullptr;
   unfurl_status_t status;
   // Delayed loading: the open checks the topology; a leaf's data is read when first sampled, and

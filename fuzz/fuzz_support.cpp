@@ -66,6 +66,55 @@ std::vector<std::string_view> splitParts(std::string_view input, std::size_t max
   return parts;
 }
 
+fs::path writeTifxyzInput(std::string_view input) {
+  static const char* const kNames[] = {"meta.json", "x.tif", "y.tif", "z.tif", "mask.tif"};
+  clearScratch();
+  const fs::path folder = scratchDir() / "surface";
+  std::error_code ec;
+  fs::create_directories(folder, ec);
+  const auto parts = splitParts(input, 5);
+  for (std::size_t i = 0; i < parts.size(); ++i) writeFile(folder / kNames[i], parts[i]);
+  return folder;
+}
+
+fs::path writeVolumeInput(std::string_view input, VolumeFormat format) {
+  const fs::path dir = scratchDir();
+  clearScratch();
+  if (format == VolumeFormat::Nrrd || format == VolumeFormat::MetaImage) {
+    const auto parts = splitParts(input, 2);
+    const bool nrrd = format == VolumeFormat::Nrrd;
+    if (parts.size() == 1) {
+      const fs::path path = dir / (nrrd ? "volume.nrrd" : "volume.mha");
+      writeFile(path, parts[0]);
+      return path;
+    }
+    const fs::path path = dir / (nrrd ? "volume.nhdr" : "volume.mhd");
+    writeFile(path, parts[0]);
+    writeFile(dir / "data.raw", parts[1]);
+    writeFile(dir / (nrrd ? "data.raw.gz" : "data.zraw"), parts[1]);
+    return path;
+  }
+  const auto parts = splitParts(input, 8);
+  if (parts.size() == 1) {
+    const fs::path path = dir / "volume.tif";
+    writeFile(path, parts[0]);
+    return path;
+  }
+  const fs::path folder = dir / "slices";
+  fs::create_directories(folder);
+  std::size_t first = 0;
+  if (!parts[0].empty() && parts[0][0] == '{') {
+    writeFile(folder / "meta.json", parts[0]);
+    first = 1;
+  }
+  for (std::size_t i = first; i < parts.size(); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "slice_%04zu.tif", i - first);
+    writeFile(folder / name, parts[i]);
+  }
+  return folder;
+}
+
 void checkMesh(const segment::Mesh& mesh) {
   if (mesh.faces.empty()) fail("a reader accepted a mesh without faces");
   if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size()) fail("normals of the wrong count");

@@ -13,13 +13,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace unfurl;
-  static const std::filesystem::path folder = fuzz::scratchDir() / "surface";
-  static const char* const kNames[] = {"meta.json", "x.tif", "y.tif", "z.tif", "mask.tif"};
-  std::error_code ec;
-  std::filesystem::remove_all(folder, ec);
-  std::filesystem::create_directories(folder, ec);
-  const auto parts = fuzz::splitParts(std::string_view(reinterpret_cast<const char*>(data), size), 5);
-  for (std::size_t i = 0; i < parts.size(); ++i) fuzz::writeFile(folder / kNames[i], parts[i]);
+  const std::filesystem::path folder =
+      fuzz::writeTifxyzInput(std::string_view(reinterpret_cast<const char*>(data), size));
   segment::ReadOptions options;
   options.tifxyzCheckScale = size % 2 == 0;  // both: a contradicting scale refused, or accepted
   try {
