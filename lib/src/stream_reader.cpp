@@ -52,6 +52,12 @@ bool StreamReader::fill() {
   return true;
 }
 
+bool StreamReader::nextHeaderLine(std::string_view& line) {
+  if (!nextLine(line)) return false;
+  if (line.find('\0') != std::string_view::npos) failAtLine("a NUL byte in a header line (a header is text)");
+  return true;
+}
+
 bool StreamReader::nextLine(std::string_view& line) {
   std::size_t scanFrom = m_pos;
   for (;;) {

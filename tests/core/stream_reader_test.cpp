@@ -67,6 +67,19 @@ TEST(StreamReader, ReadsBinaryAfterATextHeader) {
   EXPECT_EQ(reader.remaining(), 0u);
 }
 
+TEST(StreamReader, HeaderLinesRefuseANulByte) {
+  test::TempDir dir;
+  std::string text = "key: value\ndata file: a.raw?.txt\n";
+  text[text.find('?')] = '\0';
+  test::writeFile(dir / "h.txt", text);
+  StreamReader reader(dir / "h.txt");
+  std::string_view line;
+  ASSERT_TRUE(reader.nextHeaderLine(line));
+  EXPECT_EQ(line, "key: value");
+  test::expectError([&] { reader.nextHeaderLine(line); }, Status::InvalidInput,
+                    {"h.txt", "line 2", "a NUL byte in a header line"});
+}
+
 TEST(StreamReader, TruncatedReadNamesTheFileAndOffset) {
   test::TempDir dir;
   test::writeFile(dir / "t.bin", "abcd");

@@ -58,13 +58,11 @@ Header readHeader(const fs::path& path) {
   StreamReader in(path, std::size_t(1) << 16);
   std::string_view line;
   bool sawDataFile = false;
-  while (in.nextLine(line)) {
+  while (in.nextHeaderLine(line)) {
     if (in.lineNumber() > kMaxHeaderLines) {
       throw InvalidInputError(fileMessage(path, "no ElementDataFile in the first " + std::to_string(kMaxHeaderLines) +
                                                     " lines: not a MetaImage header"));
     }
-    // A NUL would cut a file name (and the message naming it) short: a header is text.
-    if (line.find('\0') != std::string_view::npos) in.failAtLine("a NUL byte in a header line (a header is text)");
     const std::string_view text = trimSpaces(line);
     if (text.empty()) continue;
     const std::size_t equals = text.find('=');

@@ -70,13 +70,11 @@ Header readHeader(const fs::path& path) {
     throw InvalidInputError(fileMessage(
         path, "not a NRRD file: the first line is " + quoteToken(magic) + ", expected NRRD0001 to NRRD0005"));
   }
-  while (in.nextLine(line)) {
+  while (in.nextHeaderLine(line)) {
     if (in.lineNumber() > kMaxHeaderLines) {
       throw InvalidInputError(fileMessage(path, "header longer than " + std::to_string(kMaxHeaderLines) +
                                                     " lines without the blank line that ends it"));
     }
-    // A NUL would cut a file name (and the message naming it) short: a header is text.
-    if (line.find('\0') != std::string_view::npos) in.failAtLine("a NUL byte in a header line (a header is text)");
     const std::string_view text = trimSpaces(line);
     if (text.empty()) {
       header.attached = true;

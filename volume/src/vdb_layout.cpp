@@ -9,6 +9,7 @@
 
 #include <array>
 #include <bit>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <optional>
@@ -139,10 +140,12 @@ void checkBloscBuffer(Reader& in, std::uint64_t bytes, std::uint64_t expected, s
   std::array<std::uint8_t, kBloscHeader> header;
   const std::int64_t at = in.pos();
   in.read(header.data(), header.size(), what);
-  const auto u32 = [&](std::size_t i) {
-    return std::uint32_t(header[i]) | std::uint32_t(header[i + 1]) << 8 | std::uint32_t(header[i + 2]) << 16 |
-           std::uint32_t(header[i + 3]) << 24;
+  const auto u32 = [&](std::size_t i) {  // blosc's header is little-endian, like the host
+    std::uint32_t v;
+    std::memcpy(&v, header.data() + i, sizeof v);
+    return v;
   };
+
   constexpr std::uint32_t kPadBytes = 128;  // compression::BLOSC_PAD_BYTES
   if (u32(4) != expected && !(padded && u32(4) == kPadBytes && expected <= kPadBytes)) {
     in.failAt(at, std::string(what) + ": a blosc chunk of " + std::to_string(u32(4)) + " bytes, expected " +

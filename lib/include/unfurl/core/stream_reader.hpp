@@ -23,6 +23,9 @@ public:
   /// The next line without its "\n" or "\r\n"; false at end of file. The view is valid until the
   /// next call. \throw InvalidInputError for a line longer than maxLineLength().
   bool nextLine(std::string_view& line);
+  /// nextLine() for the lines of a text header: \throw InvalidInputError naming the line for a NUL
+  /// byte (it would cut a file name the header gives, and any message naming it, short).
+  bool nextHeaderLine(std::string_view& line);
   /// Copies exactly `size` bytes. \throw InvalidInputError("truncated ...") if the file ends first.
   void read(void* destination, std::size_t size, std::string_view what = "data");
   /// Reads up to `size` bytes; returns how many (0 at end of file).
