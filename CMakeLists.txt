@@ -10,7 +10,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 # Hidden symbols by default: every library is built position independent with hidden
-# visibility; only the C API (lib/include/unfurl/unfurl.h, UNFURL_API) is exported from the
+# visibility; only the C API (capi/include/unfurl/unfurl.h, UNFURL_API) is exported from the
 # shared library. The module targets are static libraries linked into the CLI and that library.
 set(CMAKE_CXX_VISIBILITY_PRESET hidden)
 set(CMAKE_C_VISIBILITY_PRESET hidden)
@@ -39,7 +39,9 @@ add_subdirectory(segment)
 add_subdirectory(volume)
 add_subdirectory(flatten)
 add_subdirectory(texture)
-add_subdirectory(lib/capi)
+add_subdirectory(merge)
+add_subdirectory(phantom)
+add_subdirectory(capi)
 add_subdirectory(apps)
 include(cmake/Install.cmake)
 if(UNFURL_BUILD_EXAMPLES)

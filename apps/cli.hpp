@@ -17,7 +17,7 @@ namespace unfurl::cli {
 
 using Json = nlohmann::ordered_json;
 
-/// Exit codes (../shared/design/FORMATS.md).
+/// Exit codes (docs/FORMATS.md).
 enum ExitCode : int {
   kExitOk = 0,
   kExitOther = 1,

@@ -19,6 +19,7 @@
 #include "unfurl/flatten/error_images.hpp"
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
+#include "unfurl/flatten/metrics_json.hpp"
 #include "unfurl/segment/io.hpp"
 
 namespace unfurl::cli {
@@ -32,6 +33,7 @@ struct Cell {
   long flips = 0;
   int iterations = 0, converged = 0, fellBack = 0;
   char usedMethod[16] = {0};
+  char metrics[1024] = {0};  // flatten::metricsJson of the flattening
   char error[240] = {0};
 };
 
@@ -88,6 +90,7 @@ Cell runCell(const segment::Mesh& mesh, flatten::Method method, const fs::path& 
       cell.fDeg = m.fDeg;
       cell.e = m.e;
       cell.flips = long(m.flips);
+      std::snprintf(cell.metrics, sizeof cell.metrics, "%s", flatten::metricsJson(m).c_str());
       cell.iterations = r.iterations;
       cell.converged = r.converged;
       cell.fellBack = r.fellBack;
@@ -165,17 +168,13 @@ int runCompare(const std::vector<std::string>& arguments) {
       cells[i].push_back(c);
       Json r;
       if (c.ok) {
-        r = {{"L2", c.l2},
-             {"Linf", c.linf},
-             {"F_deg", c.fDeg},
-             {"E", c.e},
-             {"flips", c.flips},
-             {"iterations", c.iterations},
+        r = Json::parse(c.metrics);
+        r.update(Json{{"iterations", c.iterations},
              {"converged", bool(c.converged)},
              {"fallback", c.fellBack ? Json(c.usedMethod) : Json(nullptr)},
              {"seconds", c.seconds},
              {"peak_rss_mb", c.rssMb},
-             {"output", (cellDir / "flattened.obj").string()}};
+             {"output", (cellDir / "flattened.obj").string()}});
       } else {
         r = {{"error", c.error}, {"seconds", nullptr}, {"peak_rss_mb", c.rssMb}};
       }

@@ -8,27 +8,13 @@
 #include "unfurl/flatten/error_images.hpp"
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
+#include "unfurl/flatten/metrics_json.hpp"
 #include "unfurl/segment/io.hpp"
 
 namespace unfurl::cli {
 namespace {
 
-Json metricsJson(const flatten::DistortionMetrics& m) {
-  Json j;
-  j["L2"] = m.l2;
-  j["Linf"] = m.linf;
-  j["F_deg"] = m.fDeg;
-  j["F_abf"] = m.fAbf;
-  j["E"] = m.e;
-  j["flips"] = m.flips;
-  j["degenerate"] = m.degenerate;
-  j["angle_error_mean_deg"] = m.angleErrorMeanDeg;
-  j["angle_error_max_deg"] = m.angleErrorMaxDeg;
-  j["area_ratio_p1"] = m.areaRatioP1;
-  j["area_ratio_p50"] = m.areaRatioP50;
-  j["area_ratio_p99"] = m.areaRatioP99;
-  return j;
-}
+Json metricsObject(const flatten::DistortionMetrics& m) { return Json::parse(flatten::metricsJson(m)); }
 
 void sayMetrics(const Output& out, const flatten::DistortionMetrics& m) {
   char line[200];
@@ -121,7 +107,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["seconds"] = seconds;
   j["peak_rss_mb"] = peakRssMb();
   j["scale"] = result.map.scale;
-  const Json metrics = metricsJson(m);
+  const Json metrics = metricsObject(m);
   for (const auto& [key, value] : metrics.items()) j[key] = value;
   j["output"] = output.string();
   j["input"] = input.string();
@@ -181,7 +167,7 @@ int runMetrics(const std::vector<std::string>& arguments) {
   j["seconds"] = nowSeconds() - start;
   j["peak_rss_mb"] = peakRssMb();
   j["scale"] = m.scale;
-  const Json metrics = metricsJson(m);
+  const Json metrics = metricsObject(m);
   for (const auto& [key, value] : metrics.items()) j[key] = value;
   j["output"] = args.has("images") ? Json(args.value("images")) : Json(nullptr);
   j["input"] = input.string();

@@ -10,87 +10,15 @@
 #include "render_args.hpp"
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/version.hpp"
-#include "unfurl/texture/composite.hpp"
-#include "unfurl/texture/merge.hpp"
+#include "unfurl/merge/composite.hpp"
+#include "unfurl/merge/merge.hpp"
+#include "unfurl/merge/seam_report.hpp"
 #include "unfurl/volume/volume.hpp"
 
 namespace unfurl::cli {
 namespace {
 
 namespace fs = std::filesystem;
-
-Json statsJson(const texture::DisplacementStats& s, double voxelSizeUm) {
-  Json j = {{"mean", {s.mean.x, s.mean.y}},      {"rms", s.rms},    {"p95", s.p95}, {"max", s.max},
-            {"baseline_shift", s.baselineShift}, {"count", s.count}};
-  if (voxelSizeUm > 0.0) {
-    j["rms_um"] = s.rms * voxelSizeUm;
-    j["baseline_shift_um"] = s.baselineShift * voxelSizeUm;
-  }
-  return j;
-}
-
-Json nullableNumber(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
-
-// The seam report (FORMATS.md: segments, pairs, output) plus the placement of every segment.
-Json reportJson(const std::vector<fs::path>& paths, const std::vector<texture::MergeInput>& inputs,
-                const texture::MergeResult& r, const texture::MergeOptions& options, double voxelSizeUm,
-                const std::vector<std::string>& heatmaps, const std::string& output) {
-  Json j;
-  j["unfurl_version"] = versionString();
-  Json segs = Json::array();
-  for (const fs::path& p : paths) segs.push_back(p.string());
-  j["segments"] = segs;
-  j["model"] = texture::alignmentModelName(options.alignment.model);
-  j["warp"] = options.alignment.warp;
-  j["seam_aware"] = options.seamAware;
-  j["canvas"] = {{"min", {r.canvasMin.x, r.canvasMin.y}}, {"max", {r.canvasMax.x, r.canvasMax.y}}};
-  Json placements = Json::array();
-  for (std::size_t i = 0; i < inputs.size(); ++i) {
-    const auto& t = r.alignment.placements[i].transform;
-    const auto& m = r.segments[i];
-    Json e = {{"name", inputs[i].name},
-              {"placed", m.placed},
-              {"angle_deg", t.angle() * 180.0 / kPi},
-              {"scale", t.scale()},
-              {"translation", {t.t.x, t.t.y}},
-              {"L2", m.l2},
-              {"independent_L2", m.independentL2}};
-    if (options.seamAware) {
-      e["iterations"] = m.iterations;
-      e["converged"] = m.converged;
-      e["constraint_rms"] = m.constraintRms;
-    }
-    placements.push_back(e);
-  }
-  j["placements"] = placements;
-  Json pairs = Json::array();
-  for (std::size_t p = 0; p < r.pairs.size(); ++p) {
-    const auto& s = r.pairs[p];
-    Json e = {{"a", s.a},
-              {"b", s.b},
-              {"overlaps", s.overlaps},
-              {"overlap_area", s.areaA},
-              {"overlap_area_b", s.areaB},
-              {"fraction_a", s.fractionA},
-              {"fraction_b", s.fractionB},
-              {"correspondences", s.correspondences}};
-    if (s.overlaps) {
-      e["seam"] = statsJson(s.after, voxelSizeUm);
-      e["seam_line"] = statsJson(s.seamLine, voxelSizeUm);
-      e["seam_before"] = statsJson(s.before, voxelSizeUm);
-      e["ncc_before"] = nullableNumber(s.nccBefore);
-      e["ncc_after"] = nullableNumber(s.nccAfter);
-      if (p < heatmaps.size() && !heatmaps[p].empty()) e["heatmap"] = heatmaps[p];
-    }
-    pairs.push_back(e);
-  }
-  j["pairs"] = pairs;
-  j["seam_rms"] = r.seamRms;
-  j["units"] = "canvas units = voxels (x render scale for pixels)";
-  j["output"] = output;
-  j["seconds"] = r.seconds;
-  return j;
-}
 
 }  // namespace
 
@@ -120,20 +48,20 @@ int runMerge(const std::vector<std::string>& arguments) {
   const Output out{args.json(), args.quiet()};
   const bool render = args.has("volume");
   const fs::path output = args.value("output");
-  texture::MergeOptions options;
+  merge::MergeOptions options;
   options.overlap.tolerance = args.number("tolerance", options.overlap.tolerance);
   options.overlap.spacing = args.number("spacing", options.overlap.spacing);
-  options.alignment.model = texture::parseAlignmentModel(args.value("model", "rigid"));
+  options.alignment.model = merge::parseAlignmentModel(args.value("model", "rigid"));
   options.alignment.warp = args.has("warp");
   options.alignment.fixedSegment = std::size_t(args.integer("fixed", 0));
   options.seamAware = args.has("seam-aware");
   options.seamWeight = args.number("seam-weight", options.seamWeight);
   RenderSettings settings;
-  texture::CompositeOptions composite;
+  merge::CompositeOptions composite;
   if (render) {
     settings = parseRenderSettings(args);
     settings.options.scale = args.number("scale", 1.0);
-    composite.mode = texture::parseCompositeMode(args.value("composite", "feather"));
+    composite.mode = merge::parseCompositeMode(args.value("composite", "feather"));
     composite.featherWidth = args.number("feather", composite.featherWidth);
     composite.sourceImagePath = args.value("sources", "");
   }
@@ -156,10 +84,10 @@ int runMerge(const std::vector<std::string>& arguments) {
     flat.push_back(
         loadFlattened(args, paths[i], out, progress.sub(0.3 * double(i) / double(n), 0.3 * double(i + 1) / double(n))));
   }
-  std::vector<texture::MergeInput> inputs;
+  std::vector<merge::MergeInput> inputs;
   for (std::size_t i = 0; i < n; ++i) inputs.push_back({paths[i].stem().string(), &flat[i].read.mesh, flat[i].map.uv});
   options.progress = progress.sub(0.3, render ? 0.6 : 1.0);
-  texture::MergeResult merged = texture::mergeSegments(inputs, options);
+  merge::MergeResult merged = merge::mergeSegments(inputs, options);
 
   std::string written;
   std::error_code ec;
@@ -178,15 +106,15 @@ int runMerge(const std::vector<std::string>& arguments) {
     written = output.string();
   } else {
     const texture::RenderOptions& ro = settings.options;
-    texture::measureImageAgreement(*vol, inputs, merged, ro);
-    std::vector<texture::CompositeSource> sources;
+    merge::measureImageAgreement(*vol, inputs, merged, ro);
+    std::vector<merge::CompositeSource> sources;
     for (std::size_t i = 0; i < n; ++i) {
       if (merged.segments[i].placed) sources.push_back({inputs[i].mesh, merged.segments[i].canvasUv});
     }
     texture::RenderOptions co = ro;
     co.progress = progress.sub(0.6, 1.0);
     settings.output.metadata.values["unfurl:merge"] = std::to_string(sources.size()) + " segments";
-    texture::renderComposite(*vol, sources, merged.canvasMin, merged.canvasMax, co, composite, settings.target,
+    merge::renderComposite(*vol, sources, merged.canvasMin, merged.canvasMax, co, composite, settings.target,
                              settings.output);
     written = settings.target.string();
   }
@@ -196,18 +124,20 @@ int runMerge(const std::vector<std::string>& arguments) {
   for (std::size_t p = 0; p < merged.pairs.size(); ++p) {
     if (!merged.pairs[p].overlaps) continue;
     double range = 0.0;
-    const Image8 heat = texture::seamHeatmap(inputs, merged, p, 0.0, &range);
+    const Image8 heat = merge::seamHeatmap(inputs, merged, p, 0.0, &range);
     const fs::path file = report.parent_path() / (report.stem().string() + "_" + inputs[merged.pairs[p].a].name + "_" +
                                                   inputs[merged.pairs[p].b].name + ".png");
     writePng(file, heat,
              {{"unfurl:quantity", "seam displacement |d| (voxels)"}, {"unfurl:range", "0 " + std::to_string(range)}});
     heatmaps[p] = file.string();
   }
-  const Json j = reportJson(paths, inputs, merged, options, voxelSize, heatmaps, written);
-  writeTextFile(report.string(), j.dump(2) + "\n");
+  merge::SeamReportContext context{{}, voxelSize, heatmaps, written};
+  for (const fs::path& p : paths) context.segments.push_back(p.string());
+  const std::string reportText = merge::seamReportJson(inputs, merged, options, context);
+  writeTextFile(report.string(), reportText + "\n");
   bar.finish();
   if (args.json()) {
-    Json summary = j;
+    Json summary = Json::parse(reportText);
     summary["report"] = report.string();
     summary["seconds"] = nowSeconds() - start;
     summary["peak_rss_mb"] = peakRssMb();
@@ -216,7 +146,7 @@ int runMerge(const std::vector<std::string>& arguments) {
   }
   char line[300];
   std::snprintf(line, sizeof line, "%zu segments, %s placement%s%s; seam RMS %.3f voxels over all overlaps", n,
-                texture::alignmentModelName(options.alignment.model), options.alignment.warp ? " + warp" : "",
+                merge::alignmentModelName(options.alignment.model), options.alignment.warp ? " + warp" : "",
                 options.seamAware ? ", seam-aware" : "", merged.seamRms);
   out.say(line);
   for (const auto& s : merged.pairs) {

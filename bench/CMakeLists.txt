@@ -1,7 +1,7 @@
 add_executable(bench_mesh_io mesh_io_bench.cpp)
-target_link_libraries(bench_mesh_io PRIVATE unfurl_segment)
+target_link_libraries(bench_mesh_io PRIVATE unfurl_segment unfurl_phantom)
 add_executable(bench_flatten flatten_bench.cpp)
-target_link_libraries(bench_flatten PRIVATE unfurl_flatten)
+target_link_libraries(bench_flatten PRIVATE unfurl_flatten unfurl_phantom)
 
 # Compares with OpenVDB's BoxSampler directly: includes OpenVDB and the module's internal header.
 add_executable(bench_volume_sampler volume_sampler_bench.cpp)
@@ -10,4 +10,4 @@ target_include_directories(bench_volume_sampler PRIVATE ${PROJECT_SOURCE_DIR}/vo
 set_target_properties(bench_volume_sampler PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)
 
 add_executable(bench_render render_bench.cpp)
-target_link_libraries(bench_render PRIVATE unfurl_texture TBB::tbb)
+target_link_libraries(bench_render PRIVATE unfurl_texture unfurl_phantom TBB::tbb)

@@ -17,10 +17,11 @@
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/segment/normals.hpp"
-#include "unfurl/segment/phantom.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 using namespace unfurl;
 using namespace unfurl::segment;
+using namespace unfurl::phantom;
 
 namespace {
 

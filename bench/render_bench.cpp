@@ -27,9 +27,9 @@
 #include <string>
 #include <vector>
 
-#include "unfurl/segment/phantom.hpp"
+#include "unfurl/phantom/sheet.hpp"
 #include "unfurl/texture/render.hpp"
-#include "unfurl/volume/phantom_volume.hpp"
+#include "unfurl/phantom/phantom_volume.hpp"
 
 using namespace unfurl;
 
@@ -51,18 +51,18 @@ double peakRssMb() {
 }
 
 struct Setup {
-  volume::PhantomVolume phantom;
-  segment::PhantomSegment seg;
+  phantom::PhantomVolume phantom;
+  phantom::PhantomSegment seg;
   flatten::UvMap map;
 };
 
 Setup makeSetup() {
-  volume::PhantomVolumeParams params;
+  phantom::PhantomVolumeParams params;
   const double extent = params.sheet.outerRadius + params.sheet.waviness + 20.0;
   params.sheet.center = {extent, extent, 8.0};
-  Setup s{volume::makePhantomVolume(params), {}, {}};
-  const segment::SpiralSheet sheet(params.sheet);
-  s.seg = segment::makePhantomSegments(sheet)[2];
+  Setup s{phantom::makePhantomVolume(params), {}, {}};
+  const phantom::SpiralSheet sheet(params.sheet);
+  s.seg = phantom::makePhantomSegments(sheet)[2];
   s.map.uv = s.seg.sheetCoords;
   s.map.min = {s.seg.s0, s.seg.h0};
   s.map.max = {s.seg.s1, s.seg.h1};

@@ -1,4 +1,4 @@
-# Third-party dependencies, found the Debian 12 way (see ../shared/design/DEPENDENCIES.md).
+# Third-party dependencies, found the Debian 12 way (see docs/ARCHITECTURE.md, third-party libraries).
 # Prefer upstream CMake configs: Debian's OpenVDB module dir also holds FindTBB / FindOpenEXR /
 # FindIlmBase modules that would otherwise shadow the real configs.
 set(CMAKE_FIND_PACKAGE_PREFER_CONFIG ON)

@@ -10,7 +10,7 @@ install(TARGETS unfurl_c EXPORT unfurlCTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT c
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT c
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT c)
-install(FILES ${PROJECT_SOURCE_DIR}/lib/include/unfurl/unfurl.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/unfurl
+install(FILES ${PROJECT_SOURCE_DIR}/capi/include/unfurl/unfurl.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/unfurl
         COMPONENT c)
 install(EXPORT unfurlCTargets NAMESPACE unfurl:: DESTINATION ${UNFURL_CMAKE_DIR} COMPONENT c)
 
@@ -20,13 +20,14 @@ install(TARGETS unfurl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT cli
 # The C++ library: the static modules and one interface target over them (unfurl::unfurl). Their
 # third-party dependencies are found again by unfurlConfig.cmake when CXX is asked for.
 add_library(unfurl_cxx INTERFACE)
-target_link_libraries(unfurl_cxx INTERFACE unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core)
+target_link_libraries(unfurl_cxx INTERFACE unfurl_phantom unfurl_merge unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core)
 set_target_properties(unfurl_cxx PROPERTIES EXPORT_NAME unfurl)
 set_target_properties(unfurl_cholmod PROPERTIES EXPORT_NAME cholmod)
-install(TARGETS unfurl_cxx unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core unfurl_cholmod
+# unfurl_embree is internal: its archive is installed (unfurl_segment and unfurl_texture link it), its header is not.
+install(TARGETS unfurl_cxx unfurl_phantom unfurl_merge unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_embree unfurl_core unfurl_cholmod
         EXPORT unfurlCxxTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT cxx)
-foreach(_module lib volume segment flatten texture)
+foreach(_module lib volume segment flatten texture merge phantom)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${_module}/include/unfurl DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
           COMPONENT cxx FILES_MATCHING PATTERN "*.hpp")
 endforeach()

@@ -10,6 +10,7 @@ unfurl_module(NAME unfurl_flatten
     src/lscm.cpp
     src/mass_spring.cpp
     src/metrics.cpp
+    src/metrics_json.cpp
     src/sparse_cholesky.cpp
     src/uv_map.cpp
   PUBLIC_DEPS unfurl_segment

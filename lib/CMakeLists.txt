@@ -5,6 +5,7 @@ unfurl_module(NAME unfurl_core
     src/error.cpp
     src/image_png.cpp
     src/log.cpp
+    src/pixel_font.cpp
     src/progress.cpp
     src/stream_reader.cpp
     src/tiled_exr.cpp

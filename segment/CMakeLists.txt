@@ -1,3 +1,4 @@
+add_subdirectory(embree)
 unfurl_module(NAME unfurl_segment
   SOURCES
     src/cleanup.cpp
@@ -8,10 +9,9 @@ unfurl_module(NAME unfurl_segment
     src/obj_io.cpp
     src/off_io.cpp
     src/overlap.cpp
-    src/phantom.cpp
     src/ply_io.cpp
     src/stl_io.cpp
     src/topology.cpp
     src/tifxyz_io.cpp
   PUBLIC_DEPS unfurl_core
-  PRIVATE_DEPS embree TIFF::TIFF nlohmann_json::nlohmann_json TBB::tbb)
+  PRIVATE_DEPS unfurl_embree TIFF::TIFF nlohmann_json::nlohmann_json TBB::tbb)

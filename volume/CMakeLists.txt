@@ -1,12 +1,9 @@
 unfurl_module(NAME unfurl_volume
   SOURCES
     src/dependency_info.cpp
-    src/glyph_font.cpp
     src/ingest.cpp
     src/metaimage_source.cpp
     src/nrrd_source.cpp
-    src/phantom_source.cpp
-    src/phantom_volume.cpp
     src/raw_reader.cpp
     src/sampler.cpp
     src/slice_source.cpp
@@ -14,7 +11,7 @@ unfurl_module(NAME unfurl_volume
     src/volume_builder.cpp
     src/vdb_layout.cpp
     src/volume_file.cpp
-  PUBLIC_DEPS unfurl_core unfurl_segment
+  PUBLIC_DEPS unfurl_core
   PRIVATE_DEPS OpenVDB::openvdb TBB::tbb TIFF::TIFF ZLIB::ZLIB nlohmann_json::nlohmann_json)
 # OpenVDB's headers define template statics (type names, once-flags) that libopenvdb also holds:
 # with hidden visibility the two copies diverge and openvdb::initialize() crashes. Keep default

@@ -32,6 +32,7 @@
 
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/core/pixel_font.hpp"
 
 namespace unfurl::flatten {
 namespace {
@@ -64,39 +65,12 @@ constexpr std::int64_t kSubpixel = std::int64_t(1) << kSubpixelBits;
 /// +inf stripes: period (pixels) along x + y and the part of it painted magenta.
 constexpr int kStripePeriod = 4, kStripeWidth = 2;
 /// Legend metrics in units of the text scale (one font pixel).
-constexpr int kGlyphWidth = 5, kGlyphHeight = 7, kGlyphAdvance = 6;
+constexpr int kGlyphWidth = kFontColumns, kGlyphHeight = kFontRows, kGlyphAdvance = 6;
 constexpr int kLegendPad = 4, kBarHeight = 12, kMinBarWidth = 48, kLabelGap = 6;
 /// Text scale = map width / this, clamped to [1, kMaxTextScale].
 constexpr int kTextScaleWidth = 320, kMaxTextScale = 8;
 /// Label precision: the smallest number of significant digits ≥ the first that tells min from max.
 constexpr int kMinLabelDigits = 4, kMaxLabelDigits = 17;
-
-struct Glyph {
-  char c;
-  std::array<std::uint8_t, kGlyphHeight> rows;  ///< bit 4 = leftmost column
-};
-
-// Our own 5×7 font, just the characters number labels need.
-constexpr std::array<Glyph, 18> kFont{{
-    {'0', {0b01110, 0b10001, 0b10011, 0b10101, 0b11001, 0b10001, 0b01110}},
-    {'1', {0b00100, 0b01100, 0b00100, 0b00100, 0b00100, 0b00100, 0b01110}},
-    {'2', {0b01110, 0b10001, 0b00001, 0b00010, 0b00100, 0b01000, 0b11111}},
-    {'3', {0b11111, 0b00010, 0b00100, 0b00010, 0b00001, 0b10001, 0b01110}},
-    {'4', {0b00010, 0b00110, 0b01010, 0b10010, 0b11111, 0b00010, 0b00010}},
-    {'5', {0b11111, 0b10000, 0b11110, 0b00001, 0b00001, 0b10001, 0b01110}},
-    {'6', {0b00110, 0b01000, 0b10000, 0b11110, 0b10001, 0b10001, 0b01110}},
-    {'7', {0b11111, 0b00001, 0b00010, 0b00100, 0b01000, 0b01000, 0b01000}},
-    {'8', {0b01110, 0b10001, 0b10001, 0b01110, 0b10001, 0b10001, 0b01110}},
-    {'9', {0b01110, 0b10001, 0b10001, 0b01111, 0b00001, 0b00010, 0b01100}},
-    {'.', {0b00000, 0b00000, 0b00000, 0b00000, 0b00000, 0b01100, 0b01100}},
-    {'-', {0b00000, 0b00000, 0b00000, 0b11111, 0b00000, 0b00000, 0b00000}},
-    {'+', {0b00000, 0b00100, 0b00100, 0b11111, 0b00100, 0b00100, 0b00000}},
-    {'e', {0b00000, 0b00000, 0b01110, 0b10001, 0b11111, 0b10000, 0b01110}},
-    {'i', {0b00100, 0b00000, 0b01100, 0b00100, 0b00100, 0b00100, 0b01110}},
-    {'n', {0b00000, 0b00000, 0b10110, 0b11001, 0b10001, 0b10001, 0b10001}},
-    {'f', {0b00110, 0b01001, 0b01000, 0b11100, 0b01000, 0b01000, 0b01000}},
-    {'a', {0b00000, 0b00000, 0b01110, 0b00001, 0b01111, 0b10001, 0b01111}},
-}};
 
 Rgb colourAt(double t) {
   t = std::clamp(t, 0.0, 1.0);
@@ -138,13 +112,10 @@ int textWidth(const std::string& text, int scale) {
 
 void drawText(Image8& image, const std::string& text, int x, int y, int scale, Rgb rgb) {
   for (const char ch : text) {
-    const auto glyph = std::find_if(kFont.begin(), kFont.end(), [ch](const Glyph& g) { return g.c == ch; });
-    if (glyph != kFont.end()) {
-      for (int row = 0; row < kGlyphHeight; ++row) {
-        for (int col = 0; col < kGlyphWidth; ++col) {
-          if (glyph->rows[row] & (1u << (kGlyphWidth - 1 - col))) {
-            fillRect(image, x + col * scale, y + row * scale, x + (col + 1) * scale, y + (row + 1) * scale, rgb);
-          }
+    for (int row = 0; row < kGlyphHeight; ++row) {
+      for (int col = 0; col < kGlyphWidth; ++col) {
+        if (glyphDot(ch, col, row)) {
+          fillRect(image, x + col * scale, y + row * scale, x + (col + 1) * scale, y + (row + 1) * scale, rgb);
         }
       }
     }

@@ -1,4 +1,4 @@
-// Distortion metrics of a parameterization, exactly as ../shared/design/METRICS.md defines them.
+// Distortion metrics of a parameterization, exactly as docs/METRICS.md defines them.
 //
 // Choices the definitions leave open (documented here and in the tests):
 // - Corner angles are geometric (unsigned) angles atan2(|a × b|, a · b) in [0, π], in 3D and in 2D.

@@ -3,7 +3,6 @@
 
 #include "unfurl/segment/overlap.hpp"
 
-#include <embree3/rtcore.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -17,7 +16,7 @@
 #include <mutex>
 #include <string>
 
-#include "embree_support.hpp"
+#include "embree_scene.hpp"  // Embree, through the internal target
 #include "mesh_topology.hpp"
 #include "unfurl/core/error.hpp"
 
@@ -36,10 +35,7 @@ constexpr double kCosineSlack = 1e-12;
 constexpr double kMaxCoordinate = 1e18;
 constexpr const char* kStage = "overlap";
 
-using unfurl::detail::DenormalsOff;
-using unfurl::detail::DeviceErrors;
-using unfurl::detail::onBuildProgress;
-using unfurl::detail::onDeviceError;
+using embree::DenormalsOff;
 
 /// Where on a triangle its closest point to a query lies.
 enum class Feature : std::uint8_t { Interior, Edge0, Edge1, Edge2, Vertex0, Vertex1, Vertex2 };
@@ -150,31 +146,7 @@ Surface prepareSurface(const Mesh& mesh, const std::string& name, double spacing
   return s;
 }
 
-/// One Embree device for both BVHs; released with everything in it.
-class Device {
-public:
-  Device() {
-    m_device = rtcNewDevice(nullptr);
-    if (!m_device) throw InternalError("Embree: cannot create a device");
-    rtcSetDeviceErrorFunction(m_device, onDeviceError, &m_errors);
-  }
-  ~Device() {
-    if (m_device) rtcReleaseDevice(m_device);
-  }
-  Device(const Device&) = delete;
-  Device& operator=(const Device&) = delete;
-
-  RTCDevice get() const noexcept { return m_device; }
-  /// \throw InternalError with the first error Embree reported.
-  void check(const std::string& what) {
-    std::lock_guard<std::mutex> lock(m_errors.mutex);
-    if (!m_errors.message.empty()) throw InternalError(what + ": " + m_errors.message);
-  }
-
-private:
-  RTCDevice m_device = nullptr;
-  DeviceErrors m_errors;
-};
+using embree::Device;
 
 /// A BVH of one surface. Vertices are stored relative to the centre of its bounds, which keeps
 /// the single-precision rounding small; `margin` covers that rounding in every query radius.
@@ -184,48 +156,10 @@ public:
     const Mesh& mesh = *surface.mesh;
     m_origin = (surface.bounds.min + surface.bounds.max) * 0.5;
     m_margin = 8.0 * FLT_EPSILON * (norm(surface.bounds.extent()) + tolerance) + 1e-30;
-    m_scene.reset(rtcNewScene(device.get()));
-    if (!m_scene) {
-      device.check("Embree scene");
-      throw InternalError("Embree: cannot create a scene");
-    }
-    RTCGeometry geometry = rtcNewGeometry(device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
-    if (!geometry) {
-      device.check("Embree geometry");
-      throw InternalError("Embree: cannot create a geometry");
-    }
-    auto* vertices = static_cast<float*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                                 3 * sizeof(float), mesh.vertexCount()));
-    auto* indices = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                   3 * sizeof(unsigned), mesh.faceCount()));
-    if (!vertices || !indices) {
-      rtcReleaseGeometry(geometry);
-      device.check("Embree geometry buffers");
-      throw OutOfMemoryError("Embree: cannot allocate the buffers of " + surface.name);
-    }
-    for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
-      const Vec3d& p = mesh.positions[v];
-      // Unreferenced vertices were not checked; Embree never reads them, keep them finite anyway.
-      const Vec3d q = isFinite(p) ? p - m_origin : Vec3d{};
-      vertices[3 * v] = float(q.x);
-      vertices[3 * v + 1] = float(q.y);
-      vertices[3 * v + 2] = float(q.z);
-    }
-    for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
-      for (int k = 0; k < 3; ++k) indices[3 * f + std::size_t(k)] = unsigned(mesh.faces[f][std::size_t(k)]);
-    }
-    rtcCommitGeometry(geometry);
-    rtcAttachGeometry(m_scene.get(), geometry);
-    rtcReleaseGeometry(geometry);
-    unfurl::detail::BuildProgress build{&m_progress, kStage};
-    rtcSetSceneProgressMonitorFunction(m_scene.get(), onBuildProgress, &build);
-    {
-      DenormalsOff denormals;
-      rtcCommitScene(m_scene.get());
-    }
-    rtcSetSceneProgressMonitorFunction(m_scene.get(), nullptr, nullptr);
-    m_progress.check();
-    device.check("Embree BVH of " + surface.name);  // a cancelled build reports an error too
+    m_scene = embree::newScene(device);
+    // Unreferenced vertices were not checked; Embree never reads them, keep them finite anyway.
+    embree::attachTriangles(device, m_scene.get(), mesh, m_origin, 0, surface.name, embree::NonFinite::Zero);
+    embree::commitScene(device, m_scene.get(), m_progress, kStage, "Embree BVH of " + surface.name);
   }
   Bvh(const Bvh&) = delete;
   Bvh& operator=(const Bvh&) = delete;
@@ -236,11 +170,7 @@ public:
 
 private:
   Progress m_progress;
-  struct SceneRelease {
-    void operator()(RTCScene scene) const noexcept { rtcReleaseScene(scene); }
-  };
-  // Owned by a unique_ptr: a constructor that throws (a cancelled build) still releases it.
-  std::unique_ptr<RTCSceneTy, SceneRelease> m_scene;
+  embree::Scene m_scene;
   Vec3d m_origin;
   double m_margin = 0.0;
 };

@@ -63,15 +63,16 @@ TEST(CApiMerge, TwoPiecesOfAPlaneMergeWithAZeroSeamAndAReport) {
   const auto& pair = report["pairs"][0];
   EXPECT_EQ(pair["a"], 0);
   EXPECT_EQ(pair["b"], 1);
-  EXPECT_EQ(pair["name_a"], "left");
-  EXPECT_EQ(pair["name_b"], "segment_1");
+  EXPECT_EQ(report["placements"][0]["name"], "left");
+  EXPECT_EQ(report["placements"][1]["name"], "segment_1");
   EXPECT_TRUE(pair["overlaps"].get<bool>());
   EXPECT_NEAR(pair["overlap_area"].get<double>(), 20.0 * 40.0, 1e-6);
   EXPECT_LT(pair["seam"]["rms"].get<double>(), 1e-6);
   EXPECT_GT(pair["seam_line"]["count"].get<int>(), 0);
   EXPECT_TRUE(pair["ncc_before"].is_null());
-  EXPECT_EQ(report["segments"][0]["name"], "left");
-  EXPECT_TRUE(report["segments"][1]["placed"].get<bool>());
+  EXPECT_EQ(report["segments"][0], "left");  // the schema of `unfurl merge`'s seams.json
+  EXPECT_TRUE(report["placements"][1]["placed"].get<bool>());
+  EXPECT_TRUE(report["alignment"]["converged"].get<bool>());
 
   // Canvas uv: the same surface points land on the same canvas point in both segments.
   const double *ca = nullptr, *cb = nullptr;

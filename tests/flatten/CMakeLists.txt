@@ -9,3 +9,6 @@ target_link_libraries(flatten_sparse_cholesky_test PRIVATE Eigen3::Eigen)
 target_link_libraries(flatten_metrics_test PRIVATE TBB::tbb)
 target_link_libraries(flatten_error_images_test PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(flatten_flatten_test PRIVATE TBB::tbb)
+# Developable fixtures: patches of the phantom's spiral sheet.
+target_link_libraries(flatten_flatten_test PRIVATE unfurl_phantom)
+target_link_libraries(flatten_mass_spring_test PRIVATE unfurl_phantom)

@@ -13,7 +13,7 @@
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/segment/io.hpp"
-#include "unfurl/segment/phantom.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 using namespace unfurl;
 using namespace unfurl::flatten;
@@ -76,8 +76,8 @@ TEST(Flatten, PlanarGridFlattensToItselfUpToARigidMotion) {
 TEST(Flatten, DevelopableSurfacesFlattenIsometrically) {
   const auto cylinder = test::makeCylinderPatch(30, 10, 12.0, 2.5, 15.0);
   const auto cone = makeConePatch(30, 10);
-  const segment::SpiralSheet sheet(segment::SpiralSheetParams{});
-  const auto spiral = segment::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, 60.0, 400, 16);
+  const phantom::SpiralSheet sheet(phantom::SpiralSheetParams{});
+  const auto spiral = phantom::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, 60.0, 400, 16);
   for (Method method : {Method::AbfPlusPlus, Method::Lscm}) {
     SCOPED_TRACE(methodName(method));
     expectIsometric(cylinder, run(cylinder, method).map.uv, 1e-6);
@@ -267,8 +267,8 @@ TEST(Flatten, IsometricBeatsAbfPlusPlusOnStretchOnEverySharedDiskMesh) {
 }
 
 TEST(Flatten, IsometricKeepsADevelopableSheetIsometric) {
-  const segment::SpiralSheet sheet(segment::SpiralSheetParams{});
-  const auto spiral = segment::makeSheetMesh(sheet, 0.0, 400.0, 0.0, 60.0, 120, 16);
+  const phantom::SpiralSheet sheet(phantom::SpiralSheetParams{});
+  const auto spiral = phantom::makeSheetMesh(sheet, 0.0, 400.0, 0.0, 60.0, 120, 16);
   expectIsometric(spiral, run(spiral, Method::Isometric).map.uv, 1e-6);
 }
 

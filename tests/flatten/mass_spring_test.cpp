@@ -11,7 +11,7 @@
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/metrics.hpp"
-#include "unfurl/segment/phantom.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 namespace unfurl::flatten {
 namespace {
@@ -67,10 +67,10 @@ TEST(MassSpring, UnrollsAQuarterTurnCylinderPatch) {
 
 TEST(MassSpring, UnrollsASpiralRolledOnItself) {
   // 1.5 turns of the phantom spiral: a projection onto any plane would fold it over itself.
-  segment::SpiralSheetParams params;
+  phantom::SpiralSheetParams params;
   params.turns = 1.5;
-  const segment::SpiralSheet sheet(params);
-  const segment::Mesh mesh = segment::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, 81, 16);
+  const phantom::SpiralSheet sheet(params);
+  const segment::Mesh mesh = phantom::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, 81, 16);
   const MassSpringResult r = flattenMassSpring(mesh);
   EXPECT_NEAR(std::abs(r.unfurlTurning), 3.0 * kPi, 0.5);  // the roll the unfurl stage undid
   const DistortionMetrics m = computeMetrics(mesh, r.uv, {false});

@@ -11,10 +11,11 @@
 
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
-#include "unfurl/segment/phantom.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 using namespace unfurl;
 using namespace unfurl::segment;
+using namespace unfurl::phantom;
 
 namespace {
 

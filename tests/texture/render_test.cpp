@@ -17,8 +17,8 @@
 
 #include "render_fixtures.hpp"
 #include "test_support.hpp"
-#include "unfurl/segment/phantom.hpp"
-#include "unfurl/volume/phantom_volume.hpp"
+#include "unfurl/phantom/sheet.hpp"
+#include "unfurl/phantom/phantom_volume.hpp"
 
 namespace unfurl::texture {
 namespace {
@@ -584,7 +584,7 @@ TEST(Render, WritesIdenticalBytesOnOneAndTwoThreads) {
 // The spacing along the normal of a phantom segment to the neighbouring wraps' segments is the
 // spiral's wrap spacing.
 TEST(Render, SpacingOfThePhantomsWrapsIsItsWrapSpacing) {
-  volume::PhantomVolumeParams params;
+  phantom::PhantomVolumeParams params;
   params.sheet.turns = 2.5;
   params.sheet.innerRadius = 30.0;
   params.sheet.outerRadius = 90.0;
@@ -592,13 +592,13 @@ TEST(Render, SpacingOfThePhantomsWrapsIsItsWrapSpacing) {
   params.sheet.waviness = 0.0;  // a pure Archimedean spiral: one spacing everywhere
   params.sheet.center = {100.0, 100.0, 6.0};
   params.text.marginTop = params.text.marginBottom = 4.0;
-  const volume::PhantomVolume phantom = volume::makePhantomVolume(params);
-  const segment::SpiralSheet sheet(params.sheet);
-  segment::PhantomSegmentOptions segOptions;
+  const phantom::PhantomVolume phantom = phantom::makePhantomVolume(params);
+  const phantom::SpiralSheet sheet(params.sheet);
+  phantom::PhantomSegmentOptions segOptions;
   segOptions.segmentWidth = 150.0;
   segOptions.overlap = 30.0;
   segOptions.marginTop = segOptions.marginBottom = 2.0;
-  const auto segments = segment::makePhantomSegments(sheet, segOptions);
+  const auto segments = phantom::makePhantomSegments(sheet, segOptions);
   ASSERT_GT(segments.size(), 4u);
   // Segment 2 (s in [240, 390]) has a wrap inside (s ≥ ~264) and outside it everywhere.
   const auto& seg = segments[2];
@@ -641,7 +641,7 @@ TEST(Render, SpacingOfThePhantomsWrapsIsItsWrapSpacing) {
 }
 
 TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
-  volume::PhantomVolumeParams params;
+  phantom::PhantomVolumeParams params;
   params.sheet.turns = 1.5;
   params.sheet.innerRadius = 30.0;
   params.sheet.outerRadius = 90.0;
@@ -653,12 +653,12 @@ TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
   params.text.marginEnd = 16.0;
   params.text.marginTop = 6.0;
   params.text.marginBottom = 6.0;
-  const volume::PhantomVolume phantom = volume::makePhantomVolume(params);
-  const segment::SpiralSheet sheet(params.sheet);
-  segment::PhantomSegmentOptions segOptions;
+  const phantom::PhantomVolume phantom = phantom::makePhantomVolume(params);
+  const phantom::SpiralSheet sheet(params.sheet);
+  phantom::PhantomSegmentOptions segOptions;
   segOptions.segmentWidth = 200.0;
   segOptions.marginTop = segOptions.marginBottom = 2.0;
-  const auto segments = segment::makePhantomSegments(sheet, segOptions);
+  const auto segments = phantom::makePhantomSegments(sheet, segOptions);
   ASSERT_FALSE(segments.empty());
   const auto& seg = segments[1];
   // The sheet is developable: its ground-truth coordinates are an exact flattening.

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "test_support.hpp"
-#include "unfurl/segment/phantom.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 namespace unfurl::texture {
 namespace {
@@ -42,10 +42,10 @@ TEST(SurfaceTracer, FindsTheParallelSheetAndIgnoresTheOneItStartsOn) {
 }
 
 TEST(SurfaceTracer, MeasuresTheWrapSpacingOfThePhantomRoll) {
-  segment::SpiralSheetParams params;
+  phantom::SpiralSheetParams params;
   params.waviness = 0.0;  // a pure Archimedean spiral: wraps exactly wrapSpacing apart
-  const segment::SpiralSheet sheet(params);
-  const segment::Mesh roll = segment::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, 800, 11);
+  const phantom::SpiralSheet sheet(params);
+  const segment::Mesh roll = phantom::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, 800, 11);
   const SurfaceTracer tracer({&roll});
   int inner = 0;
   // Points with another wrap outside them: more than one outer turn before the end.

@@ -4,11 +4,6 @@ unfurl_test(volume_builder_test LABEL volume SOURCES volume_builder_test.cpp LIB
 # Writes files with OpenVDB directly (foreign grids): links it.
 unfurl_test(volume_file_test LABEL volume SOURCES volume_file_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
 set_target_properties(volume_file_test PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)
-# The phantom's font and slice source are internal: their tests see the module's private headers.
-unfurl_test(volume_glyph_font_test LABEL volume SOURCES glyph_font_test.cpp LIBS unfurl_volume)
-unfurl_test(volume_phantom_source_test LABEL volume SOURCES phantom_source_test.cpp LIBS unfurl_volume TBB::tbb)
-target_include_directories(volume_glyph_font_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
-target_include_directories(volume_phantom_source_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 
 # Slice sources (internal header volume/src/slice_source.hpp); the tests write their files with
 # libtiff and zlib.
@@ -18,7 +13,6 @@ foreach(_source IN ITEMS tiff_source nrrd_source metaimage_source raw_reader sli
   target_include_directories(volume_${_source}_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 endforeach()
 unfurl_test(volume_ingest_test LABEL volume SOURCES ingest_test.cpp LIBS unfurl_volume)
-unfurl_test(volume_phantom_volume_test LABEL volume SOURCES phantom_volume_test.cpp LIBS unfurl_volume)
 # The .vdb layout check (internal header volume/src/vdb_layout.hpp) on files OpenVDB writes.
 unfurl_test(volume_vdb_layout_test LABEL volume SOURCES vdb_layout_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
 target_include_directories(volume_vdb_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)

@@ -1,5 +1,5 @@
 #pragma once
-// Distortion metrics of a parameterization, exactly as ../shared/design/METRICS.md defines them:
+// Distortion metrics of a parameterization, exactly as docs/METRICS.md defines them:
 // Sander et al. L2/L∞ stretch, the ABF angle error F(M) (two forms), Blender's area error E(M),
 // flips, degenerates, angle errors and area-ratio percentiles, with per-face values.
 

@@ -1,6 +1,6 @@
 #pragma once
 // VC3D's tifxyz surface format: a folder with x.tif, y.tif, z.tif (float32, one value per grid
-// cell), meta.json and an optional mask.tif. See ../shared/design/FORMATS.md.
+// cell), meta.json and an optional mask.tif. See docs/FORMATS.md.
 
 #include <array>
 #include <cstdint>
