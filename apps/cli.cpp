@@ -4,6 +4,7 @@
 #include <tbb/info.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -13,6 +14,7 @@
 #include <memory>
 #include <sstream>
 
+#include "help.hpp"
 #include "unfurl/core/stream_reader.hpp"
 
 namespace unfurl::cli {
@@ -47,7 +49,59 @@ const OptionSpec* Args::find(const std::string& name, char shortName) const {
   return nullptr;
 }
 
+namespace {
+
+// Edit distance (insert, delete, substitute, swap of neighbours) between two option names.
+std::size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<std::vector<std::size_t>> d(a.size() + 1, std::vector<std::size_t>(b.size() + 1));
+  for (std::size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+  for (std::size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+    }
+  }
+  return d[a.size()][b.size()];
+}
+
+// The positional arguments a synopsis names before its options ("MESH", "SEG1 SEG2", "A B").
+std::vector<std::string> positionalNames(const std::string& synopsis) {
+  std::vector<std::string> names;
+  std::istringstream words(synopsis);
+  for (std::string w; words >> w;) {
+    if (w.empty() || w[0] == '-' || w[0] == '[' || w[0] == '(') break;
+    if (w == "export" || w == "import") continue;
+    names.push_back(w);
+  }
+  return names;
+}
+
+}  // namespace
+
+std::string Args::closestOption(const std::string& name) const {
+  std::string best;
+  std::size_t bestDistance = 3;  // at most 2 edits away, or a prefix of a longer name
+  for (const auto& o : m_options) {
+    std::size_t d = editDistance(name, o.name);
+    if (name.size() >= 3 && o.name.rfind(name, 0) == 0) d = std::min<std::size_t>(d, 1);
+    if (d < bestDistance) {
+      bestDistance = d;
+      best = o.name;
+    }
+  }
+  return best;
+}
+
 bool Args::parse(const std::vector<std::string>& arguments, std::size_t minPositional, std::size_t maxPositional) {
+  // --help wins over every other problem of the command line.
+  for (const std::string& a : arguments) {
+    if (a == "--help" || a == "-h") {
+      m_values["help"] = "";
+      std::printf("%s", usage().c_str());
+      return false;
+    }
+  }
   for (std::size_t i = 0; i < arguments.size(); ++i) {
     const std::string& a = arguments[i];
     const OptionSpec* spec = nullptr;
@@ -61,7 +115,21 @@ bool Args::parse(const std::vector<std::string>& arguments, std::size_t minPosit
         hasInline = true;
       }
       spec = find(name, 0);
-      if (!spec) throw UsageError("unknown option '--" + name + "'");
+      if (!spec) {
+        for (const RenamedOption& r : renamedOptions()) {
+          if (r.command == m_command && r.oldName == name) {
+            spec = find(std::string(r.newName), 0);
+            if (spec) {
+              std::fprintf(stderr, "unfurl: warning: --%s is now --%s in unfurl %s (the old name will go away)\n",
+                           name.c_str(), spec->name.c_str(), m_command.c_str());
+            }
+          }
+        }
+      }
+      if (!spec) {
+        const std::string near = closestOption(name);
+        throw UsageError("unknown option '--" + name + "'" + (near.empty() ? "" : " (did you mean '--" + near + "'?)"));
+      }
     } else if (a.size() == 2 && a[0] == '-' && a[1] != '-') {
       spec = find("", a[1]);
       if (!spec) throw UsageError("unknown option '" + a + "'");
@@ -74,7 +142,9 @@ bool Args::parse(const std::vector<std::string>& arguments, std::size_t minPosit
       if (hasInline) {
         value = inlineValue;
       } else {
-        if (i + 1 >= arguments.size()) throw UsageError("option '--" + spec->name + "' needs a value");
+        if (i + 1 >= arguments.size()) {
+          throw UsageError("option '--" + spec->name + "' needs a value (" + spec->valueName + ")");
+        }
         value = arguments[++i];
       }
     } else if (hasInline) {
@@ -82,11 +152,12 @@ bool Args::parse(const std::vector<std::string>& arguments, std::size_t minPosit
     }
     m_values[spec->name] = value;
   }
-  if (helpRequested()) {
-    std::printf("%s", usage().c_str());
-    return false;
+  if (m_positional.size() < minPositional) {
+    const std::vector<std::string> names = positionalNames(m_synopsis);
+    const std::size_t k = m_positional.size();
+    throw UsageError("missing argument " + (k < names.size() ? names[k] : std::to_string(k + 1)) + " (usage: unfurl " +
+                     m_command + " " + m_synopsis + ")");
   }
-  if (m_positional.size() < minPositional) throw UsageError("missing argument");
   if (m_positional.size() > maxPositional) {
     throw UsageError("unexpected argument '" + m_positional[maxPositional] + "'");
   }
@@ -119,16 +190,49 @@ long long Args::integer(const std::string& name, long long fallback) const {
   return v;
 }
 
+namespace {
+
+// Wraps `text` at `width` columns, each line indented by `indent` spaces.
+std::string wrap(std::string_view text, std::size_t width, std::size_t indent) {
+  std::string out, line;
+  std::istringstream words{std::string(text)};
+  for (std::string w; words >> w;) {
+    if (!line.empty() && indent + line.size() + 1 + w.size() > width) {
+      out += std::string(indent, ' ') + line + "\n";
+      line.clear();
+    }
+    line += (line.empty() ? "" : " ") + w;
+  }
+  if (!line.empty()) out += std::string(indent, ' ') + line + "\n";
+  return out;
+}
+
+}  // namespace
+
 std::string Args::usage() const {
   std::ostringstream out;
-  out << "usage: unfurl " << m_command << " " << m_synopsis << "\n\noptions:\n";
-  for (const auto& o : m_options) {
-    std::string left = "  ";
-    left += o.shortName ? std::string("-") + o.shortName + ", " : "    ";
-    left += "--" + o.name;
-    if (!o.valueName.empty()) left += " " + o.valueName;
-    if (left.size() < 30) left.resize(30, ' ');
-    out << left << " " << o.help << "\n";
+  out << "usage: unfurl " << m_command << " " << m_synopsis << "\n";
+  const CommandHelp& help = commandHelp(m_command);
+  if (!help.description.empty()) out << "\n" << wrap(help.description, 100, 0);
+  for (std::string_view group : kOptionGroups) {
+    bool header = false;
+    for (const auto& o : m_options) {
+      if (optionGroup(o.name) != group) continue;
+      if (!header) {
+        out << "\n" << group << ":\n";
+        header = true;
+      }
+      std::string left = "  ";
+      left += o.shortName ? std::string("-") + o.shortName + ", " : "    ";
+      left += "--" + o.name;
+      if (!o.valueName.empty()) left += " " + o.valueName;
+      if (left.size() < 30) left.resize(30, ' ');
+      out << left << " " << o.help << "\n";
+    }
+  }
+  if (!help.examples.empty()) {
+    out << "\nexamples:\n";
+    for (std::string_view e : help.examples) out << "  " << e << "\n";
   }
   return out.str();
 }

@@ -64,6 +64,8 @@ public:
 
 private:
   const OptionSpec* find(const std::string& name, char shortName) const;
+  /// The option whose name is nearest to `name` (a typo or a prefix), or "" when none is near.
+  std::string closestOption(const std::string& name) const;
 
   std::string m_command, m_synopsis;
   std::vector<OptionSpec> m_options;

@@ -46,7 +46,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
             {{"method", 'm', "NAME",
               "abf, abfpp (default), lscm, mm (mass-spring) or isometric (ABF++ then symmetric Dirichlet)"},
              {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
-             {"tolerance", 0, "T", "ABF/ABF++ gradient tolerance (default 1e-10)"},
+             {"gradient-tolerance", 0, "T", "ABF/ABF++ stop when the gradient norm is below T (default 1e-10)"},
              {"uniform-weights", 0, "", "ABF/ABF++ energy weights 1 instead of the optimal-angle weights"},
              {"pins", 0, "A,B", "LSCM pinned vertices (0-based), default: farthest boundary pair"},
              {"no-fallback", 0, "", "fail instead of falling back to LSCM when ABF/ABF++ does not converge"},
@@ -62,7 +62,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
     throw UsageError(e.what());
   }
   options.abf.maxIterations = int(args.integer("max-iterations", options.abf.maxIterations));
-  options.abf.gradientTolerance = args.number("tolerance", options.abf.gradientTolerance);
+  options.abf.gradientTolerance = args.number("gradient-tolerance", options.abf.gradientTolerance);
   options.abf.optimalAngleWeights = !args.has("uniform-weights");
   options.fallbackToLscm = !args.has("no-fallback");
   options.normalize.alignMainAxis = !args.has("no-align");

@@ -31,11 +31,11 @@ int runMerge(const std::vector<std::string>& arguments) {
       {"model", 0, "M", "translation, rigid or similarity placement (default rigid)"},
       {"warp", 0, "", "add a thin-plate-spline residual warp per segment"},
       {"fixed", 0, "K", "index of the segment that keeps its frame (default 0)"},
-      {"tolerance", 0, "T", "voxels: how far overlapping surfaces may lie apart (default 2)"},
-      {"spacing", 0, "S", "voxels between overlap samples (default 1)"},
+      {"distance-tolerance", 0, "VOXELS", "how far overlapping surfaces may lie apart (default 2)"},
+      {"sample-spacing", 0, "VOXELS", "distance between overlap samples (default 1)"},
       {"report", 0, "JSON", "seam report path (default OUT/seams.json, or OUT.seams.json with --volume)"},
-      {"composite", 0, "MODE", "with --volume: feather or stretch (default feather)"},
-      {"feather", 0, "W", "with --volume: voxels of blend across the seam (default 4)"},
+      {"blend", 0, "MODE", "with --volume: feather or stretch, how overlapping segments are combined (default feather)"},
+      {"feather-width", 0, "VOXELS", "with --volume: width of the blend across the seam (default 4)"},
       {"sources", 0, "TIF", "with --volume: also write which segment each pixel came from"},
       {"scale", 0, "S", "with --volume: output pixels per voxel (default 1)"},
   };
@@ -49,8 +49,8 @@ int runMerge(const std::vector<std::string>& arguments) {
   const bool render = args.has("volume");
   const fs::path output = args.value("output");
   merge::MergeOptions options;
-  options.overlap.tolerance = args.number("tolerance", options.overlap.tolerance);
-  options.overlap.spacing = args.number("spacing", options.overlap.spacing);
+  options.overlap.tolerance = args.number("distance-tolerance", options.overlap.tolerance);
+  options.overlap.spacing = args.number("sample-spacing", options.overlap.spacing);
   options.alignment.model = merge::parseAlignmentModel(args.value("model", "rigid"));
   options.alignment.warp = args.has("warp");
   options.alignment.fixedSegment = std::size_t(args.integer("fixed", 0));
@@ -61,8 +61,8 @@ int runMerge(const std::vector<std::string>& arguments) {
   if (render) {
     settings = parseRenderSettings(args);
     settings.options.scale = args.number("scale", 1.0);
-    composite.mode = merge::parseCompositeMode(args.value("composite", "feather"));
-    composite.featherWidth = args.number("feather", composite.featherWidth);
+    composite.mode = merge::parseCompositeMode(args.value("blend", "feather"));
+    composite.featherWidth = args.number("feather-width", composite.featherWidth);
     composite.sourceImagePath = args.value("sources", "");
   }
   const fs::path report = args.has("report") ? fs::path(args.value("report"))

@@ -49,16 +49,16 @@ DistanceStats distanceStats(const std::vector<segment::Correspondence>& correspo
 }  // namespace
 
 int runOverlap(const std::vector<std::string>& arguments) {
-  Args args("overlap", "A B [--tolerance T] [--spacing S] [--max-angle DEG] [--json]   (two segment meshes)",
-            {{"tolerance", 0, "T", "voxels: how far A's points may lie from B (default 2)"},
-             {"spacing", 0, "S", "voxels between samples (default 1)"},
+  Args args("overlap", "A B [--distance-tolerance VOXELS] [--sample-spacing VOXELS] [--max-angle DEG] [--json]",
+            {{"distance-tolerance", 0, "VOXELS", "how far A's points may lie from B (default 2)"},
+             {"sample-spacing", 0, "VOXELS", "distance between samples (default 1)"},
              {"max-angle", 0, "DEG", "largest angle between the faces' normals, either orientation (default 30)"}});
   if (!args.parse(arguments, 2, 2)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path pathA = args.positional()[0], pathB = args.positional()[1];
   segment::OverlapOptions options;
-  options.tolerance = args.number("tolerance", options.tolerance);
-  options.spacing = args.number("spacing", options.spacing);
+  options.tolerance = args.number("distance-tolerance", options.tolerance);
+  options.spacing = args.number("sample-spacing", options.spacing);
   options.maxNormalAngleDeg = args.number("max-angle", options.maxNormalAngleDeg);
   if (options.tolerance < 0.0) throw UsageError("--tolerance must be >= 0 voxels");
   if (!(options.spacing > 0.0)) throw UsageError("--spacing must be > 0 voxels");

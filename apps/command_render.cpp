@@ -135,14 +135,14 @@ int runRender(const std::vector<std::string>& arguments) {
   std::vector<OptionSpec> specs = kUvOptions;
   const std::vector<OptionSpec> own = {
       {"volume", 'v', "V.vdb", "the volume (index space = the mesh's coordinates)"},
-      {"mesh", 'm', "SEG", "the segment (OBJ, PLY, OFF, STL, tifxyz)"},
+      {"mesh", 0, "SEG", "the segment (OBJ, PLY, OFF, STL, tifxyz)"},
       {"scale", 0, "S", "output pixels per voxel (default 1)"},
       {"clamp-to-neighbours", 0, "", "stop samples before the next wrap (Embree rays)"},
       {"margin", 0, "M", "voxels kept from the next wrap with --clamp-to-neighbours (default 1)"},
-      {"neighbours", 0, "A,B", "other surfaces the rays of --spacing and --clamp-to-neighbours see (other wraps)"},
-      {"spacing", 0, "TIF|EXR", "also write the sheet spacing along +normal (float32 voxels, NaN: no surface hit)"},
-      {"spacing-back", 0, "TIF|EXR", "also write the sheet spacing along -normal"},
-      {"spacing-max", 0, "D", "reach of the spacing rays in voxels (default 256)"},
+      {"neighbours", 0, "A,B", "other surfaces the rays of --spacing-map and --clamp-to-neighbours see (other wraps)"},
+      {"spacing-map", 0, "TIF|EXR", "also write the sheet spacing along +normal (float32 voxels, NaN: no surface hit)"},
+      {"spacing-back-map", 0, "TIF|EXR", "also write the sheet spacing along -normal"},
+      {"spacing-max", 0, "VOXELS", "reach of the spacing rays (default 256)"},
   };
   specs.insert(specs.end(), own.begin(), own.end());
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
@@ -158,8 +158,8 @@ int runRender(const std::vector<std::string>& arguments) {
   options.clampToNeighbours = args.has("clamp-to-neighbours");
   options.neighbourMargin = args.number("margin", 1.0);
   options.spacingMaxDistance = args.number("spacing-max", options.spacingMaxDistance);
-  s.output.spacingPath = args.value("spacing", "");
-  s.output.spacingBackPath = args.value("spacing-back", "");
+  s.output.spacingPath = args.value("spacing-map", "");
+  s.output.spacingBackPath = args.value("spacing-back-map", "");
   for (const auto& extra : {s.output.spacingPath, s.output.spacingBackPath}) {
     if (!extra.empty()) texture::imageFormatOf(extra);
   }
@@ -199,21 +199,23 @@ int runPpm(const std::vector<std::string>& arguments) {
   if (!arguments.empty() && arguments.front() == "import") {
     return runPpmImport(std::vector<std::string>(arguments.begin() + 1, arguments.end()));
   }
-  std::vector<OptionSpec> specs = kUvOptions;
-  specs.push_back({"scale", 0, "S", "output pixels per voxel (default 1)"});
-  Args args("ppm",
-            "export MESH -o OUT.ppm [--scale S] [--flatten METHOD | --uv-from-mesh]\n"
-            "       unfurl ppm import MAP.ppm --volume V.vdb -o OUT.tif [render options] (see ppm import --help)",
-            specs);
-  if (!args.parse(arguments, 2, 2)) return kExitOk;
-  if (args.positional()[0] != "export") {
+  if (arguments.empty() || arguments.front() != "export") {
+    Args args("ppm",
+              "export MESH -o OUT.ppm [--scale S] [--method NAME | --uv-from-mesh]\n"
+              "       unfurl ppm import MAP.ppm --volume V.vdb -o OUT.tif [render options] (see ppm import --help)",
+              {});
+    if (!args.parse(arguments, 1, 1 << 20)) return kExitOk;
     throw UsageError("ppm: '" + args.positional()[0] + "' is not a subcommand (ppm export or ppm import)");
   }
+  std::vector<OptionSpec> specs = kUvOptions;
+  specs.push_back({"scale", 0, "S", "output pixels per voxel (default 1)"});
+  Args args("ppm export", "MESH -o OUT.ppm [--scale S] [--method NAME | --uv-from-mesh]", specs);
+  if (!args.parse(std::vector<std::string>(arguments.begin() + 1, arguments.end()), 1, 1)) return kExitOk;
   if (!args.has("output")) throw UsageError("ppm export needs -o OUT.ppm");
   const Output out{args.json(), args.quiet()};
   ProgressBar bar(!args.quiet());
   const Progress progress = bar.progress();
-  const std::filesystem::path meshPath = args.positional()[1];
+  const std::filesystem::path meshPath = args.positional()[0];
   FlattenedMesh flat = loadFlattened(args, meshPath, out, progress.sub(0.0, 0.5));
   const double scale = args.number("scale", 1.0);
   texture::exportPpm(args.value("output"), flat.read.mesh, flat.map, scale, progress.sub(0.5, 1.0));

@@ -35,7 +35,8 @@ const char* kUsage =
     "  merge     overlapping segments in one canvas with the seam measured (and rendered with --volume)\n"
     "  version   versions of unfurl and the libraries it uses\n"
     "\n"
-    "Every command takes -o/--output, --threads N, --json, --quiet and -h/--help.\n"
+    "Every command takes -o/--output, --threads N, --json, --quiet and -h/--help;\n"
+    "'unfurl help CMD' is 'unfurl CMD --help'.\n"
     "Exit codes: 0 ok, 2 usage, 3 invalid input, 4 I/O, 5 solver, 6 cancelled, 1 other.\n";
 
 int printVersions() {
@@ -53,6 +54,12 @@ int printVersions() {
 int run(const std::string& command, const std::vector<std::string>& arguments) {
   using namespace unfurl::cli;
   try {
+    if (command == "help" && !arguments.empty()) {
+      // unfurl help CMD [SUB]: the command's --help.
+      std::vector<std::string> rest(arguments.begin() + 1, arguments.end());
+      rest.push_back("--help");
+      return run(arguments.front(), rest);
+    }
     if (command == "-h" || command == "--help" || command == "help") {
       std::printf("%s", kUsage);
       return kExitOk;

@@ -64,7 +64,16 @@ FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshP
     return f;
   }
   flatten::FlattenOptions fo;
-  fo.method = flatten::methodFromName(args.value("flatten", "abfpp"));
+  const std::string method = args.value("method", "abfpp");
+  try {
+    fo.method = flatten::methodFromName(method);
+  } catch (const InvalidInputError& e) {
+    if (method == "intersection" || method == "composite") {
+      throw UsageError("--method picks the flattening (abf, abfpp, lscm, mm, isometric); the sampling is --sampling " +
+                       method + " now");
+    }
+    throw UsageError(e.what());
+  }
   fo.progress = progress;
   // Scrolls are scanned standing: +z up in the image keeps the text upright.
   if (!args.has("no-upright")) fo.normalize.up = {0.0, 0.0, 1.0};
@@ -76,13 +85,13 @@ FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshP
 }
 
 const std::vector<OptionSpec> kUvOptions = {
-    {"flatten", 0, "METHOD", "flatten the mesh with METHOD first (default abfpp)"},
+    {"method", 'm', "NAME", "flatten the mesh with abf, abfpp (default), lscm, mm or isometric first"},
     {"uv-from-mesh", 0, "", "use the mesh's own texture coordinates (an OBJ from unfurl flatten)"},
     {"no-upright", 0, "", "keep the flattening's main axis horizontal instead of turning +z up"},
 };
 
 const std::vector<OptionSpec> kRenderOptions = {
-    {"method", 0, "M", "intersection or composite (default composite)"},
+    {"sampling", 0, "S", "intersection (the surface voxel) or composite (along the normal; default)"},
     {"filter", 0, "F", "max, min, mean, median, trimmed-mean, integral (default max)"},
     {"radius", 'r', "R", "voxels sampled along the normal on each side (default 8)"},
     {"interval", 'i', "I", "sample spacing in voxels (default 1)"},
@@ -102,7 +111,7 @@ const std::vector<OptionSpec> kRenderOptions = {
 RenderSettings parseRenderSettings(const Args& args) {
   RenderSettings s;
   texture::RenderOptions& options = s.options;
-  options.method = texture::parseRenderMethod(args.value("method", "composite"));
+  options.method = texture::parseRenderMethod(args.value("sampling", "composite"));
   options.filter = texture::parseFilter(args.value("filter", "max"));
   options.radius = args.number("radius", options.radius);
   options.interval = args.number("interval", options.interval);

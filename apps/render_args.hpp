@@ -17,7 +17,7 @@ namespace unfurl::cli {
 std::vector<std::string> commaList(const std::string& text);
 
 /// The mesh and its uv map: the mesh's own texture coordinates (--uv-from-mesh) or a flattening
-/// (--flatten METHOD, default abfpp, +z turned up unless --no-upright).
+/// (--method NAME, default abfpp, +z turned up unless --no-upright).
 struct FlattenedMesh {
   segment::ReadResult read;
   flatten::UvMap map;

@@ -174,7 +174,7 @@ TEST(CliFaults, AFullDiskIsAnIoErrorAndLeavesNoPartialFile) {
   for (const char* name : {"r.tif", "r.exr"}) {
     SCOPED_TRACE(std::string("render ") + name);
     const RunResult r = runCli(
-        "render --volume " + volume + " --mesh " + segment + " --flatten abfpp -o " + shellQuote((out / name).string()),
+        "render --volume " + volume + " --mesh " + segment + " --method abfpp -o " + shellQuote((out / name).string()),
         limit);
     EXPECT_EQ(r.code, 4) << r.err;
     expectOneErrorLineNaming(r, (out / name).string());
@@ -183,7 +183,7 @@ TEST(CliFaults, AFullDiskIsAnIoErrorAndLeavesNoPartialFile) {
   {
     SCOPED_TRACE("ppm export");
     const RunResult r =
-        runCli("ppm export " + segment + " --flatten abfpp -o " + shellQuote((out / "m.ppm").string()), limit);
+        runCli("ppm export " + segment + " --method abfpp -o " + shellQuote((out / "m.ppm").string()), limit);
     EXPECT_EQ(r.code, 4) << r.err;
     expectOneErrorLineNaming(r, (out / "m.ppm").string());
     EXPECT_EQ(entries(out), 0u);
@@ -214,12 +214,12 @@ TEST(CliFaults, SigintAtRandomPointsOfRenderFlattenAndMergeLeavesNothing) {
   // Big enough that the isometric flatten takes a while after the start-up.
   const fs::path sheet = dir / "big_sheet.obj";
   segment::writeObj(sheet, test::makeCylinderPatch(120, 80, 60.0, 2.0, 80.0));
-  const std::vector<std::string> renderOptions{"--method", "composite", "--filter", "median",
+  const std::vector<std::string> renderOptions{"--sampling", "composite", "--filter", "median",
                                                "-r",       "4",         "--scale",  "2"};
   const auto command = [&](const std::string& name, const fs::path& out) {
     std::vector<std::string> c{name};
     if (name == "render") {
-      c.insert(c.end(), {"--volume", volume.string(), "--mesh", (segments / "segment_00.obj").string(), "--flatten",
+      c.insert(c.end(), {"--volume", volume.string(), "--mesh", (segments / "segment_00.obj").string(), "--method",
                          "abfpp", "--mask", (out / "mask.tif").string()});
     } else if (name == "flatten") {
       c.insert(c.end(), {sheet.string(), "--method", "isometric"});
@@ -325,8 +325,8 @@ TEST(CliFaults, RenderAndMergeWriteIdenticalBytesOnOneAndTwoThreadsAndAcrossRuns
       dir, "render",
       "render --volume " + volume + " --mesh " + segment + " --neighbours " +
           shellQuote((segments / "segment_01.obj").string()) +
-          " --method composite --filter median -r 3 --tile 64 --mask OUT/mask.tif --preview OUT/p.png"
-          " --spacing OUT/front.tif --spacing-back OUT/back.tif -o OUT/r.tif");
+          " --sampling composite --filter median -r 3 --tile 64 --mask OUT/mask.tif --preview OUT/p.png"
+          " --spacing-map OUT/front.tif --spacing-back-map OUT/back.tif -o OUT/r.tif");
   expectIdenticalFilesOnOneAndTwoThreadsAndAcrossRuns(
       dir, "render_exr",
       "render --volume " + volume + " --mesh " + segment + " --layers OUT/l.exr --layer-count 5 --tile 64");

@@ -151,7 +151,7 @@ void runCase(const Case& c, const fs::path& path) {
     test::TempDir work;
     test::writeFile(work / "tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     expectCleanFailure(runCli("render --volume " + p + " --mesh " + shellQuote((work / "tri.obj").string()) +
-                              " --flatten abfpp -o " + shellQuote((out / "r.tif").string())),
+                              " --method abfpp -o " + shellQuote((out / "r.tif").string())),
                        c.code, path.string(), c.fragments);
   } else if (c.kind == "render") {
     // A surface that reads fine but whose render would be absurdly large: the output is named.
@@ -160,7 +160,7 @@ void runCase(const Case& c, const fs::path& path) {
     const fs::path volume = tinyVolume(work);
     const fs::path image = out / "r.tif";
     expectCleanFailure(runCli("render --volume " + shellQuote(volume.string()) + " --mesh " + p +
-                              " --flatten abfpp -o " + shellQuote(image.string())),
+                              " --method abfpp -o " + shellQuote(image.string())),
                        c.code, image.string(), c.fragments);
   } else {
     ADD_FAILURE() << "unknown kind " << c.kind;

@@ -123,6 +123,64 @@ TEST(Cli, HelpAndVersionSucceed) {
   }
 }
 
+TEST(CliHelp, EveryCommandExplainsItselfWithGroupedOptionsAndExamples) {
+  for (const char* command : {"demo", "phantom", "info", "ingest", "render", "ppm export", "ppm import", "flatten",
+                              "metrics", "compare", "overlap", "merge"}) {
+    SCOPED_TRACE(command);
+    const RunResult help = runCli(std::string(command) + " --help");
+    ASSERT_EQ(help.code, 0) << help.err;
+    EXPECT_EQ(help.out.rfind(std::string("usage: unfurl ") + command, 0), 0u) << help.out;
+    EXPECT_NE(help.out.find("\noutput:\n"), std::string::npos) << help.out;
+    EXPECT_NE(help.out.find("\nperformance:\n"), std::string::npos) << help.out;
+    EXPECT_NE(help.out.find("\nexamples:\n  unfurl "), std::string::npos) << help.out;
+    // `unfurl help CMD` is the same text.
+    EXPECT_EQ(runCli(std::string("help ") + command).out, help.out);
+  }
+  EXPECT_NE(runCli("render --help").out.find("\ninputs:\n"), std::string::npos);
+  EXPECT_NE(runCli("render --help").out.find("\nmethod:\n"), std::string::npos);
+}
+
+TEST(CliHelp, HelpWinsOverOtherParseErrors) {
+  const RunResult r = runCli("render --no-such-option --radius --help");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind("usage: unfurl render", 0), 0u);
+}
+
+TEST(CliHelp, UnknownOptionNamesTheClosestValidOne) {
+  const RunResult typo = runCli("render --interpolaton nearest");
+  EXPECT_EQ(typo.code, 2);
+  EXPECT_NE(typo.err.find("did you mean '--interpolation'?"), std::string::npos) << typo.err;
+  const RunResult prefix = runCli("flatten x.obj --gradient 1e-8");
+  EXPECT_NE(prefix.err.find("did you mean '--gradient-tolerance'?"), std::string::npos) << prefix.err;
+  const RunResult far = runCli("info x.obj --zzzzzzzz");
+  EXPECT_EQ(far.err.find("did you mean"), std::string::npos) << far.err;
+}
+
+TEST(CliHelp, MissingArgumentsAndValuesNameWhatIsMissing) {
+  EXPECT_NE(runCli("flatten").err.find("missing argument MESH"), std::string::npos);
+  EXPECT_NE(runCli("overlap a.obj").err.find("missing argument B"), std::string::npos);
+  const RunResult value = runCli("render --radius");
+  EXPECT_EQ(value.code, 2);
+  EXPECT_NE(value.err.find("option '--radius' needs a value (R)"), std::string::npos) << value.err;
+}
+
+TEST(CliHelp, OptionsMeanOneThingEverywhereAndOldSpellingsWarn) {
+  // --method is the flattening everywhere; render's sampling is --sampling.
+  EXPECT_NE(runCli("render --help").out.find("--sampling"), std::string::npos);
+  const RunResult old = runCli("render --volume v.vdb --mesh m.obj -o x.tif --method composite");
+  EXPECT_EQ(old.code, 2);
+  EXPECT_NE(old.err.find("the sampling is --sampling composite now"), std::string::npos) << old.err;
+  // Renamed options still work in the commands that had them, with a warning naming the new one.
+  test::TempDir dir;
+  segment::writeObj(dir / "a.obj", test::makeGrid(6, 6));
+  const RunResult renamed = runCli("overlap " + shellQuote((dir / "a.obj").string()) + " " +
+                                   shellQuote((dir / "a.obj").string()) + " --tolerance 2 --json");
+  EXPECT_EQ(renamed.code, 0) << renamed.err;
+  EXPECT_NE(renamed.err.find("--tolerance is now --distance-tolerance"), std::string::npos) << renamed.err;
+  // ... but not in a command where the old name meant something else.
+  EXPECT_EQ(runCli("info x.obj --tolerance 2").code, 2);
+}
+
 TEST(CliDemo, WritesTheDiagnosedPhantomSegments) {
   test::TempDir dir;
   const RunResult r = runCli("demo -o " + shellQuote((dir / "demo").string()) + " --json");
@@ -335,7 +393,7 @@ TEST(CliPpm, ImportRendersAnExportedMapLikeRenderRendersTheMesh) {
   ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -o " + shellQuote(dir.path().string())).code, 0);
   const std::string volume = shellQuote((dir / "volume.vdb").string());
   const std::string mesh = shellQuote((dir / "segments" / "segment_00.obj").string());
-  const std::string options = " --method composite --filter mean -r 2 -i 0.5 --offset 1 --bit-depth float32";
+  const std::string options = " --sampling composite --filter mean -r 2 -i 0.5 --offset 1 --bit-depth float32";
   const RunResult render = runCli("render --volume " + volume + " --mesh " + mesh + options + " -o " +
                                   shellQuote((dir / "seg.tif").string()) + " --mask " +
                                   shellQuote((dir / "seg_mask.tif").string()) + " --json");
@@ -392,7 +450,7 @@ TEST(CliPpm, ImportRendersAnExportedMapLikeRenderRendersTheMesh) {
   EXPECT_EQ(runCli("ppm import " + shellQuote((dir / "seg.ppm").string()) + " -o x.tif").code, 2);
   const RunResult help = runCli("ppm import --help");
   EXPECT_EQ(help.code, 0);
-  for (const char* option : {"--method", "--filter", "--interval", "--direction", "--offset", "--interpolation",
+  for (const char* option : {"--sampling", "--filter", "--interval", "--direction", "--offset", "--interpolation",
                              "--bit-depth", "--compression", "--preview", "--mask"}) {
     EXPECT_NE(help.out.find(option), std::string::npos) << option;
   }
@@ -485,10 +543,10 @@ TEST(CliOverlap, SegmentsFartherApartThanTheToleranceReportNoOverlapAndSucceed) 
   const RunResult r = runCli("overlap " + files);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("no overlap"), std::string::npos) << r.out;
-  const RunResult wide = runCli("overlap " + files + " --tolerance 3.5 --json");
+  const RunResult wide = runCli("overlap " + files + " --distance-tolerance 3.5 --json");
   ASSERT_EQ(wide.code, 0) << wide.err;
   EXPECT_NEAR(nlohmann::json::parse(wide.out)["distance"]["mean"].get<double>(), 3.0, 1e-9);
-  EXPECT_EQ(runCli("overlap " + files + " --spacing 0").code, 2);
+  EXPECT_EQ(runCli("overlap " + files + " --sample-spacing 0").code, 2);
 }
 
 TEST(CliOverlap, SegmentWithoutAreaExitsWith3NamingTheFile) {
@@ -543,10 +601,10 @@ TEST(CliRender, WritesExrImagesMultiPartExrStacksAndSpacingMaps) {
         (neighbours.empty() ? "" : ",") + (dir / "segments" / ("segment_0" + std::to_string(k) + ".obj")).string();
   }
   const std::string base = "render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
-                           shellQuote((dir / "segments" / "segment_02.obj").string()) + " --method intersection";
+                           shellQuote((dir / "segments" / "segment_02.obj").string()) + " --sampling intersection";
   const RunResult r =
-      runCli(base + " --exr-compression piz --neighbours " + shellQuote(neighbours) + " --spacing " +
-             shellQuote((dir / "spacing.tif").string()) + " --spacing-back " + shellQuote((dir / "back.exr").string()) +
+      runCli(base + " --exr-compression piz --neighbours " + shellQuote(neighbours) + " --spacing-map " +
+             shellQuote((dir / "spacing.tif").string()) + " --spacing-back-map " + shellQuote((dir / "back.exr").string()) +
              " --spacing-max 36 -o " + shellQuote((dir / "seg.exr").string()) + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
