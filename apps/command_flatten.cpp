@@ -58,7 +58,7 @@ void writeImages(const Output& out, const std::filesystem::path& dir, const segm
 int runFlatten(const std::vector<std::string>& arguments) {
   Args args("flatten", "MESH --method abf|abfpp|lscm|mm|isometric [options] -o OUT.obj",
             {{"method", 'm', "NAME",
-              "abf, abfpp (default), lscm, mm (mass-spring) or isometric (ABF++ then symmetric Dirichlet)"},
+              "abf, abfpp (default), lscm, mm (mass-spring) or isometric (Tutte/LSCM start, then SLIM)"},
              {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
              {"tolerance", 0, "T", "ABF/ABF++ gradient tolerance (default 1e-10)"},
              {"uniform-weights", 0, "", "ABF/ABF++ energy weights 1 instead of the optimal-angle weights"},
@@ -118,6 +118,9 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["iterations"] = result.iterations;
   j["fallback"] = result.fellBack ? Json(flatten::methodName(result.usedMethod)) : Json(nullptr);
   j["fallback_reason"] = result.fellBack ? Json(result.fallbackReason) : Json(nullptr);
+  j["isometric_start"] = result.isometricStart.empty() ? Json(nullptr) : Json(result.isometricStart);
+  j["isometric_stop"] = result.isometricStop.empty() ? Json(nullptr) : Json(result.isometricStop);
+  j["lscm_pins"] = result.lscmPins.empty() ? Json(nullptr) : Json(result.lscmPins);
   j["seconds"] = seconds;
   j["peak_rss_mb"] = peakRssMb();
   j["scale"] = result.map.scale;
@@ -149,6 +152,10 @@ int runFlatten(const std::vector<std::string>& arguments) {
                 result.iterations, result.converged ? "converged" : "not converged");
   out.say(line);
   if (result.fellBack) out.say("fell back to LSCM: " + result.fallbackReason);
+  if (!result.isometricStart.empty()) {
+    out.say("isometric: started from " + result.isometricStart + ", stopped by " + result.isometricStop);
+  }
+  if (!result.lscmPins.empty()) out.say("lscm pins: " + result.lscmPins);
   for (const auto& note : result.notes) out.say(note);
   sayMetrics(out, m);
   std::snprintf(line, sizeof line, "wrote %s (%.1f x %.1f voxels)", output.string().c_str(),

@@ -11,3 +11,6 @@ set_target_properties(bench_volume_sampler PROPERTIES CXX_VISIBILITY_PRESET defa
 
 add_executable(bench_render render_bench.cpp)
 target_link_libraries(bench_render PRIVATE unfurl_texture TBB::tbb)
+
+add_executable(bench_flatten_quality flatten_quality_bench.cpp)
+target_link_libraries(bench_flatten_quality PRIVATE unfurl_flatten)

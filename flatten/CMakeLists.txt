@@ -8,9 +8,12 @@ unfurl_module(NAME unfurl_flatten
     src/flatten.cpp
     src/isometric.cpp
     src/lscm.cpp
+    src/lscm_pins.cpp
     src/mass_spring.cpp
     src/metrics.cpp
+    src/slim.cpp
     src/sparse_cholesky.cpp
+    src/tutte.cpp
     src/uv_map.cpp
   PUBLIC_DEPS unfurl_segment
   PRIVATE_DEPS unfurl_cholmod Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json)

@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numeric>
 #include <string>
 
 #include "unfurl/core/error.hpp"
+#include "unfurl/flatten/tutte.hpp"
 #include "unfurl/segment/cleanup.hpp"
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/topology.hpp"
@@ -172,7 +175,113 @@ struct ComponentResult {
   int iterations = 0;
   double gradientNorm = 0.0, energy = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
   std::vector<double> energyHistory;
+  std::string isometricStart, isometricStop, lscmPins;
 };
+
+ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions& options,
+                                 const LscmOptions& lscmOptions, const Progress& progress);
+
+// A candidate start of the isometric solver: flip-free and rescaled by its best uniform scale.
+struct IsometricCandidate {
+  std::string name;
+  std::vector<Vec2d> uv;
+  double energy = 0.0;  // symmetric Dirichlet excess after scaling (+inf: folds)
+};
+
+IsometricCandidate scaledCandidate(const segment::Mesh& mesh, std::string name, std::vector<Vec2d> uv) {
+  IsometricCandidate c{std::move(name), std::move(uv), std::numeric_limits<double>::infinity()};
+  if (countFlips(mesh, c.uv) > 0) return c;
+  double scale = 1.0;
+  c.energy = symmetricDirichletEnergy(mesh, c.uv, &scale);
+  if (std::isfinite(c.energy)) {
+    for (Vec2d& p : c.uv) p = p * scale;
+  }
+  return c;
+}
+
+// Method::Isometric: a flip-free start (options.isometricStart), then SLIM (or the earlier solver).
+ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const FlattenOptions& options,
+                                          const LscmOptions& lscmOptions, const Progress& progress) {
+  ComponentResult r;
+  r.used = Method::Isometric;
+  const auto t0 = std::chrono::steady_clock::now();
+  const Progress startProgress = progress.sub(0.0, 0.3);
+  IsometricCandidate chosen;
+  chosen.energy = std::numeric_limits<double>::infinity();
+  std::vector<std::string> rejected;
+  const auto consider = [&](IsometricCandidate c) {
+    if (!std::isfinite(c.energy)) {
+      rejected.push_back(c.name);
+      return;
+    }
+    if (c.energy < chosen.energy) chosen = std::move(c);
+  };
+  const IsometricStart mode = options.isometricStart;
+  if (mode == IsometricStart::Auto || mode == IsometricStart::Tutte) {
+    for (const TutteWeights w : {TutteWeights::CotanClamped, TutteWeights::Uniform}) {
+      if (mode == IsometricStart::Tutte && w == TutteWeights::Uniform && std::isfinite(chosen.energy)) break;
+      TutteOptions to;
+      to.weights = w;
+      to.progress = startProgress.sub(w == TutteWeights::CotanClamped ? 0.0 : 0.3, w == TutteWeights::CotanClamped ? 0.3 : 0.6);
+      try {
+        consider(scaledCandidate(mesh, tutteWeightsName(w), tutteMap(mesh, to).uv));
+      } catch (const TopologyError&) {
+        rejected.push_back(tutteWeightsName(w));  // more than one boundary loop (holes not filled)
+      }
+    }
+  }
+  if (mode == IsometricStart::Auto || mode == IsometricStart::Lscm) {
+    LscmOptions lo = lscmOptions;
+    lo.progress = startProgress.sub(0.6, 1.0);
+    LscmResult l = lscm(mesh, lo);
+    r.lscmPins = lscmPinsName(l.pinStrategy);
+    consider(scaledCandidate(mesh, "lscm", std::move(l.uv)));
+  }
+  if (mode == IsometricStart::AbfPlusPlus || !std::isfinite(chosen.energy)) {
+    if (mode != IsometricStart::AbfPlusPlus) {
+      r.note = "isometric: no flip-free start among the candidates; started from ABF++";
+    }
+    FlattenOptions abf = options;
+    abf.method = Method::AbfPlusPlus;
+    ComponentResult a = flattenComponent(mesh, abf, lscmOptions, progress.sub(0.0, 0.5));
+    const std::string name = a.fellBack ? "lscm" : "abfpp";
+    if (a.fellBack) r.lscmPins = a.lscmPins;
+    IsometricCandidate c = scaledCandidate(mesh, name, a.uv);
+    if (!std::isfinite(c.energy)) {
+      a.note = "isometric skipped: its starting map (" + name + ") has " + std::to_string(countFlips(mesh, a.uv)) +
+               " flipped faces";
+      return a;
+    }
+    // The earlier path kept ABF++'s scale; the scale does not matter to the map's metrics.
+    chosen = std::move(c);
+  }
+  r.angleSeconds = secondsSince(t0);
+  r.isometricStart = chosen.name;
+  const auto t1 = std::chrono::steady_clock::now();
+  if (options.isometricSolver == IsometricSolver::Slim) {
+    SlimOptions so = options.slim;
+    so.progress = progress.sub(0.3, 1.0);
+    SlimResult sr = flattenSlim(mesh, chosen.uv, so);
+    r.uv = std::move(sr.uv);
+    r.converged = sr.converged;
+    r.iterations = sr.iterations;
+    r.energy = sr.energy;
+    r.energyHistory = std::move(sr.energyHistory);
+    r.isometricStop = slimStopName(sr.stop);
+  } else {
+    IsometricOptions io = options.isometric;
+    io.progress = progress.sub(0.3, 1.0);
+    IsometricResult ir = flattenIsometric(mesh, chosen.uv, io);
+    r.uv = std::move(ir.uv);
+    r.converged = ir.converged;
+    r.iterations = ir.iterations;
+    r.energy = ir.energy;
+    r.energyHistory = std::move(ir.energyHistory);
+    r.isometricStop = "constant-proxy";
+  }
+  r.reconstructionSeconds = secondsSince(t1);
+  return r;
+}
 
 ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions& options,
                                  const LscmOptions& lscmOptions, const Progress& progress) {
@@ -191,27 +300,7 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
     if (m.flippedFaces > 0) r.note = "mm: " + std::to_string(m.flippedFaces) + " faces fold (negative area)";
     return r;
   }
-  if (options.method == Method::Isometric) {
-    // ABF++ (with its fallback) as the flip-free start, then the isometric iterations.
-    FlattenOptions start = options;
-    start.method = Method::AbfPlusPlus;
-    r = flattenComponent(mesh, start, lscmOptions, progress.sub(0.0, 0.5));
-    if (const std::size_t flips = countFlips(mesh, r.uv); flips > 0) {
-      r.note = "isometric skipped: its starting map has " + std::to_string(flips) + " flipped faces";
-      return r;
-    }
-    IsometricOptions iso = options.isometric;
-    iso.progress = progress.sub(0.5, 1.0);
-    const auto t0 = std::chrono::steady_clock::now();
-    IsometricResult i = flattenIsometric(mesh, r.uv, iso);
-    r.reconstructionSeconds += secondsSince(t0);
-    r.uv = std::move(i.uv);
-    r.converged = r.converged && i.converged;
-    r.iterations += i.iterations;
-    r.energy = i.energy;
-    if (!r.fellBack) r.used = Method::Isometric;
-    return r;
-  }
+  if (options.method == Method::Isometric) return flattenIsometricComponent(mesh, options, lscmOptions, progress);
   LscmOptions lscmOpts = lscmOptions;
   if (options.method != Method::Lscm) {
     AbfOptions abfOpts = options.abf;
@@ -255,6 +344,7 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
   const LscmResult l = lscm(mesh, lscmOpts);
   r.reconstructionSeconds = secondsSince(t0);
   r.uv = l.uv;
+  r.lscmPins = lscmPinsName(l.pinStrategy);
   if (options.method == Method::Lscm) r.energy = l.energy;
   return r;
 }
@@ -268,6 +358,16 @@ const char* methodName(Method method) noexcept {
     case Method::Lscm: return "lscm";
     case Method::Mm: return "mm";
     case Method::Isometric: return "isometric";
+  }
+  return "unknown";
+}
+
+const char* isometricStartName(IsometricStart start) noexcept {
+  switch (start) {
+    case IsometricStart::Auto: return "auto";
+    case IsometricStart::Tutte: return "tutte";
+    case IsometricStart::Lscm: return "lscm";
+    case IsometricStart::AbfPlusPlus: return "abfpp";
   }
   return "unknown";
 }
@@ -376,6 +476,12 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
     result.angleSeconds += cr.angleSeconds;
     result.reconstructionSeconds += cr.reconstructionSeconds;
     if (i == 0) result.energyHistory = cr.energyHistory;
+    const auto join = [](std::string& into, const std::string& part) {
+      if (!part.empty()) into += (into.empty() ? "" : ",") + part;
+    };
+    join(result.isometricStart, cr.isometricStart);
+    join(result.isometricStop, cr.isometricStop);
+    join(result.lscmPins, cr.lscmPins);
     if (components.size() == 1) {
       result.map.scale = placed.scale;
       result.map.rotation = placed.rotation;

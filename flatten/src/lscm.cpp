@@ -69,7 +69,9 @@
 #include <vector>
 
 #include "sparse_cholesky.hpp"
+#include "lscm_pins.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/flatten/metrics.hpp"
 #include "unfurl/segment/topology.hpp"
 
 namespace unfurl::flatten {
@@ -131,50 +133,20 @@ Incidence buildIncidence(const Mesh& mesh) {
   return inc;
 }
 
-/// The pins: the user's (validated) or the farthest pair of boundary vertices by 3D distance,
-/// found with two sweeps (farthest from the first boundary vertex, then farthest from that).
-std::array<std::uint32_t, 2> choosePins(const Mesh& mesh, const std::vector<char>& boundary,
-                                        const LscmOptions& options) {
+/// The user's pins, validated.
+std::array<std::uint32_t, 2> validatePins(const Mesh& mesh, const std::array<std::uint32_t, 2>& pins) {
   const std::size_t n = mesh.vertexCount();
-  if (options.pins) {
-    const auto [a, b] = *options.pins;
-    for (const std::uint32_t p : {a, b}) {
-      if (p >= n) {
-        throw InvalidInputError("lscm: pinned vertex " + std::to_string(p) + " is out of range (the mesh has " +
-                                std::to_string(n) + " vertices)");
-      }
+  const auto [a, b] = pins;
+  for (const std::uint32_t p : {a, b}) {
+    if (p >= n) {
+      throw InvalidInputError("lscm: pinned vertex " + std::to_string(p) + " is out of range (the mesh has " +
+                              std::to_string(n) + " vertices)");
     }
-    if (a == b)
-      throw InvalidInputError("lscm: the two pinned vertices must differ (both are " + std::to_string(a) + ")");
-    if (!(norm(mesh.positions[a] - mesh.positions[b]) > 0.0)) {
-      throw InvalidInputError("lscm: pinned vertices " + std::to_string(a) + " and " + std::to_string(b) +
-                              " are at the same 3D position");
-    }
-    return {a, b};
   }
-  std::uint32_t start = kNone;
-  for (std::size_t v = 0; v < n && start == kNone; ++v) {
-    if (boundary[v]) start = static_cast<std::uint32_t>(v);
-  }
-  if (start == kNone) throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
-  const auto farthestFrom = [&](std::uint32_t from) {
-    std::uint32_t best = from;
-    double bestDistance = -1.0;
-    for (std::size_t v = 0; v < n; ++v) {
-      if (!boundary[v]) continue;
-      const Vec3d d = mesh.positions[v] - mesh.positions[from];
-      const double d2 = dot(d, d);
-      if (d2 > bestDistance) {
-        bestDistance = d2;
-        best = static_cast<std::uint32_t>(v);
-      }
-    }
-    return best;
-  };
-  const std::uint32_t a = farthestFrom(start);
-  const std::uint32_t b = farthestFrom(a);
-  if (a == b || !(norm(mesh.positions[a] - mesh.positions[b]) > 0.0)) {
-    throw InvalidInputError("lscm: all boundary vertices are at the same 3D position");
+  if (a == b) throw InvalidInputError("lscm: the two pinned vertices must differ (both are " + std::to_string(a) + ")");
+  if (!(norm(mesh.positions[a] - mesh.positions[b]) > 0.0)) {
+    throw InvalidInputError("lscm: pinned vertices " + std::to_string(a) + " and " + std::to_string(b) +
+                            " are at the same 3D position");
   }
   return {a, b};
 }
@@ -342,28 +314,16 @@ double hermitianForm(const Eigen::SparseMatrix<Complex>& lower, const Eigen::Vec
   return total;
 }
 
-/// The shared pipeline of both variants once the per-face weights are known.
-LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
-                            const LscmOptions& options, Clock::time_point start, double setupSeconds) {
-  const Progress& progress = options.progress;
+/// One solve with the given pins (assembly, analysis, factorization, solve); the timings are added.
+LscmResult solvePinned(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
+                       const std::array<std::uint32_t, 2>& pins, const Progress& progress) {
   LscmResult result;
+  result.pins = pins;
   Clock::time_point t = Clock::now();
-  if (const std::size_t components = segment::faceComponents(mesh); components != 1) {
-    throw TopologyError("lscm: the mesh has " + std::to_string(components) +
-                        " connected components; flatten each one separately");
-  }
-  // Every vertex is referenced (buildIncidence checked), so "not interior" means on the boundary.
-  std::vector<char> boundary(mesh.vertexCount());
-  const std::vector<std::uint8_t> interior = segment::interiorVertexFlags(mesh);
-  for (std::size_t v = 0; v < boundary.size(); ++v) boundary[v] = interior[v] ? 0 : 1;
-  if (std::find(boundary.begin(), boundary.end(), 1) == boundary.end()) {
-    throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
-  }
-  result.pins = choosePins(mesh, boundary, options);
-  const double d = norm(mesh.positions[result.pins[1]] - mesh.positions[result.pins[0]]);
+  const double d = norm(mesh.positions[pins[1]] - mesh.positions[pins[0]]);
   const std::array<Vec2d, 2> pinUv{Vec2d{0.0, 0.0}, Vec2d{d, 0.0}};
-  const System sys = assemble(mesh, inc, weights, result.pins, pinUv, progress);
-  result.assemblySeconds = setupSeconds + secondsSince(t);
+  const System sys = assemble(mesh, inc, weights, pins, pinUv, progress);
+  result.assemblySeconds = secondsSince(t);
 
   progress.report(0.25, "lscm: analyzing");
   detail::SparseCholesky cholesky;
@@ -386,11 +346,71 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
   result.uv.resize(n);
   for (std::size_t v = 0; v < n; ++v) {
     const std::uint32_t k = sys.freeIndex[v];
-    result.uv[v] = k == kNone ? pinUv[v == result.pins[0] ? 0 : 1] : Vec2d{x[k].real(), x[k].imag()};
+    result.uv[v] = k == kNone ? pinUv[v == pins[0] ? 0 : 1] : Vec2d{x[k].real(), x[k].imag()};
   }
-  result.seconds = secondsSince(start);
-  progress.report(1.0, "lscm: done");
   return result;
+}
+
+/// The shared pipeline of both variants once the per-face weights are known: solves for each
+/// candidate pin pair and keeps the best (see LscmOptions::pinChoice). `choose`: whether Best
+/// means all candidates (lscm) or Farthest3d only (lscmFromAngles).
+LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
+                            const LscmOptions& options, Clock::time_point start, double setupSeconds, bool choose) {
+  const Progress& progress = options.progress;
+  if (const std::size_t components = segment::faceComponents(mesh); components != 1) {
+    throw TopologyError("lscm: the mesh has " + std::to_string(components) +
+                        " connected components; flatten each one separately");
+  }
+  // Every vertex is referenced (buildIncidence checked), so "not interior" means on the boundary.
+  const std::vector<std::uint8_t> interior = segment::interiorVertexFlags(mesh);
+  if (std::find(interior.begin(), interior.end(), std::uint8_t(0)) == interior.end()) {
+    throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
+  }
+  std::vector<detail::PinCandidate> candidates;
+  if (options.pins) {
+    candidates.push_back({LscmPins::Given, validatePins(mesh, *options.pins)});
+  } else {
+    LscmPins choice = options.pinChoice;
+    if (choice == LscmPins::Given) throw InvalidInputError("lscm: pinChoice Given needs LscmOptions::pins");
+    if (choice == LscmPins::Best && !choose) choice = LscmPins::Farthest3d;
+    candidates = detail::pinCandidates(mesh, choice);
+  }
+  LscmResult best;
+  std::vector<LscmCandidate> solved;
+  std::size_t winner = 0;
+  double assembly = setupSeconds, factor = 0.0, solve = 0.0;
+  const std::size_t count = candidates.size();
+  for (std::size_t i = 0; i < count; ++i) {
+    const Progress sub = progress.sub(double(i) / double(count), double(i + 1) / double(count));
+    LscmResult r = solvePinned(mesh, inc, weights, candidates[i].pins, sub);
+    assembly += r.assemblySeconds;
+    factor += r.factorSeconds;
+    solve += r.solveSeconds;
+    LscmCandidate c;
+    c.strategy = candidates[i].strategy;
+    c.pins = candidates[i].pins;
+    c.energy = r.energy;
+    if (choose) {
+      const DistortionMetrics m = computeMetrics(mesh, r.uv, MetricsOptions{false});
+      c.l2 = m.l2;
+      c.flips = m.flips;
+    }
+    solved.push_back(c);
+    const LscmCandidate& w = solved[winner];
+    const bool better = i == 0 || c.flips < w.flips || (c.flips == w.flips && c.l2 < w.l2 * (1.0 - 1e-9));
+    if (better) {
+      winner = i;
+      best = std::move(r);
+    }
+  }
+  best.pinStrategy = solved[winner].strategy;
+  best.candidates = std::move(solved);
+  best.assemblySeconds = assembly;
+  best.factorSeconds = factor;
+  best.solveSeconds = solve;
+  best.seconds = secondsSince(start);
+  progress.report(1.0, "lscm: done");
+  return best;
 }
 
 void requireFaces(const Mesh& mesh) {
@@ -411,6 +431,19 @@ LocalTriangle localFrame(const Mesh& mesh, std::size_t f) {
 }
 
 }  // namespace
+
+const char* lscmPinsName(LscmPins pins) noexcept {
+  switch (pins) {
+    case LscmPins::Best: return "best";
+    case LscmPins::Farthest3d: return "farthest-3d";
+    case LscmPins::Geodesic: return "geodesic";
+    case LscmPins::ArcHalfway: return "arc-halfway";
+    case LscmPins::ArcHalfwayOther: return "arc-halfway-other";
+    case LscmPins::CountHalfway: return "count-halfway";
+    case LscmPins::Given: return "given";
+  }
+  return "unknown";
+}
 
 LscmResult lscm(const Mesh& mesh, const LscmOptions& options) {
   const Clock::time_point start = Clock::now();
@@ -444,7 +477,7 @@ LscmResult lscm(const Mesh& mesh, const LscmOptions& options) {
     throw InvalidInputError("lscm: face " + std::to_string(badFace - bad.begin()) +
                             " is degenerate (zero or non-finite area)");
   }
-  return solveWithWeights(mesh, inc, weights, options, start, secondsSince(start));
+  return solveWithWeights(mesh, inc, weights, options, start, secondsSince(start), true);
 }
 
 LscmResult lscmFromAngles(const Mesh& mesh, const std::vector<double>& angles, const LscmOptions& options) {
@@ -507,7 +540,7 @@ LscmResult lscmFromAngles(const Mesh& mesh, const std::vector<double>& angles, c
                             std::to_string(angles[3 * f]) + ", " + std::to_string(angles[3 * f + 1]) + ", " +
                             std::to_string(angles[3 * f + 2]) + "): each must lie in (0, pi)");
   }
-  return solveWithWeights(mesh, inc, weights, options, start, secondsSince(start));
+  return solveWithWeights(mesh, inc, weights, options, start, secondsSince(start), false);
 }
 
 double conformalEnergy(const Mesh& mesh, const std::vector<Vec2d>& uv) {

@@ -11,6 +11,7 @@
 #include "unfurl/flatten/isometric.hpp"
 #include "unfurl/flatten/lscm.hpp"
 #include "unfurl/flatten/mass_spring.hpp"
+#include "unfurl/flatten/slim.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/mesh.hpp"
 
@@ -21,7 +22,25 @@ enum class Method {
   AbfPlusPlus,  ///< ABF with the reduced SPD system (the default)
   Lscm,         ///< least squares conformal maps
   Mm,           ///< the seed paper's material model: a mass-spring sheet unfurled and relaxed
-  Isometric,    ///< ABF++ then flip-free isometric iterations (symmetric Dirichlet; lowest stretch)
+  Isometric,    ///< a flip-free start, then SLIM iterations (symmetric Dirichlet; lowest stretch)
+};
+
+/// Method::Isometric's flip-free start.
+enum class IsometricStart {
+  /// Of tutte-cotan, tutte-uniform and lscm (tutte.hpp, lscm.hpp), the flip-free one with the
+  /// lowest symmetric Dirichlet energy after its best uniform scale (ties: that order).
+  Auto,
+  Tutte,        ///< tutte-cotan, or tutte-uniform if it folds (rounding on extreme meshes)
+  Lscm,         ///< free-boundary LSCM (its pins as LscmOptions says), rescaled
+  AbfPlusPlus,  ///< ABF++ with its LSCM fallback (the earlier default; costs ABF++'s time)
+};
+/// "auto", "tutte", "lscm", "abfpp".
+const char* isometricStartName(IsometricStart start) noexcept;
+
+/// Method::Isometric's solver.
+enum class IsometricSolver {
+  Slim,           ///< slim.hpp with FlattenOptions::slim (default)
+  ConstantProxy,  ///< isometric.hpp with FlattenOptions::isometric (the earlier solver)
 };
 
 /// "abf", "abfpp", "lscm", "mm", "isometric".
@@ -34,7 +53,10 @@ struct FlattenOptions {
   AbfOptions abf;                ///< for Abf and AbfPlusPlus (its progress is ignored; use `progress`)
   LscmOptions lscm;              ///< pins for Lscm and for the angle-based reconstruction (one component only)
   MassSpringOptions massSpring;  ///< for Mm (its progress is ignored; use `progress`)
-  IsometricOptions isometric;    ///< for Isometric (its progress is ignored)
+  IsometricStart isometricStart = IsometricStart::Auto;
+  IsometricSolver isometricSolver = IsometricSolver::Slim;
+  SlimOptions slim;              ///< for Isometric with the Slim solver (its progress is ignored)
+  IsometricOptions isometric;    ///< for Isometric with the ConstantProxy solver (its progress is ignored)
   /// If ABF/ABF++ does not converge (or its solver fails), flatten with LSCM instead and say so
   /// in the result. An unconverged map that is already flip-free is kept (converged = false,
   /// with a note), since it is still better than LSCM's.
@@ -71,6 +93,11 @@ struct FlattenResult {
   double seconds = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
   std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
   std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing...)
+  /// What ran, per component joined by ",": Isometric's start ("tutte-cotan", "tutte-uniform",
+  /// "lscm", "abfpp") and stopping rule (slimStopName, or "constant-proxy" for the earlier solver);
+  /// LSCM's pin choice (lscmPinsName of the kept pair) when free-boundary LSCM ran (Method::Lscm, a
+  /// fallback, or an lscm start). Empty when not applicable.
+  std::string isometricStart, isometricStop, lscmPins;
 };
 
 /// \throw TopologyError for closed, non-manifold, non-orientable or higher-genus input (naming

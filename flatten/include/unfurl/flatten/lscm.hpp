@@ -4,6 +4,7 @@
 // angle-based variant that reconstructs positions from target corner angles (ABF/ABF++).
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -14,16 +15,47 @@
 
 namespace unfurl::flatten {
 
+/// How lscm() picks its two pins when none are given. All pairs lie on the longest boundary loop
+/// and are defined by the geometry alone (invariant to rigid motions and vertex order up to exact
+/// ties); (a, b) is the loop's 3D diameter (see lscm_pins.cpp).
+enum class LscmPins {
+  Best,             ///< solve for every candidate below, keep the flip-free map with the lowest L2 stretch
+  Farthest3d,       ///< (a, b): the two boundary vertices farthest apart in 3D
+  Geodesic,         ///< the farthest boundary pair along the surface (two Dijkstra sweeps from a)
+  ArcHalfway,       ///< a and the vertex half the boundary length away along the loop
+  ArcHalfwayOther,  ///< b and the vertex half the boundary length away along the loop
+  CountHalfway,     ///< a and the vertex half the loop's vertex count away (libigl's rule)
+  Given,            ///< LscmOptions::pins (reported only)
+};
+/// "best", "farthest-3d", "geodesic", "arc-halfway", "arc-halfway-other", "count-halfway", "given".
+const char* lscmPinsName(LscmPins pins) noexcept;
+
 struct LscmOptions {
-  /// Two vertices pinned at (0, 0) and (d, 0), d = their 3D distance. Default: the farthest pair
-  /// of boundary vertices (by 3D distance, found with a two-sweep search).
+  /// Two vertices pinned at (0, 0) and (d, 0), d = their 3D distance. When unset, `pinChoice`
+  /// picks them.
   std::optional<std::array<std::uint32_t, 2>> pins;
+  /// lscm(): Best solves once per distinct candidate pair (each a factorization) and keeps the map
+  /// with no flips and the lowest Sander L2 stretch (fewest flips first if all flip; a later
+  /// candidate wins only when lower by more than a relative 1e-9, so near-ties go to the earlier
+  /// one). lscmFromAngles() treats Best as Farthest3d (one solve).
+  LscmPins pinChoice = LscmPins::Best;
   Progress progress;
+};
+
+/// One solved candidate of LscmPins::Best (or the single one of another choice).
+struct LscmCandidate {
+  LscmPins strategy = LscmPins::Farthest3d;
+  std::array<std::uint32_t, 2> pins{0, 0};
+  double l2 = 0.0;         ///< Sander L2 stretch of its map (area-normalized)
+  std::size_t flips = 0;   ///< faces with non-positive signed uv area
+  double energy = 0.0;     ///< conformal energy
 };
 
 struct LscmResult {
   std::vector<Vec2d> uv;  ///< per vertex, not yet normalized (see uv_map.hpp)
   std::array<std::uint32_t, 2> pins{0, 0};
+  LscmPins pinStrategy = LscmPins::Farthest3d;  ///< the candidate that was kept (Given for user pins)
+  std::vector<LscmCandidate> candidates;        ///< lscm(): every candidate solved, in order
   double energy = 0.0;  ///< conformal energy Σ_T A_T |∇v − R90 ∇u|² / 2 at the solution
   double seconds = 0.0;
   double assemblySeconds = 0.0, factorSeconds = 0.0, solveSeconds = 0.0;

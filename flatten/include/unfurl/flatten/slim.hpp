@@ -1,0 +1,97 @@
+#pragma once
+// Scalable Locally Injective Mappings (Rabinovich, Poranne, Panozzo, Sorkine-Hornung 2017) for the
+// symmetric Dirichlet energy: a flip-free map is improved by reweighted local/global iterations.
+//
+// Notation as in isometric.hpp: J_T the 2×2 Jacobian of face T's map (from its isometric 2D
+// layout to uv), σ1 ≥ σ2 > 0 its singular values, A_T its 3D area. The energy is the symmetric
+// Dirichlet excess per unit 3D area
+//     E = Σ_T A_T (‖J_T‖² + ‖J_T⁻¹‖² − 4) / Σ_T A_T = Σ_T A_T Σ_i (σ_i − 1/σ_i)² / Σ_T A_T  (≥ 0),
+// 0 exactly for an isometry.
+//
+// One iteration:
+//  - local step (per face, in parallel): SVD J = U Σ Vᵀ, closest rotation R = U Vᵀ and the weight
+//    W = U diag(w1, w2) Uᵀ with w_i² = (∂e/∂σ_i) / (2 (σ_i − 1)) = (σ_i + 1)(σ_i² + 1) / σ_i³
+//    (e = σ² + σ⁻² per singular value; the closed form has no singularity at σ = 1). The proxy
+//    Σ A ‖W (J − R)‖² then has the true energy's gradient at the current map.
+//  - global step: the uv minimizing the proxy, a sparse SPD system (2 unknowns per vertex,
+//    coupled by W) on a fixed pattern: analyzed once, refactored numerically every iteration
+//    (CHOLMOD). One vertex keeps its position (the translation gauge).
+//  - line search along d = U* − U: the largest step keeping every triangle's signed area positive
+//    (per face a quadratic in t: its smallest positive root) times `flipStepFraction`, capped at
+//    1, then backtracking by `backtrackFactor` until the Armijo condition on the true energy
+//    E(U + t d) ≤ E(U) + armijoConstant · t · ∇E·d holds. So every iterate is flip-free and
+//    lowers E.
+//
+// Stopping rule: after an accepted step, converged when the full symmetric Dirichlet energy
+// E_SD = E + 4 (mean ‖J‖² + ‖J⁻¹‖², the energy SLIM papers and libigl report, ≥ 4) changed by
+// less than relativeEnergyTolerance relatively, (E_prev − E) / (E_prev + 4) < tolerance, or when
+// E < absoluteEnergyTolerance (also checked before the first step). (Relative to the excess E
+// itself the rule would keep nearly developable meshes, E ~ 1e-5, iterating for nothing.) `converged` is true exactly
+// when one of those held (or the proxy step was no descent direction: a stationary point up to
+// rounding); `stop` says which rule ended the run.
+//
+// Determinism: per-face work is independent, sums are reduced over fixed chunks in chunk order and
+// the matrix is accumulated face by face in face order: bit-identical results for any thread count.
+
+#include <cstddef>
+#include <functional>
+#include <vector>
+
+#include "unfurl/core/math.hpp"
+#include "unfurl/core/progress.hpp"
+#include "unfurl/segment/mesh.hpp"
+
+namespace unfurl::flatten {
+
+struct SlimOptions {
+  int maxIterations = 200;                ///< local/global iterations at most
+  /// Converged when (E_prev − E) / (E_prev + 4) is below this (the relative change of E_SD).
+  double relativeEnergyTolerance = 1e-6;
+  double absoluteEnergyTolerance = 1e-14; ///< converged when E (the excess, ≥ 0) is below this
+  double flipStepFraction = 0.9;          ///< first trial step = min(1, this × largest flip-free step)
+  double armijoConstant = 1e-4;           ///< sufficient decrease: E(t) ≤ E(0) + c t ∇E·d
+  double backtrackFactor = 0.5;           ///< step multiplier per backtracking step
+  int maxBacktracks = 50;                 ///< the line search gives up after this many (stop = LineSearchStalled)
+  /// Faces whose 3D area is below this fraction of the mean face area are degenerate (refused).
+  double degenerateAreaFraction = 1e-12;
+  /// Called after every accepted iteration with its number (1-based) and the map (flip-free).
+  std::function<void(int iteration, const std::vector<Vec2d>& uv)> onIteration;
+  Progress progress;
+};
+
+enum class SlimStop {
+  RelativeEnergy,     ///< (E_prev − E) / (E_prev + 4) < relativeEnergyTolerance (converged)
+  AbsoluteEnergy,     ///< E < absoluteEnergyTolerance (converged)
+  Stationary,         ///< the proxy step is not a descent direction (converged up to rounding)
+  MaxIterations,      ///< not converged
+  LineSearchStalled,  ///< no step satisfied the Armijo condition (not converged)
+};
+/// "relative-energy", "absolute-energy", "stationary", "max-iterations", "line-search-stalled".
+const char* slimStopName(SlimStop stop) noexcept;
+
+struct SlimResult {
+  std::vector<Vec2d> uv;  ///< per vertex (unreferenced vertices keep their initial uv)
+  int iterations = 0;     ///< accepted iterations
+  double initialEnergy = 0.0, energy = 0.0;  ///< E before / after
+  std::vector<double> energyHistory;         ///< E after each accepted iteration
+  bool converged = false;                    ///< stop is RelativeEnergy, AbsoluteEnergy or Stationary
+  SlimStop stop = SlimStop::MaxIterations;
+  std::size_t flipLimitedSteps = 0;  ///< iterations whose first trial step was cut by the flip bound
+  std::size_t backtracks = 0;        ///< backtracking steps, summed
+  double minSignedArea = 0.0;        ///< smallest signed uv face area of the result (> 0)
+  double seconds = 0.0, localSeconds = 0.0, factorSeconds = 0.0, solveSeconds = 0.0, lineSearchSeconds = 0.0;
+};
+
+/// Improves `initialUv` (one per vertex, flip-free) by SLIM iterations. \pre one connected component.
+/// \throw InvalidInputError for a uv size mismatch, invalid options, non-finite positions or uv,
+///        degenerate 3D faces or a flipped initial face (naming it); TopologyError if the faces are
+///        not connected; SolverError if a factorization fails; CancelledError.
+SlimResult flattenSlim(const segment::Mesh& mesh, const std::vector<Vec2d>& initialUv, const SlimOptions& options = {});
+
+/// E (the symmetric Dirichlet excess per unit 3D area, above) of a map; +inf if any face has a
+/// non-positive signed uv area. With `optimalScale`, the factor s minimizing E(s · uv)
+/// (s⁴ = Σ A ‖J⁻¹‖² / Σ A ‖J‖²) is stored there and E is that of the scaled map.
+double symmetricDirichletEnergy(const segment::Mesh& mesh, const std::vector<Vec2d>& uv,
+                                double* optimalScale = nullptr);
+
+}  // namespace unfurl::flatten

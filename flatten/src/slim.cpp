@@ -1,0 +1,505 @@
+// SLIM for the symmetric Dirichlet energy (see slim.hpp).
+//
+// Per face T: the 3D triangle in a 2D frame (x0 = (0, 0), x1 = (l, 0), x2 = (x, y), y > 0), g1, g2
+// the rows of [x1 − x0, x2 − x0]⁻¹ and g0 = −g1 − g2 (the barycentric gradients), so the Jacobian
+// of the map is J = Σ_i U_i g_iᵀ (U_i the corner's uv as a column).
+//
+// Local step. J = [[a, b], [c, d]]: with Q = |(a + d, c − b)| / 2 and S = |(a − d, c + b)| / 2,
+// σ1 = Q + S and σ2 = det J / σ1 (no cancellation); the closest rotation has cos θ = (a + d) / 2Q,
+// sin θ = (c − b) / 2Q; the left singular vector u1 of σ1 is the principal eigenvector of J Jᵀ,
+// at the angle φ = atan2(2 (ac + bd), a² + b² − c² − d²) / 2. M = W² = w2² I + (w1² − w2²) u1 u1ᵀ
+// (when σ1 = σ2, w1 = w2 and φ does not matter).
+//
+// Global step. The proxy Σ_T A_T Σ_c (J_c − R_c)ᵀ M_T (J_c − R_c) (c: the columns) is minimal where
+// Σ_j [Σ_T A_T (g_i · g_j) M_T] U_j = Σ_T A_T M_T R_T g_i for every free vertex i: 2×2 blocks
+// per vertex pair of a face, unknowns interleaved (u_i, v_i). The pinned vertex's column moves to
+// the right-hand side.
+//
+// Gradient of the true energy for the Armijo slope: f(J) = ‖J‖² (1 + det⁻²) has
+// ∂f/∂J = 2 J (1 + det⁻²) − 2 ‖J‖² det⁻³ cof J, and ∇E·d = Σ_T A_T ⟨∂f/∂J_T, J_T(d)⟩ / Σ A.
+
+#include "unfurl/flatten/slim.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "sparse_cholesky.hpp"
+#include "unfurl/core/error.hpp"
+#include "unfurl/segment/topology.hpp"
+
+namespace unfurl::flatten {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using segment::Face;
+using segment::Mesh;
+
+constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+/// Faces per parallel task; reductions use chunks of exactly this many faces (fixed order).
+constexpr std::size_t kChunk = 4096;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+struct Frame {
+  Vec2d g[3];   ///< barycentric gradients of the corners
+  double area;  ///< 3D area (0: degenerate)
+};
+
+struct Jac {
+  double a, b, c, d;  ///< [[a, b], [c, d]]
+};
+
+Jac jacobian(const Frame& fr, Vec2d u0, Vec2d u1, Vec2d u2) {
+  const Vec2d e1 = u1 - u0, e2 = u2 - u0;
+  const Vec2d g1 = fr.g[1], g2 = fr.g[2];
+  return {e1.x * g1.x + e2.x * g2.x, e1.x * g1.y + e2.x * g2.y, e1.y * g1.x + e2.y * g2.x, e1.y * g1.y + e2.y * g2.y};
+}
+
+/// ‖J‖² + ‖J⁻¹‖² − 4 for det > 0 as a sum of non-negative terms:
+/// ((a − d)² + (b + c)²)(1 + det⁻²) + 2 (det − 1)² / det.
+double excess(const Jac& j) {
+  const double det = j.a * j.d - j.b * j.c;
+  const double conformal = (j.a - j.d) * (j.a - j.d) + (j.b + j.c) * (j.b + j.c);
+  return conformal * (1.0 + 1.0 / (det * det)) + 2.0 * (det - 1.0) * (det - 1.0) / det;
+}
+
+/// ∂/∂J of ‖J‖² (1 + det⁻²).
+Jac excessGradient(const Jac& j) {
+  const double det = j.a * j.d - j.b * j.c;
+  const double norm2 = j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d;
+  const double s = 2.0 * (1.0 + 1.0 / (det * det)), w = 2.0 * norm2 / (det * det * det);
+  return {s * j.a - w * j.d, s * j.b + w * j.c, s * j.c + w * j.b, s * j.d - w * j.a};
+}
+
+/// Sums f(face) over faces: chunk sums in parallel, combined in chunk order.
+template <typename F>
+double deterministicSum(std::size_t faceCount, const F& f) {
+  const std::size_t chunks = (faceCount + kChunk - 1) / kChunk;
+  std::vector<double> partial(chunks, 0.0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c) {
+      double s = 0.0;
+      const std::size_t end = std::min(faceCount, (c + 1) * kChunk);
+      for (std::size_t i = c * kChunk; i < end; ++i) s += f(i);
+      partial[c] = s;
+    }
+  });
+  double sum = 0.0;
+  for (const double p : partial) sum += p;
+  return sum;
+}
+
+/// Smallest positive root of a t² + b t + c (c > 0), +inf if none.
+double smallestPositiveRoot(double a, double b, double c) {
+  if (a == 0.0) return b < 0.0 ? -c / b : kInf;
+  const double disc = b * b - 4.0 * a * c;
+  if (disc < 0.0) return kInf;
+  const double s = std::sqrt(disc);
+  const double q = -0.5 * (b + (b >= 0.0 ? s : -s));
+  double best = kInf;
+  if (q != 0.0) {
+    const double t1 = q / a, t2 = c / q;
+    if (t1 > 0.0) best = std::min(best, t1);
+    if (t2 > 0.0) best = std::min(best, t2);
+  }
+  return best;
+}
+
+std::vector<Frame> faceFrames(const Mesh& mesh) {
+  const std::size_t faceCount = mesh.faceCount();
+  std::vector<Frame> frames(faceCount);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      const Face& face = mesh.faces[f];
+      const Vec3d q0 = mesh.positions[face[0]];
+      const Vec3d a = mesh.positions[face[1]] - q0, b = mesh.positions[face[2]] - q0;
+      const double l = std::sqrt(dot(a, a));
+      const Vec3d n = cross(a, b);
+      const double twiceArea = std::sqrt(dot(n, n));
+      Frame& fr = frames[f];
+      if (!(l > 0.0) || !(twiceArea > 0.0) || !std::isfinite(twiceArea)) {
+        fr = Frame{{{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}}, 0.0};
+        continue;
+      }
+      const double x = dot(a, b) / l, y = twiceArea / l;
+      fr.area = 0.5 * twiceArea;
+      fr.g[1] = {1.0 / l, -x / (l * y)};
+      fr.g[2] = {0.0, 1.0 / y};
+      fr.g[0] = Vec2d{0.0, 0.0} - fr.g[1] - fr.g[2];
+    }
+  });
+  return frames;
+}
+
+/// The local step's per-face output: M = W² (symmetric: m00, m01, m11) and R (cos, sin).
+struct LocalStep {
+  double m00, m01, m11, cs, sn;
+};
+
+LocalStep localStep(const Jac& j) {
+  const double p = j.a + j.d, q = j.c - j.b;
+  const double twoQ = std::hypot(p, q), twoS = std::hypot(j.a - j.d, j.c + j.b);
+  const double s1 = 0.5 * (twoQ + twoS), s2 = (j.a * j.d - j.b * j.c) / s1;
+  const auto weight2 = [](double s) { return (s + 1.0) * (s * s + 1.0) / (s * s * s); };
+  const double w1 = weight2(s1), w2 = weight2(s2);
+  const double phi = 0.5 * std::atan2(2.0 * (j.a * j.c + j.b * j.d), j.a * j.a + j.b * j.b - j.c * j.c - j.d * j.d);
+  const double ux = std::cos(phi), uy = std::sin(phi), dw = w1 - w2;
+  return {w2 + dw * ux * ux, dw * ux * uy, w2 + dw * uy * uy, p / twoQ, q / twoQ};
+}
+
+std::string faceName(std::size_t f) { return "face " + std::to_string(f); }
+
+}  // namespace
+
+const char* slimStopName(SlimStop stop) noexcept {
+  switch (stop) {
+    case SlimStop::RelativeEnergy: return "relative-energy";
+    case SlimStop::AbsoluteEnergy: return "absolute-energy";
+    case SlimStop::Stationary: return "stationary";
+    case SlimStop::MaxIterations: return "max-iterations";
+    case SlimStop::LineSearchStalled: return "line-search-stalled";
+  }
+  return "unknown";
+}
+
+double symmetricDirichletEnergy(const Mesh& mesh, const std::vector<Vec2d>& uv, double* optimalScale) {
+  if (uv.size() != mesh.vertexCount()) {
+    throw InvalidInputError("symmetricDirichletEnergy: " + std::to_string(uv.size()) + " uv for " +
+                            std::to_string(mesh.vertexCount()) + " vertices");
+  }
+  const std::vector<Frame> frames = faceFrames(mesh);
+  const std::size_t faceCount = mesh.faceCount();
+  const double totalArea = deterministicSum(faceCount, [&](std::size_t f) { return frames[f].area; });
+  if (!(totalArea > 0.0)) return kInf;
+  const auto jac = [&](std::size_t f) {
+    const Face& face = mesh.faces[f];
+    return jacobian(frames[f], uv[face[0]], uv[face[1]], uv[face[2]]);
+  };
+  const auto positive = [&](std::size_t f) {
+    const Face& face = mesh.faces[f];
+    return cross(uv[face[1]] - uv[face[0]], uv[face[2]] - uv[face[0]]) > 0.0;
+  };
+  if (!optimalScale) {
+    return deterministicSum(faceCount, [&](std::size_t f) {
+             if (frames[f].area == 0.0) return 0.0;
+             return positive(f) ? frames[f].area * excess(jac(f)) : kInf;
+           }) /
+           totalArea;
+  }
+  // Σ A ‖J‖² and Σ A ‖J⁻¹‖² (= Σ A ‖J‖² / det²); E(s) = (s² a + b / s² − 4 ΣA) / ΣA.
+  const double a = deterministicSum(faceCount, [&](std::size_t f) {
+    if (frames[f].area == 0.0) return 0.0;
+    const Jac j = jac(f);
+    return positive(f) ? frames[f].area * (j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d) : kInf;
+  });
+  const double b = deterministicSum(faceCount, [&](std::size_t f) {
+    if (frames[f].area == 0.0) return 0.0;
+    const Jac j = jac(f);
+    const double det = j.a * j.d - j.b * j.c;
+    return positive(f) ? frames[f].area * (j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d) / (det * det) : kInf;
+  });
+  if (!std::isfinite(a) || !std::isfinite(b) || !(a > 0.0)) {
+    *optimalScale = 1.0;
+    return kInf;
+  }
+  *optimalScale = std::pow(b / a, 0.25);
+  return std::max(0.0, (2.0 * std::sqrt(a) * std::sqrt(b) - 4.0 * totalArea) / totalArea);
+}
+
+SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, const SlimOptions& options) {
+  const auto start = Clock::now();
+  const std::size_t n = mesh.vertexCount(), faceCount = mesh.faceCount();
+  const Progress& progress = options.progress;
+  if (faceCount == 0) throw InvalidInputError("slim: the mesh has no faces");
+  if (initialUv.size() != n) {
+    throw InvalidInputError("slim: the initial map has " + std::to_string(initialUv.size()) + " uv, but the mesh has " +
+                            std::to_string(n) + " vertices");
+  }
+  if (2 * n >= std::size_t(std::numeric_limits<int>::max()) / 8) {
+    throw InvalidInputError("slim: too many vertices for 32-bit sparse indices");
+  }
+  if (!(options.maxIterations >= 0) || !(options.flipStepFraction > 0.0 && options.flipStepFraction < 1.0) ||
+      !(options.backtrackFactor > 0.0 && options.backtrackFactor < 1.0) || options.maxBacktracks < 0 ||
+      !(options.relativeEnergyTolerance >= 0.0) || !(options.absoluteEnergyTolerance >= 0.0) ||
+      !(options.armijoConstant >= 0.0 && options.armijoConstant < 1.0)) {
+    throw InvalidInputError(
+        "slim: invalid options (need maxIterations >= 0, flipStepFraction and backtrackFactor in (0, 1), "
+        "maxBacktracks >= 0, tolerances >= 0, armijoConstant in [0, 1))");
+  }
+  std::vector<char> referenced(n, 0);
+  for (std::size_t f = 0; f < faceCount; ++f) {
+    for (const std::uint32_t v : mesh.faces[f]) {
+      if (v >= n) {
+        throw InvalidInputError("slim: " + faceName(f) + " references vertex " + std::to_string(v) +
+                                ", but the mesh has " + std::to_string(n) + " vertices");
+      }
+      referenced[v] = 1;
+    }
+  }
+  for (std::size_t v = 0; v < n; ++v) {
+    if (!referenced[v]) continue;
+    const Vec3d p = mesh.positions[v];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+      throw InvalidInputError("slim: vertex " + std::to_string(v) + " has a non-finite position");
+    }
+    if (!std::isfinite(initialUv[v].x) || !std::isfinite(initialUv[v].y)) {
+      throw InvalidInputError("slim: vertex " + std::to_string(v) + " has a non-finite initial uv");
+    }
+  }
+  if (const std::size_t components = segment::faceComponents(mesh); components != 1) {
+    throw TopologyError("slim: the mesh has " + std::to_string(components) +
+                        " connected components; flatten each one separately");
+  }
+  const std::vector<Frame> frames = faceFrames(mesh);
+  double totalArea = 0.0;
+  for (const Frame& fr : frames) totalArea += fr.area;
+  if (!(totalArea > 0.0) || !std::isfinite(totalArea)) throw InvalidInputError("slim: the mesh has zero area");
+  const double minArea = options.degenerateAreaFraction * totalArea / double(faceCount);
+  const auto signedArea2 = [&mesh](const std::vector<Vec2d>& uv, std::size_t f) {
+    const Face& face = mesh.faces[f];
+    return cross(uv[face[1]] - uv[face[0]], uv[face[2]] - uv[face[0]]);
+  };
+  for (std::size_t f = 0; f < faceCount; ++f) {
+    if (!(frames[f].area > minArea)) {
+      throw InvalidInputError("slim: " + faceName(f) + " is degenerate (3D area " + std::to_string(frames[f].area) +
+                              ")");
+    }
+    if (!(signedArea2(initialUv, f) > 0.0)) {
+      throw InvalidInputError("slim: the initial map is not flip-free: " + faceName(f) + " has signed uv area " +
+                              std::to_string(0.5 * signedArea2(initialUv, f)) + " (must be > 0)");
+    }
+  }
+  progress.report(0.0, "slim: setup");
+
+  // Unknowns: 2 per referenced vertex but the pin (the translation gauge), interleaved (u, v).
+  const std::uint32_t pin = mesh.faces[0][0];
+  std::vector<std::uint32_t> index(n, kNone);
+  std::vector<std::uint32_t> unknownVertex;
+  for (std::size_t v = 0; v < n; ++v) {
+    if (referenced[v] && v != pin) {
+      index[v] = std::uint32_t(unknownVertex.size());
+      unknownVertex.push_back(std::uint32_t(v));
+    }
+  }
+  const std::size_t m = unknownVertex.size();
+  const auto size = Eigen::Index(2 * m);
+
+  // The fixed pattern (lower triangle) and, per face, the value slot of each of its 36 entries
+  // (corner i, corner j, component a, component b), −1 for the upper triangle or the pin.
+  Eigen::SparseMatrix<double> lower(size, size);
+  std::vector<int> slots(36 * faceCount, -1);
+  {
+    std::vector<Eigen::Triplet<double>> triplets;
+    triplets.reserve(21 * faceCount);
+    const auto forEachEntry = [&](std::size_t f, const auto& visit) {
+      const Face& face = mesh.faces[f];
+      for (int i = 0; i < 3; ++i) {
+        const std::uint32_t ri = index[face[i]];
+        if (ri == kNone) continue;
+        for (int j = 0; j < 3; ++j) {
+          const std::uint32_t rj = index[face[j]];
+          if (rj == kNone) continue;
+          for (int a = 0; a < 2; ++a) {
+            for (int b = 0; b < 2; ++b) {
+              const int row = int(2 * ri) + a, col = int(2 * rj) + b;
+              if (row >= col) visit(((i * 3 + j) * 2 + a) * 2 + b, row, col);
+            }
+          }
+        }
+      }
+    };
+    for (std::size_t f = 0; f < faceCount; ++f) {
+      forEachEntry(f, [&](int, int row, int col) { triplets.emplace_back(row, col, 1.0); });
+    }
+    lower.setFromTriplets(triplets.begin(), triplets.end());
+    lower.makeCompressed();
+    const int* outer = lower.outerIndexPtr();
+    const int* inner = lower.innerIndexPtr();
+    for (std::size_t f = 0; f < faceCount; ++f) {
+      forEachEntry(f, [&](int k, int row, int col) {
+        const int* p = std::lower_bound(inner + outer[col], inner + outer[col + 1], row);
+        slots[36 * f + std::size_t(k)] = int(p - inner);
+      });
+    }
+  }
+
+  SlimResult result;
+  result.uv = initialUv;
+  std::vector<Vec2d>& uv = result.uv;
+  const auto jacobianAt = [&](const std::vector<Vec2d>& x, std::size_t f) {
+    const Face& face = mesh.faces[f];
+    return jacobian(frames[f], x[face[0]], x[face[1]], x[face[2]]);
+  };
+  // E at x + t d (+inf when a signed area is not positive).
+  const auto energyAt = [&](const std::vector<Vec2d>& x, const std::vector<Vec2d>* dir, double t) {
+    return deterministicSum(faceCount,
+                            [&](std::size_t f) {
+                              const Face& face = mesh.faces[f];
+                              Vec2d u[3];
+                              for (int k = 0; k < 3; ++k) u[k] = dir ? x[face[k]] + t * (*dir)[face[k]] : x[face[k]];
+                              if (!(cross(u[1] - u[0], u[2] - u[0]) > 0.0)) return kInf;
+                              return frames[f].area * excess(jacobian(frames[f], u[0], u[1], u[2]));
+                            }) /
+           totalArea;
+  };
+  const std::size_t chunks = (faceCount + kChunk - 1) / kChunk;
+  std::vector<double> chunkBound(chunks);
+  const auto flipBound = [&](const std::vector<Vec2d>& x, const std::vector<Vec2d>& dir) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t c = r.begin(); c != r.end(); ++c) {
+        double bound = kInf;
+        const std::size_t end = std::min(faceCount, (c + 1) * kChunk);
+        for (std::size_t f = c * kChunk; f < end; ++f) {
+          const Face& face = mesh.faces[f];
+          const Vec2d e1 = x[face[1]] - x[face[0]], e2 = x[face[2]] - x[face[0]];
+          const Vec2d d1 = dir[face[1]] - dir[face[0]], d2 = dir[face[2]] - dir[face[0]];
+          bound = std::min(bound, smallestPositiveRoot(cross(d1, d2), cross(e1, d2) + cross(d1, e2), cross(e1, e2)));
+        }
+        chunkBound[c] = bound;
+      }
+    });
+    return *std::min_element(chunkBound.begin(), chunkBound.end());
+  };
+
+  double energy = energyAt(uv, nullptr, 0.0);
+  result.initialEnergy = energy;
+  std::vector<LocalStep> local(faceCount);
+  std::vector<Vec2d> direction(n, Vec2d{0.0, 0.0});
+  Eigen::VectorXd rhs(size);
+  detail::SparseCholesky cholesky;
+  bool stopped = false;
+  if (energy < options.absoluteEnergyTolerance) {
+    result.stop = SlimStop::AbsoluteEnergy;
+    stopped = true;
+  }
+  if (m == 0 && !stopped) {
+    result.stop = SlimStop::Stationary;
+    stopped = true;
+  }
+  for (int iteration = 1; iteration <= options.maxIterations && !stopped; ++iteration) {
+    progress.report(0.05 + 0.95 * double(iteration - 1) / double(options.maxIterations), "slim: iterating");
+    // Local step.
+    auto t0 = Clock::now();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t f = r.begin(); f != r.end(); ++f) local[f] = localStep(jacobianAt(uv, f));
+                      });
+    // Global step: values and right-hand side, face by face (fixed order).
+    double* values = lower.valuePtr();
+    std::fill(values, values + lower.nonZeros(), 0.0);
+    rhs.setZero();
+    for (std::size_t f = 0; f < faceCount; ++f) {
+      const Face& face = mesh.faces[f];
+      const Frame& fr = frames[f];
+      const LocalStep& ls = local[f];
+      const double mm[2][2] = {{ls.m00, ls.m01}, {ls.m01, ls.m11}};
+      const int* slot = &slots[36 * f];
+      for (int i = 0; i < 3; ++i) {
+        const std::uint32_t ri = index[face[i]];
+        if (ri == kNone) continue;
+        // A M R g_i
+        const Vec2d g = fr.g[i];
+        const Vec2d rg{ls.cs * g.x - ls.sn * g.y, ls.sn * g.x + ls.cs * g.y};
+        double bx = fr.area * (mm[0][0] * rg.x + mm[0][1] * rg.y);
+        double by = fr.area * (mm[1][0] * rg.x + mm[1][1] * rg.y);
+        for (int j = 0; j < 3; ++j) {
+          const double k = fr.area * dot(g, fr.g[j]);
+          if (index[face[j]] == kNone) {  // the pin: its column to the right-hand side
+            const Vec2d up = uv[face[j]];
+            bx -= k * (mm[0][0] * up.x + mm[0][1] * up.y);
+            by -= k * (mm[1][0] * up.x + mm[1][1] * up.y);
+            continue;
+          }
+          for (int a = 0; a < 2; ++a) {
+            for (int b = 0; b < 2; ++b) {
+              const int s = slot[((i * 3 + j) * 2 + a) * 2 + b];
+              if (s >= 0) values[s] += k * mm[a][b];
+            }
+          }
+        }
+        rhs[Eigen::Index(2 * ri)] += bx;
+        rhs[Eigen::Index(2 * ri + 1)] += by;
+      }
+    }
+    result.localSeconds += secondsSince(t0);
+    progress.check();
+    t0 = Clock::now();
+    if (!cholesky.analyzed()) cholesky.analyze(lower);
+    cholesky.factorize(lower);
+    result.factorSeconds += secondsSince(t0);
+    t0 = Clock::now();
+    const Eigen::VectorXd target = cholesky.solve(rhs);
+    result.solveSeconds += secondsSince(t0);
+    if (!target.allFinite()) throw SolverError("slim: the global step's solution is not finite");
+    for (std::size_t row = 0; row < m; ++row) {
+      const std::uint32_t v = unknownVertex[row];
+      direction[v] = Vec2d{target[Eigen::Index(2 * row)], target[Eigen::Index(2 * row + 1)]} - uv[v];
+    }
+    progress.check();
+
+    // Line search.
+    t0 = Clock::now();
+    const double slope = deterministicSum(faceCount, [&](std::size_t f) {
+                           const Jac g = excessGradient(jacobianAt(uv, f));
+                           const Jac jd = jacobianAt(direction, f);
+                           return frames[f].area * (g.a * jd.a + g.b * jd.b + g.c * jd.c + g.d * jd.d);
+                         }) /
+                         totalArea;
+    if (!(slope < 0.0)) {
+      result.stop = SlimStop::Stationary;
+      result.lineSearchSeconds += secondsSince(t0);
+      break;
+    }
+    const double maxStep = flipBound(uv, direction);
+    double t = std::min(1.0, options.flipStepFraction * maxStep);
+    if (t < 1.0) ++result.flipLimitedSteps;
+    double trial = energyAt(uv, &direction, t);
+    int backtracks = 0;
+    while (!(trial <= energy + options.armijoConstant * t * slope) && backtracks < options.maxBacktracks) {
+      t *= options.backtrackFactor;
+      ++backtracks;
+      trial = energyAt(uv, &direction, t);
+    }
+    result.backtracks += std::size_t(backtracks);
+    result.lineSearchSeconds += secondsSince(t0);
+    if (!(trial <= energy + options.armijoConstant * t * slope) || !(trial < energy)) {
+      result.stop = SlimStop::LineSearchStalled;
+      break;
+    }
+    for (std::size_t v = 0; v < n; ++v) uv[v] += t * direction[v];
+    const double previous = energy;
+    energy = trial;
+    result.iterations = iteration;
+    result.energyHistory.push_back(energy);
+    if (options.onIteration) options.onIteration(iteration, uv);
+    if (energy < options.absoluteEnergyTolerance) {
+      result.stop = SlimStop::AbsoluteEnergy;
+      break;
+    }
+    if (previous - energy < options.relativeEnergyTolerance * (previous + 4.0)) {
+      result.stop = SlimStop::RelativeEnergy;
+      break;
+    }
+    if (iteration == options.maxIterations) result.stop = SlimStop::MaxIterations;
+  }
+  result.energy = energy;
+  result.converged = result.stop == SlimStop::RelativeEnergy || result.stop == SlimStop::AbsoluteEnergy ||
+                     result.stop == SlimStop::Stationary;
+  double minSigned = kInf;
+  for (std::size_t f = 0; f < faceCount; ++f) minSigned = std::min(minSigned, 0.5 * signedArea2(uv, f));
+  result.minSignedArea = minSigned;
+  progress.report(1.0, "slim: done");
+  result.seconds = secondsSince(start);
+  return result;
+}
+
+}  // namespace unfurl::flatten
