@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
 
   const flatten::LscmPins strategies[] = {flatten::LscmPins::Farthest3d, flatten::LscmPins::Geodesic,
                                           flatten::LscmPins::ArcHalfway, flatten::LscmPins::ArcHalfwayOther,
-                                          flatten::LscmPins::CountHalfway};
+                                          flatten::LscmPins::CountHalfway, flatten::LscmPins::Rotated};
   std::printf("Isometric (symmetric Dirichlet). old = ABF++ start + constant-proxy descent (the earlier default);\n"
               "new = automatic flip-free start + SLIM. libigl SLIM: 20 iterations, harmonic start, quoted from issue 19,\n"
               "measured on this machine kind.\n\n");

@@ -397,7 +397,9 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
     }
     solved.push_back(c);
     const LscmCandidate& w = solved[winner];
-    const bool better = i == 0 || c.flips < w.flips || (c.flips == w.flips && c.l2 < w.l2 * (1.0 - 1e-9));
+    // Flip-free beats folded; otherwise the lower L2 (by more than a relative 1e-9) wins.
+    const bool better =
+        i == 0 || (c.flips == 0 && w.flips > 0) || ((c.flips == 0) == (w.flips == 0) && c.l2 < w.l2 * (1.0 - 1e-9));
     if (better) {
       winner = i;
       best = std::move(r);
@@ -440,6 +442,7 @@ const char* lscmPinsName(LscmPins pins) noexcept {
     case LscmPins::ArcHalfway: return "arc-halfway";
     case LscmPins::ArcHalfwayOther: return "arc-halfway-other";
     case LscmPins::CountHalfway: return "count-halfway";
+    case LscmPins::Rotated: return "rotated";
     case LscmPins::Given: return "given";
   }
   return "unknown";

@@ -11,6 +11,7 @@
 //    along the boundary.
 //  - CountHalfway: a and the loop vertex half the loop's vertex count away (libigl's rule, boundary
 //    vertex k and k + B/2, with the loop started at a geometric vertex instead of the lowest index).
+//  - Rotated: the same two rules from anchors at 1/8, 2/8 and 3/8 of the loop's length past a.
 // Ties (equal distances) go to the first in loop order from the loop's lowest-index vertex: only
 // exact ties depend on the numbering.
 
@@ -175,6 +176,24 @@ std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins stra
   if (all || strategy == LscmPins::ArcHalfway) add(LscmPins::ArcHalfway, loop[ia], loop[arcHalfway(ia)]);
   if (all || strategy == LscmPins::ArcHalfwayOther) add(LscmPins::ArcHalfwayOther, loop[ib], loop[arcHalfway(ib)]);
   if (all || strategy == LscmPins::CountHalfway) add(LscmPins::CountHalfway, loop[ia], loop[(ia + count / 2) % count]);
+  if (all || strategy == LscmPins::Rotated) {
+    for (int eighth = 1; eighth <= 3; ++eighth) {
+      // The loop vertex closest to arc length eighth / 8 of the loop forward from a.
+      double target = arc[ia] + length * eighth / 8.0;
+      if (target >= length) target -= length;
+      std::size_t anchor = 0;
+      double gap = std::numeric_limits<double>::infinity();
+      for (std::size_t k = 0; k < count; ++k) {
+        const double g = std::abs(arc[k] - target);
+        if (g < gap) {
+          gap = g;
+          anchor = k;
+        }
+      }
+      add(LscmPins::Rotated, loop[anchor], loop[(anchor + count / 2) % count]);
+      add(LscmPins::Rotated, loop[anchor], loop[arcHalfway(anchor)]);
+    }
+  }
   if (out.empty()) throw InvalidInputError("lscm: no usable pin pair on the boundary");
   return out;
 }

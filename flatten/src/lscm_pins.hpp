@@ -18,7 +18,7 @@ struct PinCandidate {
 };
 
 /// The candidates of `strategies` (Best: all of them, in the order Farthest3d, Geodesic,
-/// ArcHalfway, ArcHalfwayOther, CountHalfway), duplicates of an earlier pair dropped.
+/// ArcHalfway, ArcHalfwayOther, CountHalfway, Rotated), duplicates of an earlier pair dropped.
 /// \throw TopologyError if the mesh has no boundary; InvalidInputError if every boundary
 ///        vertex is at the same 3D position.
 std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins strategy);

@@ -229,11 +229,11 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   }
   if (!(options.maxIterations >= 0) || !(options.flipStepFraction > 0.0 && options.flipStepFraction < 1.0) ||
       !(options.backtrackFactor > 0.0 && options.backtrackFactor < 1.0) || options.maxBacktracks < 0 ||
-      !(options.relativeEnergyTolerance >= 0.0) || !(options.absoluteEnergyTolerance >= 0.0) ||
+      !(options.relativeEnergyTolerance >= 0.0) || options.relativeEnergyWindow < 1 || !(options.absoluteEnergyTolerance >= 0.0) ||
       !(options.armijoConstant >= 0.0 && options.armijoConstant < 1.0)) {
     throw InvalidInputError(
         "slim: invalid options (need maxIterations >= 0, flipStepFraction and backtrackFactor in (0, 1), "
-        "maxBacktracks >= 0, tolerances >= 0, armijoConstant in [0, 1))");
+        "maxBacktracks >= 0, tolerances >= 0, relativeEnergyWindow >= 1, armijoConstant in [0, 1))");
   }
   std::vector<char> referenced(n, 0);
   for (std::size_t f = 0; f < faceCount; ++f) {
@@ -476,7 +476,6 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
       break;
     }
     for (std::size_t v = 0; v < n; ++v) uv[v] += t * direction[v];
-    const double previous = energy;
     energy = trial;
     result.iterations = iteration;
     result.energyHistory.push_back(energy);
@@ -485,9 +484,15 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
       result.stop = SlimStop::AbsoluteEnergy;
       break;
     }
-    if (previous - energy < options.relativeEnergyTolerance * (previous + 4.0)) {
-      result.stop = SlimStop::RelativeEnergy;
-      break;
+    // The mean relative decrease of E_SD = E + 4 over the last `window` iterations.
+    const auto& h = result.energyHistory;
+    const std::size_t window = std::size_t(options.relativeEnergyWindow);
+    if (h.size() >= window) {
+      const double before = h.size() == window ? result.initialEnergy : h[h.size() - window - 1];
+      if (before - energy < double(window) * options.relativeEnergyTolerance * (before + 4.0)) {
+        result.stop = SlimStop::RelativeEnergy;
+        break;
+      }
     }
     if (iteration == options.maxIterations) result.stop = SlimStop::MaxIterations;
   }

@@ -62,15 +62,17 @@ void expectStopAgrees(const SlimResult& r, const SlimOptions& options) {
   EXPECT_EQ(r.converged, r.stop == SlimStop::RelativeEnergy || r.stop == SlimStop::AbsoluteEnergy ||
                              r.stop == SlimStop::Stationary);
   const auto& h = r.energyHistory;
+  const std::size_t w = std::size_t(options.relativeEnergyWindow);
+  const auto ruleHolds = [&](std::size_t k) {  // after accepted iteration k (1-based)
+    if (k < w) return false;
+    const double before = k == w ? r.initialEnergy : h[k - w - 1];
+    return before - h[k - 1] < double(w) * options.relativeEnergyTolerance * (before + 4.0);
+  };
   if (r.stop == SlimStop::RelativeEnergy) {
-    ASSERT_GE(h.size(), 1u);
-    const double before = h.size() >= 2 ? h[h.size() - 2] : r.initialEnergy;
-    EXPECT_LT(before - h.back(), options.relativeEnergyTolerance * (before + 4.0));
-    for (std::size_t k = 0; k + 1 < h.size(); ++k) {
-      const double b = k == 0 ? r.initialEnergy : h[k - 1];
-      EXPECT_GE(b - h[k], options.relativeEnergyTolerance * (b + 4.0)) << "the rule held earlier, at iteration " << k + 1;
-    }
+    ASSERT_GE(h.size(), w);
+    EXPECT_TRUE(ruleHolds(h.size()));
   }
+  for (std::size_t k = 1; k < h.size(); ++k) EXPECT_FALSE(ruleHolds(k)) << "the rule held earlier, at iteration " << k;
   if (r.stop == SlimStop::MaxIterations) {
     EXPECT_EQ(r.iterations, options.maxIterations);
   }

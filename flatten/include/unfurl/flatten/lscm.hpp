@@ -25,19 +25,24 @@ enum class LscmPins {
   ArcHalfway,       ///< a and the vertex half the boundary length away along the loop
   ArcHalfwayOther,  ///< b and the vertex half the boundary length away along the loop
   CountHalfway,     ///< a and the vertex half the loop's vertex count away (libigl's rule)
+  /// Pairs across the loop from further anchors: the loop vertices at 1/8, 2/8 and 3/8 of the
+  /// boundary length from a, each with its CountHalfway partner (anchors + half the vertex count)
+  /// and its ArcHalfway partner.
+  Rotated,
   Given,            ///< LscmOptions::pins (reported only)
 };
-/// "best", "farthest-3d", "geodesic", "arc-halfway", "arc-halfway-other", "count-halfway", "given".
+/// "best", "farthest-3d", "geodesic", "arc-halfway", "arc-halfway-other", "count-halfway", "rotated",
+/// "given".
 const char* lscmPinsName(LscmPins pins) noexcept;
 
 struct LscmOptions {
   /// Two vertices pinned at (0, 0) and (d, 0), d = their 3D distance. When unset, `pinChoice`
   /// picks them.
   std::optional<std::array<std::uint32_t, 2>> pins;
-  /// lscm(): Best solves once per distinct candidate pair (each a factorization) and keeps the map
-  /// with no flips and the lowest Sander L2 stretch (fewest flips first if all flip; a later
-  /// candidate wins only when lower by more than a relative 1e-9, so near-ties go to the earlier
-  /// one). lscmFromAngles() treats Best as Farthest3d (one solve).
+  /// lscm(): Best solves once per distinct candidate pair (each a factorization) and keeps the
+  /// flip-free map with the lowest Sander L2 stretch (the lowest L2 of all if every one folds; a
+  /// later candidate wins only when lower by more than a relative 1e-9, so near-ties go to the
+  /// earlier one). lscmFromAngles() treats Best as Farthest3d (one solve).
   LscmPins pinChoice = LscmPins::Best;
   Progress progress;
 };

@@ -23,11 +23,14 @@
 //    lowers E.
 //
 // Stopping rule: after an accepted step, converged when the full symmetric Dirichlet energy
-// E_SD = E + 4 (mean ‖J‖² + ‖J⁻¹‖², the energy SLIM papers and libigl report, ≥ 4) changed by
-// less than relativeEnergyTolerance relatively, (E_prev − E) / (E_prev + 4) < tolerance, or when
-// E < absoluteEnergyTolerance (also checked before the first step). (Relative to the excess E
-// itself the rule would keep nearly developable meshes, E ~ 1e-5, iterating for nothing.) `converged` is true exactly
-// when one of those held (or the proxy step was no descent direction: a stationary point up to
+// E_SD = E + 4 (mean ‖J‖² + ‖J⁻¹‖², the energy SLIM papers and libigl report, ≥ 4) fell by less
+// than relativeEnergyTolerance relatively per iteration, on average over the last
+// relativeEnergyWindow iterations: (E_{k−w} − E_k) / (E_{k−w} + 4) < w · tolerance (E_{k−w} the
+// initial energy when k = w); or when E < absoluteEnergyTolerance (also checked before the first
+// step). Relative to E_SD rather than to the excess E: nearly developable meshes (E ~ 1e-5) would
+// otherwise iterate for nothing. Over a window: one short (backtracked) step alone does not end a
+// run whose energy still falls. `converged` is true exactly when one of those held (or the proxy
+// step was no descent direction: a stationary point up to
 // rounding); `stop` says which rule ended the run.
 //
 // Determinism: per-face work is independent, sums are reduced over fixed chunks in chunk order and
@@ -44,9 +47,11 @@
 namespace unfurl::flatten {
 
 struct SlimOptions {
-  int maxIterations = 200;                ///< local/global iterations at most
-  /// Converged when (E_prev − E) / (E_prev + 4) is below this (the relative change of E_SD).
-  double relativeEnergyTolerance = 1e-6;
+  int maxIterations = 500;                ///< local/global iterations at most
+  /// Converged when E_SD fell by less than this relatively per iteration over the last
+  /// relativeEnergyWindow iterations (see the stopping rule above).
+  double relativeEnergyTolerance = 1e-7;
+  int relativeEnergyWindow = 3;  ///< iterations the relative decrease is averaged over (≥ 1)
   double absoluteEnergyTolerance = 1e-14; ///< converged when E (the excess, ≥ 0) is below this
   double flipStepFraction = 0.9;          ///< first trial step = min(1, this × largest flip-free step)
   double armijoConstant = 1e-4;           ///< sufficient decrease: E(t) ≤ E(0) + c t ∇E·d
@@ -60,7 +65,7 @@ struct SlimOptions {
 };
 
 enum class SlimStop {
-  RelativeEnergy,     ///< (E_prev − E) / (E_prev + 4) < relativeEnergyTolerance (converged)
+  RelativeEnergy,     ///< E_SD's mean relative decrease over the window < relativeEnergyTolerance (converged)
   AbsoluteEnergy,     ///< E < absoluteEnergyTolerance (converged)
   Stationary,         ///< the proxy step is not a descent direction (converged up to rounding)
   MaxIterations,      ///< not converged
