@@ -1,8 +1,8 @@
 // Candidate pin pairs for LSCM (see lscm_pins.hpp and lscm.hpp).
 //
 // The boundary loop used is the longest one (3D length), following the faces' orientation. With
-// (a, b) its 3D diameter (the exact farthest pair, O(B²) over its B vertices; a the one met first
-// in loop order):
+// (a, b) its 3D diameter (the exact farthest pair, O(B²) over its B vertices; a the endpoint
+// farther from the mesh's area centroid):
 //  - Farthest3d: (a, b).
 //  - Geodesic: a two-sweep estimate of the farthest boundary pair along the surface: Dijkstra over
 //    the edge graph (3D edge lengths) from a to the farthest boundary vertex g1, then from g1 to
@@ -12,8 +12,9 @@
 //  - CountHalfway: a and the loop vertex half the loop's vertex count away (libigl's rule, boundary
 //    vertex k and k + B/2, with the loop started at a geometric vertex instead of the lowest index).
 //  - Rotated: the same two rules from anchors at 1/8, 2/8 and 3/8 of the loop's length past a.
-// Ties (equal distances) go to the first in loop order from the loop's lowest-index vertex: only
-// exact ties depend on the numbering.
+// Near-ties (keys equal to a relative 1e-9, e.g. the many diameters of a circular boundary, whose
+// order rounding would decide) go to the vertex or pair farther from the mesh's area centroid, so
+// the choice depends on the geometry only (unless that is tied as well: a symmetric mesh).
 
 #include "lscm_pins.hpp"
 
@@ -97,41 +98,68 @@ std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins stra
   if (loop.empty()) throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
   const std::size_t count = loop.size();
   const auto& p = mesh.positions;
-  // 3D diameter of the loop's vertices.
+  // The area centroid: the secondary key that breaks near-ties (relative 1e-9) geometrically.
+  Vec3d centroid{0.0, 0.0, 0.0};
+  double area = 0.0;
+  for (const auto& t : mesh.faces) {
+    const double a = 0.5 * norm(cross(p[t[1]] - p[t[0]], p[t[2]] - p[t[0]]));
+    centroid += (p[t[0]] + p[t[1]] + p[t[2]]) * (a / 3.0);
+    area += a;
+  }
+  if (area > 0.0) centroid = centroid / area;
+  const auto spread = [&](std::uint32_t v) { return norm(p[v] - centroid); };
+  // Whether (key, secondary) beats (bestKey, bestSecondary): a larger key by more than a relative
+  // 1e-9, or a near-tied key and a larger secondary.
+  const auto beats = [](double key, double secondary, double bestKey, double bestSecondary) {
+    if (key > bestKey * (1.0 + 1e-9) + 1e-300) return true;
+    return key >= bestKey * (1.0 - 1e-9) && secondary > bestSecondary;
+  };
+  // 3D diameter of the loop's vertices (near-ties: the pair farther from the centroid); a is the
+  // endpoint farther from the centroid.
   std::size_t ia = 0, ib = 0;
-  double best = -1.0;
+  double best = -1.0, bestSpread = -1.0;
   for (std::size_t i = 0; i < count; ++i) {
     for (std::size_t j = i + 1; j < count; ++j) {
       const Vec3d d = p[loop[j]] - p[loop[i]];
-      const double d2 = dot(d, d);
-      if (d2 > best) {
-        best = d2;
+      const double d2 = dot(d, d), sp = spread(loop[i]) + spread(loop[j]);
+      if (beats(d2, sp, best, bestSpread)) {
+        // Keep the best key itself (not a near-tied smaller one) as the reference.
+        best = std::max(best, d2);
+        bestSpread = sp;
         ia = i;
         ib = j;
       }
     }
   }
   if (!(best > 0.0)) throw InvalidInputError("lscm: all boundary vertices are at the same 3D position");
+  if (spread(loop[ib]) > spread(loop[ia])) std::swap(ia, ib);
   // Cumulative arc length along the loop.
   std::vector<double> arc(count + 1, 0.0);
   for (std::size_t k = 0; k < count; ++k) arc[k + 1] = arc[k] + norm(p[loop[(k + 1) % count]] - p[loop[k]]);
   const double length = arc[count];
-  const auto arcHalfway = [&](std::size_t from) {
-    // The loop vertex whose arc distance (forward) from `from` is closest to half the length.
-    std::size_t bestK = from;
-    double bestGap = std::numeric_limits<double>::infinity();
+  // The loop vertex nearest to arc length `target` (in [0, length)); near-ties: farther from the
+  // centroid.
+  const auto nearestToArc = [&](double target) {
+    const double tolerance = 1e-9 * length;
+    std::size_t bestK = 0;
+    double bestGap = std::numeric_limits<double>::infinity(), bestSecondary = -1.0;
     for (std::size_t k = 0; k < count; ++k) {
-      double forward = arc[k] - arc[from];
-      if (forward < 0.0) forward += length;
-      const double gap = std::abs(forward - 0.5 * length);
-      if (gap < bestGap) {
-        bestGap = gap;
+      double gap = std::abs(arc[k] - target);
+      gap = std::min(gap, length - gap);
+      const bool closer = gap < bestGap - tolerance;
+      if (closer || (gap <= bestGap + tolerance && spread(loop[k]) > bestSecondary)) {
+        bestGap = std::min(bestGap, gap);
+        bestSecondary = spread(loop[k]);
         bestK = k;
       }
     }
     return bestK;
   };
-
+  const auto arcHalfway = [&](std::size_t from) {
+    double target = arc[from] + 0.5 * length;
+    if (target >= length) target -= length;
+    return nearestToArc(target);
+  };
   std::vector<PinCandidate> out;
   const auto add = [&](LscmPins s, std::uint32_t u, std::uint32_t v) {
     if (u == v || !(norm(p[u] - p[v]) > 0.0)) return;
@@ -164,8 +192,13 @@ std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins stra
     }
     const auto farthestOnLoop = [&](const std::vector<double>& dist) {
       std::size_t bestK = 0;
-      for (std::size_t k = 1; k < count; ++k) {
-        if (dist[loop[k]] > dist[loop[bestK]]) bestK = k;
+      double bestKey = -1.0, bestSecondary = -1.0;
+      for (std::size_t k = 0; k < count; ++k) {
+        if (beats(dist[loop[k]], spread(loop[k]), bestKey, bestSecondary)) {
+          bestKey = std::max(bestKey, dist[loop[k]]);
+          bestSecondary = spread(loop[k]);
+          bestK = k;
+        }
       }
       return loop[bestK];
     };
@@ -181,15 +214,7 @@ std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins stra
       // The loop vertex closest to arc length eighth / 8 of the loop forward from a.
       double target = arc[ia] + length * eighth / 8.0;
       if (target >= length) target -= length;
-      std::size_t anchor = 0;
-      double gap = std::numeric_limits<double>::infinity();
-      for (std::size_t k = 0; k < count; ++k) {
-        const double g = std::abs(arc[k] - target);
-        if (g < gap) {
-          gap = g;
-          anchor = k;
-        }
-      }
+      const std::size_t anchor = nearestToArc(target);
       add(LscmPins::Rotated, loop[anchor], loop[(anchor + count / 2) % count]);
       add(LscmPins::Rotated, loop[anchor], loop[arcHalfway(anchor)]);
     }

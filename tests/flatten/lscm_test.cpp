@@ -6,11 +6,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <random>
 #include <string>
 #include <vector>
 
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/flatten/metrics.hpp"
+#include "unfurl/segment/io.hpp"
 
 namespace {
 
@@ -18,6 +22,7 @@ using unfurl::Vec2d;
 using unfurl::Vec3d;
 using unfurl::flatten::conformalEnergy;
 using unfurl::flatten::LscmOptions;
+using unfurl::flatten::LscmPins;
 using unfurl::flatten::LscmResult;
 using unfurl::segment::Mesh;
 
@@ -354,7 +359,9 @@ TEST(LscmFromAngles, TrueAnglesOfADevelopableMeshReproduceItsDevelopment) {
 TEST(LscmFromAngles, ThreeDAnglesGiveTheSameMapAsLscm) {
   // Per triangle, both minimize the same scale-invariant conformal energy.
   const Mesh mesh = saddlePatch(12, 9, 1.0);
-  const LscmResult a = unfurl::flatten::lscm(mesh);
+  LscmOptions farthest;
+  farthest.pinChoice = LscmPins::Farthest3d;  // lscmFromAngles' choice
+  const LscmResult a = unfurl::flatten::lscm(mesh, farthest);
   const LscmResult b = unfurl::flatten::lscmFromAngles(mesh, cornerAngles(mesh));
   EXPECT_EQ(a.pins, b.pins);
   EXPECT_LT(maxUvDifference(a.uv, b.uv), 1e-9 * uvExtent(a.uv));
@@ -410,6 +417,7 @@ TEST(Lscm, ReportsProgressStagesAndTimings) {
   std::vector<std::string> stages;
   std::vector<double> fractions;
   LscmOptions options;
+  options.pinChoice = LscmPins::Farthest3d;  // one candidate: one solve
   options.progress = unfurl::Progress([&](double f, std::string_view stage) {
     if (stages.empty() || stages.back() != stage) stages.emplace_back(stage);
     fractions.push_back(f);
@@ -426,6 +434,15 @@ TEST(Lscm, ReportsProgressStagesAndTimings) {
   EXPECT_GT(r.factorSeconds, 0.0);
   EXPECT_GE(r.solveSeconds, 0.0);
   EXPECT_LE(r.assemblySeconds + r.factorSeconds + r.solveSeconds, r.seconds * 1.0001);
+  // Best: the analysis, factorization and solve once per candidate, in increasing fractions.
+  stages.clear();
+  fractions.clear();
+  options.pinChoice = LscmPins::Best;
+  const LscmResult best = unfurl::flatten::lscm(mesh, options);
+  ASSERT_GE(best.candidates.size(), 2u);
+  EXPECT_EQ(stages.size(), 2 + 3 * best.candidates.size());
+  EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end()));
+  EXPECT_EQ(fractions.back(), 1.0);
 }
 
 TEST(Lscm, CancellingThrowsCancelledError) {
@@ -443,3 +460,97 @@ TEST(Lscm, CancellingThrowsCancelledError) {
 }
 
 }  // namespace
+
+namespace {
+
+/// The mesh with its vertices renumbered (new index = perm[old]), its faces shuffled and each
+/// face's corners rotated (orientation kept), then rotated about two axes and translated.
+Mesh renumberedAndMoved(const Mesh& mesh, std::vector<std::uint32_t>& perm) {
+  const std::size_t n = mesh.vertexCount();
+  perm.resize(n);
+  for (std::size_t v = 0; v < n; ++v) perm[v] = std::uint32_t(v);
+  std::mt19937 random(11);
+  std::shuffle(perm.begin(), perm.end(), random);
+  Mesh out;
+  out.positions.resize(n);
+  const double c = std::cos(1.1), s = std::sin(1.1);
+  for (std::size_t v = 0; v < n; ++v) {
+    const Vec3d p = mesh.positions[v];
+    Vec3d q{c * p.x - s * p.y, s * p.x + c * p.y, p.z};
+    q = {q.x, c * q.y - s * q.z, s * q.y + c * q.z};
+    out.positions[perm[v]] = q + Vec3d{37.0, -12.5, 250.0};
+  }
+  std::vector<std::size_t> order(mesh.faceCount());
+  for (std::size_t f = 0; f < order.size(); ++f) order[f] = f;
+  std::shuffle(order.begin(), order.end(), random);
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const auto& t = mesh.faces[order[k]];
+    const int r = int(k % 3);
+    out.faces.push_back({perm[t[r]], perm[t[(r + 1) % 3]], perm[t[(r + 2) % 3]]});
+  }
+  return out;
+}
+
+void expectSamePinChoice(const Mesh& mesh) {
+  std::vector<std::uint32_t> perm;
+  const Mesh moved = renumberedAndMoved(mesh, perm);
+  const LscmResult a = unfurl::flatten::lscm(mesh);
+  const LscmResult b = unfurl::flatten::lscm(moved);
+  EXPECT_EQ(a.pinStrategy, b.pinStrategy);
+  ASSERT_EQ(a.candidates.size(), b.candidates.size());
+  for (std::size_t k = 0; k < a.candidates.size(); ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_EQ(a.candidates[k].strategy, b.candidates[k].strategy);
+    const std::array<std::uint32_t, 2> mapped{perm[a.candidates[k].pins[0]], perm[a.candidates[k].pins[1]]};
+    const std::array<std::uint32_t, 2> swapped{mapped[1], mapped[0]};
+    EXPECT_TRUE(b.candidates[k].pins == mapped || b.candidates[k].pins == swapped);
+    EXPECT_NEAR(a.candidates[k].l2, b.candidates[k].l2, 1e-9);
+    EXPECT_EQ(a.candidates[k].flips, b.candidates[k].flips);
+  }
+  // The kept pins are the same vertices (as geometry), and the map has the same L2.
+  const std::array<std::uint32_t, 2> mapped{perm[a.pins[0]], perm[a.pins[1]]};
+  const std::array<std::uint32_t, 2> reversed{mapped[1], mapped[0]};
+  EXPECT_TRUE(b.pins == mapped || b.pins == reversed);
+  EXPECT_NEAR(unfurl::flatten::computeMetrics(mesh, a.uv).l2, unfurl::flatten::computeMetrics(moved, b.uv).l2, 1e-9);
+}
+
+}  // namespace
+
+TEST(Lscm, PinChoiceIsInvariantToRigidMotionsAndVertexOrder) {
+  Mesh mesh = saddlePatch(16, 11, 1.0);
+  // An asymmetric bump so that no two candidates tie.
+  for (Vec3d& p : mesh.positions) p.z += 1.5 * std::exp(-((p.x - 4.0) * (p.x - 4.0) + (p.y - 7.0) * (p.y - 7.0)) / 6.0);
+  expectSamePinChoice(mesh);
+}
+
+TEST(Lscm, PinChoiceIsInvariantToRigidMotionsAndVertexOrderOnSharedMeshes) {
+  UNFURL_REQUIRE_SHARED_DATA(data);
+  for (const char* name : {"cgal_mushroom.off", "cgal_lion-head.off", "cgal_nefertiti.off"}) {
+    SCOPED_TRACE(name);
+    const auto path = data / "meshes" / "disk" / name;
+    if (!std::filesystem::exists(path)) continue;
+    expectSamePinChoice(unfurl::segment::readMesh(path).mesh);
+  }
+}
+
+// Issue 19's goal: L2 within 1 % of libigl's LSCM on the issue's meshes (quoted figures).
+TEST(Lscm, BestPinsAreWithinOnePercentOfLibiglOnTheIssueMeshes) {
+  UNFURL_REQUIRE_SHARED_DATA(data);
+  const std::pair<const char*, double> quoted[] = {
+      {"cgal_three_peaks.off", 282.7}, {"cgal_mushroom.off", 2.585}, {"cgal_lion-head.off", 5.633}, {"cgal_nefertiti.off", 1.0283}};
+  for (const auto& [name, libigl] : quoted) {
+    SCOPED_TRACE(name);
+    const auto path = data / "meshes" / "disk" / name;
+    if (!std::filesystem::exists(path)) continue;
+    const Mesh mesh = unfurl::segment::readMesh(path).mesh;
+    const LscmResult r = unfurl::flatten::lscm(mesh);
+    const double l2 = unfurl::flatten::computeMetrics(mesh, r.uv).l2;
+    EXPECT_LE(l2, 1.01 * libigl);
+    // The kept candidate is the best of those solved.
+    const bool anyFlipFree =
+        std::any_of(r.candidates.begin(), r.candidates.end(), [](const auto& c) { return c.flips == 0; });
+    for (const auto& c : r.candidates) {
+      if (!anyFlipFree || c.flips == 0) EXPECT_GE(c.l2, l2 * (1.0 - 1e-9));
+    }
+  }
+}
