@@ -119,6 +119,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["fallback"] = result.fellBack ? Json(flatten::methodName(result.usedMethod)) : Json(nullptr);
   j["fallback_reason"] = result.fellBack ? Json(result.fallbackReason) : Json(nullptr);
   j["isometric_start"] = result.isometricStart.empty() ? Json(nullptr) : Json(result.isometricStart);
+  j["isometric_solver"] = result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricSolver);
   j["isometric_stop"] = result.isometricStop.empty() ? Json(nullptr) : Json(result.isometricStop);
   j["lscm_pins"] = result.lscmPins.empty() ? Json(nullptr) : Json(result.lscmPins);
   j["seconds"] = seconds;
@@ -153,7 +154,8 @@ int runFlatten(const std::vector<std::string>& arguments) {
   out.say(line);
   if (result.fellBack) out.say("fell back to LSCM: " + result.fallbackReason);
   if (!result.isometricStart.empty()) {
-    out.say("isometric: started from " + result.isometricStart + ", stopped by " + result.isometricStop);
+    out.say("isometric: " + result.isometricSolver + " from " + result.isometricStart + ", stopped by " +
+            result.isometricStop);
   }
   if (!result.lscmPins.empty()) out.say("lscm pins: " + result.lscmPins);
   for (const auto& note : result.notes) out.say(note);

@@ -4,11 +4,16 @@
 // (measured on this machine kind; libigl is not installed here). Metrics: Sander L2 / L∞ stretch,
 // area-normalized (flatten/src/metrics.cpp).
 //
-//   build/bench/bench_flatten_quality [--shared DIR] [--only NAME_SUBSTRING]
+// With --sheet FACES, the scroll-like sheet of bench_flatten (1.5 turns, 1.5-voxel bumps) of about
+// that many faces is measured too (the issue's scroll-sheet figures are at 250 k and 1 M faces).
+//
+//   build/bench/bench_flatten_quality [--shared DIR] [--only NAME_SUBSTRING] [--sheet FACES]
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -18,6 +23,7 @@
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/segment/io.hpp"
+#include "unfurl/segment/phantom.hpp"
 
 using namespace unfurl;
 
@@ -39,7 +45,7 @@ struct Run {
   std::size_t flips = 0;
   bool converged = false;
   int iterations = 0;
-  std::string start, stop, pins, error;
+  std::string start, solver, stop, pins, error;
 };
 
 Run run(const segment::Mesh& mesh, const flatten::FlattenOptions& options) {
@@ -55,6 +61,7 @@ Run run(const segment::Mesh& mesh, const flatten::FlattenOptions& options) {
     r.converged = f.converged;
     r.iterations = f.iterations;
     r.start = f.isometricStart;
+    r.solver = f.isometricSolver;
     r.stop = f.isometricStop;
     r.pins = f.lscmPins;
   } catch (const std::exception& e) {
@@ -63,14 +70,28 @@ Run run(const segment::Mesh& mesh, const flatten::FlattenOptions& options) {
   return r;
 }
 
+// bench_flatten's sheet (flatten_bench.cpp makeSheet).
+segment::Mesh makeSheet(double targetFaces) {
+  segment::SpiralSheetParams params;
+  params.turns = 1.5;
+  params.bumpAmplitude = 1.5;
+  const segment::SpiralSheet sheet(params);
+  const double aspect = sheet.length() / params.height;
+  const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
+  const int columns = std::max(2, int(targetFaces / (2.0 * (rows - 1))) + 1);
+  return segment::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, columns, rows);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::filesystem::path shared = "../shared/data";
   std::string only;
+  double sheetFaces = 0.0;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--shared")) shared = argv[i + 1];
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
+    if (!std::strcmp(argv[i], "--sheet")) sheetFaces = std::atof(argv[i + 1]);
   }
   const auto dir = shared / "meshes" / "disk";
   if (!std::filesystem::is_directory(dir)) {
@@ -80,14 +101,15 @@ int main(int argc, char** argv) {
   std::vector<std::filesystem::path> files;
   for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path());
   std::sort(files.begin(), files.end());
+  if (sheetFaces > 0.0) files.push_back("sheet");
 
   const flatten::LscmPins strategies[] = {flatten::LscmPins::Farthest3d, flatten::LscmPins::Geodesic,
                                           flatten::LscmPins::ArcHalfway, flatten::LscmPins::ArcHalfwayOther,
                                           flatten::LscmPins::CountHalfway, flatten::LscmPins::Rotated};
   std::printf("Isometric (symmetric Dirichlet). old = ABF++ start + constant-proxy descent (the earlier default);\n"
-              "new = automatic flip-free start + SLIM. libigl SLIM: 20 iterations, harmonic start, quoted from issue 19,\n"
+              "new = automatic flip-free start + SLIM (the constant proxy above 50 k faces, marked). libigl SLIM: 20 iterations, harmonic start, quoted from issue 19,\n"
               "measured on this machine kind.\n\n");
-  std::printf("%-34s %7s | %-26s | %-40s | %-14s | %s\n", "mesh", "faces", "old L2 / Linf flips s conv",
+  std::printf("%-34s %7s | %-28s | %-44s | %-14s | %s\n", "mesh", "faces", "old L2 / Linf flips s conv",
               "new L2 / Linf flips s conv iters start", "libigl L2/Linf", "new/libigl L2, Linf");
   struct LscmRow {
     std::string name;
@@ -100,7 +122,7 @@ int main(int argc, char** argv) {
     if (!only.empty() && name.find(only) == std::string::npos) continue;
     segment::Mesh mesh;
     try {
-      mesh = segment::readMesh(path).mesh;
+      mesh = path == "sheet" ? makeSheet(sheetFaces) : segment::readMesh(path).mesh;
     } catch (const std::exception& e) {
       std::printf("%-34s read failed: %s\n", name.c_str(), e.what());
       continue;
@@ -113,16 +135,16 @@ int main(int argc, char** argv) {
     flatten::FlattenOptions newOptions;
     newOptions.method = flatten::Method::Isometric;
     const Run o = run(mesh, oldOptions), n = run(mesh, newOptions);
-    char oldText[64], newText[96], quoted[32] = "-", ratio[32] = "-";
+    char oldText[80], newText[128], quoted[32] = "-", ratio[32] = "-";
     if (o.error.empty()) {
-      std::snprintf(oldText, sizeof oldText, "%.4f / %.3f %zu %.2f %s", o.l2, o.linf, o.flips, o.seconds,
+      std::snprintf(oldText, sizeof oldText, "%.6f / %.3f %zu %.2f %s", o.l2, o.linf, o.flips, o.seconds,
                     o.converged ? "y" : "n");
     } else {
       std::snprintf(oldText, sizeof oldText, "error");
     }
     if (n.error.empty()) {
-      std::snprintf(newText, sizeof newText, "%.4f / %.3f %zu %.2f %s %d %s", n.l2, n.linf, n.flips, n.seconds,
-                    n.converged ? "y" : "n", n.iterations, n.start.c_str());
+      std::snprintf(newText, sizeof newText, "%.6f / %.3f %zu %.2f %s %d %s%s", n.l2, n.linf, n.flips, n.seconds,
+                    n.converged ? "y" : "n", n.iterations, n.start.c_str(), n.solver == "slim" ? "" : " (constant-proxy)");
     } else {
       std::snprintf(newText, sizeof newText, "error: %.80s", n.error.c_str());
     }
@@ -131,7 +153,7 @@ int main(int argc, char** argv) {
       std::snprintf(quoted, sizeof quoted, "%.4f / %.2f", q->second.slimL2, q->second.slimLinf);
       if (n.error.empty()) std::snprintf(ratio, sizeof ratio, "%.3f, %.3f", n.l2 / q->second.slimL2, n.linf / q->second.slimLinf);
     }
-    std::printf("%-34s %7zu | %-26s | %-40s | %-14s | %s\n", name.c_str(), mesh.faceCount(), oldText, newText, quoted,
+    std::printf("%-34s %7zu | %-28s | %-44s | %-14s | %s\n", name.c_str(), mesh.faceCount(), oldText, newText, quoted,
                 ratio);
     std::fflush(stdout);
 

@@ -175,7 +175,7 @@ struct ComponentResult {
   int iterations = 0;
   double gradientNorm = 0.0, energy = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
   std::vector<double> energyHistory;
-  std::string isometricStart, isometricStop, lscmPins;
+  std::string isometricStart, isometricSolver, isometricStop, lscmPins;
 };
 
 ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions& options,
@@ -258,7 +258,10 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
   r.angleSeconds = secondsSince(t0);
   r.isometricStart = chosen.name;
   const auto t1 = std::chrono::steady_clock::now();
-  if (options.isometricSolver == IsometricSolver::Slim) {
+  const bool slim = options.isometricSolver == IsometricSolver::Slim ||
+                    (options.isometricSolver == IsometricSolver::Auto && mesh.faceCount() <= options.slimMaxFaces);
+  r.isometricSolver = slim ? "slim" : "constant-proxy";
+  if (slim) {
     SlimOptions so = options.slim;
     so.progress = progress.sub(0.3, 1.0);
     SlimResult sr = flattenSlim(mesh, chosen.uv, so);
@@ -277,7 +280,7 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
     r.iterations = ir.iterations;
     r.energy = ir.energy;
     r.energyHistory = std::move(ir.energyHistory);
-    r.isometricStop = "constant-proxy";
+    r.isometricStop = ir.converged ? "converged" : ir.lineSearchStalled ? "stalled" : "max-iterations";
   }
   r.reconstructionSeconds = secondsSince(t1);
   return r;
@@ -368,6 +371,15 @@ const char* isometricStartName(IsometricStart start) noexcept {
     case IsometricStart::Tutte: return "tutte";
     case IsometricStart::Lscm: return "lscm";
     case IsometricStart::AbfPlusPlus: return "abfpp";
+  }
+  return "unknown";
+}
+
+const char* isometricSolverName(IsometricSolver solver) noexcept {
+  switch (solver) {
+    case IsometricSolver::Auto: return "auto";
+    case IsometricSolver::Slim: return "slim";
+    case IsometricSolver::ConstantProxy: return "constant-proxy";
   }
   return "unknown";
 }
@@ -480,6 +492,7 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
       if (!part.empty()) into += (into.empty() ? "" : ",") + part;
     };
     join(result.isometricStart, cr.isometricStart);
+    join(result.isometricSolver, cr.isometricSolver);
     join(result.isometricStop, cr.isometricStop);
     join(result.lscmPins, cr.lscmPins);
     if (components.size() == 1) {

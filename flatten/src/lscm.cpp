@@ -374,6 +374,9 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
     if (choice == LscmPins::Given) throw InvalidInputError("lscm: pinChoice Given needs LscmOptions::pins");
     if (choice == LscmPins::Best && !choose) choice = LscmPins::Farthest3d;
     candidates = detail::pinCandidates(mesh, choice);
+    if (choice == LscmPins::Best && mesh.faceCount() > options.bestAllCandidatesMaxFaces && candidates.size() > 3) {
+      candidates.resize(3);
+    }
   }
   LscmResult best;
   std::vector<LscmCandidate> solved;

@@ -3,6 +3,7 @@
 // component, falls back to LSCM when an angle-based method does not converge, and normalizes the
 // result (area-preserving scale, orientation, main axis horizontal).
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -39,9 +40,15 @@ const char* isometricStartName(IsometricStart start) noexcept;
 
 /// Method::Isometric's solver.
 enum class IsometricSolver {
-  Slim,           ///< slim.hpp with FlattenOptions::slim (default)
+  /// Slim up to FlattenOptions::slimMaxFaces faces, ConstantProxy above: SLIM refactors a
+  /// 2V × 2V system every iteration (measured on this 2-core machine under load: ≈ 0.2 s at 17 k
+  /// faces, ≈ 6 s at 100 k), the constant proxy factors a V × V Laplacian once.
+  Auto,
+  Slim,           ///< slim.hpp with FlattenOptions::slim
   ConstantProxy,  ///< isometric.hpp with FlattenOptions::isometric (the earlier solver)
 };
+/// "auto", "slim", "constant-proxy".
+const char* isometricSolverName(IsometricSolver solver) noexcept;
 
 /// "abf", "abfpp", "lscm", "mm", "isometric".
 const char* methodName(Method method) noexcept;
@@ -54,7 +61,8 @@ struct FlattenOptions {
   LscmOptions lscm;              ///< pins for Lscm and for the angle-based reconstruction (one component only)
   MassSpringOptions massSpring;  ///< for Mm (its progress is ignored; use `progress`)
   IsometricStart isometricStart = IsometricStart::Auto;
-  IsometricSolver isometricSolver = IsometricSolver::Slim;
+  IsometricSolver isometricSolver = IsometricSolver::Auto;
+  std::size_t slimMaxFaces = 50000;  ///< IsometricSolver::Auto: SLIM up to this many faces (per component)
   SlimOptions slim;              ///< for Isometric with the Slim solver (its progress is ignored)
   IsometricOptions isometric;    ///< for Isometric with the ConstantProxy solver (its progress is ignored)
   /// If ABF/ABF++ does not converge (or its solver fails), flatten with LSCM instead and say so
@@ -94,10 +102,11 @@ struct FlattenResult {
   std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
   std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing...)
   /// What ran, per component joined by ",": Isometric's start ("tutte-cotan", "tutte-uniform",
-  /// "lscm", "abfpp") and stopping rule (slimStopName, or "constant-proxy" for the earlier solver);
+  /// "lscm", "abfpp"), solver ("slim", "constant-proxy") and how it stopped (slimStopName; for the
+  /// constant proxy "converged", "stalled" or "max-iterations");
   /// LSCM's pin choice (lscmPinsName of the kept pair) when free-boundary LSCM ran (Method::Lscm, a
   /// fallback, or an lscm start). Empty when not applicable.
-  std::string isometricStart, isometricStop, lscmPins;
+  std::string isometricStart, isometricSolver, isometricStop, lscmPins;
 };
 
 /// \throw TopologyError for closed, non-manifold, non-orientable or higher-genus input (naming
