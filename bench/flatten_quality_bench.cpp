@@ -103,12 +103,14 @@ int main(int argc, char** argv) {
   std::sort(files.begin(), files.end());
   if (sheetFaces > 0.0) files.push_back("sheet");
 
-  const flatten::LscmPins strategies[] = {flatten::LscmPins::Farthest3d, flatten::LscmPins::Geodesic,
-                                          flatten::LscmPins::ArcHalfway, flatten::LscmPins::ArcHalfwayOther,
+  const flatten::LscmPins strategies[] = {flatten::LscmPins::Farthest3d,   flatten::LscmPins::Geodesic,
+                                          flatten::LscmPins::ArcHalfway,   flatten::LscmPins::ArcHalfwayOther,
                                           flatten::LscmPins::CountHalfway, flatten::LscmPins::Rotated};
-  std::printf("Isometric (symmetric Dirichlet). old = ABF++ start + constant-proxy descent (the earlier default);\n"
-              "new = automatic flip-free start + SLIM (the constant proxy above 50 k faces, marked). libigl SLIM: 20 iterations, harmonic start, quoted from issue 19,\n"
-              "measured on this machine kind.\n\n");
+  std::printf(
+      "Isometric (symmetric Dirichlet). old = ABF++ start + constant-proxy descent (the earlier default);\n"
+      "new = automatic flip-free start + SLIM (the constant proxy above 50 k faces, marked). libigl SLIM: 20 "
+      "iterations, harmonic start, quoted from issue 19,\n"
+      "measured on this machine kind.\n\n");
   std::printf("%-34s %7s | %-28s | %-44s | %-14s | %s\n", "mesh", "faces", "old L2 / Linf flips s conv",
               "new L2 / Linf flips s conv iters start", "libigl L2/Linf", "new/libigl L2, Linf");
   struct LscmRow {
@@ -144,14 +146,16 @@ int main(int argc, char** argv) {
     }
     if (n.error.empty()) {
       std::snprintf(newText, sizeof newText, "%.6f / %.3f %zu %.2f %s %d %s%s", n.l2, n.linf, n.flips, n.seconds,
-                    n.converged ? "y" : "n", n.iterations, n.start.c_str(), n.solver == "slim" ? "" : " (constant-proxy)");
+                    n.converged ? "y" : "n", n.iterations, n.start.c_str(),
+                    n.solver == "slim" ? "" : " (constant-proxy)");
     } else {
       std::snprintf(newText, sizeof newText, "error: %.80s", n.error.c_str());
     }
     const auto q = kLibigl.find(name);
     if (q != kLibigl.end()) {
       std::snprintf(quoted, sizeof quoted, "%.4f / %.2f", q->second.slimL2, q->second.slimLinf);
-      if (n.error.empty()) std::snprintf(ratio, sizeof ratio, "%.3f, %.3f", n.l2 / q->second.slimL2, n.linf / q->second.slimLinf);
+      if (n.error.empty())
+        std::snprintf(ratio, sizeof ratio, "%.3f, %.3f", n.l2 / q->second.slimL2, n.linf / q->second.slimLinf);
     }
     std::printf("%-34s %7zu | %-28s | %-44s | %-14s | %s\n", name.c_str(), mesh.faceCount(), oldText, newText, quoted,
                 ratio);
@@ -171,9 +175,10 @@ int main(int argc, char** argv) {
     lscmRows.push_back(std::move(row));
   }
 
-  std::printf("\nLSCM (free boundary), L2 (flips) per pin strategy; best = the default (keeps the lowest flip-free L2).\n"
-              "libigl LSCM quoted from issue 19, measured on this machine kind (its pins: boundary vertex 0 and the\n"
-              "one half-way round the loop).\n\n");
+  std::printf(
+      "\nLSCM (free boundary), L2 (flips) per pin strategy; best = the default (keeps the lowest flip-free L2).\n"
+      "libigl LSCM quoted from issue 19, measured on this machine kind (its pins: boundary vertex 0 and the\n"
+      "one half-way round the loop).\n\n");
   std::printf("%-34s", "mesh");
   for (const flatten::LscmPins s : strategies) std::printf(" %18s", flatten::lscmPinsName(s));
   std::printf(" | %-30s | %8s | %s\n", "best (pins) s", "libigl", "best/libigl");
@@ -199,8 +204,9 @@ int main(int argc, char** argv) {
     }
     std::printf(" | %-30s | %8s | %s\n", bestText, quoted, ratio);
   }
-  std::printf("\nOur earlier figures (issue 19, before this change): isometric L2/Linf three_peaks 2.96/12.0, mushroom\n"
-              "1.239/1.79, lion-head 3.29/10.1, nefertiti 1.0077/1.27 (all unconverged); LSCM three_peaks 9392 (30 flips),\n"
-              "mushroom 2.600, lion-head 5.735, nefertiti 1.0243.\n");
+  std::printf(
+      "\nOur earlier figures (issue 19, before this change): isometric L2/Linf three_peaks 2.96/12.0, mushroom\n"
+      "1.239/1.79, lion-head 3.29/10.1, nefertiti 1.0077/1.27 (all unconverged); LSCM three_peaks 9392 (30 flips),\n"
+      "mushroom 2.600, lion-head 5.735, nefertiti 1.0243.\n");
   return 0;
 }

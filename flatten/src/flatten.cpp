@@ -222,7 +222,8 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
       if (mode == IsometricStart::Tutte && w == TutteWeights::Uniform && std::isfinite(chosen.energy)) break;
       TutteOptions to;
       to.weights = w;
-      to.progress = startProgress.sub(w == TutteWeights::CotanClamped ? 0.0 : 0.3, w == TutteWeights::CotanClamped ? 0.3 : 0.6);
+      to.progress =
+          startProgress.sub(w == TutteWeights::CotanClamped ? 0.0 : 0.3, w == TutteWeights::CotanClamped ? 0.3 : 0.6);
       try {
         consider(scaledCandidate(mesh, tutteWeightsName(w), tutteMap(mesh, to).uv));
       } catch (const TopologyError&) {

@@ -68,8 +68,8 @@
 #include <string>
 #include <vector>
 
-#include "sparse_cholesky.hpp"
 #include "lscm_pins.hpp"
+#include "sparse_cholesky.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/segment/topology.hpp"

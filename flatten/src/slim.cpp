@@ -117,26 +117,27 @@ double smallestPositiveRoot(double a, double b, double c) {
 std::vector<Frame> faceFrames(const Mesh& mesh) {
   const std::size_t faceCount = mesh.faceCount();
   std::vector<Frame> frames(faceCount);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t f = r.begin(); f != r.end(); ++f) {
-      const Face& face = mesh.faces[f];
-      const Vec3d q0 = mesh.positions[face[0]];
-      const Vec3d a = mesh.positions[face[1]] - q0, b = mesh.positions[face[2]] - q0;
-      const double l = std::sqrt(dot(a, a));
-      const Vec3d n = cross(a, b);
-      const double twiceArea = std::sqrt(dot(n, n));
-      Frame& fr = frames[f];
-      if (!(l > 0.0) || !(twiceArea > 0.0) || !std::isfinite(twiceArea)) {
-        fr = Frame{{{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}}, 0.0};
-        continue;
-      }
-      const double x = dot(a, b) / l, y = twiceArea / l;
-      fr.area = 0.5 * twiceArea;
-      fr.g[1] = {1.0 / l, -x / (l * y)};
-      fr.g[2] = {0.0, 1.0 / y};
-      fr.g[0] = Vec2d{0.0, 0.0} - fr.g[1] - fr.g[2];
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t f = r.begin(); f != r.end(); ++f) {
+                        const Face& face = mesh.faces[f];
+                        const Vec3d q0 = mesh.positions[face[0]];
+                        const Vec3d a = mesh.positions[face[1]] - q0, b = mesh.positions[face[2]] - q0;
+                        const double l = std::sqrt(dot(a, a));
+                        const Vec3d n = cross(a, b);
+                        const double twiceArea = std::sqrt(dot(n, n));
+                        Frame& fr = frames[f];
+                        if (!(l > 0.0) || !(twiceArea > 0.0) || !std::isfinite(twiceArea)) {
+                          fr = Frame{{{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}}, 0.0};
+                          continue;
+                        }
+                        const double x = dot(a, b) / l, y = twiceArea / l;
+                        fr.area = 0.5 * twiceArea;
+                        fr.g[1] = {1.0 / l, -x / (l * y)};
+                        fr.g[2] = {0.0, 1.0 / y};
+                        fr.g[0] = Vec2d{0.0, 0.0} - fr.g[1] - fr.g[2];
+                      }
+                    });
   return frames;
 }
 
@@ -189,10 +190,11 @@ double symmetricDirichletEnergy(const Mesh& mesh, const std::vector<Vec2d>& uv, 
     return cross(uv[face[1]] - uv[face[0]], uv[face[2]] - uv[face[0]]) > 0.0;
   };
   if (!optimalScale) {
-    return deterministicSum(faceCount, [&](std::size_t f) {
-             if (frames[f].area == 0.0) return 0.0;
-             return positive(f) ? frames[f].area * excess(jac(f)) : kInf;
-           }) /
+    return deterministicSum(faceCount,
+                            [&](std::size_t f) {
+                              if (frames[f].area == 0.0) return 0.0;
+                              return positive(f) ? frames[f].area * excess(jac(f)) : kInf;
+                            }) /
            totalArea;
   }
   // Σ A ‖J‖² and Σ A ‖J⁻¹‖² (= Σ A ‖J‖² / det²); E(s) = (s² a + b / s² − 4 ΣA) / ΣA.
@@ -229,8 +231,8 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   }
   if (!(options.maxIterations >= 0) || !(options.flipStepFraction > 0.0 && options.flipStepFraction < 1.0) ||
       !(options.backtrackFactor > 0.0 && options.backtrackFactor < 1.0) || options.maxBacktracks < 0 ||
-      !(options.relativeEnergyTolerance >= 0.0) || options.relativeEnergyWindow < 1 || !(options.absoluteEnergyTolerance >= 0.0) ||
-      !(options.armijoConstant >= 0.0 && options.armijoConstant < 1.0)) {
+      !(options.relativeEnergyTolerance >= 0.0) || options.relativeEnergyWindow < 1 ||
+      !(options.absoluteEnergyTolerance >= 0.0) || !(options.armijoConstant >= 0.0 && options.armijoConstant < 1.0)) {
     throw InvalidInputError(
         "slim: invalid options (need maxIterations >= 0, flipStepFraction and backtrackFactor in (0, 1), "
         "maxBacktracks >= 0, tolerances >= 0, relativeEnergyWindow >= 1, armijoConstant in [0, 1))");
@@ -448,11 +450,12 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
 
     // Line search.
     t0 = Clock::now();
-    const double slope = deterministicSum(faceCount, [&](std::size_t f) {
-                           const Jac g = excessGradient(jacobianAt(uv, f));
-                           const Jac jd = jacobianAt(direction, f);
-                           return frames[f].area * (g.a * jd.a + g.b * jd.b + g.c * jd.c + g.d * jd.d);
-                         }) /
+    const double slope = deterministicSum(faceCount,
+                                          [&](std::size_t f) {
+                                            const Jac g = excessGradient(jacobianAt(uv, f));
+                                            const Jac jd = jacobianAt(direction, f);
+                                            return frames[f].area * (g.a * jd.a + g.b * jd.b + g.c * jd.c + g.d * jd.d);
+                                          }) /
                          totalArea;
     if (!(slope < 0.0)) {
       result.stop = SlimStop::Stationary;

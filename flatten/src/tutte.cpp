@@ -72,7 +72,8 @@ TutteResult tutteMap(const segment::Mesh& mesh, const TutteOptions& options) {
     }
   }
   if (!(area > 0.0) || !std::isfinite(area)) throw InvalidInputError("tutte: the mesh has zero or non-finite area");
-  std::stable_sort(directed.begin(), directed.end(), [](const Directed& a, const Directed& b) { return a.key < b.key; });
+  std::stable_sort(directed.begin(), directed.end(),
+                   [](const Directed& a, const Directed& b) { return a.key < b.key; });
   const auto hasDirected = [&](std::uint64_t key) {
     const auto it = std::lower_bound(directed.begin(), directed.end(), key,
                                      [](const Directed& d, std::uint64_t k) { return d.key < k; });

@@ -536,8 +536,10 @@ TEST(Lscm, PinChoiceIsInvariantToRigidMotionsAndVertexOrderOnSharedMeshes) {
 // Issue 19's goal: L2 within 1 % of libigl's LSCM on the issue's meshes (quoted figures).
 TEST(Lscm, BestPinsAreWithinOnePercentOfLibiglOnTheIssueMeshes) {
   UNFURL_REQUIRE_SHARED_DATA(data);
-  const std::pair<const char*, double> quoted[] = {
-      {"cgal_three_peaks.off", 282.7}, {"cgal_mushroom.off", 2.585}, {"cgal_lion-head.off", 5.633}, {"cgal_nefertiti.off", 1.0283}};
+  const std::pair<const char*, double> quoted[] = {{"cgal_three_peaks.off", 282.7},
+                                                   {"cgal_mushroom.off", 2.585},
+                                                   {"cgal_lion-head.off", 5.633},
+                                                   {"cgal_nefertiti.off", 1.0283}};
   for (const auto& [name, libigl] : quoted) {
     SCOPED_TRACE(name);
     const auto path = data / "meshes" / "disk" / name;

@@ -39,7 +39,8 @@ std::size_t flips(const segment::Mesh& mesh, const std::vector<Vec2d>& uv) {
 
 /// Runs SLIM from `start` and checks that every accepted iterate is flip-free and strictly lowers
 /// the energy (recomputed independently of the solver).
-SlimResult expectMonotoneFlipFree(const segment::Mesh& mesh, const std::vector<Vec2d>& start, SlimOptions options = {}) {
+SlimResult expectMonotoneFlipFree(const segment::Mesh& mesh, const std::vector<Vec2d>& start,
+                                  SlimOptions options = {}) {
   double previous = symmetricDirichletEnergy(mesh, start);
   int calls = 0;
   options.onIteration = [&](int iteration, const std::vector<Vec2d>& uv) {
@@ -59,8 +60,8 @@ SlimResult expectMonotoneFlipFree(const segment::Mesh& mesh, const std::vector<V
 
 /// `converged` and `stop` agree with the stopping rule and the history.
 void expectStopAgrees(const SlimResult& r, const SlimOptions& options) {
-  EXPECT_EQ(r.converged, r.stop == SlimStop::RelativeEnergy || r.stop == SlimStop::AbsoluteEnergy ||
-                             r.stop == SlimStop::Stationary);
+  EXPECT_EQ(r.converged,
+            r.stop == SlimStop::RelativeEnergy || r.stop == SlimStop::AbsoluteEnergy || r.stop == SlimStop::Stationary);
   const auto& h = r.energyHistory;
   const std::size_t w = std::size_t(options.relativeEnergyWindow);
   const auto ruleHolds = [&](std::size_t k) {  // after accepted iteration k (1-based)
@@ -94,7 +95,8 @@ TEST(Tutte, MapsADiskFlipFreeOntoACircleOfTheMeshArea) {
     EXPECT_EQ(r.boundaryVertices, 2u * (20 + 14));
     double area3 = 0.0;
     for (const auto& t : mesh.faces) {
-      area3 += 0.5 * norm(cross(mesh.positions[t[1]] - mesh.positions[t[0]], mesh.positions[t[2]] - mesh.positions[t[0]]));
+      area3 +=
+          0.5 * norm(cross(mesh.positions[t[1]] - mesh.positions[t[0]], mesh.positions[t[2]] - mesh.positions[t[0]]));
     }
     EXPECT_NEAR(kPi * r.radius * r.radius, area3, 1e-9 * area3);
     // Boundary vertices on the circle.

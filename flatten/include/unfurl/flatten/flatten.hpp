@@ -63,8 +63,8 @@ struct FlattenOptions {
   IsometricStart isometricStart = IsometricStart::Auto;
   IsometricSolver isometricSolver = IsometricSolver::Auto;
   std::size_t slimMaxFaces = 50000;  ///< IsometricSolver::Auto: SLIM up to this many faces (per component)
-  SlimOptions slim;              ///< for Isometric with the Slim solver (its progress is ignored)
-  IsometricOptions isometric;    ///< for Isometric with the ConstantProxy solver (its progress is ignored)
+  SlimOptions slim;                  ///< for Isometric with the Slim solver (its progress is ignored)
+  IsometricOptions isometric;        ///< for Isometric with the ConstantProxy solver (its progress is ignored)
   /// If ABF/ABF++ does not converge (or its solver fails), flatten with LSCM instead and say so
   /// in the result. An unconverged map that is already flip-free is kept (converged = false,
   /// with a note), since it is still better than LSCM's.

@@ -29,7 +29,7 @@ enum class LscmPins {
   /// boundary length from a, each with its CountHalfway partner (anchors + half the vertex count)
   /// and its ArcHalfway partner.
   Rotated,
-  Given,            ///< LscmOptions::pins (reported only)
+  Given,  ///< LscmOptions::pins (reported only)
 };
 /// "best", "farthest-3d", "geodesic", "arc-halfway", "arc-halfway-other", "count-halfway", "rotated",
 /// "given".
@@ -55,9 +55,9 @@ struct LscmOptions {
 struct LscmCandidate {
   LscmPins strategy = LscmPins::Farthest3d;
   std::array<std::uint32_t, 2> pins{0, 0};
-  double l2 = 0.0;         ///< Sander L2 stretch of its map (area-normalized)
-  std::size_t flips = 0;   ///< faces with non-positive signed uv area
-  double energy = 0.0;     ///< conformal energy
+  double l2 = 0.0;        ///< Sander L2 stretch of its map (area-normalized)
+  std::size_t flips = 0;  ///< faces with non-positive signed uv area
+  double energy = 0.0;    ///< conformal energy
 };
 
 struct LscmResult {
@@ -65,7 +65,7 @@ struct LscmResult {
   std::array<std::uint32_t, 2> pins{0, 0};
   LscmPins pinStrategy = LscmPins::Farthest3d;  ///< the candidate that was kept (Given for user pins)
   std::vector<LscmCandidate> candidates;        ///< lscm(): every candidate solved, in order
-  double energy = 0.0;  ///< conformal energy Σ_T A_T |∇v − R90 ∇u|² / 2 at the solution
+  double energy = 0.0;                          ///< conformal energy Σ_T A_T |∇v − R90 ∇u|² / 2 at the solution
   double seconds = 0.0;
   double assemblySeconds = 0.0, factorSeconds = 0.0, solveSeconds = 0.0;
 };

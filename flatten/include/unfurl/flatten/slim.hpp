@@ -47,16 +47,16 @@
 namespace unfurl::flatten {
 
 struct SlimOptions {
-  int maxIterations = 500;                ///< local/global iterations at most
+  int maxIterations = 500;  ///< local/global iterations at most
   /// Converged when E_SD fell by less than this relatively per iteration over the last
   /// relativeEnergyWindow iterations (see the stopping rule above).
   double relativeEnergyTolerance = 1e-7;
-  int relativeEnergyWindow = 3;  ///< iterations the relative decrease is averaged over (≥ 1)
-  double absoluteEnergyTolerance = 1e-14; ///< converged when E (the excess, ≥ 0) is below this
-  double flipStepFraction = 0.9;          ///< first trial step = min(1, this × largest flip-free step)
-  double armijoConstant = 1e-4;           ///< sufficient decrease: E(t) ≤ E(0) + c t ∇E·d
-  double backtrackFactor = 0.5;           ///< step multiplier per backtracking step
-  int maxBacktracks = 50;                 ///< the line search gives up after this many (stop = LineSearchStalled)
+  int relativeEnergyWindow = 3;            ///< iterations the relative decrease is averaged over (≥ 1)
+  double absoluteEnergyTolerance = 1e-14;  ///< converged when E (the excess, ≥ 0) is below this
+  double flipStepFraction = 0.9;           ///< first trial step = min(1, this × largest flip-free step)
+  double armijoConstant = 1e-4;            ///< sufficient decrease: E(t) ≤ E(0) + c t ∇E·d
+  double backtrackFactor = 0.5;            ///< step multiplier per backtracking step
+  int maxBacktracks = 50;                  ///< the line search gives up after this many (stop = LineSearchStalled)
   /// Faces whose 3D area is below this fraction of the mean face area are degenerate (refused).
   double degenerateAreaFraction = 1e-12;
   /// Called after every accepted iteration with its number (1-based) and the map (flip-free).
@@ -75,8 +75,8 @@ enum class SlimStop {
 const char* slimStopName(SlimStop stop) noexcept;
 
 struct SlimResult {
-  std::vector<Vec2d> uv;  ///< per vertex (unreferenced vertices keep their initial uv)
-  int iterations = 0;     ///< accepted iterations
+  std::vector<Vec2d> uv;                     ///< per vertex (unreferenced vertices keep their initial uv)
+  int iterations = 0;                        ///< accepted iterations
   double initialEnergy = 0.0, energy = 0.0;  ///< E before / after
   std::vector<double> energyHistory;         ///< E after each accepted iteration
   bool converged = false;                    ///< stop is RelativeEnergy, AbsoluteEnergy or Stationary
