@@ -247,14 +247,13 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
     ComponentResult a = flattenComponent(mesh, abf, lscmOptions, progress.sub(0.0, 0.5));
     const std::string name = a.fellBack ? "lscm" : "abfpp";
     if (a.fellBack) r.lscmPins = a.lscmPins;
-    IsometricCandidate c = scaledCandidate(mesh, name, a.uv);
-    if (!std::isfinite(c.energy)) {
-      a.note = "isometric skipped: its starting map (" + name + ") has " + std::to_string(countFlips(mesh, a.uv)) +
-               " flipped faces";
+    // ABF++'s map as it is (not rescaled), exactly as the earlier path started: a flip check only.
+    if (const std::size_t flips = countFlips(mesh, a.uv); flips > 0) {
+      a.note = "isometric skipped: its starting map (" + name + ") has " + std::to_string(flips) + " flipped faces";
       return a;
     }
-    // The earlier path kept ABF++'s scale; the scale does not matter to the map's metrics.
-    chosen = std::move(c);
+    const double energy = symmetricDirichletEnergy(mesh, a.uv);
+    chosen = IsometricCandidate{name, std::move(a.uv), energy};
   }
   r.angleSeconds = secondsSince(t0);
   r.isometricStart = chosen.name;
