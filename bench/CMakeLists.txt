@@ -13,4 +13,4 @@ add_executable(bench_render render_bench.cpp)
 target_link_libraries(bench_render PRIVATE unfurl_texture unfurl_phantom TBB::tbb)
 
 add_executable(bench_flatten_quality flatten_quality_bench.cpp)
-target_link_libraries(bench_flatten_quality PRIVATE unfurl_flatten)
+target_link_libraries(bench_flatten_quality PRIVATE unfurl_flatten unfurl_phantom)

@@ -23,7 +23,7 @@
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/segment/io.hpp"
-#include "unfurl/segment/phantom.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 using namespace unfurl;
 
@@ -72,14 +72,14 @@ Run run(const segment::Mesh& mesh, const flatten::FlattenOptions& options) {
 
 // bench_flatten's sheet (flatten_bench.cpp makeSheet).
 segment::Mesh makeSheet(double targetFaces) {
-  segment::SpiralSheetParams params;
+  phantom::SpiralSheetParams params;
   params.turns = 1.5;
   params.bumpAmplitude = 1.5;
-  const segment::SpiralSheet sheet(params);
+  const phantom::SpiralSheet sheet(params);
   const double aspect = sheet.length() / params.height;
   const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
   const int columns = std::max(2, int(targetFaces / (2.0 * (rows - 1))) + 1);
-  return segment::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, columns, rows);
+  return phantom::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, columns, rows);
 }
 
 }  // namespace
