@@ -66,8 +66,13 @@ std::array<int, 6> parseCrop(const std::string& text) {
 
 }  // namespace
 
+bool isZarrOutput(const std::string& output);                                 // command_ingest_zarr.cpp
+int runIngestZarr(const Args& args, const volume::IngestOptions& options);  // command_ingest_zarr.cpp
+
 int runIngest(const std::vector<std::string>& arguments) {
-  Args args("ingest", "SRC -o OUT.vdb [options]   (SRC: TIFF folder or multi-page TIFF, .nrrd/.nhdr, .mhd/.mha)",
+  Args args("ingest",
+            "SRC -o OUT.vdb|OUT.zarr [options]   (SRC: TIFF folder or multi-page TIFF, .nrrd/.nhdr, .mhd/.mha; "
+            ".vdb for a .zarr output)",
             {
                 {"threshold", 0, "T", "leave voxels below T inactive (air)"},
                 {"crop", 0, "x0,y0,z0,x1,y1,z1", "keep only this box of source voxels (max exclusive)"},
@@ -76,6 +81,10 @@ int runIngest(const std::vector<std::string>& arguments) {
                 {"grid", 0, "NAME", "grid name (default intensity)"},
                 {"half", 0, "", "store 16-bit floats (8-bit sources only)"},
                 {"no-compress", 0, "", "write uncompressed leaf data"},
+                {"levels", 0, "N", ".zarr: pyramid levels, 2x2x2 means (default 1)"},
+                {"chunks", 0, "N|z,y,x", ".zarr: chunk shape (default 64)"},
+                {"compressor", 0, "C[:L[:S]]", ".zarr: none, zstd, lz4, lz4hc, zlib, blosclz; level; shuffle none/byte/bit (default zstd:3:bit)"},
+                {"overwrite", 0, "", ".zarr: replace an existing store once the new one is complete"},
             });
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   if (!args.has("output")) throw UsageError("ingest needs -o OUT.vdb");
@@ -88,6 +97,7 @@ int runIngest(const std::vector<std::string>& arguments) {
   options.gridName = args.value("grid", "intensity");
   options.write.saveAsHalf = args.has("half");
   options.write.compress = !args.has("no-compress");
+  if (isZarrOutput(args.value("output"))) return runIngestZarr(args, options);
 
   ProgressBar bar(!args.quiet());
   const volume::IngestResult r = volume::ingest(args.positional()[0], args.value("output"), options, bar.progress());

@@ -37,3 +37,16 @@ endforeach()
 add_library(unfurl_cholmod INTERFACE)
 target_include_directories(unfurl_cholmod SYSTEM INTERFACE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(unfurl_cholmod INTERFACE ${_unfurl_cholmod_libs})
+
+# Zarr: libcurl for HTTP(S) stores (CURL::libcurl), c-blosc and zstd (no CMake configs on Debian 12).
+find_package(CURL REQUIRED)                             # CURL::libcurl
+find_path(BLOSC_INCLUDE_DIR blosc.h REQUIRED)
+find_library(BLOSC_LIBRARY blosc REQUIRED)
+add_library(unfurl_blosc INTERFACE)
+target_include_directories(unfurl_blosc SYSTEM INTERFACE ${BLOSC_INCLUDE_DIR})
+target_link_libraries(unfurl_blosc INTERFACE ${BLOSC_LIBRARY})
+find_path(ZSTD_INCLUDE_DIR zstd.h REQUIRED)
+find_library(ZSTD_LIBRARY zstd REQUIRED)
+add_library(unfurl_zstd INTERFACE)
+target_include_directories(unfurl_zstd SYSTEM INTERFACE ${ZSTD_INCLUDE_DIR})
+target_link_libraries(unfurl_zstd INTERFACE ${ZSTD_LIBRARY})

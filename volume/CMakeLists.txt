@@ -14,8 +14,13 @@ unfurl_module(NAME unfurl_volume
     src/volume_builder.cpp
     src/vdb_layout.cpp
     src/volume_file.cpp
+    src/zarr_ingest.cpp
+    src/zarr_store_cache.cpp
+    src/zarr_store_http.cpp
+    src/zarr_writer.cpp
   PUBLIC_DEPS unfurl_core unfurl_segment
-  PRIVATE_DEPS OpenVDB::openvdb TBB::tbb TIFF::TIFF ZLIB::ZLIB nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS OpenVDB::openvdb TBB::tbb TIFF::TIFF ZLIB::ZLIB nlohmann_json::nlohmann_json
+               CURL::libcurl unfurl_blosc unfurl_zstd)
 # OpenVDB's headers define template statics (type names, once-flags) that libopenvdb also holds:
 # with hidden visibility the two copies diverge and openvdb::initialize() crashes. Keep default
 # visibility in this module (it is linked statically; the exported API is filtered at the C library).

@@ -23,3 +23,16 @@ unfurl_test(volume_phantom_volume_test LABEL volume SOURCES phantom_volume_test.
 unfurl_test(volume_vdb_layout_test LABEL volume SOURCES vdb_layout_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
 target_include_directories(volume_vdb_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 set_target_properties(volume_vdb_layout_test PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)
+
+# Zarr stores (internal header volume/src/zarr_store.hpp). The HTTP tests start
+# tests/volume/zarr_http_server.py on 127.0.0.1 and talk to its control endpoints with libcurl.
+unfurl_test(volume_zarr_store_http_test LABEL volume SOURCES zarr_store_http_test.cpp
+            LIBS unfurl_volume CURL::libcurl nlohmann_json::nlohmann_json)
+target_include_directories(volume_zarr_store_http_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
+target_compile_definitions(volume_zarr_store_http_test PRIVATE
+  UNFURL_ZARR_HTTP_SERVER="${CMAKE_CURRENT_SOURCE_DIR}/zarr_http_server.py")
+# The OME-Zarr writer, read back by zarr-python (/usr/bin/python3; skips when zarr is missing).
+unfurl_test(volume_zarr_writer_test LABEL volume SOURCES zarr_writer_test.cpp
+            LIBS unfurl_volume nlohmann_json::nlohmann_json)
+target_compile_definitions(volume_zarr_writer_test PRIVATE
+  UNFURL_ZARR_CHECK_STORE="${CMAKE_CURRENT_SOURCE_DIR}/zarr_check_store.py")

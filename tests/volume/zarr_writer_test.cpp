@@ -1,0 +1,270 @@
+// The OME-Zarr writer, checked by the reference client: zarr-python (Debian's python3-zarr 2.13)
+// reads each store and compares every level with values computed here independently (the
+// level-0 values as stored and a plain 2×2×2 mean of the previous level for the others).
+
+#include "unfurl/volume/zarr_write.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "test_support.hpp"
+#include "unfurl/core/error.hpp"
+
+namespace unfurl::volume {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+// A level as stored: z, y, x dims and values (as floats) x fastest.
+struct Level {
+  int w, h, d;
+  std::vector<float> v;
+  float at(int x, int y, int z) const { return v[(std::size_t(z) * h + y) * w + x]; }
+};
+
+float quantizeRef(double v, ZarrDtype t) {
+  if (t == ZarrDtype::Float32) return float(v);
+  const double hi = t == ZarrDtype::UInt8 ? 255.0 : 65535.0;
+  return float(std::min(hi, std::max(0.0, std::floor(v + 0.5))));
+}
+
+Level downsampleRef(const Level& a, ZarrDtype t) {
+  Level b{(a.w + 1) / 2, (a.h + 1) / 2, (a.d + 1) / 2, {}};
+  b.v.resize(std::size_t(b.w) * b.h * b.d);
+  for (int z = 0; z < b.d; ++z)
+    for (int y = 0; y < b.h; ++y)
+      for (int x = 0; x < b.w; ++x) {
+        double sum = 0;
+        int n = 0;
+        for (int dz = 0; dz < 2; ++dz)
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx) {
+              const int X = 2 * x + dx, Y = 2 * y + dy, Z = 2 * z + dz;
+              if (X < a.w && Y < a.h && Z < a.d) sum += a.at(X, Y, Z), ++n;
+            }
+        b.v[(std::size_t(z) * b.h + y) * b.w + x] = quantizeRef(sum / n, t);
+      }
+  return b;
+}
+
+void writeRaw(const fs::path& path, const Level& l, ZarrDtype t) {
+  std::ofstream f(path, std::ios::binary);
+  for (float q : l.v) {
+    if (t == ZarrDtype::UInt8) {
+      const std::uint8_t b = std::uint8_t(q);
+      f.write(reinterpret_cast<const char*>(&b), 1);
+    } else if (t == ZarrDtype::UInt16) {
+      const std::uint16_t b = std::uint16_t(q);  // little-endian host (x86-64, aarch64)
+      f.write(reinterpret_cast<const char*>(&b), 2);
+    } else {
+      f.write(reinterpret_cast<const char*>(&q), 4);
+    }
+  }
+}
+
+float inputValue(int x, int y, int z, ZarrDtype t) {
+  switch (t) {
+    case ZarrDtype::UInt8: return float((x * 7 + y * 13 + z * 31) % 256) + ((x + y) % 3 == 0 ? 0.5f : 0.0f);
+    case ZarrDtype::UInt16: return float((x * 7 + y * 13 + z * 31) * 97 % 65536) - (x == 0 ? 100000.0f : 0.0f);
+    case ZarrDtype::Float32: return 0.001f * float(x * 7 + y * 13) - 250.5f * float(z) + 1e-3f * float(x * y);
+  }
+  return 0;
+}
+
+// Runs the zarr-python check; returns false (and skips) when zarr is not installed.
+bool checkWithZarrPython(const fs::path& spec) {
+  if (!fs::exists("/usr/bin/python3")) return false;
+  const std::string cmd = "/usr/bin/python3 '" + std::string(UNFURL_ZARR_CHECK_STORE) + "' '" + spec.string() + "' 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[512];
+  while (p && fgets(buf, sizeof buf, p)) out += buf;
+  const int status = p ? pclose(p) : -1;
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  if (code == 77) return false;
+  EXPECT_EQ(code, 0) << out;
+  return true;
+}
+
+struct Layout {
+  ZarrDtype dtype;
+  const char* compressor;  // parseZarrCompression text
+  std::array<int, 3> chunks;
+  int levels;
+};
+
+class ZarrWriterLayout : public ::testing::TestWithParam<Layout> {};
+
+TEST_P(ZarrWriterLayout, ZarrPythonReadsEveryLevelValueForValue) {
+  const Layout L = GetParam();
+  test::TempDir dir;
+  const int W = 45, H = 38, D = 29;  // not multiples of the chunks: partial edge chunks and blocks
+  ZarrVolumeOptions o;
+  o.levels = L.levels;
+  o.chunks = L.chunks;
+  o.compression = parseZarrCompression(L.compressor);
+  o.dtype = L.dtype;
+  o.voxelSizeUm = 7.91;
+  const fs::path out = dir / "scan.zarr";
+  std::vector<Level> expected;
+  expected.push_back({W, H, D, {}});
+  {
+    ZarrVolumeWriter writer(out, {W, H, D}, o);
+    std::vector<float> slice(std::size_t(W) * H);
+    for (int z = 0; z < D; ++z) {
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+          slice[std::size_t(y) * W + x] = inputValue(x, y, z, L.dtype);
+          expected[0].v.push_back(quantizeRef(inputValue(x, y, z, L.dtype), L.dtype));
+        }
+      writer.addSlice(slice.data());
+      EXPECT_FALSE(fs::exists(out));  // nothing that looks complete before finish()
+    }
+    const ZarrWriteResult r = writer.finish();
+    ASSERT_EQ(int(r.levelDims.size()), L.levels);
+    EXPECT_GT(r.chunksWritten, 0u);
+  }
+  for (int k = 1; k < L.levels; ++k) expected.push_back(downsampleRef(expected.back(), L.dtype));
+  Json spec = {{"store", out.string()},
+               {"dtype", zarrDtypeName(L.dtype)},
+               {"chunks", L.chunks},
+               {"voxel_size", 7.91}};
+  const ZarrCompression c = o.compression;
+  spec["compressor"] = c.codec == "none" ? Json(nullptr)
+                                         : Json{{"id", "blosc"},
+                                                {"cname", c.codec},
+                                                {"clevel", c.level},
+                                                {"shuffle", c.shuffle == "none" ? 0 : c.shuffle == "byte" ? 1 : 2}};
+  for (int k = 0; k < L.levels; ++k) {
+    const fs::path raw = dir / ("level" + std::to_string(k) + ".raw");
+    writeRaw(raw, expected[std::size_t(k)], L.dtype);
+    spec["levels"].push_back({{"path", std::to_string(k)},
+                              {"shape", {expected[k].d, expected[k].h, expected[k].w}},
+                              {"raw", raw.string()}});
+  }
+  const fs::path specPath = dir / "spec.json";
+  std::ofstream(specPath) << spec.dump();
+  for (const auto& e : fs::directory_iterator(dir.path()))
+    EXPECT_EQ(e.path().filename().string().find(".partial-"), std::string::npos) << e.path();
+  if (!checkWithZarrPython(specPath)) GTEST_SKIP() << "zarr-python (/usr/bin/python3 -c 'import zarr') not available";
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Layouts, ZarrWriterLayout,
+    ::testing::Values(Layout{ZarrDtype::UInt8, "zstd", {16, 16, 16}, 3},
+                      Layout{ZarrDtype::UInt16, "zstd:3:bit", {8, 16, 32}, 4},
+                      Layout{ZarrDtype::UInt16, "lz4:5:byte", {16, 16, 16}, 2},
+                      Layout{ZarrDtype::Float32, "zlib:1:none", {16, 8, 16}, 3},
+                      Layout{ZarrDtype::UInt8, "none", {32, 32, 32}, 1},
+                      Layout{ZarrDtype::Float32, "none", {7, 9, 11}, 2}),
+    [](const auto& info) { return "L" + std::to_string(info.index) + "_" + zarrDtypeName(info.param.dtype); });
+
+TEST(ZarrWriter, AbandonedWriteLeavesNoStore) {
+  test::TempDir dir;
+  const fs::path out = dir / "a.zarr";
+  {
+    ZarrVolumeWriter writer(out, {10, 10, 10}, {});
+    std::vector<float> slice(100, 1.0f);
+    writer.addSlice(slice.data());
+  }  // no finish(): e.g. the source failed or the user cancelled
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+  {
+    ZarrVolumeWriter writer(out, {10, 10, 10}, {});
+    std::vector<float> slice(100, 1.0f);
+    writer.addSlice(slice.data());
+    test::expectError([&] { writer.finish(); }, Status::InvalidInput, {"1 slices given", "10"});
+  }
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+}
+
+TEST(ZarrWriter, AnExistingOutputIsReplacedOnlyWhenAsked) {
+  test::TempDir dir;
+  const fs::path out = dir / "a.zarr";
+  fs::create_directories(out);
+  test::expectError([&] { ZarrVolumeWriter(out, {4, 4, 4}, {}); }, Status::Io, {"a.zarr", "already exists"});
+  ZarrVolumeOptions o;
+  o.overwrite = true;
+  ZarrVolumeWriter writer(out, {4, 4, 4}, o);
+  std::vector<float> slice(16, 3.0f);
+  for (int z = 0; z < 4; ++z) writer.addSlice(slice.data());
+  writer.finish();
+  EXPECT_TRUE(fs::exists(out / ".zattrs"));
+  EXPECT_TRUE(fs::exists(out / "0" / ".zarray"));
+  EXPECT_TRUE(fs::exists(out / "0" / "0" / "0" / "0"));
+}
+
+TEST(ZarrWriter, CompressorTextIsParsedAndBadPartsAreNamed) {
+  const ZarrCompression c = parseZarrCompression("lz4:7:byte");
+  EXPECT_EQ(c.codec, "lz4");
+  EXPECT_EQ(c.level, 7);
+  EXPECT_EQ(c.shuffle, "byte");
+  EXPECT_EQ(parseZarrCompression("zstd").shuffle, "bit");
+  test::expectError([] { parseZarrCompression("brotli"); }, Status::InvalidInput, {"brotli"});
+  test::expectError([] { parseZarrCompression("zstd:12"); }, Status::InvalidInput, {"level", "12"});
+  test::expectError([] { parseZarrCompression("zstd:3:nibble"); }, Status::InvalidInput, {"nibble"});
+}
+
+// ingest SRC -o OUT.zarr from a NRRD: the zarr holds the source's uint16 values exactly.
+TEST(ZarrWriter, IngestFromNrrdStoresTheSourceValuesAndCrop) {
+  test::TempDir dir;
+  const int W = 21, H = 17, D = 13;
+  std::string text = "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 21 17 13\nendian: little\nencoding: raw\n"
+                     "spacings: 7.91 7.91 7.91\n\n";
+  Level level0{W - 3, H - 2, D - 1, {}};
+  for (int z = 0; z < D; ++z)
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const std::uint16_t v = std::uint16_t((x * 7 + y * 13 + z * 31) * 97 % 65536);
+        text.push_back(char(v & 0xff));
+        text.push_back(char(v >> 8));
+        if (x >= 3 && y >= 2 && z >= 1) level0.v.push_back(float(v));
+      }
+  test::writeFile(dir / "scan.nrrd", text);
+  IngestOptions ingest;
+  ingest.crop = std::array<int, 6>{3, 2, 1, W, H, D};
+  ZarrVolumeOptions o;
+  o.levels = 2;
+  o.chunks = {8, 8, 8};
+  const ZarrIngestResult r = ingestToZarr(dir / "scan.nrrd", dir / "scan.zarr", ingest, o);
+  EXPECT_EQ(r.slicesRead, D - 1);
+  ASSERT_EQ(r.zarr.levelDims.size(), 2u);
+  EXPECT_EQ(r.zarr.levelDims[0], (std::array<int, 3>{W - 3, H - 2, D - 1}));
+  const Level level1 = downsampleRef(level0, ZarrDtype::UInt16);
+  Json spec = {{"store", (dir / "scan.zarr").string()},
+               {"dtype", "uint16"},
+               {"chunks", {8, 8, 8}},
+               {"voxel_size", 7.91},
+               {"compressor", {{"id", "blosc"}, {"cname", "zstd"}, {"clevel", 3}, {"shuffle", 2}}}};
+  writeRaw(dir / "l0.raw", level0, ZarrDtype::UInt16);
+  writeRaw(dir / "l1.raw", level1, ZarrDtype::UInt16);
+  spec["levels"] = {{{"path", "0"}, {"shape", {level0.d, level0.h, level0.w}}, {"raw", (dir / "l0.raw").string()}},
+                    {{"path", "1"}, {"shape", {level1.d, level1.h, level1.w}}, {"raw", (dir / "l1.raw").string()}}};
+  std::ofstream(dir / "spec.json") << spec.dump();
+  test::expectError([&] { ingestToZarr(dir / "scan.nrrd", dir / "scan.zarr", ingest, o); }, Status::Io,
+                    {"already exists"});
+  IngestOptions downsample;
+  downsample.downsample = 2;
+  test::expectError([&] { ingestToZarr(dir / "scan.nrrd", dir / "d.zarr", downsample, o); }, Status::InvalidInput,
+                    {"--levels"});
+  if (!checkWithZarrPython(dir / "spec.json")) GTEST_SKIP() << "zarr-python not available";
+}
+
+TEST(ZarrWriter, CancelledIngestLeavesNoStore) {
+  test::TempDir dir;
+  std::string text = "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 8\nencoding: raw\n\n" + std::string(512, 'x');
+  test::writeFile(dir / "s.nrrd", text);
+  int calls = 0;
+  const Progress cancelAfterTwo([&](double, std::string_view) { return ++calls < 3; });
+  test::expectError([&] { ingestToZarr(dir / "s.nrrd", dir / "s.zarr", {}, {}, cancelAfterTwo); }, Status::Cancelled,
+                    {});
+  EXPECT_FALSE(fs::exists(dir / "s.zarr"));
+  for (const auto& e : fs::directory_iterator(dir.path())) EXPECT_EQ(e.path().filename(), "s.nrrd");
+}
+
+}  // namespace
+}  // namespace unfurl::volume
