@@ -11,3 +11,11 @@ set_target_properties(bench_volume_sampler PROPERTIES CXX_VISIBILITY_PRESET defa
 
 add_executable(bench_render render_bench.cpp)
 target_link_libraries(bench_render PRIVATE unfurl_texture TBB::tbb)
+
+# Zarr: ingest to OME-Zarr beside .vdb (time, peak RSS) and HTTP loopback fetches with 1 and 16
+# transfers in flight (the test tree's Python server; the store interface is internal).
+add_executable(bench_zarr zarr_bench.cpp)
+target_link_libraries(bench_zarr PRIVATE unfurl_volume)
+target_include_directories(bench_zarr PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
+target_compile_definitions(bench_zarr PRIVATE
+  UNFURL_ZARR_HTTP_SERVER="${PROJECT_SOURCE_DIR}/tests/volume/zarr_http_server.py")

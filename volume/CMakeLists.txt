@@ -14,9 +14,11 @@ unfurl_module(NAME unfurl_volume
     src/volume_builder.cpp
     src/vdb_layout.cpp
     src/volume_file.cpp
+    src/zarr_image_writer.cpp
     src/zarr_ingest.cpp
     src/zarr_store_cache.cpp
     src/zarr_store_http.cpp
+    src/zarr_write_support.cpp
     src/zarr_writer.cpp
   PUBLIC_DEPS unfurl_core unfurl_segment
   PRIVATE_DEPS OpenVDB::openvdb TBB::tbb TIFF::TIFF ZLIB::ZLIB nlohmann_json::nlohmann_json

@@ -2,9 +2,9 @@
 """Reference check of a store written by unfurl's OME-Zarr writer, with zarr-python (v2 API).
 
 Usage: zarr_check_store.py SPEC.json
-SPEC: {"store": path, "dtype": "uint8"|"uint16"|"float32", "chunks": [z, y, x],
+SPEC: {"store": path, "axes": ["z", "y", "x"] (default), "attributes": {key: value} (optional), "dtype": "uint8"|"uint16"|"float32", "chunks": [z, y, x],
        "compressor": {...} or null, "voxel_size": um,
-       "levels": [{"path": "0", "shape": [z, y, x], "raw": path of the expected values (C order, LE)}]}
+       "levels": [{"path": "0", "shape": [z, y, x], "scale": [...] (optional), "raw": path of the expected values (C order, LE)}]}
 Exit 0: every level equals its expected values, value for value; 1: a mismatch (printed);
 77: zarr or numpy is not installed (the test then skips).
 """
@@ -31,8 +31,12 @@ if len(ms) != 1 or ms[0]["version"] != "0.4":
     fail("multiscales: %r" % ms)
 ms = ms[0]
 axes = [(a["name"], a.get("type"), a.get("unit")) for a in ms["axes"]]
-if axes != [("z", "space", "micrometer"), ("y", "space", "micrometer"), ("x", "space", "micrometer")]:
+names = spec.get("axes", ["z", "y", "x"])
+if axes != [(n, "space", "micrometer") for n in names]:
     fail("axes %r" % axes)
+for key, value in spec.get("attributes", {}).items():
+    if group.attrs.get(key) != value:
+        fail("attribute %r = %r, expected %r" % (key, group.attrs.get(key), value))
 if len(ms["datasets"]) != len(spec["levels"]):
     fail("%d datasets, expected %d" % (len(ms["datasets"]), len(spec["levels"])))
 dtype = np.dtype({"uint8": "u1", "uint16": "<u2", "float32": "<f4"}[spec["dtype"]])
@@ -40,8 +44,8 @@ for k, (ds, level) in enumerate(zip(ms["datasets"], spec["levels"])):
     if ds["path"] != level["path"]:
         fail("dataset %d path %r" % (k, ds["path"]))
     scale = ds["coordinateTransformations"][0]
-    want = spec["voxel_size"] * 2 ** k
-    if scale["type"] != "scale" or not np.allclose(scale["scale"], [want] * 3):
+    want = level.get("scale", [spec.get("voxel_size", 1.0) * 2 ** k] * len(names))
+    if scale["type"] != "scale" or not np.allclose(scale["scale"], want):
         fail("level %d scale %r, expected %r" % (k, scale, want))
     arr = group[level["path"]]
     if list(arr.shape) != level["shape"]:

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
@@ -264,6 +265,103 @@ TEST(ZarrWriter, CancelledIngestLeavesNoStore) {
                     {});
   EXPECT_FALSE(fs::exists(dir / "s.zarr"));
   for (const auto& e : fs::directory_iterator(dir.path())) EXPECT_EQ(e.path().filename(), "s.nrrd");
+}
+
+// Render outputs: a 2-D float image fed as tiles in scrambled order from two threads, and a layer
+// stack (layers × H × W, chunks n × 128 × 128) with the render's options in .zattrs.
+TEST(ZarrImageWriter, ZarrPythonReadsTileFedImagesAndLayerStacks) {
+  test::TempDir dir;
+  const int W = 300, H = 200;
+  auto value = [](int x, int y, int l) { return float(x) * 0.25f - float(y) * 3.0f + float(l * 17) + 0.5f; };
+  {  // 2-D float32, 64 × 64 tiles (not aligned with the 128 × 128 chunks)
+    ZarrImageOptions o;
+    o.compression = parseZarrCompression("zstd:3:bit");
+    o.pixelSizeUm = 7.91;
+    ZarrImageWriter writer(dir / "image.zarr", W, H, 0, o);
+    std::vector<std::array<int, 2>> tiles;
+    for (int y = 0; y < H; y += 64)
+      for (int x = 0; x < W; x += 64) tiles.push_back({x, y});
+    std::reverse(tiles.begin(), tiles.end());
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 2; ++t)
+      threads.emplace_back([&, t] {
+        for (std::size_t i = std::size_t(t); i < tiles.size(); i += 2) {
+          const auto [x0, y0] = tiles[i];
+          const int w = std::min(64, W - x0), h = std::min(64, H - y0);
+          std::vector<float> block(std::size_t(w) * h);
+          for (int y = 0; y < h; ++y)
+            for (int x = 0; x < w; ++x) block[std::size_t(y) * w + x] = value(x0 + x, y0 + y, 0);
+          writer.writeBlock(x0, y0, w, h, 0, 1, block.data());
+        }
+      });
+    for (auto& th : threads) th.join();
+    EXPECT_FALSE(fs::exists(dir / "image.zarr"));
+    const ZarrWriteResult r = writer.finish();
+    EXPECT_EQ(r.chunksWritten, 3u * 2u);
+  }
+  const int L = 5, LW = 150, LH = 130;
+  {  // layer stack, uint16, chunks 5 × 128 × 128; whole layers at a time
+    ZarrImageOptions o;
+    o.dtype = ZarrDtype::UInt16;
+    o.attributesJson = R"({"render": {"interpolation": "trilinear", "layers": 5}})";
+    ZarrImageWriter writer(dir / "layers.zarr", LW, LH, L, o);
+    for (int l = 0; l < L; ++l) {
+      std::vector<float> layer(std::size_t(LW) * LH);
+      for (int y = 0; y < LH; ++y)
+        for (int x = 0; x < LW; ++x) layer[std::size_t(y) * LW + x] = value(x, y, l) + 1000.0f;
+      writer.writeBlock(0, 0, LW, LH, l, 1, layer.data());
+    }
+    EXPECT_EQ(writer.finish().chunksWritten, 4u);
+  }
+  Level image{W, H, 1, {}}, layers{LW, LH, L, {}};
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) image.v.push_back(value(x, y, 0));
+  for (int l = 0; l < L; ++l)
+    for (int y = 0; y < LH; ++y)
+      for (int x = 0; x < LW; ++x) layers.v.push_back(quantizeRef(value(x, y, l) + 1000.0, ZarrDtype::UInt16));
+  writeRaw(dir / "image.raw", image, ZarrDtype::Float32);
+  writeRaw(dir / "layers.raw", layers, ZarrDtype::UInt16);
+  const Json imageSpec = {
+      {"store", (dir / "image.zarr").string()},
+      {"axes", {"y", "x"}},
+      {"dtype", "float32"},
+      {"chunks", {128, 128}},
+      {"compressor", {{"id", "blosc"}, {"cname", "zstd"}, {"clevel", 3}, {"shuffle", 2}}},
+      {"levels", {{{"path", "0"}, {"shape", {H, W}}, {"scale", {7.91, 7.91}}, {"raw", (dir / "image.raw").string()}}}}};
+  const Json layerSpec = {
+      {"store", (dir / "layers.zarr").string()},
+      {"dtype", "uint16"},
+      {"chunks", {5, 128, 128}},
+      {"compressor", {{"id", "blosc"}, {"cname", "zstd"}}},
+      {"attributes", {{"unfurl", {{"render", {{"interpolation", "trilinear"}, {"layers", 5}}}}}}},
+      {"levels", {{{"path", "0"}, {"shape", {L, LH, LW}}, {"scale", {1, 1, 1}}, {"raw", (dir / "layers.raw").string()}}}}};
+  std::ofstream(dir / "image.json") << imageSpec.dump();
+  std::ofstream(dir / "layers.json") << layerSpec.dump();
+  if (!checkWithZarrPython(dir / "image.json")) GTEST_SKIP() << "zarr-python not available";
+  checkWithZarrPython(dir / "layers.json");
+}
+
+TEST(ZarrImageWriter, MissingOrTwiceWrittenPixelsAreErrorsAndLeaveNoStore) {
+  test::TempDir dir;
+  std::vector<float> block(100 * 100, 1.0f);
+  {
+    ZarrImageWriter writer(dir / "a.zarr", 200, 100, 0, {});
+    writer.writeBlock(0, 0, 100, 100, 0, 1, block.data());
+    test::expectError([&] { writer.writeBlock(50, 50, 10, 10, 0, 1, block.data()); }, Status::InvalidInput,
+                      {"written twice"});
+    test::expectError([&] { writer.writeBlock(150, 0, 100, 100, 0, 1, block.data()); }, Status::InvalidInput,
+                      {"outside the image"});
+    test::expectError([&] { writer.finish(); }, Status::InvalidInput, {"a.zarr", "never completely written"});
+  }
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+  test::expectError(
+      [&] {
+        ZarrImageOptions o;
+        o.attributesJson = "[1, 2]";
+        ZarrImageWriter(dir / "b.zarr", 10, 10, 0, o);
+      },
+      Status::InvalidInput, {"not a JSON object"});
+  EXPECT_TRUE(fs::is_empty(dir.path()));
 }
 
 }  // namespace

@@ -2,7 +2,6 @@
 // streamed one chunk-deep slab per level, Blosc-compressed chunks (or raw), every file written to
 // a temporary name and renamed, the whole store built in OUT.partial-XXXX and renamed at the end.
 
-#include <blosc.h>
 #include <tbb/parallel_for.h>
 #include <unistd.h>
 
@@ -16,11 +15,13 @@
 
 #include "unfurl/core/error.hpp"
 #include "unfurl/volume/zarr_write.hpp"
+#include "zarr_write_support.hpp"
 
 namespace unfurl::volume {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
+
 
 ZarrDtype zarrDtypeFromName(const std::string& name) {
   if (name == "uint8") return ZarrDtype::UInt8;
@@ -68,71 +69,7 @@ ZarrCompression parseZarrCompression(const std::string& text) {
   return c;
 }
 
-namespace {
-
-int elementSize(ZarrDtype d) { return d == ZarrDtype::UInt8 ? 1 : d == ZarrDtype::UInt16 ? 2 : 4; }
-
-const char* numpyDtype(ZarrDtype d) { return d == ZarrDtype::UInt8 ? "|u1" : d == ZarrDtype::UInt16 ? "<u2" : "<f4"; }
-
-// The value as stored (rounded to nearest and clamped for integers, NaN → 0), as a float.
-float quantize(float v, ZarrDtype d) {
-  if (!(v == v)) return 0.0f;
-  if (d == ZarrDtype::Float32) return v;
-  const float hi = d == ZarrDtype::UInt8 ? 255.0f : 65535.0f;
-  return std::clamp(std::floor(v + 0.5f), 0.0f, hi);
-}
-
-void store(std::uint8_t* out, float q, ZarrDtype d) {
-  if (d == ZarrDtype::UInt8) {
-    *out = std::uint8_t(q);
-  } else if (d == ZarrDtype::UInt16) {
-    const std::uint16_t v = std::uint16_t(q);
-    out[0] = std::uint8_t(v & 0xff), out[1] = std::uint8_t(v >> 8);  // little endian ("<u2")
-  } else {
-    std::uint32_t bits;
-    std::memcpy(&bits, &q, 4);
-    for (int i = 0; i < 4; ++i) out[i] = std::uint8_t(bits >> (8 * i));
-  }
-}
-
-// Writes `size` bytes to path via a temporary name in the same folder and a rename.
-void writeAtomically(const fs::path& path, const void* data, std::size_t size) {
-  fs::path tmp = path;
-  tmp += ".tmp-" + std::to_string(getpid());
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw IoError(fileMessage(tmp, "cannot create the file"));
-    f.write(static_cast<const char*>(data), std::streamsize(size));
-    f.flush();
-    if (!f) {
-      f.close();
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw IoError(fileMessage(tmp, "write failed (disk full?)"));
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw IoError(fileMessage(path, "cannot rename the temporary file into place"));
-  }
-}
-
-void writeJson(const fs::path& path, const Json& j) {
-  const std::string text = j.dump(2) + "\n";
-  writeAtomically(path, text.data(), text.size());
-}
-
-std::string randomSuffix() {
-  std::random_device rd;
-  static const char kDigits[] = "0123456789abcdef";
-  std::string s;
-  for (int i = 0; i < 8; ++i) s += kDigits[rd() % 16];
-  return s;
-}
-
-}  // namespace
+using namespace detail;
 
 struct ZarrVolumeWriter::Impl {
   struct Level {
@@ -158,16 +95,6 @@ struct ZarrVolumeWriter::Impl {
            std::size_t(elementSize(options.dtype));
   }
 
-  Json compressorJson() const {
-    if (options.compression.codec == "none") return nullptr;
-    const auto& c = options.compression;
-    return {{"id", "blosc"},
-            {"cname", c.codec},
-            {"clevel", c.level},
-            {"shuffle", c.shuffle == "none" ? 0 : c.shuffle == "byte" ? 1 : 2},
-            {"blocksize", 0}};
-  }
-
   void writeMetadata() {
     writeJson(partial / ".zgroup", {{"zarr_format", 2}});
     Json datasets = Json::array();
@@ -187,7 +114,7 @@ struct ZarrVolumeWriter::Impl {
                  {"shape", {d[2], d[1], d[0]}},
                  {"chunks", {options.chunks[0], options.chunks[1], options.chunks[2]}},
                  {"dtype", numpyDtype(options.dtype)},
-                 {"compressor", compressorJson()},
+                 {"compressor", compressorJson(options.compression)},
                  {"fill_value", 0},
                  {"order", "C"},
                  {"filters", nullptr},
@@ -215,8 +142,6 @@ struct ZarrVolumeWriter::Impl {
     const std::size_t es = std::size_t(elementSize(options.dtype));
     const fs::path zdir = partial / std::to_string(k) / std::to_string(L.slabIndex);
     for (int j = 0; j < ny; ++j) fs::create_directories(zdir / std::to_string(j));
-    const auto& comp = options.compression;
-    const int shuffle = comp.shuffle == "none" ? BLOSC_NOSHUFFLE : comp.shuffle == "byte" ? BLOSC_SHUFFLE : BLOSC_BITSHUFFLE;
     tbb::parallel_for(0, ny * nx, [&](int c) {
       const int j = c / nx, i = c % nx;
       std::vector<std::uint8_t> chunk(chunkBytes(), 0);  // edge chunks whole, padded with 0
@@ -226,18 +151,7 @@ struct ZarrVolumeWriter::Impl {
         for (int y = 0; y < h; ++y)
           std::memcpy(&chunk[((std::size_t(z) * cy + y) * cx) * es],
                       &L.slab[((std::size_t(z) * H + (y0 + y)) * W + x0) * es], std::size_t(w) * es);
-      const fs::path path = zdir / std::to_string(j) / std::to_string(i);
-      if (comp.codec == "none") {
-        writeAtomically(path, chunk.data(), chunk.size());
-        bytesWritten += chunk.size();
-        return;
-      }
-      std::vector<std::uint8_t> packed(chunk.size() + BLOSC_MAX_OVERHEAD);
-      const int n = blosc_compress_ctx(comp.level, shuffle, es, chunk.size(), chunk.data(), packed.data(),
-                                       packed.size(), comp.codec.c_str(), 0, 1);
-      if (n <= 0) throw InternalError(fileMessage(path, "Blosc compression failed (" + std::to_string(n) + ")"));
-      writeAtomically(path, packed.data(), std::size_t(n));
-      bytesWritten += std::size_t(n);
+      bytesWritten += writeChunk(zdir / std::to_string(j) / std::to_string(i), options.compression, es, chunk);
     });
     result.chunksWritten += std::uint64_t(ny) * std::uint64_t(nx);
     result.bytesRaw += std::uint64_t(ny) * std::uint64_t(nx) * chunkBytes();
@@ -259,7 +173,7 @@ struct ZarrVolumeWriter::Impl {
       for (int x = 0; x < W; ++x) {
         const std::size_t p = std::size_t(y) * W + x;
         const float q = quantize(slice[p], options.dtype);
-        store(row + p * es, q, options.dtype);
+        storeValue(row + p * es, q, options.dtype);
         if (next) L.sum[std::size_t(y / 2) * W2 + std::size_t(x / 2)] += double(q);
       }
     }
@@ -350,22 +264,8 @@ ZarrWriteResult ZarrVolumeWriter::finish() {
       throw InvalidInputError(fileMessage(m.output, "zarr writer: " + std::to_string(m.levels[0].slicesIn) +
                                                         " slices given, the volume has " +
                                                         std::to_string(m.levels[0].dims[2])));
-  std::error_code ec;
-  fs::path old;
-  if (fs::exists(m.output, ec)) {
-    if (!m.options.overwrite) throw IoError(fileMessage(m.output, "appeared while writing; not replaced"));
-    old = m.output;
-    old += ".old-" + randomSuffix();
-    fs::rename(m.output, old, ec);
-    if (ec) throw IoError(fileMessage(m.output, "cannot move the existing store aside: " + ec.message()));
-  }
-  fs::rename(m.partial, m.output, ec);
-  if (ec) {
-    if (!old.empty()) fs::rename(old, m.output, ec);
-    throw IoError(fileMessage(m.output, "cannot rename " + m.partial.string() + " into place"));
-  }
+  publishFolder(m.partial, m.output, m.options.overwrite);
   m.finished = true;
-  if (!old.empty()) fs::remove_all(old, ec);
   m.result.path = m.output;
   m.result.bytesWritten = m.bytesWritten.load();
   return m.result;

@@ -79,6 +79,47 @@ private:
   std::unique_ptr<Impl> m_impl;
 };
 
+struct ZarrImageOptions {
+  /// Chunk shape: layers, y, x (the layer count is ignored for a single image). Default as VC3D
+  /// writes its layer stacks: every layer of a 128 × 128 tile in one chunk (the layer chunk is
+  /// clamped to the layer count).
+  std::array<int, 3> chunks{65536, 128, 128};
+  ZarrCompression compression;
+  ZarrDtype dtype = ZarrDtype::Float32;
+  double pixelSizeUm = 1.0;     ///< y and x scale
+  double layerSpacingUm = 1.0;  ///< z scale of a layer stack
+  /// A JSON object (text) stored in .zattrs under "unfurl" (e.g. the render's options). Empty:
+  /// none. 	hrow InvalidInputError if it is not a JSON object.
+  std::string attributesJson;
+  bool overwrite = false;
+  std::string name;  ///< multiscales "name" (default: the output's stem)
+};
+
+/// A rendered image as OME-Zarr (one level, array "0"): layers == 0 gives a 2-D array (axes y, x),
+/// layers ≥ 1 a layer stack layers × height × width (axes z, y, x). Fed in blocks in any order
+/// (e.g. render tiles, from several threads); each chunk is encoded and written (temporary name,
+/// rename) as soon as all its pixels are in, so memory is the partially covered chunks only.
+/// finish() checks that every pixel was written and renames OUT.partial-XXXX to OUT.
+class ZarrImageWriter {
+public:
+  ZarrImageWriter(const std::filesystem::path& output, int width, int height, int layers,
+                  const ZarrImageOptions& options);
+  ~ZarrImageWriter();  ///< without finish(): removes the partial folder
+  ZarrImageWriter(const ZarrImageWriter&) = delete;
+  ZarrImageWriter& operator=(const ZarrImageWriter&) = delete;
+
+  /// Pixels [x0, x0 + w) × [y0, y0 + h) of layers [layer0, layer0 + layerCount): data is
+  /// layerCount × h × w floats (x fastest). For a 2-D image layer0 = 0, layerCount = 1.
+  /// 	hrow InvalidInputError for a block outside the image or a pixel written twice.
+  void writeBlock(int x0, int y0, int w, int h, int layer0, int layerCount, const float* data);
+  /// 	hrow InvalidInputError naming the first chunk with pixels never written.
+  ZarrWriteResult finish();
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
 struct ZarrIngestResult {
   SourceInfo source;
   ZarrWriteResult zarr;
