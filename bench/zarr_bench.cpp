@@ -1,8 +1,8 @@
 // Zarr benchmarks, side by side in one run:
 //  1. ingest of an N³ uint16 volume (a NRRD written here): to OME-Zarr (Blosc zstd bitshuffle,
-//     64³ chunks, and with a pyramid) beside ingest to .vdb — wall time and peak RSS, each run in
+//     64³ chunks, with a pyramid, uncompressed, 128³ chunks) beside ingest to .vdb — wall time and peak RSS, each run in
 //     its own child process so the peaks are separate (getrusage of the child).
-//  2. HTTP loopback: every level-0 chunk of that store fetched from the Python test server
+//  2. HTTP loopback: every level-0 chunk of the zstd and the uncompressed store fetched from the Python test server
 //     (tests/volume/zarr_http_server.py) with 1 and with 16 transfers in flight.
 // Usage: bench_zarr [N (default 512)] [server script]
 
@@ -90,7 +90,7 @@ struct Server {
   pid_t pid = -1;
   int in = -1;
   int port = 0;
-  Server(const std::string& script, const fs::path& root) {
+  Server(const std::string& script, const fs::path& root, const std::string& option = "") {
     int a[2], b[2];
     if (pipe(a) != 0 || pipe(b) != 0) return;
     pid = fork();
@@ -99,7 +99,10 @@ struct Server {
       dup2(b[1], 1);
       close(a[1]);
       close(b[0]);
-      execl("/usr/bin/python3", "python3", script.c_str(), root.c_str(), (char*)nullptr);
+      if (option.empty())
+        execl("/usr/bin/python3", "python3", script.c_str(), root.c_str(), (char*)nullptr);
+      else
+        execl("/usr/bin/python3", "python3", script.c_str(), root.c_str(), option.c_str(), (char*)nullptr);
       _exit(127);
     }
     close(a[0]);
@@ -143,38 +146,48 @@ int main(int argc, char** argv) {
   const Run z4 = inChild([&] { ingestToZarr(nrrd, dir / "scan.zarr", {}, o); });
   report(".zarr zstd:3:bit 64^3, 4 levels", z4, dir / "scan.zarr");
   o.levels = 1;
+  o.compression.codec = "none";
+  const Run zraw = inChild([&] { ingestToZarr(nrrd, dir / "raw.zarr", {}, o); });
+  report(".zarr uncompressed 64^3, 1 level", zraw, dir / "raw.zarr");
+  o.compression = {};
   o.chunks = {128, 128, 128};
   const Run z128 = inChild([&] { ingestToZarr(nrrd, dir / "c128.zarr", {}, o); });
   report(".zarr zstd:3:bit 128^3, 1 level", z128, dir / "c128.zarr");
 
-  // HTTP loopback: all level-0 chunks of scan.zarr.
-  Server server(script, dir);
-  if (server.port == 0) {
-    std::printf("\nHTTP: the test server (%s) did not start; skipped\n", script.c_str());
-  } else {
-    std::vector<zarr::Request> requests;
-    const int c = (n + 63) / 64;
-    for (int k = 0; k < c; ++k)
-      for (int j = 0; j < c; ++j)
-        for (int i = 0; i < c; ++i)
-          requests.push_back({"0/" + std::to_string(k) + "/" + std::to_string(j) + "/" + std::to_string(i)});
-    std::printf("\nHTTP loopback, %zu chunks of scan.zarr level 0   seconds   MB/s  chunks/s\n", requests.size());
-    for (int inFlight : {1, 16}) {
-      zarr::HttpOptions ho;
-      ho.transfersInFlight = inFlight;
-      auto store = zarr::openHttpStore("http://127.0.0.1:" + std::to_string(server.port) + "/scan.zarr", ho);
-      const double t0 = now();
-      std::uint64_t bytes = 0;
-      for (std::size_t b = 0; b < requests.size(); b += 256) {  // batches, as a reader would ask
-        const std::size_t e = std::min(requests.size(), b + 256);
-        auto r = store->read(std::span<const zarr::Request>(requests.data() + b, e - b));
-        for (const auto& v : r) bytes += v ? v->size() : 0;
+  // HTTP loopback: all level-0 chunks of the zstd and the raw store; then the same with 10 ms of
+  // server latency per request (a distant object store), where transfers in flight matter.
+  std::vector<zarr::Request> requests;
+  const int c = (n + 63) / 64;
+  for (int k = 0; k < c; ++k)
+    for (int j = 0; j < c; ++j)
+      for (int i = 0; i < c; ++i)
+        requests.push_back({"0/" + std::to_string(k) + "/" + std::to_string(j) + "/" + std::to_string(i)});
+  std::printf("\nHTTP loopback (Python server), %zu chunks of level 0      seconds   MB/s  chunks/s\n", requests.size());
+  for (const char* latency : {"", "--latency=0.01"}) {
+    Server server(script, dir, latency);
+    if (server.port == 0) {
+      std::printf("  the test server (%s) did not start; skipped\n", script.c_str());
+      break;
+    }
+    for (const char* storeName : {"scan.zarr", "raw.zarr"}) {
+      for (int inFlight : {1, 16}) {
+        zarr::HttpOptions ho;
+        ho.transfersInFlight = inFlight;
+        auto store = zarr::openHttpStore("http://127.0.0.1:" + std::to_string(server.port) + "/" + storeName, ho);
+        const double t0 = now();
+        std::uint64_t bytes = 0;
+        for (std::size_t b = 0; b < requests.size(); b += 256) {  // batches, as a reader would ask
+          const std::size_t e = std::min(requests.size(), b + 256);
+          auto r = store->read(std::span<const zarr::Request>(requests.data() + b, e - b));
+          for (const auto& v : r) bytes += v ? v->size() : 0;
+        }
+        const double s = now() - t0;
+        std::printf("  %-9s %-5s %2d transfer%s in flight %14.2f %6.1f %9.0f\n", storeName,
+                    *latency ? "10 ms" : "0 ms", inFlight, inFlight == 1 ? " " : "s", s, double(bytes) / 1e6 / s,
+                    double(requests.size()) / s);
       }
-      const double s = now() - t0;
-      std::printf("  %2d transfer%s in flight                        %7.2f %6.1f %9.0f\n", inFlight,
-                  inFlight == 1 ? " " : "s", s, double(bytes) / 1e6 / s, double(requests.size()) / s);
     }
   }
   fs::remove_all(dir);
-  return vdb.ok && z1.ok && z4.ok && z128.ok ? 0 : 1;
+  return vdb.ok && z1.ok && z4.ok && zraw.ok && z128.ok ? 0 : 1;
 }

@@ -2,7 +2,9 @@
 """Loopback HTTP server for the Zarr HTTP store tests: serves a folder with Range support
 (bytes=a-b, bytes=a-, bytes=-N) and HTTP/1.1 keep-alive, with faults injected on demand.
 
-Usage: zarr_http_server.py ROOT [--no-range]
+Usage: zarr_http_server.py ROOT [--latency=SECONDS]
+(--latency: every file request waits this long before its reply, as a distant object store would;
+for benchmarks of transfers in flight.)
 Prints "PORT <n>" on its first line once listening on 127.0.0.1 (port chosen by the system).
 
 Control endpoints (not files):
@@ -28,6 +30,10 @@ import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 ROOT = os.path.realpath(sys.argv[1])
+LATENCY = 0.0
+for arg in sys.argv[2:]:
+    if arg.startswith("--latency="):
+        LATENCY = float(arg.split("=", 1)[1])
 LOCK = threading.Lock()
 STATE = {"requests": 0, "files": 0, "faults": 0, "by_path": {}}
 CONFIG = {"fault": "none", "count": 0, "match": "", "delay": 0.0}
@@ -110,6 +116,8 @@ class Handler(BaseHTTPRequestHandler):
             self.reply(404, b"not found")
             return
         fault = take_fault(rel)
+        if LATENCY > 0:
+            time.sleep(LATENCY)
         with open(full, "rb") as f:
             data = f.read()
         if fault == "500":

@@ -76,7 +76,7 @@ ZarrImageWriter::ZarrImageWriter(const fs::path& output, int width, int height, 
   }
   std::error_code ec;
   if (fs::exists(output, ec) && !options.overwrite)
-    throw IoError(fileMessage(output, "already exists (remove it or ask to overwrite)"));
+    throw IoError(fileMessage(output, "already exists (remove it, or replace it with --overwrite)"));
   m.grid = {(m.depth() + m.chunk[0] - 1) / m.chunk[0], (height + m.chunk[1] - 1) / m.chunk[1],
             (width + m.chunk[2] - 1) / m.chunk[2]};
   m.done.assign(std::size_t(m.grid[0]) * m.grid[1] * m.grid[2], false);

@@ -222,7 +222,7 @@ ZarrVolumeWriter::ZarrVolumeWriter(const fs::path& output, std::array<int, 3> di
                        options.compression.shuffle);  // validates
   std::error_code ec;
   if (fs::exists(output, ec) && !options.overwrite)
-    throw IoError(fileMessage(output, "already exists (remove it or ask to overwrite)"));
+    throw IoError(fileMessage(output, "already exists (remove it, or replace it with --overwrite)"));
   for (int k = 0; k < options.levels; ++k) {
     Impl::Level L;
     for (int a = 0; a < 3; ++a) L.dims[a] = std::max(1, (dims[a] + (1 << k) - 1) >> k);
