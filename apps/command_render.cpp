@@ -54,7 +54,7 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
   sidecar["interpolation"] = volume::interpolationName(options.interpolation);
   for (const auto& [key, value] : sidecarExtras.items()) sidecar[key] = value;
   sidecar["output"] = s.target.string();
-  sidecar["format"] = s.exr ? "exr" : "tiff";
+  sidecar["format"] = s.exr ? "exr" : s.target.extension() == ".zarr" ? "zarr" : "tiff";
   sidecar["bit_depth"] = args.value("bit-depth", s.exr ? "half" : "uint16");
   if (s.stack) sidecar["layers"] = options.layers;
   if (!s.output.maskPath.empty()) sidecar["mask"] = s.output.maskPath.string();

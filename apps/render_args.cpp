@@ -39,6 +39,13 @@ bool isExrPath(const std::filesystem::path& path) {
   return ext == ".exr";
 }
 
+// A path ending in .zarr (any case): the output (-o or --layers) is one OME-Zarr store.
+bool isZarrPath(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return ext == ".zarr";
+}
+
 }  // namespace
 
 std::vector<std::string> commaList(const std::string& text) {
@@ -95,7 +102,7 @@ const std::vector<OptionSpec> kRenderOptions = {
     {"exr-compression", 0, "C", "EXR: none, zip or piz (default zip)"},
     {"preview", 0, "PNG", "also write a downsampled 8-bit preview (of the centre layer with --layers)"},
     {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
-    {"layers", 0, "DIR|EXR", "write a layer stack DIR/00.tif ... or one multi-part OUT.exr instead"},
+    {"layers", 0, "DIR|EXR|ZARR", "write a layer stack DIR/00.tif ..., one multi-part OUT.exr or one OUT.zarr (layers x H x W) instead"},
     {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
 };
 
@@ -122,8 +129,9 @@ RenderSettings parseRenderSettings(const Args& args) {
     options.method = texture::RenderMethod::Layers;
     s.layers = args.value("layers");
     s.exr = isExrPath(s.layers);
-    s.target = s.exr ? s.layers : s.layers / (options.layers > 100 ? "000.tif" : "00.tif");
-    s.sidecar = s.exr ? std::filesystem::path(s.layers.string() + ".json") : s.layers / "layers.json";
+    const bool oneStore = s.exr || isZarrPath(s.layers);
+    s.target = oneStore ? s.layers : s.layers / (options.layers > 100 ? "000.tif" : "00.tif");
+    s.sidecar = oneStore ? std::filesystem::path(s.layers.string() + ".json") : s.layers / "layers.json";
   } else {
     s.target = args.value("output");
     s.exr = texture::imageFormatOf(s.target) == texture::ImageFormat::Exr;
@@ -135,7 +143,7 @@ RenderSettings parseRenderSettings(const Args& args) {
       throw UsageError("--bit-depth " + args.value("bit-depth") + " is for TIFF: EXR stores half or float32");
     }
     if (!s.exr && t == TileSampleType::Float16) {
-      throw UsageError("--bit-depth half is for EXR: TIFF stores uint8, uint16 or float32");
+      throw UsageError("--bit-depth half is for EXR: TIFF and Zarr store uint8, uint16 or float32");
     }
   }
   return s;

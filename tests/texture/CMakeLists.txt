@@ -9,3 +9,7 @@ unfurl_test(texture_alignment_test LABEL texture SOURCES alignment_test.cpp LIBS
 unfurl_test(texture_seam_metrics_test LABEL texture SOURCES seam_metrics_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_merge_test LABEL texture SOURCES merge_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_composite_test LABEL texture SOURCES composite_test.cpp LIBS unfurl_texture TBB::tbb)
+# Render outputs as OME-Zarr, checked with zarr-python by the volume tests' script.
+unfurl_test(texture_render_zarr_test LABEL texture SOURCES render_zarr_test.cpp LIBS unfurl_texture nlohmann_json::nlohmann_json)
+target_compile_definitions(texture_render_zarr_test PRIVATE
+  UNFURL_ZARR_CHECK_STORE="${PROJECT_SOURCE_DIR}/tests/volume/zarr_check_store.py")

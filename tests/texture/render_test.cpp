@@ -364,7 +364,7 @@ TEST(Render, RejectsUnknownExtensionsSampleTypesTheFormatCannotHoldAndSharedPath
   o.method = RenderMethod::Intersection;
   RenderOutput out;
   test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.png", out); }, Status::InvalidInput,
-                    {"plane.png", "unknown image extension '.png'", ".tif, .tiff or .exr"});
+                    {"plane.png", "unknown image extension '.png'", ".tif, .tiff, .exr or .zarr"});
   test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane", out); }, Status::InvalidInput,
                     {"plane", "unknown image extension"});
   out.sampleType = TileSampleType::UInt16;

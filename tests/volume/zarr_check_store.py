@@ -2,7 +2,7 @@
 """Reference check of a store written by unfurl's OME-Zarr writer, with zarr-python (v2 API).
 
 Usage: zarr_check_store.py SPEC.json
-SPEC: {"store": path, "axes": ["z", "y", "x"] (default), "attributes": {key: value} (optional), "dtype": "uint8"|"uint16"|"float32", "chunks": [z, y, x],
+SPEC: {"store": path, "axes": ["z", "y", "x"] (default), "attributes": {key: value} (optional; dicts: these keys at least), "dtype": "uint8"|"uint16"|"float32", "chunks": [z, y, x],
        "compressor": {...} or null, "voxel_size": um,
        "levels": [{"path": "0", "shape": [z, y, x], "scale": [...] (optional), "raw": path of the expected values (C order, LE)}]}
 Exit 0: every level equals its expected values, value for value; 1: a mismatch (printed);
@@ -34,9 +34,16 @@ axes = [(a["name"], a.get("type"), a.get("unit")) for a in ms["axes"]]
 names = spec.get("axes", ["z", "y", "x"])
 if axes != [(n, "space", "micrometer") for n in names]:
     fail("axes %r" % axes)
+def contains(have, want):
+    """want ⊆ have for dicts (recursively), equality otherwise."""
+    if isinstance(want, dict):
+        return isinstance(have, dict) and all(k in have and contains(have[k], v) for k, v in want.items())
+    return have == want
+
+
 for key, value in spec.get("attributes", {}).items():
-    if group.attrs.get(key) != value:
-        fail("attribute %r = %r, expected %r" % (key, group.attrs.get(key), value))
+    if not contains(group.attrs.get(key), value):
+        fail("attribute %r = %r, expected (at least) %r" % (key, group.attrs.get(key), value))
 if len(ms["datasets"]) != len(spec["levels"]):
     fail("%d datasets, expected %d" % (len(ms["datasets"]), len(spec["levels"])))
 dtype = np.dtype({"uint8": "u1", "uint16": "<u2", "float32": "<f4"}[spec["dtype"]])

@@ -25,6 +25,7 @@
 #include "unfurl/core/image.hpp"
 #include "unfurl/core/version.hpp"
 #include "unfurl/texture/surface_tracer.hpp"
+#include "unfurl/volume/zarr_write.hpp"
 
 namespace unfurl::texture {
 
@@ -393,9 +394,9 @@ TileSampleType valueSampleType(ImageFormat format, const RenderOutput& output, c
     throw InvalidInputError(fileMessage(path, std::string("render: the sample type ") + sampleTypeName(type) +
                                                   " is not one EXR stores (half or float32)"));
   }
-  if (format == ImageFormat::Tiff && type == TileSampleType::Float16) {
+  if (format != ImageFormat::Exr && type == TileSampleType::Float16) {
     throw InvalidInputError(fileMessage(path,
-                                        "render: the sample type half is not one TIFF stores (uint8, "
+                                        "render: the sample type half is not one TIFF or Zarr stores (uint8, "
                                         "uint16 or float32; half is for EXR)"));
   }
   return type;
@@ -505,10 +506,78 @@ private:
   TiledExrWriter m_writer;
 };
 
+// The options of a Zarr image output: dtype and the metadata as a JSON object (text).
+volume::ZarrImageOptions zarrImageOptions(TileSampleType type, const SampleEncoding& encoding, const ImageMetadata& metadata) {
+  volume::ZarrImageOptions z;
+  z.dtype = type == TileSampleType::UInt8    ? volume::ZarrDtype::UInt8
+            : type == TileSampleType::UInt16 ? volume::ZarrDtype::UInt16
+                                             : volume::ZarrDtype::Float32;
+  std::string json = "{";
+  const auto quote = [](const std::string& text) {
+    std::string q = "\"";
+    for (unsigned char c : text) {
+      if (c == '"' || c == '\\') {
+        q += '\\';
+        q += char(c);
+      } else if (c < 0x20) {
+        char u[8];
+        std::snprintf(u, sizeof u, "\\u%04x", c);
+        q += u;
+      } else {
+        q += char(c);
+      }
+    }
+    return q + "\"";
+  };
+  ImageMetadata m = metadata;
+  const auto voxel = m.values.find("unfurl:voxel_size_um"), scale = m.values.find("unfurl:scale");
+  if (voxel != m.values.end() && scale != m.values.end() && std::stod(scale->second) > 0.0)
+    z.pixelSizeUm = std::stod(voxel->second) / std::stod(scale->second);
+  if (type != TileSampleType::Float32)
+    m.values["unfurl:value_range"] = std::to_string(encoding.lo) + " " + std::to_string(encoding.hi);
+  for (const auto& [key, value] : m.values) json += (json.size() > 1 ? "," : "") + quote(key) + ":" + quote(value);
+  z.attributesJson = json + "}";
+  return z;
+}
+
+// The tile's values as the Zarr writer takes them: integers already mapped by the encoding (the
+// same rule as TIFF), floats as they are.
+const float* zarrValues(const SampleEncoding& e, const float* values, std::size_t n, std::vector<float>& scratch) {
+  if (e.type == TileSampleType::Float32) return values;
+  scratch.resize(n);
+  for (std::size_t i = 0; i < n; ++i)
+    scratch[i] = float(std::lround(std::clamp((double(values[i]) - e.lo) * e.gain, 0.0, e.maxOut)));
+  return scratch.data();
+}
+
+// A 2-D OME-Zarr image (ZarrImageWriter), tile by tile.
+class ZarrPlane final : public PlaneWriter {
+public:
+  ZarrPlane(const fs::path& path, const RasterGrid& grid, int tileSize, TileSampleType type, SampleEncoding encoding,
+            const ImageMetadata& metadata)
+      : m_encoding(std::move(encoding)),
+        m_tileSize(tileSize),
+        m_writer(path, grid.width, grid.height, 0, zarrImageOptions(type, m_encoding, metadata)) {}
+  void writeTile(int tx, int ty, const float* values, int width, int height) override {
+    const float* v = zarrValues(m_encoding, values, std::size_t(width) * std::size_t(height), m_scratch);
+    m_writer.writeBlock(tx * m_tileSize, ty * m_tileSize, width, height, 0, 1, v);
+  }
+  void commit() override { m_writer.finish(); }
+
+private:
+  SampleEncoding m_encoding;
+  int m_tileSize;
+  std::vector<float> m_scratch;
+  volume::ZarrImageWriter m_writer;
+};
+
 // A plane of `type` in the format of `path`. TIFF integer types carry the encoding's value range.
 std::unique_ptr<PlaneWriter> openPlane(const fs::path& path, const RasterGrid& grid, int tileSize, TileSampleType type,
                                        const SampleEncoding& encoding, const RenderOutput& output,
                                        ImageMetadata metadata) {
+  if (imageFormatOf(path) == ImageFormat::Zarr) {
+    return std::make_unique<ZarrPlane>(path, grid, tileSize, type, encoding, metadata);
+  }
   if (imageFormatOf(path) == ImageFormat::Exr) {
     TiledExrOptions exr;
     exr.tileSize = tileSize;
@@ -711,10 +780,13 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
   const std::string ext = lowerExtension(target);
   if (ext == ".tif" || ext == ".tiff") {
     throw InvalidInputError(
-        fileMessage(target, "render: a layer stack goes into a folder (00.tif ...) or one multi-part .exr file"));
+        fileMessage(target, "render: a layer stack goes into a folder (00.tif ...), one multi-part .exr file or one "
+                            ".zarr store"));
   }
   const bool exr = ext == ".exr";
-  const TileSampleType type = valueSampleType(exr ? ImageFormat::Exr : ImageFormat::Tiff, output, target);
+  const bool zarr = ext == ".zarr";
+  const TileSampleType type =
+      valueSampleType(exr ? ImageFormat::Exr : zarr ? ImageFormat::Zarr : ImageFormat::Tiff, output, target);
   const std::vector<double> offsets = sampleOffsets(options);
   const int digits = options.layers > 100 ? 3 : 2;
   const auto layerName = [&](const char* prefix, std::size_t k, const char* suffix) {
@@ -723,7 +795,7 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
     return std::string(name);
   };
   std::vector<std::pair<const char*, fs::path>> outputs{{"layer stack", target}};
-  if (!exr) {
+  if (!exr && !zarr) {
     outputs.clear();
     for (std::size_t k = 0; k < offsets.size(); ++k) outputs.emplace_back("layer", target / layerName("", k, ".tif"));
   }
@@ -736,8 +808,20 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
   const SampleEncoding encoding = encodingFor(volume, type, output);
   const ImageMetadata metadata = renderMetadata(volume, options, output);
   std::optional<MultiPartExrWriter> stack;
+  std::optional<volume::ZarrImageWriter> zarrStack;
+  std::vector<float> zarrScratch;
   std::vector<std::unique_ptr<PlaneWriter>> files;
-  if (exr) {
+  if (zarr) {
+    ImageMetadata m = metadata;
+    std::string list;
+    for (double o : offsets) list += (list.empty() ? "" : " ") + std::to_string(o);
+    m.values["unfurl:layer_offsets"] = list;
+    volume::ZarrImageOptions z = zarrImageOptions(type, encoding, m);
+    z.chunks = {int(offsets.size()), 128, 128};
+    z.layerSpacingUm = options.interval * volume.info().voxelSizeUm;
+    z.pixelSizeUm = volume.info().voxelSizeUm / options.scale;
+    zarrStack.emplace(target, grid.width, grid.height, int(offsets.size()), z);
+  } else if (exr) {
     std::vector<ExrPartOptions> parts(offsets.size());
     for (std::size_t k = 0; k < offsets.size(); ++k) {
       parts[k].name = layerName("layer_", k, "");
@@ -766,6 +850,11 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
     preview.add(t, t.values + centre * n);
     if (output.observer) output.observer(t);
     extras.add(t);
+    if (zarrStack) {
+      zarrStack->writeBlock(t.rect.x0, t.rect.y0, t.rect.width, t.rect.height, 0, int(offsets.size()),
+                            zarrValues(encoding, t.values, n * offsets.size(), zarrScratch));
+      return;
+    }
     for (std::size_t k = 0; k < offsets.size(); ++k) {
       if (stack) {
         stack->writeTile(int(k), t.tileX, t.tileY, t.values + k * n, std::size_t(t.rect.width) * sizeof(float));
@@ -775,6 +864,7 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
     }
   });
   if (stack) stack->commit();
+  if (zarrStack) zarrStack->finish();
   for (auto& f : files) f->commit();
   extras.commit();
   preview.write();
@@ -801,8 +891,9 @@ ImageFormat imageFormatOf(const std::filesystem::path& path) {
   const std::string ext = lowerExtension(path);
   if (ext == ".tif" || ext == ".tiff") return ImageFormat::Tiff;
   if (ext == ".exr") return ImageFormat::Exr;
-  throw InvalidInputError(
-      fileMessage(path, "unknown image extension '" + path.extension().string() + "' (use .tif, .tiff or .exr)"));
+  if (ext == ".zarr") return ImageFormat::Zarr;
+  throw InvalidInputError(fileMessage(
+      path, "unknown image extension '" + path.extension().string() + "' (use .tif, .tiff, .exr or .zarr)"));
 }
 
 RenderResult renderToImage(const volume::Volume& volume, const segment::Mesh& mesh, const flatten::UvMap& map,

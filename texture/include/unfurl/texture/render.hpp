@@ -132,20 +132,22 @@ private:
 };
 
 /// The image formats of the outputs, from a path's extension (any case): .tif / .tiff → Tiff
-/// (tiled BigTIFF when needed), .exr → Exr (tiled OpenEXR).
-enum class ImageFormat { Tiff, Exr };
+/// (tiled BigTIFF when needed), .exr → Exr (tiled OpenEXR), .zarr → Zarr (an OME-Zarr v2 store:
+/// one 2-D array, or for renderLayers one layers × H × W array, chunks 128 × 128 pixels (all
+/// layers in a chunk), Blosc zstd; the render's metadata in .zattrs under "unfurl").
+enum class ImageFormat { Tiff, Exr, Zarr };
 /// \throw InvalidInputError naming the path and the accepted extensions.
 ImageFormat imageFormatOf(const std::filesystem::path& path);
 
 /// Where and how renderToImage / renderLayers write.
 struct RenderOutput {
-  /// Sample type of the rendered values. Unset: UInt16 for TIFF, Float16 (half) for EXR. TIFF takes
-  /// UInt8, UInt16 or Float32, EXR Float16 or Float32; another type is an InvalidInputError naming
+  /// Sample type of the rendered values. Unset: UInt16 for TIFF and Zarr, Float16 (half) for EXR.
+  /// TIFF and Zarr take UInt8, UInt16 or Float32, EXR Float16 or Float32; another type is an InvalidInputError naming
   /// the output path and the sample type.
   std::optional<TileSampleType> sampleType;
   TiffCompression compression = TiffCompression::Deflate;  ///< for TIFF outputs (image, mask, spacing)
   ExrCompression exrCompression = ExrCompression::Zip;     ///< for EXR outputs (image, layers, spacing)
-  /// Value range mapped linearly onto the integer types (TIFF uint8 / uint16 only; float32 and EXR
+  /// Value range mapped linearly onto the integer types (TIFF and Zarr uint8 / uint16 only; float32 and EXR
   /// store the raw values): [lo, hi] → [0, max], clamped. Default (lo = hi = 0): [0, 65535] when
   /// the volume came from 8/16-bit integer data (16-bit output keeps its values), else the
   /// volume's recorded [min, max], else [0, 1].
