@@ -255,6 +255,40 @@ TEST(ZarrWriter, IngestFromNrrdStoresTheSourceValuesAndCrop) {
   if (!checkWithZarrPython(dir / "spec.json")) GTEST_SKIP() << "zarr-python not available";
 }
 
+// A .vdb as the source: its stored values (uint8 source dtype → uint8 store), its extent.
+TEST(ZarrWriter, IngestFromVdbStoresItsVoxels) {
+  test::TempDir dir;
+  const int W = 19, H = 11, D = 9;
+  BuildOptions b;
+  b.sourceDtype = "uint8";
+  b.voxelSizeUm = 3.5;
+  b.indexMin = {4, -2, 7};
+  VolumeBuilder builder(W, H, b);
+  Level level0{W, H, D, {}};
+  std::vector<float> slice(std::size_t(W) * H);
+  for (int z = 0; z < D; ++z) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) slice[std::size_t(y) * W + x] = float((x * 5 + y * 11 + z * 23) % 256);
+    level0.v.insert(level0.v.end(), slice.begin(), slice.end());
+    builder.addSlice(z, slice.data());
+  }
+  writeVolume(dir / "v.vdb", builder.finish());
+  ZarrVolumeOptions o;
+  o.chunks = {4, 8, 16};
+  const ZarrIngestResult r = ingestToZarr(dir / "v.vdb", dir / "v.zarr", {}, o);
+  EXPECT_EQ(r.source.format, "vdb");
+  EXPECT_EQ(r.zarr.levelDims[0], (std::array<int, 3>{W, H, D}));
+  writeRaw(dir / "l0.raw", level0, ZarrDtype::UInt8);
+  const Json spec = {{"store", (dir / "v.zarr").string()},
+                     {"dtype", "uint8"},
+                     {"chunks", {4, 8, 16}},
+                     {"voxel_size", 3.5},
+                     {"compressor", {{"id", "blosc"}, {"cname", "zstd"}}},
+                     {"levels", {{{"path", "0"}, {"shape", {D, H, W}}, {"raw", (dir / "l0.raw").string()}}}}};
+  std::ofstream(dir / "spec.json") << spec.dump();
+  if (!checkWithZarrPython(dir / "spec.json")) GTEST_SKIP() << "zarr-python not available";
+}
+
 TEST(ZarrWriter, CancelledIngestLeavesNoStore) {
   test::TempDir dir;
   std::string text = "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 8\nencoding: raw\n\n" + std::string(512, 'x');
