@@ -20,7 +20,8 @@ public:
   static std::string script() { return UNFURL_ZARR_HTTP_SERVER; }
 
   /// Starts the server on `root`. Throws std::runtime_error if it does not start.
-  explicit ZarrHttpServer(const std::filesystem::path& root) {
+  /// `option`: one extra argument for the script (e.g. "--tls=cert.pem,key.pem").
+  explicit ZarrHttpServer(const std::filesystem::path& root, const std::string& option = "") {
     int toChild[2], fromChild[2];
     if (pipe(toChild) != 0 || pipe(fromChild) != 0) throw std::runtime_error("pipe failed");
     m_pid = fork();
@@ -30,7 +31,10 @@ public:
       dup2(fromChild[1], 1);
       close(toChild[1]);
       close(fromChild[0]);
-      execl("/usr/bin/python3", "python3", script().c_str(), root.c_str(), (char*)nullptr);
+      if (option.empty())
+        execl("/usr/bin/python3", "python3", script().c_str(), root.c_str(), (char*)nullptr);
+      else
+        execl("/usr/bin/python3", "python3", script().c_str(), root.c_str(), option.c_str(), (char*)nullptr);
       _exit(127);
     }
     close(toChild[0]);

@@ -2,7 +2,7 @@
 """Loopback HTTP server for the Zarr HTTP store tests: serves a folder with Range support
 (bytes=a-b, bytes=a-, bytes=-N) and HTTP/1.1 keep-alive, with faults injected on demand.
 
-Usage: zarr_http_server.py ROOT [--latency=SECONDS]
+Usage: zarr_http_server.py ROOT [--latency=SECONDS] [--tls=CERT.pem,KEY.pem]
 (--latency: every file request waits this long before its reply, as a distant object store would;
 for benchmarks of transfers in flight.)
 Prints "PORT <n>" on its first line once listening on 127.0.0.1 (port chosen by the system).
@@ -31,9 +31,12 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 ROOT = os.path.realpath(sys.argv[1])
 LATENCY = 0.0
+TLS = None
 for arg in sys.argv[2:]:
     if arg.startswith("--latency="):
         LATENCY = float(arg.split("=", 1)[1])
+    elif arg.startswith("--tls="):
+        TLS = arg.split("=", 1)[1].split(",")
 LOCK = threading.Lock()
 STATE = {"requests": 0, "files": 0, "faults": 0, "by_path": {}}
 CONFIG = {"fault": "none", "count": 0, "match": "", "delay": 0.0}
@@ -166,6 +169,11 @@ class Server(ThreadingHTTPServer):
 
 def main():
     server = Server(("127.0.0.1", 0), Handler)
+    if TLS:
+        import ssl
+        context = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+        context.load_cert_chain(TLS[0], TLS[1])
+        server.socket = context.wrap_socket(server.socket, server_side=True)
     print("PORT %d" % server.server_address[1], flush=True)
     # Exit when the parent closes our stdin (the test ended or crashed).
     def watch():

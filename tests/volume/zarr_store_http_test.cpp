@@ -306,6 +306,40 @@ TEST_F(HttpStoreTest, CacheDoesNotStoreAFailedFetch) {
   EXPECT_EQ(*store->get(key(2)), expected(2));
 }
 
+// HTTPS against a loopback server with a self-signed certificate (made here with openssl): refused
+// by default, accepted with the certificate as caFile or with the explicit insecure option.
+TEST(HttpsStore, CertificatesAreVerifiedUnlessExplicitlyInsecure) {
+  const fs::path dir = fs::temp_directory_path() / ("unfurl_zarr_https_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  writeFile(dir / "store" / "0" / "0.0.0", pattern(5000, 3));
+  const std::string cert = (dir / "cert.pem").string(), key = (dir / "key.pem").string();
+  const std::string cmd = "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1 "
+                          "-addext subjectAltName=IP:127.0.0.1 -keyout '" + key + "' -out '" + cert +
+                          "' >/dev/null 2>&1";
+  if (std::system(cmd.c_str()) != 0) {
+    fs::remove_all(dir);
+    GTEST_SKIP() << "openssl could not make a test certificate";
+  }
+  {
+    ZarrHttpServer server(dir, "--tls=" + cert + "," + key);
+    const std::string url = "https://127.0.0.1:" + std::to_string(server.port()) + "/store";
+    HttpOptions o = fastOptions();
+    try {
+      openHttpStore(url, o)->get("0/0.0.0");
+      ADD_FAILURE() << "a self-signed certificate was accepted by default";
+    } catch (const IoError& e) {
+      EXPECT_NE(std::string(e.what()).find(url + "/0/0.0.0"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("ertificate"), std::string::npos) << e.what();
+    }
+    o.caFile = cert;
+    EXPECT_EQ(*openHttpStore(url, o)->get("0/0.0.0"), pattern(5000, 3));
+    o.caFile.clear();
+    o.insecure = true;
+    EXPECT_EQ(*openHttpStore(url, o)->get("0/0.0.0"), pattern(5000, 3));
+  }
+  fs::remove_all(dir);
+}
+
 TEST(HttpUrl, S3MapsToItsHttpsForm) {
   EXPECT_EQ(httpUrlFor("s3://vesuvius-open/scroll1/volume.zarr"),
             "https://vesuvius-open.s3.amazonaws.com/scroll1/volume.zarr");
