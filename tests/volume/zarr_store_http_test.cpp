@@ -159,6 +159,29 @@ TEST_F(HttpStoreTest, PersistentFaultFailsNamingUrlAndKeyWithoutCredentials) {
   EXPECT_EQ(s_server->stats()["faults"], 4);  // 1 + 3 retries
 }
 
+TEST_F(HttpStoreTest, ProxyCredentialsFromTheEnvironmentStayOutOfMessages) {
+  // A proxy (with credentials) that refuses connections: the read fails, naming the URL only.
+  std::string saved[2];
+  const char* names[2] = {"http_proxy", "no_proxy"};
+  for (int i = 0; i < 2; ++i)
+    if (const char* v = std::getenv(names[i])) saved[i] = v;
+  setenv("http_proxy", "http://proxyuser:pr0xyPa55@127.0.0.1:1", 1);
+  unsetenv("no_proxy");
+  HttpOptions o = fastOptions();
+  o.retries = 1;
+  std::string message;
+  try {
+    openHttpStore(s_server->url("store"), o)->get(key(0));
+  } catch (const IoError& e) {
+    message = e.what();
+  }
+  for (int i = 0; i < 2; ++i) saved[i].empty() ? unsetenv(names[i]) : setenv(names[i], saved[i].c_str(), 1);
+  ASSERT_FALSE(message.empty()) << "the proxy was not used";
+  EXPECT_NE(message.find(s_server->url("store/" + key(0))), std::string::npos) << message;
+  EXPECT_EQ(message.find("pr0xyPa55"), std::string::npos) << message;
+  EXPECT_EQ(message.find("proxyuser"), std::string::npos) << message;
+}
+
 TEST_F(HttpStoreTest, OneAndSixteenTransfersInFlightGiveIdenticalBytes) {
   std::vector<Request> rq;
   for (int i = 0; i < 64; ++i) {

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <mutex>
@@ -176,7 +177,14 @@ public:
     const UrlParts p = splitUrl(url);
     if (p.hostPath.empty() || p.hostPath.front() == '/')
       throw InvalidInputError(redactUrl(url) + ": the URL has no host");
-    m_secret = p.userinfo;
+    if (!p.userinfo.empty()) m_secrets.push_back(p.userinfo);
+    // libcurl takes proxies from the environment; their credentials must not reach a message either.
+    for (const char* name : {"http_proxy", "https_proxy", "HTTPS_PROXY", "all_proxy", "ALL_PROXY"}) {
+      if (const char* value = std::getenv(name)) {
+        const std::string info = splitUrl(std::strstr(value, "://") ? value : std::string("http://") + value).userinfo;
+        if (!info.empty()) m_secrets.push_back(info);
+      }
+    }
     m_prefix = p.scheme + "://" + (p.userinfo.empty() ? "" : p.userinfo + "@") + p.hostPath;
     while (!m_prefix.empty() && m_prefix.back() == '/') m_prefix.pop_back();
     m_query = p.query;
@@ -499,10 +507,10 @@ private:
     return o;
   }
 
-  // Removes the credentials from a message in case libcurl quoted the URL.
+  // Removes the credentials (the URL's, a proxy's) from a message in case libcurl quoted them.
   std::string scrub(std::string text) const {
-    if (m_secret.empty()) return text;
-    for (std::size_t at; (at = text.find(m_secret)) != std::string::npos;) text.replace(at, m_secret.size(), "***");
+    for (const std::string& secret : m_secrets)
+      for (std::size_t at; (at = text.find(secret)) != std::string::npos;) text.replace(at, secret.size(), "***");
     return text;
   }
 
@@ -511,7 +519,7 @@ private:
   std::string m_prefix;  // with credentials: for curl only
   std::string m_query;
   std::string m_public;  // for messages
-  std::string m_secret;
+  std::vector<std::string> m_secrets;
   CURLSH* m_share = nullptr;
   std::mutex m_shareLocks[kLocks];
   std::mutex m_idleMutex;
