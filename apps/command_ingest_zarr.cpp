@@ -37,7 +37,8 @@ int runIngestZarr(const Args& args, const volume::IngestOptions& ingest) {
   while (output.size() > 1 && output.back() == '/') output.pop_back();
 
   ProgressBar bar(!args.quiet());
-  const volume::ZarrIngestResult r = volume::ingestToZarr(args.positional()[0], output, ingest, options, bar.progress());
+  const volume::ZarrIngestResult r =
+      volume::ingestToZarr(args.positional()[0], output, ingest, options, bar.progress());
   bar.finish();
   for (const auto& w : r.warnings) out.warn(w);
   const auto& z = r.zarr;
@@ -51,11 +52,10 @@ int runIngestZarr(const Args& args, const volume::IngestOptions& ingest) {
     j["source_dims"] = r.source.dims;
     j["level_dims"] = z.levelDims;
     j["chunks"] = options.chunks;
-    j["compressor"] = options.compression.codec == "none"
-                          ? Json(nullptr)
-                          : Json{{"codec", options.compression.codec},
-                                 {"level", options.compression.level},
-                                 {"shuffle", options.compression.shuffle}};
+    j["compressor"] = options.compression.codec == "none" ? Json(nullptr)
+                                                          : Json{{"codec", options.compression.codec},
+                                                                 {"level", options.compression.level},
+                                                                 {"shuffle", options.compression.shuffle}};
     j["chunks_written"] = z.chunksWritten;
     j["bytes_written"] = z.bytesWritten;
     j["bytes_raw"] = z.bytesRaw;
@@ -70,7 +70,8 @@ int runIngestZarr(const Args& args, const volume::IngestOptions& ingest) {
             std::to_string(r.source.dims[2]) + ") -> " + z.path.string() + " (OME-Zarr, " +
             std::to_string(z.levelDims.size()) + " levels)");
     char line[160];
-    std::snprintf(line, sizeof line, "%llu chunks, %.1f MB on disk (%.1f MB raw), %d slices in %.2f s, peak RSS %.0f MB",
+    std::snprintf(line, sizeof line,
+                  "%llu chunks, %.1f MB on disk (%.1f MB raw), %d slices in %.2f s, peak RSS %.0f MB",
                   (unsigned long long)z.chunksWritten, double(z.bytesWritten) / 1e6, double(z.bytesRaw) / 1e6,
                   r.slicesRead, r.seconds, peakRssMb());
     out.say(line);

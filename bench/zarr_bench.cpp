@@ -1,7 +1,7 @@
 // Zarr benchmarks, side by side in one run:
 //  1. ingest of an N³ uint16 volume (a NRRD written here): to OME-Zarr (Blosc zstd bitshuffle,
-//     64³ chunks, with a pyramid, uncompressed, 128³ chunks) beside ingest to .vdb — wall time and peak RSS, each run in
-//     its own child process so the peaks are separate (getrusage of the child).
+//     64³ chunks, with a pyramid, uncompressed, 128³ chunks) beside ingest to .vdb — wall time and peak RSS, each run
+//     in its own child process so the peaks are separate (getrusage of the child).
 //  2. HTTP loopback: every level-0 chunk of the zstd and the uncompressed store fetched from the Python test server
 //     (tests/volume/zarr_http_server.py) with 1 and with 16 transfers in flight.
 // Usage: bench_zarr [N (default 512)] [server script]
@@ -162,7 +162,8 @@ int main(int argc, char** argv) {
     for (int j = 0; j < c; ++j)
       for (int i = 0; i < c; ++i)
         requests.push_back({"0/" + std::to_string(k) + "/" + std::to_string(j) + "/" + std::to_string(i)});
-  std::printf("\nHTTP loopback (Python server), %zu chunks of level 0      seconds   MB/s  chunks/s\n", requests.size());
+  std::printf("\nHTTP loopback (Python server), %zu chunks of level 0      seconds   MB/s  chunks/s\n",
+              requests.size());
   for (const char* latency : {"", "--latency=0.01"}) {
     Server server(script, dir, latency);
     if (server.port == 0) {
@@ -182,9 +183,8 @@ int main(int argc, char** argv) {
           for (const auto& v : r) bytes += v ? v->size() : 0;
         }
         const double s = now() - t0;
-        std::printf("  %-9s %-5s %2d transfer%s in flight %14.2f %6.1f %9.0f\n", storeName,
-                    *latency ? "10 ms" : "0 ms", inFlight, inFlight == 1 ? " " : "s", s, double(bytes) / 1e6 / s,
-                    double(requests.size()) / s);
+        std::printf("  %-9s %-5s %2d transfer%s in flight %14.2f %6.1f %9.0f\n", storeName, *latency ? "10 ms" : "0 ms",
+                    inFlight, inFlight == 1 ? " " : "s", s, double(bytes) / 1e6 / s, double(requests.size()) / s);
       }
     }
   }

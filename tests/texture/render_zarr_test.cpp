@@ -20,7 +20,8 @@ using Json = nlohmann::json;
 
 // 0: the check passed; 77: zarr-python missing; else the script's output is in `out`.
 int runCheck(const fs::path& spec, std::string& out) {
-  const std::string cmd = "/usr/bin/python3 '" + std::string(UNFURL_ZARR_CHECK_STORE) + "' '" + spec.string() + "' 2>&1";
+  const std::string cmd =
+      "/usr/bin/python3 '" + std::string(UNFURL_ZARR_CHECK_STORE) + "' '" + spec.string() + "' 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   char buf[512];
   while (p && fgets(buf, sizeof buf, p)) out += buf;
@@ -59,13 +60,15 @@ TEST(RenderZarr, ImageAndLayerStackEqualTheTiffRender) {
       appendRaw<float>(dir / (name + ".raw"), tiff);
     else
       appendRaw<std::uint16_t>(dir / (name + ".raw"), tiff);
-    Json spec = {{"store", (dir / (name + ".zarr")).string()},
-                 {"axes", {"y", "x"}},
-                 {"dtype", type == TileSampleType::Float32 ? "float32" : "uint16"},
-                 {"chunks", {128, 128}},
-                 {"compressor", {{"id", "blosc"}, {"cname", "zstd"}}},
-                 {"attributes", {{"unfurl", {{"unfurl:method", "intersection"}}}}},
-                 {"levels", {{{"path", "0"}, {"shape", {28, 28}}, {"scale", {1, 1}}, {"raw", (dir / (name + ".raw")).string()}}}}};
+    Json spec = {
+        {"store", (dir / (name + ".zarr")).string()},
+        {"axes", {"y", "x"}},
+        {"dtype", type == TileSampleType::Float32 ? "float32" : "uint16"},
+        {"chunks", {128, 128}},
+        {"compressor", {{"id", "blosc"}, {"cname", "zstd"}}},
+        {"attributes", {{"unfurl", {{"unfurl:method", "intersection"}}}}},
+        {"levels",
+         {{{"path", "0"}, {"shape", {28, 28}}, {"scale", {1, 1}}, {"raw", (dir / (name + ".raw")).string()}}}}};
     if (type == TileSampleType::UInt16) spec["attributes"]["unfurl"]["unfurl:value_range"] = "0.000000 200.000000";
     specs.push_back(dir / (name + ".json"));
     std::ofstream(specs.back()) << spec.dump();
@@ -83,12 +86,14 @@ TEST(RenderZarr, ImageAndLayerStackEqualTheTiffRender) {
       std::snprintf(name, sizeof name, "%02d.tif", k);
       appendRaw<float>(dir / "layers.raw", readTiffAsFloat(dir / "layers" / name));
     }
-    const Json spec = {{"store", (dir / "layers.zarr").string()},
-                       {"dtype", "float32"},
-                       {"chunks", {5, 128, 128}},
-                       {"compressor", {{"id", "blosc"}, {"cname", "zstd"}, {"shuffle", 2}}},
-                       {"attributes", {{"unfurl", {{"unfurl:method", "layers"}}}}},
-                       {"levels", {{{"path", "0"}, {"shape", {5, 28, 28}}, {"scale", {2, 1, 1}}, {"raw", (dir / "layers.raw").string()}}}}};
+    const Json spec = {
+        {"store", (dir / "layers.zarr").string()},
+        {"dtype", "float32"},
+        {"chunks", {5, 128, 128}},
+        {"compressor", {{"id", "blosc"}, {"cname", "zstd"}, {"shuffle", 2}}},
+        {"attributes", {{"unfurl", {{"unfurl:method", "layers"}}}}},
+        {"levels",
+         {{{"path", "0"}, {"shape", {5, 28, 28}}, {"scale", {2, 1, 1}}, {"raw", (dir / "layers.raw").string()}}}}};
     specs.push_back(dir / "layers.json");
     std::ofstream(specs.back()) << spec.dump();
   }

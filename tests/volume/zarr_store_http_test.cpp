@@ -46,7 +46,8 @@ protected:
   static void SetUpTestSuite() {
     s_root = fs::temp_directory_path() / ("unfurl_zarr_http_" + std::to_string(getpid()));
     fs::remove_all(s_root);
-    for (int i = 0; i < 64; ++i) writeFile(s_root / "store" / "0" / ("0.0." + std::to_string(i)), pattern(1000 + 997 * i, i));
+    for (int i = 0; i < 64; ++i)
+      writeFile(s_root / "store" / "0" / ("0.0." + std::to_string(i)), pattern(1000 + 997 * i, i));
     writeFile(s_root / "store" / ".zarray", pattern(300, 1000));
     s_server = new ZarrHttpServer(s_root);
   }
@@ -299,7 +300,7 @@ TEST_F(HttpStoreTest, CorruptOrTornCacheFilesAreRefetchedAndReplaced) {
     f.put(char(~c));
   }
   fs::resize_file(files[7], fs::file_size(files[7]) / 2);  // torn
-  fs::resize_file(files[11], 5);                          // shorter than the header
+  fs::resize_file(files[11], 5);                           // shorter than the header
   s_server->configure({{"fault", "none"}});
   {
     auto store = openCachedStore(openHttpStore(s_server->url("store"), fastOptions()), cacheDir);
@@ -336,9 +337,10 @@ TEST(HttpsStore, CertificatesAreVerifiedUnlessExplicitlyInsecure) {
   fs::remove_all(dir);
   writeFile(dir / "store" / "0" / "0.0.0", pattern(5000, 3));
   const std::string cert = (dir / "cert.pem").string(), key = (dir / "key.pem").string();
-  const std::string cmd = "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1 "
-                          "-addext subjectAltName=IP:127.0.0.1 -keyout '" + key + "' -out '" + cert +
-                          "' >/dev/null 2>&1";
+  const std::string cmd =
+      "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=127.0.0.1 "
+      "-addext subjectAltName=IP:127.0.0.1 -keyout '" +
+      key + "' -out '" + cert + "' >/dev/null 2>&1";
   if (std::system(cmd.c_str()) != 0) {
     fs::remove_all(dir);
     GTEST_SKIP() << "openssl could not make a test certificate";

@@ -2,8 +2,6 @@
 // reads each store and compares every level with values computed here independently (the
 // level-0 values as stored and a plain 2×2×2 mean of the previous level for the others).
 
-#include "unfurl/volume/zarr_write.hpp"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -14,6 +12,7 @@
 
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/volume/zarr_write.hpp"
 
 namespace unfurl::volume {
 namespace {
@@ -80,7 +79,8 @@ float inputValue(int x, int y, int z, ZarrDtype t) {
 // Runs the zarr-python check; returns false (and skips) when zarr is not installed.
 bool checkWithZarrPython(const fs::path& spec) {
   if (!fs::exists("/usr/bin/python3")) return false;
-  const std::string cmd = "/usr/bin/python3 '" + std::string(UNFURL_ZARR_CHECK_STORE) + "' '" + spec.string() + "' 2>&1";
+  const std::string cmd =
+      "/usr/bin/python3 '" + std::string(UNFURL_ZARR_CHECK_STORE) + "' '" + spec.string() + "' 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   char buf[512];
@@ -131,22 +131,20 @@ TEST_P(ZarrWriterLayout, ZarrPythonReadsEveryLevelValueForValue) {
     EXPECT_GT(r.chunksWritten, 0u);
   }
   for (int k = 1; k < L.levels; ++k) expected.push_back(downsampleRef(expected.back(), L.dtype));
-  Json spec = {{"store", out.string()},
-               {"dtype", zarrDtypeName(L.dtype)},
-               {"chunks", L.chunks},
-               {"voxel_size", 7.91}};
+  Json spec = {{"store", out.string()}, {"dtype", zarrDtypeName(L.dtype)}, {"chunks", L.chunks}, {"voxel_size", 7.91}};
   const ZarrCompression c = o.compression;
   spec["compressor"] = c.codec == "none" ? Json(nullptr)
                                          : Json{{"id", "blosc"},
                                                 {"cname", c.codec},
                                                 {"clevel", c.level},
-                                                {"shuffle", c.shuffle == "none" ? 0 : c.shuffle == "byte" ? 1 : 2}};
+                                                {"shuffle", c.shuffle == "none"   ? 0
+                                                            : c.shuffle == "byte" ? 1
+                                                                                  : 2}};
   for (int k = 0; k < L.levels; ++k) {
     const fs::path raw = dir / ("level" + std::to_string(k) + ".raw");
     writeRaw(raw, expected[std::size_t(k)], L.dtype);
-    spec["levels"].push_back({{"path", std::to_string(k)},
-                              {"shape", {expected[k].d, expected[k].h, expected[k].w}},
-                              {"raw", raw.string()}});
+    spec["levels"].push_back(
+        {{"path", std::to_string(k)}, {"shape", {expected[k].d, expected[k].h, expected[k].w}}, {"raw", raw.string()}});
   }
   const fs::path specPath = dir / "spec.json";
   std::ofstream(specPath) << spec.dump();
@@ -155,15 +153,16 @@ TEST_P(ZarrWriterLayout, ZarrPythonReadsEveryLevelValueForValue) {
   if (!checkWithZarrPython(specPath)) GTEST_SKIP() << "zarr-python (/usr/bin/python3 -c 'import zarr') not available";
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Layouts, ZarrWriterLayout,
-    ::testing::Values(Layout{ZarrDtype::UInt8, "zstd", {16, 16, 16}, 3},
-                      Layout{ZarrDtype::UInt16, "zstd:3:bit", {8, 16, 32}, 4},
-                      Layout{ZarrDtype::UInt16, "lz4:5:byte", {16, 16, 16}, 2},
-                      Layout{ZarrDtype::Float32, "zlib:1:none", {16, 8, 16}, 3},
-                      Layout{ZarrDtype::UInt8, "none", {32, 32, 32}, 1},
-                      Layout{ZarrDtype::Float32, "none", {7, 9, 11}, 2}),
-    [](const auto& info) { return "L" + std::to_string(info.index) + "_" + zarrDtypeName(info.param.dtype); });
+INSTANTIATE_TEST_SUITE_P(Layouts, ZarrWriterLayout,
+                         ::testing::Values(Layout{ZarrDtype::UInt8, "zstd", {16, 16, 16}, 3},
+                                           Layout{ZarrDtype::UInt16, "zstd:3:bit", {8, 16, 32}, 4},
+                                           Layout{ZarrDtype::UInt16, "lz4:5:byte", {16, 16, 16}, 2},
+                                           Layout{ZarrDtype::Float32, "zlib:1:none", {16, 8, 16}, 3},
+                                           Layout{ZarrDtype::UInt8, "none", {32, 32, 32}, 1},
+                                           Layout{ZarrDtype::Float32, "none", {7, 9, 11}, 2}),
+                         [](const auto& info) {
+                           return "L" + std::to_string(info.index) + "_" + zarrDtypeName(info.param.dtype);
+                         });
 
 TEST(ZarrWriter, AbandonedWriteLeavesNoStore) {
   test::TempDir dir;
@@ -214,8 +213,9 @@ TEST(ZarrWriter, CompressorTextIsParsedAndBadPartsAreNamed) {
 TEST(ZarrWriter, IngestFromNrrdStoresTheSourceValuesAndCrop) {
   test::TempDir dir;
   const int W = 21, H = 17, D = 13;
-  std::string text = "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 21 17 13\nendian: little\nencoding: raw\n"
-                     "spacings: 7.91 7.91 7.91\n\n";
+  std::string text =
+      "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 21 17 13\nendian: little\nencoding: raw\n"
+      "spacings: 7.91 7.91 7.91\n\n";
   Level level0{W - 3, H - 2, D - 1, {}};
   for (int z = 0; z < D; ++z)
     for (int y = 0; y < H; ++y)
@@ -368,7 +368,8 @@ TEST(ZarrImageWriter, ZarrPythonReadsTileFedImagesAndLayerStacks) {
       {"chunks", {5, 128, 128}},
       {"compressor", {{"id", "blosc"}, {"cname", "zstd"}}},
       {"attributes", {{"unfurl", {{"render", {{"interpolation", "trilinear"}, {"layers", 5}}}}}}},
-      {"levels", {{{"path", "0"}, {"shape", {L, LH, LW}}, {"scale", {1, 1, 1}}, {"raw", (dir / "layers.raw").string()}}}}};
+      {"levels",
+       {{{"path", "0"}, {"shape", {L, LH, LW}}, {"scale", {1, 1, 1}}, {"raw", (dir / "layers.raw").string()}}}}};
   std::ofstream(dir / "image.json") << imageSpec.dump();
   std::ofstream(dir / "layers.json") << layerSpec.dump();
   if (!checkWithZarrPython(dir / "image.json")) GTEST_SKIP() << "zarr-python not available";

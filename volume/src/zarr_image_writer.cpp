@@ -59,7 +59,8 @@ ZarrImageWriter::ZarrImageWriter(const fs::path& output, int width, int height, 
   m.chunk = {layers > 0 ? std::clamp(options.chunks[0], 1, layers) : 1, options.chunks[1], options.chunks[2]};
   for (int a = 1; a < 3; ++a)
     if (m.chunk[a] < 1 || m.chunk[a] > 65536)
-      throw InvalidInputError(fileMessage(output, "zarr image: chunk sizes must be 1-65536, got " + std::to_string(m.chunk[a])));
+      throw InvalidInputError(
+          fileMessage(output, "zarr image: chunk sizes must be 1-65536, got " + std::to_string(m.chunk[a])));
   const std::size_t es = std::size_t(elementSize(options.dtype));
   if (m.chunkPixels() * es > (std::size_t(1) << 30))
     throw InvalidInputError(fileMessage(output, "zarr image: a chunk is larger than the 1 GiB limit"));
@@ -72,7 +73,8 @@ ZarrImageWriter::ZarrImageWriter(const fs::path& output, int width, int height, 
     } catch (const std::exception&) {
       throw InvalidInputError(fileMessage(output, "zarr image: attributesJson is not valid JSON"));
     }
-    if (!extra.is_object()) throw InvalidInputError(fileMessage(output, "zarr image: attributesJson is not a JSON object"));
+    if (!extra.is_object())
+      throw InvalidInputError(fileMessage(output, "zarr image: attributesJson is not a JSON object"));
   }
   std::error_code ec;
   if (fs::exists(output, ec) && !options.overwrite)
@@ -108,12 +110,13 @@ ZarrImageWriter::ZarrImageWriter(const fs::path& output, int width, int height, 
       axes.push_back({{"name", a}, {"type", "space"}, {"unit", "micrometer"}});
       scale.push_back(options.pixelSizeUm);
     }
-    Json multiscale = {{"version", "0.4"},
-                       {"name", options.name.empty() ? output.stem().string() : options.name},
-                       {"axes", axes},
-                       {"datasets", Json::array({{{"path", "0"},
-                                                  {"coordinateTransformations",
-                                                   Json::array({{{"type", "scale"}, {"scale", scale}}})}}})}};
+    Json multiscale = {
+        {"version", "0.4"},
+        {"name", options.name.empty() ? output.stem().string() : options.name},
+        {"axes", axes},
+        {"datasets",
+         Json::array(
+             {{{"path", "0"}, {"coordinateTransformations", Json::array({{{"type", "scale"}, {"scale", scale}}})}}})}};
     Json attrs = {{"multiscales", Json::array({multiscale})}};
     if (!extra.empty()) attrs["unfurl"] = extra;
     writeJson(m.partial / ".zattrs", attrs);
@@ -148,7 +151,9 @@ void ZarrImageWriter::writeBlock(int x0, int y0, int w, int h, int layer0, int l
         {
           std::lock_guard lock(m.mutex);
           if (m.done[index])
-            throw InvalidInputError(fileMessage(m.output, "zarr image: a pixel of chunk " + m.chunkPath(c0, c1, c2).filename().string() + " was written twice"));
+            throw InvalidInputError(fileMessage(
+                m.output,
+                "zarr image: a pixel of chunk " + m.chunkPath(c0, c1, c2).filename().string() + " was written twice"));
           Impl::Pending& p = m.pending[index];
           if (p.data.empty()) {
             p.data.assign(m.chunkPixels() * es, 0);
@@ -163,8 +168,8 @@ void ZarrImageWriter::writeBlock(int x0, int y0, int w, int h, int layer0, int l
                 const std::size_t q = (std::size_t(l - c0 * c[0]) * c[1] + (y - c1 * c[1])) * c[2] + (x - c2 * c[2]);
                 if (p.written[q])
                   throw InvalidInputError(fileMessage(m.output, "zarr image: pixel (" + std::to_string(x) + ", " +
-                                                                    std::to_string(y) + ") of layer " + std::to_string(l) +
-                                                                    " was written twice"));
+                                                                    std::to_string(y) + ") of layer " +
+                                                                    std::to_string(l) + " was written twice"));
                 p.written[q] = true;
                 ++p.count;
                 const float v = data[(std::size_t(l - layer0) * h + (y - y0)) * w + (x - x0)];
@@ -193,12 +198,10 @@ ZarrWriteResult ZarrImageWriter::finish() {
     const std::size_t i = std::size_t(missing - m.done.begin());
     const int c2 = int(i % m.grid[2]), c1 = int(i / m.grid[2] % m.grid[1]), c0 = int(i / m.grid[2] / m.grid[1]);
     const std::size_t left = std::size_t(std::count(m.done.begin(), m.done.end(), false));
-    throw InvalidInputError(fileMessage(m.output, "zarr image: " + std::to_string(left) + " of " +
-                                                      std::to_string(m.done.size()) +
-                                                      " chunks were never completely written (first: layers from " +
-                                                      std::to_string(c0 * m.chunk[0]) + ", pixel (" +
-                                                      std::to_string(c2 * m.chunk[2]) + ", " +
-                                                      std::to_string(c1 * m.chunk[1]) + "))"));
+    throw InvalidInputError(fileMessage(
+        m.output, "zarr image: " + std::to_string(left) + " of " + std::to_string(m.done.size()) +
+                      " chunks were never completely written (first: layers from " + std::to_string(c0 * m.chunk[0]) +
+                      ", pixel (" + std::to_string(c2 * m.chunk[2]) + ", " + std::to_string(c1 * m.chunk[1]) + "))"));
   }
   publishFolder(m.partial, m.output, m.options.overwrite);
   m.finished = true;

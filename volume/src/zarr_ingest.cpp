@@ -45,8 +45,7 @@ private:
 }  // namespace
 
 ZarrIngestResult ingestToZarr(const std::filesystem::path& sourcePath, const std::filesystem::path& output,
-                              const IngestOptions& ingest, const ZarrVolumeOptions& options,
-                              const Progress& progress) {
+                              const IngestOptions& ingest, const ZarrVolumeOptions& options, const Progress& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   if (ingest.threshold)
     throw InvalidInputError("a zarr output stores every voxel: --threshold applies to .vdb outputs only");
@@ -88,7 +87,8 @@ ZarrIngestResult ingestToZarr(const std::filesystem::path& sourcePath, const std
     o.voxelSizeUm = *s.voxelSizeUm;
   } else {
     o.voxelSizeUm = 1.0;
-    result.warnings.push_back(s.path.string() + ": the source gives no voxel size; 1 µm assumed (set it with --voxel-size)");
+    result.warnings.push_back(s.path.string() +
+                              ": the source gives no voxel size; 1 µm assumed (set it with --voxel-size)");
   }
   const std::array<int, 3> dims{hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
   ZarrVolumeWriter writer(output, dims, o);

@@ -71,13 +71,13 @@ void checkKey(const std::string& key);
 
 /// Transfer settings of an HTTP(S) store. Every limit is a field; the defaults suit object storage.
 struct HttpOptions {
-  int transfersInFlight = 16;       ///< concurrent transfers of one read() (≥ 1)
-  long connectTimeoutMs = 10000;    ///< TCP + TLS connect
+  int transfersInFlight = 16;     ///< concurrent transfers of one read() (≥ 1)
+  long connectTimeoutMs = 10000;  ///< TCP + TLS connect
   /// A transfer slower than lowSpeedBytesPerSecond for lowSpeedTimeSeconds (≥ 1) is aborted and
   /// retried: this catches stalled connections and a slow first byte.
   long lowSpeedBytesPerSecond = 1;
   long lowSpeedTimeSeconds = 30;
-  long transferTimeoutMs = 0;       ///< whole transfer (0: none)
+  long transferTimeoutMs = 0;  ///< whole transfer (0: none)
   /// Attempts after the first, on timeouts, connection failures and resets, truncated bodies
   /// (Content-Length not met), a 206 of the wrong length, HTTP 5xx, 408 and 429.
   int retries = 4;
@@ -85,7 +85,7 @@ struct HttpOptions {
   double backoffMaxSeconds = 5.0;
   /// Skip TLS certificate and host name verification. Never the default; for test servers only.
   bool insecure = false;
-  std::string caFile;               ///< PEM bundle to verify against (empty: the system's)
+  std::string caFile;  ///< PEM bundle to verify against (empty: the system's)
   std::string userAgent = "unfurl";
 };
 

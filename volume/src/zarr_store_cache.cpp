@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -120,12 +121,14 @@ public:
 
 private:
   static std::string what(const Request& r) {
-    switch (r.kind) {
-      case Request::Kind::Whole: return "w";
-      case Request::Kind::Range: return "r" + std::to_string(r.offset) + "-" + std::to_string(r.length);
-      case Request::Kind::Suffix: return "s" + std::to_string(r.length);
-    }
-    return "?";
+    char text[48];
+    if (r.kind == Request::Kind::Range)
+      std::snprintf(text, sizeof text, "r%llu-%llu", (unsigned long long)r.offset, (unsigned long long)r.length);
+    else if (r.kind == Request::Kind::Suffix)
+      std::snprintf(text, sizeof text, "s%llu", (unsigned long long)r.length);
+    else
+      std::snprintf(text, sizeof text, "w");
+    return text;
   }
 
   fs::path pathFor(const std::string& key, const std::string& what) const {

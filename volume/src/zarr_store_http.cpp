@@ -164,7 +164,10 @@ void checkUrlKey(const std::string& key) {
     begin = end + 1;
   }
   for (unsigned char c : key) bad = bad || c < 0x20 || c == ' ';
-  if (bad) throw InvalidInputError("Zarr key '" + key + "': not a valid key (empty segment, '.', '..', a leading '/', or a character not allowed in a URL path)");
+  if (bad)
+    throw InvalidInputError(
+        "Zarr key '" + key +
+        "': not a valid key (empty segment, '.', '..', a leading '/', or a character not allowed in a URL path)");
 }
 
 class HttpStore final : public Store {
@@ -268,7 +271,8 @@ public:
             m_retries.fetch_add(1);
             const double wait = std::min(m_options.backoffMaxSeconds,
                                          m_options.backoffInitialSeconds * double(1u << std::min(t->attempt - 1, 20)));
-            t->notBefore = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wait));
+            t->notBefore =
+                Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(wait));
             t->body.clear();
             waiting.push_back(t);
             continue;
@@ -389,7 +393,8 @@ private:
   Outcome finish(Transfer& t, CURLcode code) {
     Outcome o;
     if (code != CURLE_OK) {
-      o.problem = std::string(curl_easy_strerror(code)) + (t.errorBuffer[0] ? std::string(" (") + t.errorBuffer + ")" : "");
+      o.problem =
+          std::string(curl_easy_strerror(code)) + (t.errorBuffer[0] ? std::string(" (") + t.errorBuffer + ")" : "");
       switch (code) {
         case CURLE_OPERATION_TIMEDOUT:
         case CURLE_COULDNT_CONNECT:
@@ -401,11 +406,8 @@ private:
         case CURLE_HTTP2:
         case CURLE_HTTP2_STREAM:
         case CURLE_WEIRD_SERVER_REPLY:
-        case CURLE_SSL_CONNECT_ERROR:
-          o.kind = Outcome::Kind::Retry;
-          break;
-        default:
-          o.kind = Outcome::Kind::Fail;
+        case CURLE_SSL_CONNECT_ERROR: o.kind = Outcome::Kind::Retry; break;
+        default: o.kind = Outcome::Kind::Fail;
       }
       return o;
     }
@@ -488,8 +490,8 @@ private:
       if (total != 0 && r.length > total) return pastEnd(o, r, total);
       if (t.body.size() != r.length || (total != 0 && last + 1 != total)) {
         o.kind = Outcome::Kind::Retry;
-        o.problem = "206 reply of " + std::to_string(t.body.size()) + " bytes (" + t.contentRange +
-                    ") for the last " + std::to_string(r.length) + " bytes";
+        o.problem = "206 reply of " + std::to_string(t.body.size()) + " bytes (" + t.contentRange + ") for the last " +
+                    std::to_string(r.length) + " bytes";
         return o;
       }
     }

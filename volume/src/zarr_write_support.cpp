@@ -86,7 +86,9 @@ nlohmann::json compressorJson(const ZarrCompression& c) {
   return {{"id", "blosc"},
           {"cname", c.codec},
           {"clevel", c.level},
-          {"shuffle", c.shuffle == "none" ? 0 : c.shuffle == "byte" ? 1 : 2},
+          {"shuffle", c.shuffle == "none"   ? 0
+                      : c.shuffle == "byte" ? 1
+                                            : 2},
           {"blocksize", 0}};
 }
 

@@ -22,7 +22,6 @@ namespace unfurl::volume {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-
 ZarrDtype zarrDtypeFromName(const std::string& name) {
   if (name == "uint8") return ZarrDtype::UInt8;
   if (name == "uint16") return ZarrDtype::UInt16;
@@ -73,7 +72,7 @@ using namespace detail;
 
 struct ZarrVolumeWriter::Impl {
   struct Level {
-    std::array<int, 3> dims{};  // x, y, z
+    std::array<int, 3> dims{};       // x, y, z
     std::vector<std::uint8_t> slab;  // chunkZ slices of the dtype
     int slabSlices = 0;
     int slabIndex = 0;  // z chunk index of the slab
@@ -123,12 +122,10 @@ struct ZarrVolumeWriter::Impl {
     }
     Json axes = Json::array();
     for (const char* a : {"z", "y", "x"}) axes.push_back({{"name", a}, {"type", "space"}, {"unit", "micrometer"}});
-    Json multiscale = {{"version", "0.4"},
-                       {"name", options.name.empty() ? output.stem().string() : options.name},
-                       {"axes", axes},
-                       {"datasets", datasets},
-                       {"type", "mean"},
-                       {"metadata", {{"method", "unfurl 2x2x2 mean (integers rounded to nearest)"}}}};
+    Json multiscale = {
+        {"version", "0.4"}, {"name", options.name.empty() ? output.stem().string() : options.name},
+        {"axes", axes},     {"datasets", datasets},
+        {"type", "mean"},   {"metadata", {{"method", "unfurl 2x2x2 mean (integers rounded to nearest)"}}}};
     writeJson(partial / ".zattrs", {{"multiscales", Json::array({multiscale})}});
   }
 
@@ -209,14 +206,15 @@ ZarrVolumeWriter::ZarrVolumeWriter(const fs::path& output, std::array<int, 3> di
   for (int a = 0; a < 3; ++a) {
     if (dims[a] < 1) throw InvalidInputError(fileMessage(output, "zarr writer: every dimension must be ≥ 1"));
     if (options.chunks[a] < 1 || options.chunks[a] > 4096)
-      throw InvalidInputError(fileMessage(output, "zarr writer: chunk sizes must be 1-4096, got " +
-                                                      std::to_string(options.chunks[a])));
+      throw InvalidInputError(
+          fileMessage(output, "zarr writer: chunk sizes must be 1-4096, got " + std::to_string(options.chunks[a])));
   }
   if (options.levels < 1 || options.levels > 16)
-    throw InvalidInputError(fileMessage(output, "zarr writer: levels must be 1-16, got " + std::to_string(options.levels)));
+    throw InvalidInputError(
+        fileMessage(output, "zarr writer: levels must be 1-16, got " + std::to_string(options.levels)));
   if (m.chunkBytes() > (std::size_t(1) << 30))
-    throw InvalidInputError(fileMessage(output, "zarr writer: a chunk of " + std::to_string(m.chunkBytes()) +
-                                                    " bytes is larger than the 1 GiB limit"));
+    throw InvalidInputError(fileMessage(
+        output, "zarr writer: a chunk of " + std::to_string(m.chunkBytes()) + " bytes is larger than the 1 GiB limit"));
   if (!(options.voxelSizeUm > 0.0)) throw InvalidInputError("zarr writer: the voxel size must be positive");
   parseZarrCompression(options.compression.codec + ":" + std::to_string(options.compression.level) + ":" +
                        options.compression.shuffle);  // validates

@@ -36,14 +36,14 @@ struct ZarrCompression {
 ZarrCompression parseZarrCompression(const std::string& text);
 
 struct ZarrVolumeOptions {
-  int levels = 1;                          ///< pyramid levels including the full resolution (1–16)
-  std::array<int, 3> chunks{64, 64, 64};   ///< z, y, x chunk shape (each 1–4096)
+  int levels = 1;                         ///< pyramid levels including the full resolution (1–16)
+  std::array<int, 3> chunks{64, 64, 64};  ///< z, y, x chunk shape (each 1–4096)
   ZarrCompression compression;
   ZarrDtype dtype = ZarrDtype::UInt8;
-  double voxelSizeUm = 1.0;                ///< level 0; level k has 2^k times it
-  bool overwrite = false;                  ///< replace an existing OUT (only once the new one is complete)
-  std::string name;                        ///< multiscales "name" (default: the output's stem)
-  int compressionThreads = 1;              ///< Blosc's internal threads
+  double voxelSizeUm = 1.0;    ///< level 0; level k has 2^k times it
+  bool overwrite = false;      ///< replace an existing OUT (only once the new one is complete)
+  std::string name;            ///< multiscales "name" (default: the output's stem)
+  int compressionThreads = 1;  ///< Blosc's internal threads
 };
 
 struct ZarrWriteResult {
