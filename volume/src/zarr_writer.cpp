@@ -252,7 +252,10 @@ ZarrVolumeWriter::~ZarrVolumeWriter() {
   }
 }
 
-void ZarrVolumeWriter::addSlice(const float* slice) { m_impl->add(0, slice); }
+void ZarrVolumeWriter::addSlice(const float* slice) {
+  if (m_impl->finished) throw InternalError("zarr writer: addSlice() after finish()");
+  m_impl->add(0, slice);
+}
 
 ZarrWriteResult ZarrVolumeWriter::finish() {
   Impl& m = *m_impl;
