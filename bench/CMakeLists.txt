@@ -14,3 +14,11 @@ target_link_libraries(bench_render PRIVATE unfurl_texture unfurl_phantom TBB::tb
 
 add_executable(bench_flatten_quality flatten_quality_bench.cpp)
 target_link_libraries(bench_flatten_quality PRIVATE unfurl_flatten unfurl_phantom)
+
+# Zarr: ingest to OME-Zarr beside .vdb (time, peak RSS) and HTTP loopback fetches with 1 and 16
+# transfers in flight (the test tree's Python server; the store interface is internal).
+add_executable(bench_zarr zarr_bench.cpp)
+target_link_libraries(bench_zarr PRIVATE unfurl_volume)
+target_include_directories(bench_zarr PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
+target_compile_definitions(bench_zarr PRIVATE
+  UNFURL_ZARR_HTTP_SERVER="${PROJECT_SOURCE_DIR}/tests/volume/zarr_http_server.py")

@@ -23,8 +23,11 @@ add_library(unfurl_cxx INTERFACE)
 target_link_libraries(unfurl_cxx INTERFACE unfurl_phantom unfurl_merge unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core)
 set_target_properties(unfurl_cxx PROPERTIES EXPORT_NAME unfurl)
 set_target_properties(unfurl_cholmod PROPERTIES EXPORT_NAME cholmod)
+set_target_properties(unfurl_blosc PROPERTIES EXPORT_NAME blosc)
+set_target_properties(unfurl_zstd PROPERTIES EXPORT_NAME zstd)
 # unfurl_embree is internal: its archive is installed (unfurl_segment and unfurl_texture link it), its header is not.
 install(TARGETS unfurl_cxx unfurl_phantom unfurl_merge unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_embree unfurl_core unfurl_cholmod
+        unfurl_blosc unfurl_zstd
         EXPORT unfurlCxxTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT cxx)
 foreach(_module lib volume segment flatten texture merge phantom)
