@@ -23,7 +23,10 @@ add_library(unfurl_cxx INTERFACE)
 target_link_libraries(unfurl_cxx INTERFACE unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core)
 set_target_properties(unfurl_cxx PROPERTIES EXPORT_NAME unfurl)
 set_target_properties(unfurl_cholmod PROPERTIES EXPORT_NAME cholmod)
+set_target_properties(unfurl_blosc PROPERTIES EXPORT_NAME blosc)
+set_target_properties(unfurl_zstd PROPERTIES EXPORT_NAME zstd)
 install(TARGETS unfurl_cxx unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core unfurl_cholmod
+        unfurl_blosc unfurl_zstd
         EXPORT unfurlCxxTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} COMPONENT cxx)
 foreach(_module lib volume segment flatten texture)

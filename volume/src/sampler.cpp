@@ -12,6 +12,7 @@
 
 #include "unfurl/core/error.hpp"
 #include "volume_impl.hpp"
+#include "zarr_volume.hpp"
 
 // The per-sample path must inline completely (GCC otherwise keeps the kernels out of line).
 #define UNFURL_HOT inline __attribute__((always_inline))
@@ -161,7 +162,13 @@ struct Sampler::Impl {
     }
   }
 
-  float sample(const Vec3d& p) {
+  // A zarr level N ≠ 0: level-0 index coordinates → this level's array index (zarr_volume.hpp).
+  Vec3d mapLevel(const Vec3d& p) const {
+    return {p.x * mapScale[0] + mapOffset[0], p.y * mapScale[1] + mapOffset[1], p.z * mapScale[2] + mapOffset[2]};
+  }
+
+  float sample(const Vec3d& point) {
+    const Vec3d p = levelMap ? mapLevel(point) : point;
     switch (interpolation) {
       case Interpolation::Nearest: return sampleWith<Interpolation::Nearest>(p);
       case Interpolation::Trilinear: return sampleWith<Interpolation::Trilinear>(p);
@@ -299,6 +306,8 @@ struct Sampler::Impl {
   Interpolation interpolation;
   float background;
   std::array<double, 12> worldToIndex;
+  bool levelMap = false;  // see mapLevel
+  std::array<double, 3> mapScale{1, 1, 1}, mapOffset{0, 0, 0};
   int lo = 0, hi = 1, n = 2, brickEdge = 9, brickVoxels = 729;
   int slots = 0;  // 0: no cache
   int buildAfterVisits = 3;
@@ -419,6 +428,27 @@ struct GridSampler final : Sampler::Impl {
   typename GridT::ConstUnsafeAccessor accessor;
 };
 
+// A zarr array: voxels come from the shared decoded-chunk cache (zarr_array.hpp) through the
+// same gather interface, so the kernels and the brick cache above are shared with the grids.
+struct ZarrSampler final : Sampler::Impl {
+  ZarrSampler(std::shared_ptr<const zarr::ZarrVolumeData> d, Interpolation interp, const SamplerOptions& options,
+              float bg, const std::array<double, 12>& w2i)
+      : Sampler::Impl(interp, options, bg, w2i), data(std::move(d)) {
+    if (!data->identity) {
+      levelMap = true;
+      mapScale = data->levelScale;
+      mapOffset = data->levelOffset;
+    }
+  }
+  void gather(int x0, int y0, int z0, int nx, int ny, int nz, float* out) override {
+    data->array->gather(x0, y0, z0, nx, ny, nz, out, background, refs);
+  }
+  const float* activeFootprint(int, int, int, int) override { return nullptr; }
+
+  std::shared_ptr<const zarr::ZarrVolumeData> data;
+  zarr::ChunkRefs refs;
+};
+
 // OpenVDB's leaf offset is x·64 + y·8 + z (z fastest): the runs above are contiguous.
 static_assert(openvdb::FloatGrid::TreeType::LeafNodeType::DIM == kLeafDim);
 
@@ -426,6 +456,9 @@ std::unique_ptr<Sampler::Impl> makeSamplerImpl(const Volume::Impl* impl, Interpo
                                                const SamplerOptions& options) {
   static const openvdb::FloatGrid emptyGrid(0.0f);
   const auto& w2i = impl ? impl->worldToIndex : std::array<double, 12>{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0};
+  if (impl && impl->zarr) {
+    return std::make_unique<ZarrSampler>(impl->zarr, interpolation, options, impl->info.background, w2i);
+  }
   if (impl && impl->doubleGrid) {
     return std::make_unique<GridSampler<openvdb::DoubleGrid>>(*impl->doubleGrid, interpolation, options,
                                                               impl->info.background, w2i);
@@ -451,8 +484,14 @@ float Sampler::sampleWorld(const Vec3d& p) {
   ++m_impl->stats.samples;
   return m_impl->sample(m_impl->toIndex(p));
 }
-void Sampler::sampleLine(const Vec3d& start, const Vec3d& step, int count, float* out) {
+void Sampler::sampleLine(const Vec3d& lineStart, const Vec3d& lineStep, int count, float* out) {
   m_impl->stats.samples += std::uint64_t(std::max(0, count));
+  Vec3d start = lineStart, step = lineStep;
+  if (m_impl->levelMap) {
+    start = m_impl->mapLevel(lineStart);
+    const auto& a = m_impl->mapScale;
+    step = {lineStep.x * a[0], lineStep.y * a[1], lineStep.z * a[2]};
+  }
   switch (m_impl->interpolation) {
     case Interpolation::Nearest: return m_impl->sampleLineWith<Interpolation::Nearest>(start, step, count, out);
     case Interpolation::Trilinear: return m_impl->sampleLineWith<Interpolation::Trilinear>(start, step, count, out);
@@ -473,6 +512,7 @@ Sampler Volume::sampler(Interpolation interpolation, const SamplerOptions& optio
 
 float Volume::voxel(int i, int j, int k) const {
   auto impl = makeSamplerImpl(m_impl.get(), Interpolation::Nearest, {0});
+  if (impl->levelMap) return impl->sample({double(i), double(j), double(k)});  // level-0 index space
   float v = 0.0f;
   impl->gather(i, j, k, 1, 1, 1, &v);
   return v;

@@ -16,6 +16,7 @@
 #include "unfurl/core/version.hpp"
 #include "vdb_layout.hpp"
 #include "volume_impl.hpp"
+#include "zarr_volume.hpp"
 
 namespace unfurl::volume {
 
@@ -28,6 +29,20 @@ Volume::Volume(Volume&&) noexcept = default;
 Volume& Volume::operator=(Volume&&) noexcept = default;
 
 const VolumeInfo& Volume::info() const noexcept { return m_impl->info; }
+
+Volume detail::makeZarrVolume(std::shared_ptr<const zarr::ZarrVolumeData> data, VolumeInfo info,
+                              const std::array<double, 12>& worldToIndex, const std::array<double, 12>& indexToWorld) {
+  auto impl = std::make_shared<Volume::Impl>();
+  impl->zarr = std::move(data);
+  impl->info = std::move(info);
+  impl->worldToIndex = worldToIndex;
+  impl->indexToWorld = indexToWorld;
+  return Volume(std::move(impl));
+}
+
+const zarr::ZarrVolumeData* detail::zarrData(const Volume& volume) {
+  return volume.impl() ? volume.impl()->zarr.get() : nullptr;
+}
 
 Box3d Volume::indexBounds() const {
   Box3d box;
@@ -297,6 +312,9 @@ void writeVolume(const std::filesystem::path& path, const Volume& volume, const 
   openvdb::initialize();
   const Volume::Impl& impl = *volume.impl();
   const VolumeInfo& info = impl.info;
+  if (impl.zarr) {
+    throw InvalidInputError(info.path.string() + ": a zarr-backed volume cannot be written as .vdb by writeVolume");
+  }
   openvdb::GridBase::Ptr grid;
   if (impl.floatGrid) {
     // A new grid sharing the (unmodified) tree: metadata and flags are the copy's own.

@@ -8,8 +8,12 @@
 #include "unfurl/volume/volume.hpp"
 
 namespace unfurl::volume {
+namespace zarr {
+struct ZarrVolumeData;  // zarr_volume.hpp (no OpenVDB there)
+}
 
 struct Volume::Impl {
+  std::shared_ptr<const zarr::ZarrVolumeData> zarr;  // set: a zarr back-end (no grid)
   openvdb::FloatGrid::ConstPtr floatGrid;    // exactly one of the two is set (or neither: empty)
   openvdb::DoubleGrid::ConstPtr doubleGrid;  //
   VolumeInfo info;

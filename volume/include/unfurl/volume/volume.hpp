@@ -44,7 +44,10 @@ struct IntensityStats {
 };
 
 struct VolumeInfo {
-  std::filesystem::path path;  ///< the .vdb file (empty for a volume built in memory)
+  std::filesystem::path path;  ///< the .vdb file or zarr folder/URL (empty for a volume built in memory)
+  std::string format = "vdb";  ///< "vdb" or "zarr"
+  int level = 0;               ///< zarr: the multiscale level sampled (0: full resolution)
+  int levelCount = 1;          ///< zarr: levels in the multiscale pyramid
   std::string gridName;
   std::string valueType;                 ///< grid value type: "float" or "double"
   bool storedAsHalf = false;             ///< the file holds 16-bit floats (read back as float)
@@ -167,6 +170,48 @@ struct WriteOptions {
   bool compress = true;
   std::string source;  ///< overrides the "unfurl:source" metadata when non-empty
 };
+
+/// Opening a Zarr store (v2 or v3, an OME-Zarr multiscale group or a plain array) as a Volume.
+/// Index space is always level-0 voxels (segment coordinates), whichever level is sampled: level N
+/// maps index coordinates through the levels' OME transforms (see openZarrVolume).
+struct ZarrOpenOptions {
+  int level = 0;                       ///< multiscale level (0: full resolution)
+  std::optional<double> voxelSizeUm;   ///< overrides the OME scale (µm per level-0 voxel)
+  std::size_t cacheBytes = std::size_t(512) << 20;  ///< decoded-chunk cache bound (bytes)
+  /// The array inside the store when the root is a group without OME multiscales ("" otherwise).
+  std::string arrayPath;
+};
+
+/// Opens a local zarr folder (or an http(s)/s3 URL when unfurl was built with the HTTP store).
+/// Level N ≠ 0: a level-0 index coordinate p maps to level-N array index
+///   q = p · s₀/s_N + (t₀ − t_N)/s_N   per axis (s, t: the levels' OME scale and translation),
+/// so segments (level-0 voxels) sample a coarser level without rescaling.
+/// 	hrow InvalidInputError naming the store and key on bad metadata; IoError if unreadable.
+Volume openZarrVolume(const std::string& pathOrUrl, const ZarrOpenOptions& options = {});
+
+/// True if `path` is a folder holding Zarr metadata (.zarray, .zgroup, .zattrs or zarr.json).
+bool isZarrFolder(const std::filesystem::path& path);
+
+struct VolumeOpenOptions {
+  OpenOptions vdb;
+  ZarrOpenOptions zarr;
+};
+
+/// The one entry point for any volume: an http(s):// or s3:// URL or a zarr folder opens with
+/// openZarrVolume, anything else with openVolume (a .vdb file).
+Volume openAnyVolume(const std::string& pathOrUrl, const VolumeOpenOptions& options = {});
+
+/// Decoded-chunk cache counters of a zarr-backed volume (all zero for a .vdb).
+struct VolumeCacheStats {
+  std::uint64_t hits = 0, misses = 0, waits = 0, fillChunks = 0, evictions = 0;
+  std::uint64_t bytesHeld = 0, peakBytesHeld = 0, cacheBytes = 0;
+  std::uint64_t storeRequests = 0, storeBytes = 0;
+};
+VolumeCacheStats cacheStats(const Volume& volume);
+
+/// Fetches (in one batch) the zarr chunks that samples inside `indexBox` (level-0 index space,
+/// plus the interpolation's apron of 2 voxels) need; a no-op for a .vdb.
+void prefetch(const Volume& volume, const Box3d& indexBox);
 
 /// Writes the volume with its metadata (voxel size, source, source dtype, intensity min/max and
 /// percentiles, extent, unfurl version) under a temporary name, renamed when complete.
