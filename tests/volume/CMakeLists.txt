@@ -23,3 +23,8 @@ unfurl_test(volume_phantom_volume_test LABEL volume SOURCES phantom_volume_test.
 unfurl_test(volume_vdb_layout_test LABEL volume SOURCES vdb_layout_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
 target_include_directories(volume_vdb_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 set_target_properties(volume_vdb_layout_test PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)
+# The Zarr reader (internal headers volume/src/zarr_*.hpp) on stores written by zarr-python and by
+# tests/volume/zarr_v3_writer.py (run by the test through /usr/bin/python3; skipped without zarr).
+unfurl_test(volume_zarr_reader_test LABEL volume SOURCES zarr_reader_test.cpp LIBS unfurl_volume unfurl_zstd)
+target_include_directories(volume_zarr_reader_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
+target_compile_definitions(volume_zarr_reader_test PRIVATE UNFURL_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

@@ -132,11 +132,10 @@ DecodedChunk decodeChunk(const std::vector<Codec>& chain, Bytes stored, const st
   for (std::size_t i = chain.size(); i-- > bytesAt + 1;) {
     const Codec& c = chain[i];
     std::uint64_t expected = elementBytes;
-    for (std::size_t j = bytesAt + 1; j < i; ++j) {
-      if (chain[j].kind == Codec::Kind::Crc32c) {
+    if (c.kind != Codec::Kind::Crc32c) {
+      for (std::size_t j = bytesAt + 1; j < i; ++j) {
+        if (chain[j].kind != Codec::Kind::Crc32c) fail(where, "codec chain with two compressors is not supported");
         expected += 4;
-      } else {
-        fail(where, "codec chain with two compressors is not supported");
       }
     }
     switch (c.kind) {

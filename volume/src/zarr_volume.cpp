@@ -237,7 +237,7 @@ Volume openZarrVolume(const std::string& pathOrUrl, const ZarrOpenOptions& optio
   // dims: the extent in index space (level-0 voxels).
   for (int k = 0; k < 3; ++k) {
     const double n = double(array->dims()[k]);
-    info.dims[k] = data->identity ? int(n) : int(std::llround((n - data->levelOffset[k]) / data->levelScale[k]));
+    info.dims[k] = data->identity ? int(n) : int(std::llround(n / data->levelScale[k]));
   }
   info.activeVoxels = std::uint64_t(info.dims[0]) * std::uint64_t(info.dims[1]) * std::uint64_t(info.dims[2]);
   info.source = storeName;
