@@ -3,6 +3,7 @@
 #include <cctype>
 
 #include "cli.hpp"
+#include "volume_args.hpp"
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/volume/ingest.hpp"
@@ -58,6 +59,31 @@ int volumeInfo(const std::filesystem::path& path, const Args& args, const Output
   return kExitOk;
 }
 
+// A zarr store (folder or URL): the level's array, the pyramid, the voxel size.
+int zarrInfo(const std::string& pathOrUrl, const Args& args, const Output& out) {
+  const volume::Volume v = openVolumeArg(pathOrUrl, args);
+  const volume::VolumeInfo& info = v.info();
+  if (args.json()) {
+    Json j = volumeInfoJson(info);
+    j["format"] = info.format;
+    j["level"] = info.level;
+    j["levels"] = info.levelCount;
+    for (const auto& [key, value] : info.metadata) j["metadata"][key] = value;
+    printJson(j);
+  } else {
+    const auto meta = [&](const char* key) {
+      const auto it = info.metadata.find(key);
+      return it == info.metadata.end() ? std::string() : it->second;
+    };
+    out.say(pathOrUrl + " (zarr v" + meta("zarr:format") + ", array '" + info.gridName + "', level " +
+            std::to_string(info.level) + " of " + std::to_string(info.levelCount) + ", shape " + meta("zarr:shape") +
+            ", chunks " + meta("zarr:chunks") + ")");
+    out.say(describeVolume(info) + (info.voxelSizeFromMetadata ? " (voxel size from OME metadata)" : ""));
+    if (!meta("zarr:warning").empty()) out.warn(meta("zarr:warning"));
+  }
+  return kExitOk;
+}
+
 // Scanner data (NRRD / MetaImage headers, TIFF stacks): what ingest would read.
 int sourceInfo(const std::filesystem::path& path, const Args& args, const Output& out) {
   const volume::SourceInfo s = volume::probeSource(path);
@@ -93,11 +119,17 @@ bool isVolumeSource(const std::filesystem::path& path) {
 }  // namespace
 
 int runInfo(const std::vector<std::string>& arguments) {
-  Args args("info", "FILE [--json]   (a mesh, a tifxyz folder, a .vdb volume, or scanner data)",
-            {{"grid", 0, "NAME", "grid of a .vdb file (default: the first scalar grid)"}});
+  Args args("info", "FILE [--json]   (a mesh, a tifxyz folder, a .vdb volume, a zarr store, or scanner data)",
+            {{"grid", 0, "NAME", "grid of a .vdb file (default: the first scalar grid)"},
+             kVolumeOpenOptions[0], kVolumeOpenOptions[1], kVolumeOpenOptions[2]});
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path path = args.positional()[0];
+  const std::string& text = args.positional()[0];
+  if (volume::isZarrFolder(path) || text.rfind("http://", 0) == 0 || text.rfind("https://", 0) == 0 ||
+      text.rfind("s3://", 0) == 0) {
+    return zarrInfo(text, args, out);
+  }
   if (path.extension() == ".vdb") return volumeInfo(path, args, out);
   if (isVolumeSource(path)) return sourceInfo(path, args, out);
   ProgressBar bar(!args.quiet());

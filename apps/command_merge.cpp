@@ -8,6 +8,7 @@
 
 #include "cli.hpp"
 #include "render_args.hpp"
+#include "volume_args.hpp"
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/version.hpp"
 #include "unfurl/texture/composite.hpp"
@@ -113,6 +114,7 @@ int runMerge(const std::vector<std::string>& arguments) {
   };
   specs.insert(specs.end(), own.begin(), own.end());
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
+  specs.insert(specs.end(), kVolumeOpenOptions.begin(), kVolumeOpenOptions.end());
   Args args("merge", "SEG1 SEG2 [...] -o OUT [--volume V.vdb] [--seam-aware] [options]", specs);
   if (!args.parse(arguments, 2, 1 << 20)) return kExitOk;
   if (!args.has("output")) throw UsageError("merge needs -o (a folder, or OUT.tif|OUT.exr with --volume)");
@@ -145,7 +147,7 @@ int runMerge(const std::vector<std::string>& arguments) {
   ProgressBar bar(!args.quiet());
   const Progress progress = bar.progress();
   std::optional<volume::Volume> vol;
-  if (render) vol = volume::openVolume(args.value("volume"));
+  if (render) vol = openVolumeArg(args.value("volume"), args);
   // Every segment with its own flattening.
   std::vector<fs::path> paths;
   for (const std::string& p : args.positional()) paths.emplace_back(p);

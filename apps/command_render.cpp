@@ -7,6 +7,7 @@
 
 #include "cli.hpp"
 #include "render_args.hpp"
+#include "volume_args.hpp"
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/version.hpp"
 #include "unfurl/flatten/uv_map.hpp"
@@ -108,6 +109,7 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
 int runPpmImport(const std::vector<std::string>& arguments) {
   std::vector<OptionSpec> specs = {{"volume", 'v', "V.vdb", "the volume (index space = the map's points)"}};
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
+  specs.insert(specs.end(), kVolumeOpenOptions.begin(), kVolumeOpenOptions.end());
   Args args("ppm import", "MAP.ppm --volume V.vdb -o OUT.tif|OUT.exr [options]", specs);
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   if (!args.has("volume") || (!args.has("output") && !args.has("layers"))) {
@@ -119,7 +121,7 @@ int runPpmImport(const std::vector<std::string>& arguments) {
   ProgressBar bar(!args.quiet());
   s.options.progress = bar.progress();
   const std::filesystem::path ppmPath = args.positional()[0];
-  const volume::Volume vol = volume::openVolume(args.value("volume"));
+  const volume::Volume vol = openVolumeArg(args.value("volume"), args);
   const texture::RenderResult r = runRenderSettings(
       s, [&](const auto& path) { return texture::renderPpmToImage(vol, ppmPath, s.options, path, s.output); },
       [&](const auto& path) { return texture::renderPpmLayers(vol, ppmPath, s.options, path, s.output); });
@@ -146,6 +148,7 @@ int runRender(const std::vector<std::string>& arguments) {
   };
   specs.insert(specs.end(), own.begin(), own.end());
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
+  specs.insert(specs.end(), kVolumeOpenOptions.begin(), kVolumeOpenOptions.end());
   Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif|OUT.exr [options]", specs);
   if (!args.parse(arguments, 0, 0)) return kExitOk;
   if (!args.has("volume") || !args.has("mesh") || (!args.has("output") && !args.has("layers"))) {
@@ -169,7 +172,7 @@ int runRender(const std::vector<std::string>& arguments) {
   ProgressBar bar(!args.quiet());
   const Progress progress = bar.progress();
   const std::filesystem::path meshPath = args.value("mesh");
-  const volume::Volume vol = volume::openVolume(args.value("volume"));
+  const volume::Volume vol = openVolumeArg(args.value("volume"), args);
   FlattenedMesh flat = loadFlattened(args, meshPath, out, progress.sub(0.0, 0.3));
   // The other surfaces the rays see (read after the segment: its errors come first).
   const std::vector<std::string> neighbourPaths = commaList(args.value("neighbours", ""));

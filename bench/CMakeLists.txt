@@ -11,3 +11,7 @@ set_target_properties(bench_volume_sampler PROPERTIES CXX_VISIBILITY_PRESET defa
 
 add_executable(bench_render render_bench.cpp)
 target_link_libraries(bench_render PRIVATE unfurl_texture TBB::tbb)
+
+# .vdb vs local zarr (blosc zstd) sampler throughput, cold and warm; writes its zarr store with c-blosc.
+add_executable(bench_zarr zarr_bench.cpp)
+target_link_libraries(bench_zarr PRIVATE unfurl_volume unfurl_blosc)

@@ -68,7 +68,10 @@ unfurl_status_t unfurl_volume_open(unfurl_context_t* ctx, const char* path, cons
     volume::OpenOptions open;
     if (o.grid_name != nullptr) open.gridName = o.grid_name;
     open.delayedLoad = flag(o.delayed_load, fn, "delayed_load");
-    giveOut(out, newVolume(ctx, volume::openVolume(std::filesystem::u8path(path), open)));
+    // A .vdb, a zarr folder or a zarr URL (zarr: level 0, the OME voxel size, a 512 MiB cache).
+    volume::VolumeOpenOptions any;
+    any.vdb = open;
+    giveOut(out, newVolume(ctx, volume::openAnyVolume(path, any)));
   });
 }
 

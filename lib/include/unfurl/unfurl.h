@@ -188,8 +188,11 @@ typedef struct unfurl_volume_open_options {
  * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_volume_open_options_init(unfurl_volume_open_options_t* options, size_t struct_size);
 
-/* Opens a .vdb file. IO if unreadable or not a VDB file; INVALID_INPUT naming the grids present if
- * the grid is missing or not scalar. Thread safety: any thread. */
+/* Opens a .vdb file, or a Zarr store (a local folder holding .zarray / .zgroup / .zattrs /
+ * zarr.json; OME-Zarr level 0, the OME voxel size, a 512 MiB decoded-chunk cache; grid_name and
+ * delayed_load apply to .vdb only). IO if unreadable or not a VDB file; INVALID_INPUT naming the
+ * grids present if the grid is missing or not scalar, or naming the store and key on bad zarr
+ * metadata. Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_volume_open(unfurl_context_t* ctx, const char* path,
                                               const unfurl_volume_open_options_t* options, unfurl_volume_t** out);
 

@@ -1,0 +1,33 @@
+#include "volume_args.hpp"
+
+namespace unfurl::cli {
+
+const std::vector<OptionSpec> kVolumeOpenOptions = {
+    {"level", 0, "N", "zarr: multiscale level to sample (default 0; segment coordinates stay level-0 voxels)"},
+    {"voxel-size", 0, "UM", "zarr: voxel size in um (default: the OME scale, else 1)"},
+    {"cache-mb", 0, "MB", "zarr: decoded-chunk cache bound in MiB (default 512)"},
+};
+
+volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args) {
+  volume::VolumeOpenOptions options;
+  if (args.has("level")) {
+    const long long level = args.integer("level", 0);
+    if (level < 0 || level > 64) throw UsageError("--level must be in [0, 64], got " + args.value("level"));
+    options.zarr.level = int(level);
+  }
+  if (args.has("voxel-size")) {
+    const double v = args.number("voxel-size", 1.0);
+    if (!(v > 0.0)) throw UsageError("--voxel-size must be positive, got " + args.value("voxel-size"));
+    options.zarr.voxelSizeUm = v;
+  }
+  if (args.has("cache-mb")) {
+    const double mb = args.number("cache-mb", 512.0);
+    if (!(mb >= 1.0 && mb <= 1024.0 * 1024.0)) {
+      throw UsageError("--cache-mb must be in [1, 1048576], got " + args.value("cache-mb"));
+    }
+    options.zarr.cacheBytes = std::size_t(mb * 1024.0 * 1024.0);
+  }
+  return volume::openAnyVolume(pathOrUrl, options);
+}
+
+}  // namespace unfurl::cli
