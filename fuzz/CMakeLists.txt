@@ -9,7 +9,7 @@ set(UNFURL_FUZZ_SMOKE_SECONDS 3 CACHE STRING "Seconds each harness fuzzes in the
 # Every harness (scripts/fuzz fuzzes the ones this list names). capi_mesh and capi_volume: the C
 # API's file-parsing entry points (unfurl_mesh_load, unfurl_volume_open, unfurl_volume_ingest),
 # seeded from the readers' corpora (_fuzz_seeds_<harness>) and their own.
-set(_fuzz_readers obj ply off stl tifxyz nrrd metaimage tiff ppm capi_mesh capi_volume)
+set(_fuzz_readers obj ply off stl tifxyz nrrd metaimage tiff ppm capi_mesh capi_volume zarr)
 set(_fuzz_seeds_capi_mesh obj ply off stl tifxyz)
 set(_fuzz_seeds_capi_volume nrrd metaimage tiff)
 
@@ -69,6 +69,7 @@ foreach(_format IN ITEMS Nrrd MetaImage Tiff)
                       INCLUDES ${PROJECT_SOURCE_DIR}/volume/src)
 endforeach()
 unfurl_fuzz_harness(ppm SOURCE fuzz_ppm.cpp LIBS unfurl_texture)
+unfurl_fuzz_harness(zarr SOURCE fuzz_zarr.cpp LIBS unfurl_volume INCLUDES ${PROJECT_SOURCE_DIR}/volume/src)
 unfurl_fuzz_harness(capi_mesh SOURCE fuzz_capi.cpp DEFINE UNFURL_FUZZ_CAPI=Mesh LIBS unfurl_c)
 unfurl_fuzz_harness(capi_volume SOURCE fuzz_capi.cpp DEFINE UNFURL_FUZZ_CAPI=Volume LIBS unfurl_c)
 
