@@ -6,6 +6,7 @@ const std::vector<OptionSpec> kVolumeOpenOptions = {
     {"level", 0, "N", "zarr: multiscale level to sample (default 0; segment coordinates stay level-0 voxels)"},
     {"voxel-size", 0, "UM", "zarr: voxel size in um (default: the OME scale, else 1)"},
     {"cache-mb", 0, "MB", "zarr: decoded-chunk cache bound in MiB (default 512)"},
+    {"zarr-array", 0, "PATH", "zarr: the array inside a group without OME multiscales (e.g. 'volume/0')"},
 };
 
 volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args) {
@@ -27,6 +28,7 @@ volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args) {
     }
     options.zarr.cacheBytes = std::size_t(mb * 1024.0 * 1024.0);
   }
+  options.zarr.arrayPath = args.value("zarr-array", "");
   return volume::openAnyVolume(pathOrUrl, options);
 }
 

@@ -1,6 +1,6 @@
 #pragma once
 // The one way CLI commands open a volume: a .vdb, a zarr folder or a zarr URL, with the zarr
-// options --level, --voxel-size and --cache-mb (ignored for a .vdb).
+// options --level, --voxel-size, --cache-mb and --zarr-array (ignored for a .vdb).
 
 #include <string>
 #include <vector>
@@ -10,7 +10,7 @@
 
 namespace unfurl::cli {
 
-/// --level N, --voxel-size UM, --cache-mb MB.
+/// --level N, --voxel-size UM, --cache-mb MB, --zarr-array PATH.
 extern const std::vector<OptionSpec> kVolumeOpenOptions;
 
 /// Opens pathOrUrl with volume::openAnyVolume and the options above.

@@ -11,3 +11,8 @@ add_dependencies(apps_cli_malformed_test unfurl)
 unfurl_test(apps_cli_faults_test LABEL apps SOURCES cli_faults_test.cpp LIBS unfurl_segment)
 target_compile_definitions(apps_cli_faults_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>")
 add_dependencies(apps_cli_faults_test unfurl)
+# render / info on a zarr store written by zarr-python (tests/apps/cli_zarr_data.py).
+unfurl_test(apps_cli_zarr_test LABEL apps SOURCES cli_zarr_test.cpp LIBS unfurl_core)
+target_compile_definitions(apps_cli_zarr_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>"
+                           UNFURL_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+add_dependencies(apps_cli_zarr_test unfurl)
