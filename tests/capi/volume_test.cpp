@@ -143,6 +143,52 @@ TEST(CApiVolume, WritesAndOpensAVdbWithItsInfo) {
                 UNFURL_STATUS_IO, {missing});
 }
 
+// unfurl_volume_open takes a zarr store too (here a hand-written uncompressed v2 array, z, y, x).
+TEST(CApiVolume, OpensAZarrStore) {
+  test::TempDir dir;
+  const std::filesystem::path store = dir / "s.zarr";
+  std::filesystem::create_directories(store);
+  test::writeFile(store / ".zarray",
+                  R"({"zarr_format":2,"shape":[3,4,5],"chunks":[2,2,4],"dtype":"|u1","fill_value":9,)"
+                  R"("order":"C","filters":null,"compressor":null})");
+  auto value = [](int x, int y, int z) { return 1 + x + 5 * y + 20 * z; };  // < 256
+  for (int cz = 0; cz < 2; ++cz) {
+    for (int cy = 0; cy < 2; ++cy) {
+      for (int cx = 0; cx < 2; ++cx) {
+        if (cz == 1 && cy == 1 && cx == 1) continue;  // missing: the fill value
+        std::string chunk;
+        for (int z = 0; z < 2; ++z) {
+          for (int y = 0; y < 2; ++y) {
+            for (int x = 0; x < 4; ++x) chunk += char(value(cx * 4 + x, cy * 2 + y, cz * 2 + z) & 0xFF);
+          }
+        }
+        test::writeFile(store / (std::to_string(cz) + "." + std::to_string(cy) + "." + std::to_string(cx)), chunk);
+      }
+    }
+  }
+  const Context ctx = makeContext(1);
+  unfurl_volume_t* opened = nullptr;
+  ASSERT_EQ(unfurl_volume_open(ctx.get(), store.string().c_str(), nullptr, &opened), UNFURL_STATUS_OK)
+      << unfurl_last_error(ctx.get());
+  const Volume w(opened);
+  unfurl_volume_info_t info;
+  info.struct_size = sizeof info;
+  ASSERT_EQ(unfurl_volume_get_info(w.get(), &info), UNFURL_STATUS_OK);
+  EXPECT_EQ(info.dims[0], 5);
+  EXPECT_EQ(info.dims[1], 4);
+  EXPECT_EQ(info.dims[2], 3);
+  const std::vector<double> points = {3, 1, 2, 4, 3, 2, 1.5, 0, 0};
+  const std::vector<float> got = sample(w.get(), UNFURL_SPACE_INDEX, UNFURL_INTERPOLATION_NEAREST, points);
+  EXPECT_EQ(got[0], float(value(3, 1, 2)));
+  EXPECT_EQ(got[1], 9.0f);  // chunk (1, 1, 1) is missing
+  EXPECT_EQ(sample(w.get(), UNFURL_SPACE_INDEX, UNFURL_INTERPOLATION_TRILINEAR, points)[2],
+            0.5f * float(value(1, 0, 0) + value(2, 0, 0)));
+  // Bad metadata: INVALID_INPUT naming the document.
+  test::writeFile(store / ".zarray", R"({"zarr_format":2})");
+  expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), nullptr, &opened); }),
+                UNFURL_STATUS_INVALID_INPUT, {".zarray", "shape"});
+}
+
 TEST(CApiVolume, IngestsAnNrrdIntoMemoryAndIntoAFile) {
   test::TempDir dir;
   writeNrrd(dir / "scan.nrrd");
