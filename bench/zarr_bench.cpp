@@ -5,11 +5,15 @@
 // Pattern: the rendering one — an oblique 256×256-pixel plane through the volume, 65 samples per
 // pixel along the normal at a 1-voxel step, pixel after pixel (Sampler::sampleLine).
 //
-//   build/bench/bench_zarr [interpolation=trilinear] [threads=1]
+//   build/bench/bench_zarr [interpolation=trilinear] [threads=1] [cache-mb=512]
+//
+// The zarr passes run first, before the .vdb is built, so the peak RSS printed after them is the
+// zarr path's (data generation + chunk cache + samplers).
 
 #include <blosc.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -72,6 +76,15 @@ struct Pass {
   std::uint64_t samples = 0;
 };
 
+double peakRssMb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;
+  }
+  return 0.0;
+}
+
 Pass renderPass(const Volume& v, Interpolation interp, int threads) {
   const Vec3d n = normalized({0.3, 0.5, 0.81});
   const Vec3d t1 = normalized(cross(n, {0, 0, 1})), t2 = cross(n, t1);
@@ -111,10 +124,16 @@ Pass renderPass(const Volume& v, Interpolation interp, int threads) {
 int main(int argc, char** argv) {
   const Interpolation interp = parseInterpolation(argc > 1 ? argv[1] : "trilinear");
   const int threads = argc > 2 ? std::max(1, std::atoi(argv[2])) : 1;
+  const double cacheMb = argc > 3 ? std::max(1.0, std::atof(argv[3])) : 512.0;
   const fs::path dir = fs::temp_directory_path() / ("unfurl_bench_zarr_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const double t0 = now();
   writeZarr(dir / "v.zarr");
+  VolumeOpenOptions zo;
+  zo.zarr.cacheBytes = std::size_t(cacheMb * 1024 * 1024);
+  const Volume zarr = openAnyVolume((dir / "v.zarr").string(), zo);
+  const Pass zc = renderPass(zarr, interp, threads), zw = renderPass(zarr, interp, threads);
+  const double zarrPeakRssMb = peakRssMb();
   {
     BuildOptions b;
     b.sourceDtype = "uint16";
@@ -140,17 +159,16 @@ int main(int argc, char** argv) {
   const Pass vc = renderPass(vdb, interp, threads), vw = renderPass(vdb, interp, threads);
   std::printf("%-22s %12.2f %12.2f %14.6g\n", ".vdb (OpenVDB)", vc.samples / vc.seconds / 1e6,
               vw.samples / vw.seconds / 1e6, vw.checksum);
-  const Volume zarr = openAnyVolume((dir / "v.zarr").string());
-  const Pass zc = renderPass(zarr, interp, threads), zw = renderPass(zarr, interp, threads);
   std::printf("%-22s %12.2f %12.2f %14.6g\n", "zarr (chunk cache)", zc.samples / zc.seconds / 1e6,
               zw.samples / zw.seconds / 1e6, zw.checksum);
   const VolumeCacheStats cs = cacheStats(zarr);
   std::printf("zarr/vdb warm: %.0f %%   cold: %.0f %%   identical samples: %s\n",
               100.0 * vw.seconds / zw.seconds, 100.0 * vc.seconds / zc.seconds,
               vw.checksum == zw.checksum ? "yes" : "NO");
-  std::printf("zarr cache: %llu chunk fetches, %llu hits, peak %.1f MB held of %.0f MB, store read %.1f MB\n",
-              (unsigned long long)cs.misses, (unsigned long long)cs.hits, double(cs.peakBytesHeld) / 1e6,
-              double(cs.cacheBytes) / 1e6, double(cs.storeBytes) / 1e6);
+  std::printf("zarr cache: %llu chunk fetches, %llu hits, %llu evictions, peak %.1f MB held of %.1f MB, store read %.1f MB\n",
+              (unsigned long long)cs.misses, (unsigned long long)cs.hits, (unsigned long long)cs.evictions,
+              double(cs.peakBytesHeld) / 1e6, double(cs.cacheBytes) / 1e6, double(cs.storeBytes) / 1e6);
+  std::printf("peak RSS after the zarr passes (before the .vdb exists): %.1f MB\n", zarrPeakRssMb);
   fs::remove_all(dir);
   return vw.checksum == zw.checksum ? 0 : 1;
 }
