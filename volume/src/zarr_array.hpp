@@ -50,8 +50,8 @@ struct Chunk {
 
 /// Per-sampler references to recently used chunks (no lock needed to reuse them).
 struct ChunkRefs {
-  static constexpr int kSize = 2;
-  std::array<std::uint64_t, kSize> keys{~std::uint64_t(0), ~std::uint64_t(0)};
+  static constexpr int kSize = 4;
+  std::array<std::uint64_t, kSize> keys{~std::uint64_t(0), ~std::uint64_t(0), ~std::uint64_t(0), ~std::uint64_t(0)};
   std::array<std::shared_ptr<const Chunk>, kSize> chunks;
   int next = 0;
 };
