@@ -244,6 +244,20 @@ void checkTileGeometry(const RasterGrid& grid, int tx, int ty, const TileGeometr
   }
 }
 
+// A zarr-backed volume: fetch the chunks a tile's samples need in one batch before sampling it (a
+// remote store runs the batch's transfers in parallel; tiles in flight overlap their fetches).
+// The box: every covered pixel's point ± its normal times the first and last offset.
+void prefetchTile(const volume::Volume& volume, const TileGeometry& g, const std::vector<double>& offsets) {
+  if (volume.info().format != "zarr" || offsets.empty()) return;
+  Box3d box;
+  for (std::size_t i = 0; i < g.covered.size(); ++i) {
+    if (!g.covered[i]) continue;
+    box.add(g.point[i] + g.normal[i] * offsets.front());
+    box.add(g.point[i] + g.normal[i] * offsets.back());
+  }
+  volume::prefetch(volume, box);
+}
+
 // The pipeline over the tiles of source.grid(): serial tile order and source.loadTile → parallel
 // source.fillTile, sampling and filtering → serial sink. `options` are validated.
 RenderResult runPipeline(const volume::Volume& volume, TileGeometrySource& source, const RenderOptions& options,
@@ -289,6 +303,7 @@ RenderResult runPipeline(const volume::Volume& volume, TileGeometrySource& sourc
         }
         source.fillTile(w->tx, w->ty, w->loaded.get(), w->geometry);
         checkTileGeometry(result.grid, w->tx, w->ty, w->geometry);
+        prefetchTile(volume, w->geometry, offsets);
         kernel.run(state->sampler, *w, state->buffer, state->scratch);
         return w;
       }) & tbb::make_filter<TileWork*, void>(tbb::filter_mode::serial_in_order, [&](TileWork* w) {
