@@ -183,6 +183,25 @@ TEST(CApiVolume, OpensAZarrStore) {
   EXPECT_EQ(got[1], 9.0f);  // chunk (1, 1, 1) is missing
   EXPECT_EQ(sample(w.get(), UNFURL_SPACE_INDEX, UNFURL_INTERPOLATION_TRILINEAR, points)[2],
             0.5f * float(value(1, 0, 0) + value(2, 0, 0)));
+  EXPECT_EQ(info.voxel_size_um, 1.0);
+  // The zarr options: a voxel size, a cache too small for one chunk.
+  unfurl_volume_open_options_t o;
+  unfurl_volume_open_options_init(&o, sizeof o);
+  EXPECT_EQ(o.zarr_level, 0);
+  EXPECT_EQ(o.zarr_cache_bytes, 0u);
+  o.zarr_voxel_size_um = 2.5;
+  ASSERT_EQ(unfurl_volume_open(ctx.get(), store.string().c_str(), &o, &opened), UNFURL_STATUS_OK)
+      << unfurl_last_error(ctx.get());
+  const Volume w2(opened);
+  ASSERT_EQ(unfurl_volume_get_info(w2.get(), &info), UNFURL_STATUS_OK);
+  EXPECT_EQ(info.voxel_size_um, 2.5);
+  o.zarr_cache_bytes = 10;
+  expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), &o, &opened); }),
+                UNFURL_STATUS_INVALID_INPUT, {"cache"});
+  o.zarr_cache_bytes = 0;
+  o.zarr_level = 1;
+  expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), &o, &opened); }),
+                UNFURL_STATUS_INVALID_INPUT, {"level 1", "1 level"});
   // Bad metadata: INVALID_INPUT naming the document.
   test::writeFile(store / ".zarray", R"({"zarr_format":2})");
   expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), nullptr, &opened); }),

@@ -68,9 +68,16 @@ unfurl_status_t unfurl_volume_open(unfurl_context_t* ctx, const char* path, cons
     volume::OpenOptions open;
     if (o.grid_name != nullptr) open.gridName = o.grid_name;
     open.delayedLoad = flag(o.delayed_load, fn, "delayed_load");
-    // A .vdb, a zarr folder or a zarr URL (zarr: level 0, the OME voxel size, a 512 MiB cache).
+    // A .vdb, a zarr folder or a zarr URL.
     volume::VolumeOpenOptions any;
     any.vdb = open;
+    if (o.zarr_level < 0) throw ArgumentError(std::string(fn) + ": options->zarr_level is negative");
+    any.zarr.level = o.zarr_level;
+    if (o.zarr_voxel_size_um < 0.0 || !std::isfinite(o.zarr_voxel_size_um)) {
+      throw ArgumentError(std::string(fn) + ": options->zarr_voxel_size_um must be 0 (from metadata) or positive");
+    }
+    if (o.zarr_voxel_size_um > 0.0) any.zarr.voxelSizeUm = o.zarr_voxel_size_um;
+    if (o.zarr_cache_bytes > 0) any.zarr.cacheBytes = std::size_t(o.zarr_cache_bytes);
     giveOut(out, newVolume(ctx, volume::openAnyVolume(path, any)));
   });
 }
