@@ -3,11 +3,11 @@
 #include <cctype>
 
 #include "cli.hpp"
-#include "volume_args.hpp"
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/volume/ingest.hpp"
 #include "unfurl/volume/volume.hpp"
+#include "volume_args.hpp"
 
 namespace unfurl::cli {
 
@@ -121,7 +121,10 @@ bool isVolumeSource(const std::filesystem::path& path) {
 int runInfo(const std::vector<std::string>& arguments) {
   Args args("info", "FILE [--json]   (a mesh, a tifxyz folder, a .vdb volume, a zarr store, or scanner data)",
             {{"grid", 0, "NAME", "grid of a .vdb file (default: the first scalar grid)"},
-             kVolumeOpenOptions[0], kVolumeOpenOptions[1], kVolumeOpenOptions[2], kVolumeOpenOptions[3]});
+             kVolumeOpenOptions[0],
+             kVolumeOpenOptions[1],
+             kVolumeOpenOptions[2],
+             kVolumeOpenOptions[3]});
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path path = args.positional()[0];

@@ -13,8 +13,8 @@
 #include <blosc.h>
 
 #include <algorithm>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -46,9 +46,10 @@ std::uint16_t fieldValue(int x, int y, int z) {
 
 void writeZarr(const fs::path& root) {
   fs::create_directories(root);
-  std::ofstream(root / ".zarray") << R"({"zarr_format":2,"shape":[256,256,256],"chunks":[64,64,64],"dtype":"<u2",)"
-                                  << R"("fill_value":0,"order":"C","filters":null,"dimension_separator":".",)"
-                                  << R"("compressor":{"id":"blosc","cname":"zstd","clevel":5,"shuffle":2,"blocksize":0}})";
+  std::ofstream(root / ".zarray")
+      << R"({"zarr_format":2,"shape":[256,256,256],"chunks":[64,64,64],"dtype":"<u2",)"
+      << R"("fill_value":0,"order":"C","filters":null,"dimension_separator":".",)"
+      << R"("compressor":{"id":"blosc","cname":"zstd","clevel":5,"shuffle":2,"blocksize":0}})";
   std::vector<std::uint16_t> chunk(std::size_t(kChunk) * kChunk * kChunk);
   std::vector<char> out(chunk.size() * 2 + BLOSC_MAX_OVERHEAD);
   for (int cz = 0; cz < kN / kChunk; ++cz) {
@@ -162,12 +163,12 @@ int main(int argc, char** argv) {
   std::printf("%-22s %12.2f %12.2f %14.6g\n", "zarr (chunk cache)", zc.samples / zc.seconds / 1e6,
               zw.samples / zw.seconds / 1e6, zw.checksum);
   const VolumeCacheStats cs = cacheStats(zarr);
-  std::printf("zarr/vdb warm: %.0f %%   cold: %.0f %%   identical samples: %s\n",
-              100.0 * vw.seconds / zw.seconds, 100.0 * vc.seconds / zc.seconds,
-              vw.checksum == zw.checksum ? "yes" : "NO");
-  std::printf("zarr cache: %llu chunk fetches, %llu hits, %llu evictions, peak %.1f MB held of %.1f MB, store read %.1f MB\n",
-              (unsigned long long)cs.misses, (unsigned long long)cs.hits, (unsigned long long)cs.evictions,
-              double(cs.peakBytesHeld) / 1e6, double(cs.cacheBytes) / 1e6, double(cs.storeBytes) / 1e6);
+  std::printf("zarr/vdb warm: %.0f %%   cold: %.0f %%   identical samples: %s\n", 100.0 * vw.seconds / zw.seconds,
+              100.0 * vc.seconds / zc.seconds, vw.checksum == zw.checksum ? "yes" : "NO");
+  std::printf(
+      "zarr cache: %llu chunk fetches, %llu hits, %llu evictions, peak %.1f MB held of %.1f MB, store read %.1f MB\n",
+      (unsigned long long)cs.misses, (unsigned long long)cs.hits, (unsigned long long)cs.evictions,
+      double(cs.peakBytesHeld) / 1e6, double(cs.cacheBytes) / 1e6, double(cs.storeBytes) / 1e6);
   std::printf("peak RSS after the zarr passes (before the .vdb exists): %.1f MB\n", zarrPeakRssMb);
   fs::remove_all(dir);
   return vw.checksum == zw.checksum ? 0 : 1;

@@ -30,8 +30,10 @@ public:
       }
       const std::uint64_t size = m_value.size();
       const std::uint64_t offset = r.kind == Request::Kind::Suffix ? size - std::min(size, r.length) : r.offset;
-      if (offset > size || r.length > size - offset) throw unfurl::InvalidInputError(describe(r.key) + ": range past the end");
-      out.push_back(Bytes(m_value.begin() + std::ptrdiff_t(offset), m_value.begin() + std::ptrdiff_t(offset + r.length)));
+      if (offset > size || r.length > size - offset)
+        throw unfurl::InvalidInputError(describe(r.key) + ": range past the end");
+      out.push_back(
+          Bytes(m_value.begin() + std::ptrdiff_t(offset), m_value.begin() + std::ptrdiff_t(offset + r.length)));
     }
     return out;
   }

@@ -27,7 +27,8 @@ TEST(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
   }
   test::TempDir tmp;
   const fs::path d = tmp.path();
-  ASSERT_EQ(std::system(("/usr/bin/python3 '" UNFURL_TEST_SOURCE_DIR "/cli_zarr_data.py' '" + d.string() + "'").c_str()), 0);
+  ASSERT_EQ(
+      std::system(("/usr/bin/python3 '" UNFURL_TEST_SOURCE_DIR "/cli_zarr_data.py' '" + d.string() + "'").c_str()), 0);
   const std::string zarr = "'" + (d / "scan.zarr").string() + "'", vdb = "'" + (d / "scan.vdb").string() + "'";
   const std::string mesh = "'" + (d / "plane.obj").string() + "'";
   ASSERT_EQ(run("ingest '" + (d / "scan.nrrd").string() + "' -o " + vdb + " --quiet", d / "log"), 0)
@@ -41,7 +42,8 @@ TEST(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
     SCOPED_TRACE(interp);
     const fs::path a = d / (std::string("v_") + interp + ".tif"), b = d / (std::string("z_") + interp + ".tif");
     const std::string common = " --mesh " + mesh + " --interpolation " + interp + " --quiet -o ";
-    ASSERT_EQ(run("render --volume " + vdb + common + "'" + a.string() + "'", d / "log"), 0) << test::readFile(d / "log");
+    ASSERT_EQ(run("render --volume " + vdb + common + "'" + a.string() + "'", d / "log"), 0)
+        << test::readFile(d / "log");
     ASSERT_EQ(run("render --volume " + zarr + " --cache-mb 1" + common + "'" + b.string() + "'", d / "log"), 0)
         << test::readFile(d / "log");
     const ImageF ia = readTiffAsFloat(a), ib = readTiffAsFloat(b);
@@ -57,10 +59,15 @@ TEST(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
     EXPECT_EQ(differ, 0u);
     EXPECT_GT(nonzero, std::size_t(ia.width() * ia.height() / 2));
   }
-  EXPECT_EQ(run("render --volume " + zarr + " --mesh " + mesh + " --level 1 --quiet -o '" + (d / "l1.tif").string() + "'",
-                d / "log"), 0) << test::readFile(d / "log");
-  EXPECT_EQ(run("render --volume " + zarr + " --mesh " + mesh + " --level 7 --quiet -o '" + (d / "bad.tif").string() + "'",
-                d / "log"), 3);
+  EXPECT_EQ(
+      run("render --volume " + zarr + " --mesh " + mesh + " --level 1 --quiet -o '" + (d / "l1.tif").string() + "'",
+          d / "log"),
+      0)
+      << test::readFile(d / "log");
+  EXPECT_EQ(
+      run("render --volume " + zarr + " --mesh " + mesh + " --level 7 --quiet -o '" + (d / "bad.tif").string() + "'",
+          d / "log"),
+      3);
   EXPECT_NE(test::readFile(d / "log").find("2 levels"), std::string::npos) << test::readFile(d / "log");
   EXPECT_FALSE(fs::exists(d / "bad.tif"));
 }

@@ -204,8 +204,9 @@ TEST(CApiVolume, OpensAZarrStore) {
                 UNFURL_STATUS_INVALID_INPUT, {"level 1", "1 level"});
   // Bad metadata: INVALID_INPUT naming the document.
   test::writeFile(store / ".zarray", R"({"zarr_format":2})");
-  expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), nullptr, &opened); }),
-                UNFURL_STATUS_INVALID_INPUT, {".zarray", "shape"});
+  expectFailure(
+      outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), nullptr, &opened); }),
+      UNFURL_STATUS_INVALID_INPUT, {".zarray", "shape"});
 }
 
 TEST(CApiVolume, IngestsAnNrrdIntoMemoryAndIntoAFile) {

@@ -47,8 +47,8 @@ const Stores& stores() {
     }
     out.dir = fs::temp_directory_path() / ("unfurl_zarr_test_" + std::to_string(::getpid()));
     fs::create_directories(out.dir);
-    const std::string cmd = "/usr/bin/python3 '" UNFURL_TEST_SOURCE_DIR "/zarr_make_test_stores.py' '" +
-                            out.dir.string() + "'";
+    const std::string cmd =
+        "/usr/bin/python3 '" UNFURL_TEST_SOURCE_DIR "/zarr_make_test_stores.py' '" + out.dir.string() + "'";
     if (std::system(cmd.c_str()) != 0) {
       out.skipReason = "zarr_make_test_stores.py failed";
       return out;
@@ -68,8 +68,8 @@ const Stores& stores() {
   return s;
 }
 
-#define REQUIRE_STORES()                                                 \
-  do {                                                                   \
+#define REQUIRE_STORES()                                                   \
+  do {                                                                     \
     if (!stores().skipReason.empty()) GTEST_SKIP() << stores().skipReason; \
   } while (0)
 
@@ -152,8 +152,8 @@ TEST(ZarrV2, MissingAndAllFillChunksAreRememberedWithoutData) {
   const Volume vol = openZarrVolume((stores().dir / "v2_missing_fill7.zarr").string());
   expectValueForValue(vol, "v2_missing_fill7");
   const VolumeCacheStats s = cacheStats(vol);
-  EXPECT_EQ(s.fillChunks, 2u);                           // the two removed chunks
-  EXPECT_LT(s.bytesHeld, 18u * (512 + 256));             // 18 chunks of 8³ uint8, two without data
+  EXPECT_EQ(s.fillChunks, 2u);                // the two removed chunks
+  EXPECT_LT(s.bytesHeld, 18u * (512 + 256));  // 18 chunks of 8³ uint8, two without data
   EXPECT_EQ(vol.info().sourceDtype, "uint8");
   EXPECT_EQ(vol.info().dims, (std::array<int, 3>{19, 17, 13}));
 }

@@ -84,12 +84,14 @@ std::optional<OmeMultiscale> parseOmeMultiscales(const std::string& attributes, 
     fail(where, "'datasets' must be a non-empty list");
   }
   std::vector<double> msScale, msTranslation;
-  if (ms.contains("coordinateTransformations")) transforms(ms["coordinateTransformations"], msScale, msTranslation, where);
+  if (ms.contains("coordinateTransformations"))
+    transforms(ms["coordinateTransformations"], msScale, msTranslation, where);
   for (const json& d : ms["datasets"]) {
     if (!d.is_object() || !d.contains("path") || !d["path"].is_string()) fail(where, "a dataset needs a 'path'");
     OmeDataset ds;
     ds.path = d["path"].get<std::string>();
-    if (d.contains("coordinateTransformations")) transforms(d["coordinateTransformations"], ds.scale, ds.translation, where);
+    if (d.contains("coordinateTransformations"))
+      transforms(d["coordinateTransformations"], ds.scale, ds.translation, where);
     const std::size_t n = std::max({ds.scale.size(), ds.translation.size(), msScale.size(), msTranslation.size()});
     for (const auto* v : {&ds.scale, &ds.translation, &msScale, &msTranslation}) {
       if (!v->empty() && v->size() != n) fail(where, "dataset '" + ds.path + "': transformations of different lengths");
@@ -121,9 +123,9 @@ std::optional<OmeMultiscale> parseOmeMultiscales(const std::string& attributes, 
 
 std::optional<double> micrometresPerUnit(const std::string& unit) {
   static const std::pair<const char*, double> kUnits[] = {
-      {"micrometer", 1.0}, {"micron", 1.0},  {"um", 1.0},          {"µm", 1.0},
-      {"nanometer", 1e-3}, {"nm", 1e-3},     {"angstrom", 1e-4},   {"millimeter", 1e3},
-      {"mm", 1e3},         {"centimeter", 1e4}, {"meter", 1e6},    {"picometer", 1e-6}};
+      {"micrometer", 1.0}, {"micron", 1.0},     {"um", 1.0},        {"µm", 1.0},
+      {"nanometer", 1e-3}, {"nm", 1e-3},        {"angstrom", 1e-4}, {"millimeter", 1e3},
+      {"mm", 1e3},         {"centimeter", 1e4}, {"meter", 1e6},     {"picometer", 1e-6}};
   for (const auto& [name, f] : kUnits) {
     if (unit == name) return f;
   }

@@ -21,7 +21,7 @@ struct OmeDataset {
 
 struct OmeMultiscale {
   std::string version;
-  std::vector<OmeAxis> axes;  ///< one per array axis (may be empty for pre-0.4 data)
+  std::vector<OmeAxis> axes;         ///< one per array axis (may be empty for pre-0.4 data)
   std::vector<OmeDataset> datasets;  ///< level 0 first (highest resolution)
 };
 

@@ -13,9 +13,10 @@ struct ZarrVolumeData;  // zarr_volume.hpp (no OpenVDB there)
 }
 
 struct Volume::Impl {
-  std::shared_ptr<const zarr::ZarrVolumeData> zarr;  // set: a zarr back-end (no grid)
   openvdb::FloatGrid::ConstPtr floatGrid;    // exactly one of the two is set (or neither: empty)
   openvdb::DoubleGrid::ConstPtr doubleGrid;  //
+
+  std::shared_ptr<const zarr::ZarrVolumeData> zarr;  // set: a zarr back-end (no grid)
   VolumeInfo info;
   // index = worldToIndex · (world, 1), world = indexToWorld · (index, 1): affine 3×4, row-major.
   std::array<double, 12> worldToIndex{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0};

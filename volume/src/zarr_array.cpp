@@ -61,7 +61,10 @@ void copyBox(const std::uint8_t* base, const std::array<std::int64_t, 3>& srcStr
 
 ZarrArray::ZarrArray(std::shared_ptr<Store> store, std::string arrayPath, ArrayMeta meta, std::array<int, 3> axes,
                      const ChunkCacheOptions& options)
-    : m_store(std::move(store)), m_path(std::move(arrayPath)), m_meta(std::move(meta)), m_axes(axes),
+    : m_store(std::move(store)),
+      m_path(std::move(arrayPath)),
+      m_meta(std::move(meta)),
+      m_axes(axes),
       m_cacheBytes(options.cacheBytes) {
   const std::string where = m_store->describe(m_path + (m_meta.zarrFormat == 3 ? "zarr.json" : ".zarray"));
   const std::size_t rank = m_meta.shape.size();
@@ -171,8 +174,8 @@ std::shared_ptr<const ZarrArray::ShardIndex> ZarrArray::shardIndex(const std::st
   if (crc) {
     const std::size_t body = raw->size() - 4;
     const std::uint8_t* t = raw->data() + body;
-    const std::uint32_t stored = std::uint32_t(t[0]) | std::uint32_t(t[1]) << 8 | std::uint32_t(t[2]) << 16 |
-                                 std::uint32_t(t[3]) << 24;
+    const std::uint32_t stored =
+        std::uint32_t(t[0]) | std::uint32_t(t[1]) << 8 | std::uint32_t(t[2]) << 16 | std::uint32_t(t[3]) << 24;
     if (crc32c(raw->data(), body) != stored) throw InvalidInputError(where + ": crc32c mismatch");
   }
   index->entries.resize(2 * m_innerPerShard);
@@ -195,8 +198,8 @@ std::shared_ptr<const Chunk> ZarrArray::decode(const std::array<std::int64_t, 3>
     return chunk;
   }
   (void)c;
-  DecodedChunk d = decodeChunk(m_sharding ? m_sharding->inner : m_meta.codecs, std::move(*stored), m_readChunk,
-                               m_meta.dtype, where);
+  DecodedChunk d =
+      decodeChunk(m_sharding ? m_sharding->inner : m_meta.codecs, std::move(*stored), m_readChunk, m_meta.dtype, where);
   if (d.bigEndian) byteswapInPlace(d.data, m_meta.dtype.size);
   // All fill value: remember without the data.
   const std::size_t es = std::size_t(m_meta.dtype.size);
@@ -283,7 +286,8 @@ void ZarrArray::fetchBatch(const std::vector<std::array<std::int64_t, 3>>& coord
         continue;
       }
       requestOf[i] = requests.size();
-      requests.push_back(Request{keys[i], Request::Kind::Range, index->entries[2 * inner], index->entries[2 * inner + 1]});
+      requests.push_back(
+          Request{keys[i], Request::Kind::Range, index->entries[2 * inner], index->entries[2 * inner + 1]});
     }
   }
   if (requests.empty()) return;

@@ -30,12 +30,12 @@ struct ChunkCacheOptions {
 };
 
 struct ChunkCacheStats {
-  std::uint64_t hits = 0;         ///< lookups answered from the cache
-  std::uint64_t misses = 0;       ///< chunks fetched and decoded
-  std::uint64_t waits = 0;        ///< lookups that waited for another thread's fetch
-  std::uint64_t fillChunks = 0;   ///< fetched chunks that were missing or all fill value
+  std::uint64_t hits = 0;        ///< lookups answered from the cache
+  std::uint64_t misses = 0;      ///< chunks fetched and decoded
+  std::uint64_t waits = 0;       ///< lookups that waited for another thread's fetch
+  std::uint64_t fillChunks = 0;  ///< fetched chunks that were missing or all fill value
   std::uint64_t evictions = 0;
-  std::uint64_t bytesHeld = 0;    ///< now
+  std::uint64_t bytesHeld = 0;  ///< now
   std::uint64_t peakBytesHeld = 0;
 };
 
@@ -118,12 +118,12 @@ private:
   ArrayMeta m_meta;
   std::array<int, 3> m_axes;
   std::array<std::int64_t, 3> m_dims{}, m_chunkDims{}, m_gridDims{};
-  std::vector<std::uint64_t> m_readChunk;   // per array axis
-  const Codec* m_sharding = nullptr;        // inside m_meta.codecs
-  std::vector<std::uint64_t> m_perShard;    // inner chunks per shard, per array axis
+  std::vector<std::uint64_t> m_readChunk;  // per array axis
+  const Codec* m_sharding = nullptr;       // inside m_meta.codecs
+  std::vector<std::uint64_t> m_perShard;   // inner chunks per shard, per array axis
   std::uint64_t m_innerPerShard = 1;
   std::uint64_t m_chunkBytes = 0;
-  Bytes m_fillPattern;                      // one element holding the fill value, native order
+  Bytes m_fillPattern;  // one element holding the fill value, native order
   std::size_t m_cacheBytes;
 
   mutable std::mutex m_mutex;

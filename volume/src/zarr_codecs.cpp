@@ -49,8 +49,8 @@ Bytes bloscDecode(const Bytes& in, std::size_t expected, const std::string& wher
     fail(where, "corrupt blosc frame (" + std::to_string(in.size()) + " bytes; header invalid)");
   }
   if (nbytes != expected) {
-    fail(where, "blosc frame decodes to " + std::to_string(nbytes) + " bytes, the chunk holds " +
-                    std::to_string(expected));
+    fail(where,
+         "blosc frame decodes to " + std::to_string(nbytes) + " bytes, the chunk holds " + std::to_string(expected));
   }
   Bytes out(expected);
   const int n = blosc_decompress_ctx(in.data(), out.data(), out.size(), 1);
@@ -62,8 +62,8 @@ Bytes zstdDecode(const Bytes& in, std::size_t expected, const std::string& where
   const unsigned long long declared = ZSTD_getFrameContentSize(in.data(), in.size());
   if (declared == ZSTD_CONTENTSIZE_ERROR) fail(where, "corrupt zstd frame");
   if (declared != ZSTD_CONTENTSIZE_UNKNOWN && declared != expected) {
-    fail(where, "zstd frame decodes to " + std::to_string(declared) + " bytes, the chunk holds " +
-                    std::to_string(expected));
+    fail(where,
+         "zstd frame decodes to " + std::to_string(declared) + " bytes, the chunk holds " + std::to_string(expected));
   }
   Bytes out(expected);
   const std::size_t n = ZSTD_decompress(out.data(), out.size(), in.data(), in.size());
@@ -98,7 +98,8 @@ Bytes inflateDecode(const Bytes& in, std::size_t expected, bool gzip, const std:
     fail(where, std::string(name) + " data decodes to more than the chunk's " + std::to_string(expected) + " bytes");
   }
   if (rc != Z_STREAM_END) {
-    fail(where, std::string("corrupt or truncated ") + name + " data" + (zs.msg ? std::string(" (") + zs.msg + ")" : ""));
+    fail(where,
+         std::string("corrupt or truncated ") + name + " data" + (zs.msg ? std::string(" (") + zs.msg + ")" : ""));
   }
   if (produced != expected) {
     fail(where, std::string(name) + " data decodes to " + std::to_string(produced) + " bytes, the chunk holds " +
@@ -146,7 +147,8 @@ DecodedChunk decodeChunk(const std::vector<Codec>& chain, Bytes stored, const st
         const std::uint32_t want = std::uint32_t(stored[body]) | std::uint32_t(stored[body + 1]) << 8 |
                                    std::uint32_t(stored[body + 2]) << 16 | std::uint32_t(stored[body + 3]) << 24;
         const std::uint32_t got = crc32c(stored.data(), body);
-        if (got != want) fail(where, "crc32c mismatch (stored " + std::to_string(want) + ", computed " + std::to_string(got) + ")");
+        if (got != want)
+          fail(where, "crc32c mismatch (stored " + std::to_string(want) + ", computed " + std::to_string(got) + ")");
         stored.resize(body);
         break;
       }
@@ -166,7 +168,9 @@ DecodedChunk decodeChunk(const std::vector<Codec>& chain, Bytes stored, const st
   std::vector<std::vector<std::uint64_t>> shapes{chunkShape};
   for (std::size_t i = 0; i < bytesAt; ++i) {
     const auto& order = chain[i].order;
-    if (order.size() != n) fail(where, "transpose order has " + std::to_string(order.size()) + " entries for " + std::to_string(n) + " dimensions");
+    if (order.size() != n)
+      fail(where,
+           "transpose order has " + std::to_string(order.size()) + " entries for " + std::to_string(n) + " dimensions");
     std::vector<std::uint64_t> next(n);
     for (std::size_t k = 0; k < n; ++k) next[k] = shapes.back()[std::size_t(order[k])];
     shapes.push_back(next);

@@ -15,9 +15,9 @@ namespace unfurl::volume::zarr {
 
 /// v2 "Data type encoding" / v3 "data_type": one fixed-size numeric element.
 struct DataType {
-  char kind = 'u';         ///< 'u' unsigned, 'i' signed, 'f' IEEE float, 'b' bool
-  int size = 1;            ///< bytes: 1, 2, 4, 8
-  bool bigEndian = false;  ///< the stored byte order (v2: the '>' prefix; v3: the bytes codec)
+  char kind = 'u';           ///< 'u' unsigned, 'i' signed, 'f' IEEE float, 'b' bool
+  int size = 1;              ///< bytes: 1, 2, 4, 8
+  bool bigEndian = false;    ///< the stored byte order (v2: the '>' prefix; v3: the bytes codec)
   std::string name() const;  ///< "uint8", "int16", "float32", ...
 };
 
@@ -25,8 +25,8 @@ struct DataType {
 struct Codec {
   enum class Kind { Bytes, Transpose, Blosc, Zstd, Gzip, Zlib, Crc32c, Sharding };
   Kind kind = Kind::Bytes;
-  bool bigEndian = false;   ///< Bytes: "endian": "big"
-  std::vector<int> order;   ///< Transpose: the permutation
+  bool bigEndian = false;  ///< Bytes: "endian": "big"
+  std::vector<int> order;  ///< Transpose: the permutation
   // Sharding ("sharding_indexed"): inner chunk shape, its chain, the index's chain and place.
   std::vector<std::uint64_t> innerChunk;
   std::vector<Codec> inner;
@@ -39,11 +39,11 @@ struct ArrayMeta {
   std::vector<std::uint64_t> shape;
   std::vector<std::uint64_t> chunks;  ///< the chunk grid (for a sharded v3 array: the shard shape)
   DataType dtype;
-  double fill = 0.0;          ///< fill_value (NaN / ±inf allowed); null reads as 0
-  bool fortranOrder = false;  ///< v2 "order": "F"
-  char separator = '.';       ///< v2 dimension_separator / v3 chunk_key_encoding separator
-  bool defaultKeys = false;   ///< v3 "default" chunk key encoding: "c" + sep + coords
-  std::vector<Codec> codecs;  ///< in encoding order (v2: at most one compressor)
+  double fill = 0.0;                        ///< fill_value (NaN / ±inf allowed); null reads as 0
+  bool fortranOrder = false;                ///< v2 "order": "F"
+  char separator = '.';                     ///< v2 dimension_separator / v3 chunk_key_encoding separator
+  bool defaultKeys = false;                 ///< v3 "default" chunk key encoding: "c" + sep + coords
+  std::vector<Codec> codecs;                ///< in encoding order (v2: at most one compressor)
   std::vector<std::string> dimensionNames;  ///< v3 dimension_names (empty strings when null)
 };
 

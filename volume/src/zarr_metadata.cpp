@@ -2,11 +2,10 @@
 // (core specification 3.0, "Array metadata"), parsed into ArrayMeta with every field checked.
 // Every message names the document (store + key), the field and the problem.
 
-#include <nlohmann/json.hpp>
-
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <nlohmann/json.hpp>
 
 #include "unfurl/core/error.hpp"
 #include "zarr_format.hpp"
@@ -83,9 +82,9 @@ DataType parseV3Dtype(const json& j, const std::string& where) {
   if (!j.is_string()) fail(where, "'data_type' must be a string, got " + j.dump());
   const std::string s = j.get<std::string>();
   static const std::pair<const char*, DataType> kTypes[] = {
-      {"bool", {'b', 1}},   {"uint8", {'u', 1}},  {"int8", {'i', 1}},   {"uint16", {'u', 2}},
-      {"int16", {'i', 2}},  {"uint32", {'u', 4}}, {"int32", {'i', 4}},  {"uint64", {'u', 8}},
-      {"int64", {'i', 8}},  {"float32", {'f', 4}}, {"float64", {'f', 8}}};
+      {"bool", {'b', 1}},  {"uint8", {'u', 1}},   {"int8", {'i', 1}},   {"uint16", {'u', 2}},
+      {"int16", {'i', 2}}, {"uint32", {'u', 4}},  {"int32", {'i', 4}},  {"uint64", {'u', 8}},
+      {"int64", {'i', 8}}, {"float32", {'f', 4}}, {"float64", {'f', 8}}};
   for (const auto& [name, type] : kTypes) {
     if (s == name) return type;
   }

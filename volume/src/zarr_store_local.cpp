@@ -79,8 +79,8 @@ private:
       length = r.length;
     } else if (r.kind == Request::Kind::Suffix) {
       if (r.length > std::uint64_t(size)) {
-        throw InvalidInputError(path.string() + ": the last " + std::to_string(r.length) + " bytes were requested of a " +
-                                std::to_string(size) + "-byte file");
+        throw InvalidInputError(path.string() + ": the last " + std::to_string(r.length) +
+                                " bytes were requested of a " + std::to_string(size) + "-byte file");
       }
       offset = std::uint64_t(size) - r.length;
       length = r.length;

@@ -5,11 +5,10 @@
 
 #include "zarr_volume.hpp"
 
-#include <nlohmann/json.hpp>
-
 #include <cctype>
 #include <cmath>
 #include <map>
+#include <nlohmann/json.hpp>
 
 #include "ome_zarr.hpp"
 #include "unfurl/core/error.hpp"
@@ -91,7 +90,8 @@ struct LevelArray {
 LevelArray readArray(MetadataReader& md, const std::string& path, const std::string& storeName) {
   const std::string prefix = path.empty() ? "" : path + "/";
   if (!path.empty()) zarr::checkKey(path);
-  if (auto v2 = md.get(prefix + ".zarray")) return {zarr::parseZarrayV2(*v2, md.store.describe(prefix + ".zarray")), prefix};
+  if (auto v2 = md.get(prefix + ".zarray"))
+    return {zarr::parseZarrayV2(*v2, md.store.describe(prefix + ".zarray")), prefix};
   if (auto v3 = md.get(prefix + "zarr.json")) {
     return {zarr::parseZarrJsonV3(*v3, md.store.describe(prefix + "zarr.json")), prefix};
   }
@@ -271,8 +271,8 @@ VolumeCacheStats cacheStats(const Volume& volume) {
   const zarr::ZarrArray& a = *d->array;
   const zarr::ChunkCacheStats c = a.cacheStats();
   const zarr::StoreStats s = a.store().stats();
-  out = {c.hits, c.misses, c.waits, c.fillChunks, c.evictions, c.bytesHeld, c.peakBytesHeld, 0,
-         s.requests, s.bytesFetched};
+  out = {c.hits,      c.misses,        c.waits, c.fillChunks, c.evictions,
+         c.bytesHeld, c.peakBytesHeld, 0,       s.requests,   s.bytesFetched};
   out.cacheBytes = a.cacheBytes();
   return out;
 }

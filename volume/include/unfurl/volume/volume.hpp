@@ -175,8 +175,8 @@ struct WriteOptions {
 /// Index space is always level-0 voxels (segment coordinates), whichever level is sampled: level N
 /// maps index coordinates through the levels' OME transforms (see openZarrVolume).
 struct ZarrOpenOptions {
-  int level = 0;                       ///< multiscale level (0: full resolution)
-  std::optional<double> voxelSizeUm;   ///< overrides the OME scale (µm per level-0 voxel)
+  int level = 0;                                    ///< multiscale level (0: full resolution)
+  std::optional<double> voxelSizeUm;                ///< overrides the OME scale (µm per level-0 voxel)
   std::size_t cacheBytes = std::size_t(512) << 20;  ///< decoded-chunk cache bound (bytes)
   /// The array inside the store when the root is a group without OME multiscales ("" otherwise).
   std::string arrayPath;
