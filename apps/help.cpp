@@ -101,7 +101,7 @@ std::string_view optionGroup(std::string_view option) {
       {"no-compress", "output"}, {"levels", "output"}, {"chunks", "output"}, {"compressor", "output"},
       // performance
       {"threads", "performance"}, {"tile", "performance"}, {"cache-mb", "performance"},
-      {"cache-dir", "performance"},
+      {"cache-dir", "performance"}, {"transfers", "performance"}, {"insecure", "inputs"}, {"zarr-array", "inputs"},
   };
   const auto it = groups.find(option);
   return it == groups.end() ? "other" : it->second;

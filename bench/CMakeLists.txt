@@ -22,3 +22,7 @@ target_link_libraries(bench_zarr PRIVATE unfurl_volume)
 target_include_directories(bench_zarr PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 target_compile_definitions(bench_zarr PRIVATE
   UNFURL_ZARR_HTTP_SERVER="${PROJECT_SOURCE_DIR}/tests/volume/zarr_http_server.py")
+
+# .vdb vs local zarr (blosc zstd) sampler throughput, cold and warm; writes its zarr store with c-blosc.
+add_executable(bench_zarr_sampler zarr_sampler_bench.cpp)
+target_link_libraries(bench_zarr_sampler PRIVATE unfurl_volume unfurl_blosc)

@@ -14,4 +14,8 @@ add_dependencies(apps_cli_faults_test unfurl)
 # OME-Zarr outputs of ingest and render, read by zarr-python.
 unfurl_test(apps_cli_zarr_test LABEL apps SOURCES cli_zarr_test.cpp LIBS unfurl_segment nlohmann_json::nlohmann_json)
 target_compile_definitions(apps_cli_zarr_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>")
+# render / info on a zarr store written by zarr-python (tests/apps/cli_zarr_data.py).
+unfurl_test(apps_cli_zarr_read_test LABEL apps SOURCES cli_zarr_read_test.cpp LIBS unfurl_core)
+target_compile_definitions(apps_cli_zarr_read_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>"
+                           UNFURL_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_dependencies(apps_cli_zarr_test unfurl)
