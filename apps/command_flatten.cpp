@@ -53,6 +53,32 @@ void writeImages(const Output& out, const std::filesystem::path& dir, const segm
   j["images"] = list;
 }
 
+// Every change of --repair, with input indices.
+Json repairJson(const segment::RepairResult& r) {
+  Json cuts = Json::array();
+  for (const auto& c : r.cuts) {
+    cuts.push_back({{"reason", segment::cutReasonName(c.reason)},
+                    {"genus", c.genus},
+                    {"edges", c.edges.size()},
+                    {"length", c.length},
+                    {"vertex_pairs", c.edges}});
+  }
+  Json splits = Json::array();
+  for (const auto& s : r.splitVertices) splits.push_back({{"vertex", s.vertex}, {"copies", s.copies}});
+  return {{"changed", r.changed()},
+          {"dropped_degenerate_faces", r.droppedDegenerateFaces},
+          {"dropped_duplicate_faces", r.droppedDuplicateFaces},
+          {"non_manifold_edges", r.nonManifoldEdges},
+          {"dropped_non_manifold_faces", r.droppedNonManifoldFaces},
+          {"split_vertices", splits},
+          {"flipped_faces", r.flippedFaces.size()},
+          {"cuts", cuts},
+          {"added_vertices", r.addedVertices},
+          {"charts", r.components},
+          {"vertices", r.mesh.vertexCount()},
+          {"faces", r.mesh.faceCount()}};
+}
+
 }  // namespace
 
 int runFlatten(const std::vector<std::string>& arguments) {
@@ -65,6 +91,9 @@ int runFlatten(const std::vector<std::string>& arguments) {
              {"pins", 0, "A,B", "LSCM pinned vertices (0-based), default: farthest boundary pair"},
              {"no-fallback", 0, "", "fail instead of falling back to LSCM when ABF/ABF++ does not converge"},
              {"no-align", 0, "", "keep the solver's rotation (default: main axis horizontal)"},
+             {"repair", 0, "",
+              "repair non-manifold, non-orientable, closed or higher-genus input instead of refusing it (splits, "
+              "drops and cuts are reported; the output is the repaired mesh)"},
              {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}});
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
@@ -80,6 +109,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   options.abf.optimalAngleWeights = !args.has("uniform-weights");
   options.fallbackToLscm = !args.has("no-fallback");
   options.normalize.alignMainAxis = !args.has("no-align");
+  options.repair = args.has("repair");
   if (args.has("pins")) {
     const std::string pins = args.value("pins");
     const auto comma = pins.find(',');
@@ -109,6 +139,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   }
   bar.finish();
   const double seconds = nowSeconds() - start;
+  if (result.repaired) read.mesh = result.repair.mesh;                          // write and measure as flattened
   if (!result.orientedFaces.empty()) read.mesh.faces = result.orientedFaces;  // write and measure as flattened
   const flatten::DistortionMetrics m = flatten::computeMetrics(read.mesh, result.map.uv);
 
@@ -136,6 +167,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["width"] = result.map.max.x - result.map.min.x;
   j["height"] = result.map.max.y - result.map.min.y;
   j["notes"] = result.notes;
+  if (result.repaired) j["repair"] = repairJson(result.repair);
   flatten::writeUvObj(output, read.mesh, result.map, {}, j.dump());
   if (args.has("images")) writeImages(out, args.value("images"), read.mesh, result.map.uv, m, j);
 
@@ -149,7 +181,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
                 result.iterations, result.converged ? "converged" : "not converged");
   out.say(line);
   if (result.fellBack) out.say("fell back to LSCM: " + result.fallbackReason);
-  for (const auto& note : result.notes) out.say(note);
+  for (const auto& note : result.notes) note.rfind("repair:", 0) == 0 ? out.warn(note) : out.say(note);
   sayMetrics(out, m);
   std::snprintf(line, sizeof line, "wrote %s (%.1f x %.1f voxels)", output.string().c_str(),
                 result.map.max.x - result.map.min.x, result.map.max.y - result.map.min.y);

@@ -5,7 +5,8 @@
 // and the paper's metrics beside the baselines measured on this machine kind (quoted from the
 // flattening issue: those tools are not installed here).
 //
-//   build/bench/bench_flatten [--max-faces N] [--methods abf,abfpp,lscm,isometric,mm] [--shared DIR]
+//   build/bench/bench_flatten [--max-faces N] [--min-faces N] [--methods abf,abfpp,lscm,isometric,mm]
+//                             [--shared DIR] [--developable 1]
 
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -37,12 +38,13 @@ struct Row {
   char error[160] = {0};
 };
 
-segment::Mesh makeSheet(double targetFaces) {
+segment::Mesh makeSheet(double targetFaces, bool developable) {
   segment::SpiralSheetParams params;
   params.turns = 1.5;
   // Gentle cockling along the normal: without it the sheet is developable and ABF++ has nothing
-  // to solve (φ already satisfies every constraint).
-  params.bumpAmplitude = 1.5;
+  // to solve (φ already satisfies every constraint). --developable drops it (the material
+  // model's known answer: a fold-free sheet with L2 = 1).
+  params.bumpAmplitude = developable ? 0.0 : 1.5;
   const segment::SpiralSheet sheet(params);
   const double aspect = sheet.length() / params.height;
   const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
@@ -94,16 +96,16 @@ Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
 }
 
 void printHeader() {
-  std::printf("%-26s %-9s %9s %8s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
+  std::printf("%-30s %-9s %9s %8s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
               "RSS MB", "angles s", "iter", "L2", "Linf", "F(M) deg²", "E(M)", "flips");
 }
 
 void printRow(const char* name, const char* method, std::size_t faces, const Row& r) {
   if (r.error[0]) {
-    std::printf("%-26s %-9s %9zu   failed: %s\n", name, method, faces, r.error);
+    std::printf("%-30s %-9s %9zu   failed: %s\n", name, method, faces, r.error);
     return;
   }
-  std::printf("%-26s %-9s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
+  std::printf("%-30s %-9s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
               r.seconds, r.rssMb, r.angleSeconds, r.iterations, r.l2, r.linf, r.fDeg, r.e, r.flips,
               r.fellBack ? "  (fell back to LSCM)" : (r.converged ? "" : "  (not converged)"));
 }
@@ -113,8 +115,12 @@ void printRow(const char* name, const char* method, std::size_t faces, const Row
 int main(int argc, char** argv) {
   double maxFaces = 1.0e6;
   std::string methods = "abf,abfpp,lscm,isometric,mm";
+  double minFaces = 0.0;
+  bool developable = false;
   std::filesystem::path shared = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--min-faces")) minFaces = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--developable")) developable = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--max-faces")) maxFaces = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--methods")) methods = argv[i + 1];
     if (!std::strcmp(argv[i], "--shared")) shared = argv[i + 1];
@@ -126,17 +132,18 @@ int main(int argc, char** argv) {
   printHeader();
   for (double faces : {1.0e4, 1.0e5, 1.0e6}) {
     if (faces > maxFaces) break;
-    const segment::Mesh mesh = makeSheet(faces);
+    if (faces < minFaces) continue;
+    const segment::Mesh mesh = makeSheet(faces, developable);
     char name[64];
-    std::snprintf(name, sizeof name, "sheet 1.5 turns, bumps");
+    std::snprintf(name, sizeof name, developable ? "sheet 1.5 turns, developable" : "sheet 1.5 turns, bumps");
     for (flatten::Method m : list) {
       if (m == flatten::Method::Abf && faces > 1.5e5) {
-        std::printf("%-26s %-9s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",
+        std::printf("%-30s %-9s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",
                     name, "abf", mesh.faceCount());
         continue;
       }
       if (m == flatten::Method::Mm && faces > 1.5e5) {
-        std::printf("%-26s %-9s %9zu   skipped (mass-spring above 150 k faces: minutes of relaxation)\n", name, "mm",
+        std::printf("%-30s %-9s %9zu   skipped (mass-spring above 150 k faces: minutes of relaxation)\n", name, "mm",
                     mesh.faceCount());
         continue;
       }

@@ -9,6 +9,7 @@ unfurl_module(NAME unfurl_segment
     src/off_io.cpp
     src/overlap.cpp
     src/phantom.cpp
+    src/repair.cpp
     src/ply_io.cpp
     src/stl_io.cpp
     src/topology.cpp

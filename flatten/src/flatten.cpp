@@ -280,10 +280,21 @@ Method methodFromName(const std::string& name) {
   throw InvalidInputError("unknown flattening method '" + name + "' (expected abf, abfpp, lscm, mm or isometric)");
 }
 
-FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options) {
+FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  input.validate();
+  given.validate();
   FlattenResult result;
+  if (options.repair) {
+    options.progress.report(0.0, "repairing topology");
+    segment::RepairOptions repairOptions = options.repairOptions;
+    if (repairOptions.minBoundaryRatio > 0.0)
+      repairOptions.minBoundaryRatio = std::max(repairOptions.minBoundaryRatio, options.minBoundaryRatio);
+    result.repair = segment::repairMesh(given, repairOptions);
+    result.repaired = true;
+    for (std::string& line : result.repair.describe()) result.notes.push_back(std::move(line));
+    if (!result.repair.changed()) result.notes.push_back("repair: nothing to repair");
+  }
+  const segment::Mesh& input = options.repair ? result.repair.mesh : given;
   result.method = options.method;
   result.usedMethod = options.method;
   options.progress.report(0.0, "checking topology");

@@ -1,4 +1,4 @@
-set(_seg_tests mesh io topology obj_io off_io stl_io ply_io tifxyz_io diagnostics cleanup normals overlap phantom shared_data)
+set(_seg_tests mesh io topology repair obj_io off_io stl_io ply_io tifxyz_io diagnostics cleanup normals overlap phantom shared_data)
 foreach(t ${_seg_tests})
   unfurl_test(segment_${t}_test LABEL segment SOURCES ${t}_test.cpp LIBS unfurl_segment)
 endforeach()

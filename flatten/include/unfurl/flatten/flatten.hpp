@@ -13,6 +13,7 @@
 #include "unfurl/flatten/mass_spring.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/mesh.hpp"
+#include "unfurl/segment/repair.hpp"
 
 namespace unfurl::flatten {
 
@@ -50,6 +51,13 @@ struct FlattenOptions {
   /// L²/(4πA) below this means a nearly closed surface (a pinhole) that cannot flatten sensibly.
   /// (A disk has 1, a hemisphere 0.5, a scroll segment ≈ 1.4.)
   double minBoundaryRatio = 0.01;
+  /// Repair the topology first instead of refusing it (segment/repair.hpp: drop unusable and
+  /// non-manifold faces, split non-manifold vertices, orient, cut Möbius-like, closed, nearly
+  /// closed and higher-genus components open); every piece is flattened as its own chart. The
+  /// result then maps the repaired mesh (FlattenResult::repair.mesh), not the input.
+  bool repair = false;
+  /// Options of the repair (its minBoundaryRatio is raised to this struct's minBoundaryRatio).
+  segment::RepairOptions repairOptions;
   Progress progress;
 };
 
@@ -70,11 +78,15 @@ struct FlattenResult {
   std::vector<segment::Face> orientedFaces;
   double seconds = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
   std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
-  std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing...)
+  std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing, repairs...)
+  /// options.repair: what the repair changed (every change with counts and indices) and the
+  /// repaired mesh, whose vertices map.uv follows (measure and write the map with it).
+  bool repaired = false;
+  segment::RepairResult repair;
 };
 
 /// \throw TopologyError for closed, non-manifold, non-orientable or higher-genus input (naming
-/// the counts); InvalidInputError for empty input or degenerate faces; CancelledError.
+/// the counts) unless options.repair; InvalidInputError for empty input or degenerate faces; CancelledError.
 FlattenResult flatten(const segment::Mesh& mesh, const FlattenOptions& options = {});
 
 }  // namespace unfurl::flatten
