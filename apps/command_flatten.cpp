@@ -171,6 +171,9 @@ int runFlatten(const std::vector<std::string>& arguments) {
   flatten::writeUvObj(output, read.mesh, result.map, {}, j.dump());
   if (args.has("images")) writeImages(out, args.value("images"), read.mesh, result.map.uv, m, j);
 
+  for (const auto& note : result.notes) {  // every repair on stderr, --json or not
+    if (note.rfind("repair:", 0) == 0) out.warn(note);
+  }
   if (args.json()) {
     printJson(j);
     return kExitOk;
@@ -181,7 +184,9 @@ int runFlatten(const std::vector<std::string>& arguments) {
                 result.iterations, result.converged ? "converged" : "not converged");
   out.say(line);
   if (result.fellBack) out.say("fell back to LSCM: " + result.fallbackReason);
-  for (const auto& note : result.notes) note.rfind("repair:", 0) == 0 ? out.warn(note) : out.say(note);
+  for (const auto& note : result.notes) {
+    if (note.rfind("repair:", 0) != 0) out.say(note);
+  }
   sayMetrics(out, m);
   std::snprintf(line, sizeof line, "wrote %s (%.1f x %.1f voxels)", output.string().c_str(),
                 result.map.max.x - result.map.min.x, result.map.max.y - result.map.min.y);

@@ -6,7 +6,8 @@
 // flattening issue: those tools are not installed here).
 //
 //   build/bench/bench_flatten [--max-faces N] [--min-faces N] [--methods abf,abfpp,lscm,isometric,mm]
-//                             [--shared DIR] [--developable 1]
+//                             [--shared DIR] [--developable 1] [--turns T] [--phantom 1]
+// --phantom 1 adds the phantom scroll's segments (segment::makePhantomSegments) first.
 
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -38,9 +39,9 @@ struct Row {
   char error[160] = {0};
 };
 
-segment::Mesh makeSheet(double targetFaces, bool developable) {
+segment::Mesh makeSheet(double targetFaces, bool developable, double turns) {
   segment::SpiralSheetParams params;
-  params.turns = 1.5;
+  params.turns = turns;
   // Gentle cockling along the normal: without it the sheet is developable and ABF++ has nothing
   // to solve (φ already satisfies every constraint). --developable drops it (the material
   // model's known answer: a fold-free sheet with L2 = 1).
@@ -117,10 +118,14 @@ int main(int argc, char** argv) {
   std::string methods = "abf,abfpp,lscm,isometric,mm";
   double minFaces = 0.0;
   bool developable = false;
+  bool phantom = false;
+  double turns = 1.5;
   std::filesystem::path shared = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--min-faces")) minFaces = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--developable")) developable = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--phantom")) phantom = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--turns")) turns = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--max-faces")) maxFaces = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--methods")) methods = argv[i + 1];
     if (!std::strcmp(argv[i], "--shared")) shared = argv[i + 1];
@@ -130,12 +135,20 @@ int main(int argc, char** argv) {
   for (std::string m; std::getline(ss, m, ',');) list.push_back(flatten::methodFromName(m));
 
   printHeader();
+  if (phantom) {  // the phantom scroll's segments (developable, 3 turns), as `unfurl phantom` cuts them
+    const segment::SpiralSheet sheet{segment::SpiralSheetParams{}};
+    for (const segment::PhantomSegment& seg : segment::makePhantomSegments(sheet)) {
+      for (flatten::Method m : list) {
+        printRow(("phantom " + seg.name).c_str(), flatten::methodName(m), seg.mesh.faceCount(), runIsolated(seg.mesh, m));
+      }
+    }
+  }
   for (double faces : {1.0e4, 1.0e5, 1.0e6}) {
     if (faces > maxFaces) break;
     if (faces < minFaces) continue;
-    const segment::Mesh mesh = makeSheet(faces, developable);
+    const segment::Mesh mesh = makeSheet(faces, developable, turns);
     char name[64];
-    std::snprintf(name, sizeof name, developable ? "sheet 1.5 turns, developable" : "sheet 1.5 turns, bumps");
+    std::snprintf(name, sizeof name, "sheet %g turns, %s", turns, developable ? "developable" : "bumps");
     for (flatten::Method m : list) {
       if (m == flatten::Method::Abf && faces > 1.5e5) {
         std::printf("%-30s %-9s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",

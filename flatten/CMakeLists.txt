@@ -11,6 +11,7 @@ unfurl_module(NAME unfurl_flatten
     src/mass_spring.cpp
     src/metrics.cpp
     src/sparse_cholesky.cpp
+    src/tutte.cpp
     src/uv_map.cpp
   PUBLIC_DEPS unfurl_segment
   PRIVATE_DEPS unfurl_cholmod Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json)

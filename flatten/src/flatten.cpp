@@ -6,6 +6,7 @@
 #include <numeric>
 #include <string>
 
+#include "tutte.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/cleanup.hpp"
 #include "unfurl/segment/diagnostics.hpp"
@@ -361,6 +362,35 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
     }
     const double lo = double(i) / double(components.size()), hi = double(i + 1) / double(components.size());
     ComponentResult cr = flattenComponent(*work, options, lscmOptions, options.progress.sub(lo, hi));
+    if (options.repair) {
+      if (const std::size_t flips = countFlips(*work, cr.uv); flips > 0) {
+        // Repair promises a usable map: a Tutte embedding (flip-free) improved by the isometric
+        // iterations, which keep it flip-free.
+        std::vector<Vec2d> start = detail::tutteDisk(*work);
+        const std::size_t tutteFlips = countFlips(*work, start);
+        char text[320];
+        if (tutteFlips == 0) {
+          IsometricOptions iso = options.isometric;
+          const IsometricResult i = flattenIsometric(*work, start, iso);
+          const std::size_t after = countFlips(*work, i.uv);
+          std::snprintf(text, sizeof text,
+                        "repair: %s: the %s map had %zu flipped faces; re-flattened from a Tutte embedding with %d "
+                        "isometric iterations (%s), %zu flipped faces",
+                        which.c_str(), methodName(cr.used), flips, i.iterations,
+                        i.converged ? "converged" : "not converged", after);
+          cr.uv = i.uv;
+          cr.converged = i.converged;
+          cr.iterations += i.iterations;
+          cr.used = Method::Isometric;
+        } else {
+          std::snprintf(text, sizeof text,
+                        "repair: %s: the %s map has %zu flipped faces and its Tutte embedding %zu (rounding): kept "
+                        "the %s map",
+                        which.c_str(), methodName(cr.used), flips, tutteFlips, methodName(cr.used));
+        }
+        result.notes.push_back(text);
+      }
+    }
     filledMesh = segment::Mesh{};
     cr.uv.resize(part.positions.size());  // drops the virtual fill vertices, if any
     NormalizeOptions normalize = options.normalize;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <random>
 
 #include "test_support.hpp"
@@ -326,4 +327,119 @@ TEST(Flatten, GivesBitIdenticalMapsOnOneAndTwoThreads) {
     ASSERT_EQ(maps[0].size(), maps[1].size());
     EXPECT_EQ(std::memcmp(maps[0].data(), maps[1].data(), maps[0].size() * sizeof(Vec2d)), 0);
   }
+}
+
+namespace {
+
+// Flattens with repair and measures the map on the repaired mesh, as the CLI writes it.
+DistortionMetrics repairedMetrics(const FlattenResult& r) {
+  EXPECT_TRUE(r.repaired);
+  segment::Mesh measured = r.repair.mesh;
+  if (!r.orientedFaces.empty()) measured.faces = r.orientedFaces;
+  EXPECT_EQ(r.map.uv.size(), measured.positions.size());
+  return computeMetrics(measured, r.map.uv);
+}
+
+bool hasNote(const FlattenResult& r, const std::string& words) {
+  for (const auto& note : r.notes) {
+    if (note.find(words) != std::string::npos) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+TEST(Flatten, RepairFlattensWhatItWouldRefuseWithoutFlips) {
+  FlattenOptions options;
+  options.repair = true;
+  {
+    SCOPED_TRACE("tetrahedron");
+    const FlattenResult r = unfurl::flatten::flatten(test::makeTetrahedron(), options);
+    EXPECT_EQ(repairedMetrics(r).flips, 0u);
+    ASSERT_EQ(r.repair.cuts.size(), 1u);
+    EXPECT_EQ(r.repair.cuts[0].reason, segment::CutReason::Closed);
+    EXPECT_TRUE(hasNote(r, "repair: cut a closed component open along 2 edges"));
+  }
+  {
+    SCOPED_TRACE("fin");
+    auto fan = test::makeGrid(1, 1);
+    fan.positions.push_back({0.5, 0.5, 1.0});
+    fan.faces.push_back({0, 3, 4});
+    const FlattenResult r = unfurl::flatten::flatten(fan, options);
+    EXPECT_EQ(repairedMetrics(r).flips, 0u);
+    EXPECT_EQ(r.repair.droppedNonManifoldFaces.size(), 1u);
+    EXPECT_TRUE(hasNote(r, "to make 1 non-manifold edge manifold"));
+  }
+  {
+    SCOPED_TRACE("bow tie");
+    segment::Mesh bowtie;
+    bowtie.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {-1, 0, 0}, {0, -1, 0}};
+    bowtie.faces = {{0, 1, 2}, {0, 3, 4}};
+    const FlattenResult r = unfurl::flatten::flatten(bowtie, options);
+    EXPECT_EQ(repairedMetrics(r).flips, 0u);
+    EXPECT_EQ(r.components, 2u);
+    EXPECT_EQ(r.repair.addedVertices, 1u);
+  }
+  {
+    SCOPED_TRACE("torus");
+    segment::Mesh torus;
+    const int n = 16, m = 8;
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double u = 2 * kPi * i / n, v = 2 * kPi * j / m;
+        torus.positions.push_back({(3 + std::cos(v)) * std::cos(u), (3 + std::cos(v)) * std::sin(u), std::sin(v)});
+      }
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < n; ++i) {
+        const auto id = [&](int a, int b) { return std::uint32_t(((b + m) % m) * n + (a + n) % n); };
+        torus.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+        torus.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+      }
+    const FlattenResult r = unfurl::flatten::flatten(torus, options);
+    EXPECT_EQ(repairedMetrics(r).flips, 0u);
+    ASSERT_EQ(r.repair.cuts.size(), 1u);
+    EXPECT_EQ(r.repair.cuts[0].reason, segment::CutReason::Handles);
+    EXPECT_EQ(r.repair.cuts[0].genus, 1u);
+  }
+  {
+    SCOPED_TRACE("disk: nothing to repair, same map as without repair");
+    const auto grid = test::makeCylinderPatch(8, 4, 5.0, 1.0, 3.0);
+    const FlattenResult r = unfurl::flatten::flatten(grid, options);
+    EXPECT_FALSE(r.repair.changed());
+    EXPECT_TRUE(hasNote(r, "repair: nothing to repair"));
+    EXPECT_EQ(r.map.uv, unfurl::flatten::flatten(grid).map.uv);
+  }
+}
+
+TEST(Flatten, RepairFlattensEverySharedNegativeMeshWithoutFlipsAndSaysWhatChanged) {
+  UNFURL_REQUIRE_SHARED_DATA(data);
+  const fs::path dir = data / "meshes" / "negative";
+  if (!fs::exists(dir)) GTEST_SKIP() << dir << " not found";
+  // What the repair must change (the meshes the plain flatten refuses); the others flatten as is.
+  const std::map<std::string, const char*> expected = {
+      {"cgal_ChineseDragon-10kv.off", "cut a nearly closed component"},
+      {"cgal_bear.off", "cut a closed component"},
+      {"cgal_elephant-with-holes.off", "cut a component with handles (genus 3)"},
+      {"cgal_pig.stl", "non-manifold vertices into separate fans"},
+      {"cgal_polygon_mesh.off", "cut a component with handles (genus 4)"},
+      {"gc_fan3.obj", "to make 1 non-manifold edge manifold"},
+      {"gc_moebius.obj", "cut a non-orientable patch"},
+      {"gc_triple_vierbein.obj", "to make 20 non-manifold edges manifold"},
+  };
+  std::size_t count = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    SCOPED_TRACE(name);
+    ++count;
+    FlattenOptions options;
+    options.repair = true;
+    const FlattenResult r = unfurl::flatten::flatten(segment::readMesh(e.path()).mesh, options);
+    const DistortionMetrics m = repairedMetrics(r);
+    EXPECT_EQ(m.flips, 0u);
+    if (const auto it = expected.find(name); it != expected.end()) {
+      EXPECT_TRUE(r.repair.changed());
+      EXPECT_TRUE(hasNote(r, it->second)) << "expected a note with: " << it->second;
+    }
+  }
+  EXPECT_GE(count, expected.size());
 }
