@@ -189,7 +189,18 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
     r.energy = m.energy;
     r.angleSeconds = m.unfurlSeconds + m.collideSeconds;
     r.reconstructionSeconds = m.relaxSeconds;
-    if (m.flippedFaces > 0) r.note = "mm: " + std::to_string(m.flippedFaces) + " faces fold (negative area)";
+    char text[400];
+    std::snprintf(text, sizeof text,
+                  "mm: unfurl %d steps, collide %d steps (%s), relax %d iterations (stopped: %s); %zu folded faces "
+                  "after relax%s",
+                  m.unfurlSteps, m.collideSteps, m.collideSettled ? "settled" : "not settled", m.relaxIterations,
+                  relaxStopName(m.relaxStop), m.flippedAfterRelax,
+                  m.untangleRounds > 0 ? (", untangled in " + std::to_string(m.untangleRounds) + " rounds (" +
+                                          std::to_string(m.untangledVertices) + " vertices moved) to " +
+                                          std::to_string(m.flippedFaces))
+                                             .c_str()
+                                       : "");
+    r.note = text;
     return r;
   }
   if (options.method == Method::Isometric) {

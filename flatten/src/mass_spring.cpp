@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "sparse_cholesky.hpp"
+#include "tutte.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 
@@ -86,6 +87,8 @@ void checkOptions(const MassSpringOptions& o) {
     bad = "relaxAbsoluteEnergy must be >= 0";
   else if (!positive(o.relaxTimeStep))
     bad = "relaxTimeStep must be > 0";
+  else if (o.untangleRings < 1 || o.untangleMaxRounds < 0)
+    bad = "untangleRings must be >= 1 and untangleMaxRounds >= 0";
   else if (!nonNegative(o.degenerateAreaRatio))
     bad = "degenerateAreaRatio must be >= 0";
   if (!bad.empty()) throw InvalidInputError("flattenMassSpring: invalid options: " + bad);
@@ -362,6 +365,17 @@ void factorize(detail::SparseCholesky& solver, const Eigen::SparseMatrix<double>
 
 }  // namespace
 
+const char* relaxStopName(RelaxStop stop) noexcept {
+  switch (stop) {
+    case RelaxStop::NotRun: return "not_run";
+    case RelaxStop::Tolerance: return "tolerance";
+    case RelaxStop::AbsoluteEnergy: return "absolute_energy";
+    case RelaxStop::Stalled: return "stalled";
+    case RelaxStop::IterationCap: return "iteration_cap";
+  }
+  return "unknown";
+}
+
 MassSpringResult flattenMassSpring(const segment::Mesh& mesh, const MassSpringOptions& options) {
   const auto t0 = Clock::now();
   checkOptions(options);
@@ -564,7 +578,10 @@ MassSpringResult flattenMassSpring(const segment::Mesh& mesh, const MassSpringOp
       for (int step = 0; step < options.collideSteps; ++step) {
         double top = 0.0;
         for (Eigen::Index v = 0; v < x.rows(); ++v) top = std::max(top, height(v) - floor);
-        if (top <= tolerance) break;
+        if (top <= tolerance) {
+          result.collideSettled = true;
+          break;
+        }
         const Points y = (x + h * velocity).rowwise() + (h * h) * g;
         Points base(Eigen::Index(n), 3);
         for (std::size_t v = 0; v < n; ++v) base.row(Eigen::Index(v)) = mass[v] * inertia * y.row(Eigen::Index(v));
@@ -621,7 +638,19 @@ MassSpringResult flattenMassSpring(const segment::Mesh& mesh, const MassSpringOp
   double scaleEnergy = 0.0;
   for (const Spring& s : sys.springs) scaleEnergy += s.k * s.rest * s.rest;
   const double absoluteStop = options.relaxAbsoluteEnergy * scaleEnergy;
-  if (energy <= absoluteStop) result.converged = true;
+  auto countFolds = [&](const Points& q) {
+    std::size_t folds = 0;
+    for (const segment::Face& t : mesh.faces) {
+      const Eigen::RowVector2d a = q.row(t[1]) - q.row(t[0]), b = q.row(t[2]) - q.row(t[0]);
+      folds += !(a.x() * b.y() - a.y() * b.x() > 0.0);
+    }
+    return folds;
+  };
+  result.flippedAfterCollide = countFolds(p);
+  if (energy <= absoluteStop) {
+    result.converged = true;
+    result.relaxStop = RelaxStop::AbsoluteEnergy;
+  }
   if (!result.converged && options.relaxIterations > 0) {
     const double hr = options.relaxTimeStep * h;
     const double proximal = 1.0 / (hr * hr);
@@ -637,6 +666,7 @@ MassSpringResult flattenMassSpring(const segment::Mesh& mesh, const MassSpringOp
       if (!(e <= energy)) {  // rounding at the minimum (or NaN): keep the last iterate
         if (!std::isfinite(e)) throw SolverError("flattenMassSpring: relax stage produced non-finite positions");
         result.converged = true;
+        result.relaxStop = RelaxStop::Stalled;
         break;
       }
       const double decrease = energy > 0.0 ? (energy - e) / energy : 0.0;
@@ -647,10 +677,13 @@ MassSpringResult flattenMassSpring(const segment::Mesh& mesh, const MassSpringOp
       progress.report(0.55 + 0.45 * double(it + 1) / double(options.relaxIterations), "relax");
       if (decrease < options.relaxTolerance || energy <= absoluteStop) {
         result.converged = true;
+        result.relaxStop = energy <= absoluteStop ? RelaxStop::AbsoluteEnergy : RelaxStop::Tolerance;
         break;
       }
     }
+    if (!result.converged) result.relaxStop = RelaxStop::IterationCap;
   }
+  result.flippedAfterRelax = countFolds(p);
   result.relaxSeconds = secondsSince(tRelax);
 
   result.uv.resize(n);
@@ -658,6 +691,15 @@ MassSpringResult flattenMassSpring(const segment::Mesh& mesh, const MassSpringOp
     result.uv[v] = {p(Eigen::Index(v), 0), p(Eigen::Index(v), 1)};
     if (!isFinite(result.uv[v]))
       throw SolverError("flattenMassSpring: non-finite position at vertex " + std::to_string(v));
+  }
+  // ---- Stage 4: untangle what is still folded.
+  if (options.untangle && result.flippedAfterRelax > 0) {
+    const detail::UntangleReport u =
+        detail::untangle(mesh, result.uv, options.untangleRings, options.untangleMaxRounds);
+    result.untangleRounds = u.rounds;
+    result.untangledVertices = u.movedVertices;
+    for (std::size_t v = 0; v < n; ++v) p.row(Eigen::Index(v)) << result.uv[v].x, result.uv[v].y;
+    energy = springEnergy(sys, p);
   }
   result.energy = energy;
   double sumSq = 0.0, maxError = 0.0;
@@ -670,7 +712,7 @@ MassSpringResult flattenMassSpring(const segment::Mesh& mesh, const MassSpringOp
   result.residual = std::sqrt(sumSq / double(sys.edgeSprings));
   result.maxEdgeError = maxError;
   for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
-    if (signedUvArea(mesh, result.uv, f) < 0.0) ++result.flippedFaces;
+    if (!(signedUvArea(mesh, result.uv, f) > 0.0)) ++result.flippedFaces;
   }
   progress.report(1.0, "relax");
   result.seconds = secondsSince(t0);

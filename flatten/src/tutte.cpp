@@ -114,4 +114,92 @@ std::vector<Vec2d> tutteDisk(const segment::Mesh& mesh) {
   return uv;
 }
 
+UntangleReport untangle(const segment::Mesh& mesh, std::vector<Vec2d>& uv, int rings, int maxRounds) {
+  const std::size_t n = mesh.positions.size();
+  auto flippedFaces = [&] {
+    std::vector<std::uint32_t> list;
+    for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+      const auto& t = mesh.faces[f];
+      const Vec2d a = uv[t[1]] - uv[t[0]], b = uv[t[2]] - uv[t[0]];
+      if (!(a.x * b.y - a.y * b.x > 0.0)) list.push_back(std::uint32_t(f));
+    }
+    return list;
+  };
+  UntangleReport report;
+  std::vector<std::uint32_t> flipped = flippedFaces();
+  report.flippedBefore = report.flippedAfter = flipped.size();
+  if (flipped.empty()) return report;
+  // Mesh boundary vertices (on an edge with one face) stay where they are.
+  std::vector<std::uint8_t> onBoundary(n, 0);
+  {
+    std::vector<std::uint64_t> keys;
+    for (const auto& t : mesh.faces) {
+      for (int c = 0; c < 3; ++c) {
+        const std::uint64_t a = t[c], b = t[(c + 1) % 3];
+        keys.push_back(a < b ? (a << 32) | b : (b << 32) | a);
+      }
+    }
+    std::sort(keys.begin(), keys.end());
+    for (std::size_t i = 0; i < keys.size();) {
+      std::size_t j = i;
+      while (j < keys.size() && keys[j] == keys[i]) ++j;
+      if (j - i == 1) onBoundary[keys[i] >> 32] = onBoundary[keys[i] & 0xffffffffu] = 1;
+      i = j;
+    }
+  }
+  std::vector<std::vector<std::uint32_t>> facesOf(n);
+  for (std::uint32_t f = 0; f < mesh.faces.size(); ++f) {
+    for (auto v : mesh.faces[f]) facesOf[v].push_back(f);
+  }
+  for (int round = 0; round < maxRounds && !flipped.empty(); ++round) {
+    const int grow = rings << round;
+    // Region: vertices of flipped faces grown by `grow` rings through faces.
+    std::vector<std::uint8_t> inRegion(n, 0);
+    std::vector<std::uint32_t> frontier;
+    for (std::uint32_t f : flipped) {
+      for (auto v : mesh.faces[f]) {
+        if (!inRegion[v]) inRegion[v] = 1, frontier.push_back(v);
+      }
+    }
+    for (int r = 0; r < grow; ++r) {
+      std::vector<std::uint32_t> next;
+      for (std::uint32_t v : frontier) {
+        for (std::uint32_t f : facesOf[v]) {
+          for (auto w : mesh.faces[f]) {
+            if (!inRegion[w]) inRegion[w] = 1, next.push_back(w);
+          }
+        }
+      }
+      frontier = std::move(next);
+    }
+    // Free: region vertices all of whose neighbours are in the region (the outermost ring is the
+    // fixed rim), not on the mesh boundary.
+    std::vector<std::uint8_t> free(n, 0);
+    std::size_t freeCount = 0;
+    for (std::uint32_t v = 0; v < n; ++v) {
+      if (!inRegion[v] || onBoundary[v]) continue;
+      bool inner = true;
+      for (std::uint32_t f : facesOf[v]) {
+        for (auto w : mesh.faces[f]) inner = inner && inRegion[w];
+      }
+      if (inner) free[v] = 1, ++freeCount;
+    }
+    ++report.rounds;
+    report.rings = grow;
+    if (freeCount == 0) continue;
+    std::vector<Vec2d> trial = uv;
+    tutteRelax(mesh, trial, free);
+    std::swap(uv, trial);
+    const std::vector<std::uint32_t> after = flippedFaces();
+    if (after.size() > flipped.size()) {  // worse (a non-convex rim): keep the previous map, grow
+      std::swap(uv, trial);
+      continue;
+    }
+    report.movedVertices += freeCount;
+    flipped = after;
+  }
+  report.flippedAfter = flipped.size();
+  return report;
+}
+
 }  // namespace unfurl::flatten::detail

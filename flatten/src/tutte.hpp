@@ -23,4 +23,17 @@ void tutteRelax(const segment::Mesh& mesh, std::vector<Vec2d>& uv, const std::ve
 /// tutteRelax. \throw TopologyError without a boundary.
 std::vector<Vec2d> tutteDisk(const segment::Mesh& mesh);
 
+/// What untangle() did.
+struct UntangleReport {
+  std::size_t flippedBefore = 0, flippedAfter = 0;  ///< faces with signed uv area <= 0
+  std::size_t movedVertices = 0;                    ///< re-embedded, summed over rounds
+  int rounds = 0;                                   ///< re-embeddings run
+  int rings = 0;                                    ///< neighbourhood size of the last round
+};
+
+/// Untangles folds locally: the faces with signed uv area <= 0, grown by `rings` vertex rings, are
+/// re-embedded by tutteRelax with the region's rim fixed (mesh boundary vertices stay fixed too);
+/// the rings double each round while faces stay flipped, up to maxRounds rounds. Deterministic.
+UntangleReport untangle(const segment::Mesh& mesh, std::vector<Vec2d>& uv, int rings, int maxRounds);
+
 }  // namespace unfurl::flatten::detail

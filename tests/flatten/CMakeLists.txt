@@ -1,11 +1,12 @@
 unfurl_test(flatten_dependency_info_test LABEL flatten SOURCES dependency_info_test.cpp LIBS unfurl_flatten)
-set(_flatten_tests abf abf_plus_plus error_images flatten isometric lscm mass_spring metrics sparse_cholesky uv_map)
+set(_flatten_tests abf abf_plus_plus error_images flatten isometric lscm mass_spring metrics sparse_cholesky tutte uv_map)
 foreach(t ${_flatten_tests})
   unfurl_test(flatten_${t}_test LABEL flatten SOURCES ${t}_test.cpp LIBS unfurl_flatten)
 endforeach()
 # sparse_cholesky is internal: its test sees the module's private headers and Eigen.
 target_include_directories(flatten_sparse_cholesky_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
 target_link_libraries(flatten_sparse_cholesky_test PRIVATE Eigen3::Eigen)
+target_include_directories(flatten_tutte_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
 target_link_libraries(flatten_metrics_test PRIVATE TBB::tbb)
 target_link_libraries(flatten_error_images_test PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(flatten_flatten_test PRIVATE TBB::tbb)

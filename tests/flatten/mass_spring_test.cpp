@@ -128,6 +128,68 @@ TEST(MassSpring, OneAndTwoThreadsGiveIdenticalUv) {
   }
 }
 
+TEST(MassSpring, CylinderPatchesEndWithoutFoldsAndSayHowEachStageEnded) {
+  for (const double angle : {kPi / 2.0, kPi, 1.5 * kPi}) {
+    SCOPED_TRACE(angle);
+    const segment::Mesh mesh = test::makeCylinderPatch(36, 10, 8.0, angle, 8.0);
+    const MassSpringResult r = flattenMassSpring(mesh);
+    const DistortionMetrics m = computeMetrics(mesh, r.uv, {false});
+    EXPECT_EQ(m.flips, 0u);
+    EXPECT_EQ(r.flippedFaces, 0u);
+    EXPECT_LE(m.l2, 1.02);
+    EXPECT_TRUE(r.converged);
+    EXPECT_NE(r.relaxStop, RelaxStop::IterationCap);
+    EXPECT_NE(r.relaxStop, RelaxStop::NotRun);
+    EXPECT_GT(r.unfurlSteps, 0);
+    EXPECT_GT(r.relaxIterations, 0);
+    EXPECT_LE(r.flippedFaces, r.flippedAfterRelax);
+    EXPECT_EQ(r.untangleRounds > 0, r.flippedAfterRelax > 0);
+  }
+}
+
+TEST(MassSpring, PhantomSheetSegmentsEndWithoutFolds) {
+  // The phantom scroll (3 turns, developable, wavy) cut as `unfurl phantom` does, coarser grid.
+  const segment::SpiralSheet sheet{segment::SpiralSheetParams{}};
+  segment::PhantomSegmentOptions cut;
+  cut.edgeLength = 8.0;
+  const std::vector<segment::PhantomSegment> segments = segment::makePhantomSegments(sheet, cut);
+  ASSERT_GE(segments.size(), 3u);
+  for (std::size_t i : {std::size_t(0), segments.size() / 2, segments.size() - 1}) {
+    SCOPED_TRACE(segments[i].name);
+    const MassSpringResult r = flattenMassSpring(segments[i].mesh);
+    const DistortionMetrics m = computeMetrics(segments[i].mesh, r.uv, {false});
+    EXPECT_EQ(m.flips, 0u);
+    EXPECT_EQ(r.flippedFaces, 0u);
+    EXPECT_LE(m.l2, 1.02);
+    EXPECT_LE(m.linf, 1.1);
+  }
+}
+
+TEST(MassSpring, UntanglePassReportsAndRemovesInteriorFolds) {
+  // A flat grid with a crumpled interior and no unfurl/collide/relax: only the untangle pass acts.
+  segment::Mesh mesh = test::makeGrid(12, 12, 1.0);
+  MassSpringOptions options;
+  options.unfurl = false;
+  options.collideSteps = 0;
+  options.relaxIterations = 0;
+  options.bendingSprings = false;
+  segment::Mesh crumpled = mesh;
+  // Moving a 3D vertex moves its projection: push vertex (6, 6) across its neighbours in the
+  // plane (the 3D rest lengths come from the same positions, so the folds are in the data).
+  crumpled.positions[6 * 13 + 6] += Vec3d{2.4, 0.2, 0.0};
+  MassSpringOptions off = options;
+  off.untangle = false;
+  const MassSpringResult folded = flattenMassSpring(crumpled, off);
+  ASSERT_GT(folded.flippedFaces, 0u);
+  EXPECT_EQ(folded.untangleRounds, 0);
+  const MassSpringResult r = flattenMassSpring(crumpled, options);
+  EXPECT_EQ(r.flippedAfterRelax, folded.flippedFaces);
+  EXPECT_GT(r.untangleRounds, 0);
+  EXPECT_GT(r.untangledVertices, 0u);
+  EXPECT_EQ(r.flippedFaces, 0u);
+  EXPECT_EQ(r.relaxStop, RelaxStop::AbsoluteEnergy);  // the projection already had every rest length
+}
+
 TEST(MassSpring, RejectsEmptyDegenerateAndNonFiniteInput) {
   const std::string empty = test::errorOf([] { flattenMassSpring(segment::Mesh{}); });
   EXPECT_NE(empty.find("empty"), std::string::npos) << empty;

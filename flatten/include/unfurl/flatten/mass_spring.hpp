@@ -31,6 +31,10 @@
 //     and the spring energy is minimized by the same local-global iterations with a proximal term
 //     (a quasi-static time step), which makes every iteration non-increasing in E, until the
 //     relative decrease falls below a tolerance or an iteration cap.
+//  4. untangle (final pass, reported): faces still folded (signed area <= 0) are re-embedded
+//     locally — the folded faces grown by a few vertex rings, every inner vertex moved to the
+//     average of its neighbours with the region's rim fixed (Tutte's convex-combination map), the
+//     rings doubled while folds remain. Mesh boundary vertices stay fixed.
 
 #include <cstddef>
 #include <vector>
@@ -91,11 +95,27 @@ struct MassSpringOptions {
   /// faster, smaller is more damped; any value keeps E non-increasing.
   double relaxTimeStep = 10.0;
 
+  // Stage 4: untangle.
+  bool untangle = true;        ///< false: leave folds as the relax stage ends (still counted)
+  int untangleRings = 2;       ///< vertex rings grown around the folded faces in the first round
+  int untangleMaxRounds = 6;   ///< rounds at most (the rings double each round)
+
   /// Faces with area below degenerateAreaRatio × the mean face area are refused.
   double degenerateAreaRatio = 1.0e-12;
 
   Progress progress;  ///< reported between time steps and iterations; cancel → CancelledError
 };
+
+/// Why the relax stage stopped.
+enum class RelaxStop {
+  NotRun,          ///< relaxIterations = 0 (or the start was already at zero energy: see converged)
+  Tolerance,       ///< relative decrease below relaxTolerance
+  AbsoluteEnergy,  ///< energy below relaxAbsoluteEnergy × Σ k L²
+  Stalled,         ///< an iteration did not lower the energy (rounding at the minimum)
+  IterationCap,    ///< relaxIterations reached: not converged
+};
+/// "not_run", "tolerance", "absolute_energy", "stalled", "iteration_cap".
+const char* relaxStopName(RelaxStop stop) noexcept;
 
 struct MassSpringResult {
   std::vector<Vec2d> uv;  ///< per vertex, in the plane's 2D coordinates (3D units), orientation kept
@@ -112,8 +132,15 @@ struct MassSpringResult {
   /// RMS over edge springs of (|uv_i − uv_j| − L) / L at the end; maxEdgeError the largest |·|.
   double residual = 0.0, maxEdgeError = 0.0;
   bool converged = false;                  ///< relax stopped on its tolerance, not on its iteration cap
+  RelaxStop relaxStop = RelaxStop::NotRun;  ///< why the relax stage stopped
+  /// Stage 2 ended with every particle within collideTolerance of the plane (not on the step cap).
+  bool collideSettled = false;
+  std::size_t flippedAfterCollide = 0;  ///< folded faces of the plane projection (the relax start)
+  std::size_t flippedAfterRelax = 0;    ///< folded faces when the relax stage ended (before untangling)
+  int untangleRounds = 0;               ///< re-embeddings the untangle pass ran (0: nothing folded)
+  std::size_t untangledVertices = 0;    ///< vertices it moved, summed over rounds
   std::vector<double> relaxEnergyHistory;  ///< E before the first and after each relax iteration
-  std::size_t flippedFaces = 0;            ///< faces with negative signed uv area (folds), as is
+  std::size_t flippedFaces = 0;            ///< faces with signed uv area <= 0 (folds) at the end
   bool mirrored = false;                   ///< u was negated so most of the area keeps the 3D orientation
   double seconds = 0.0;
 };
