@@ -37,6 +37,7 @@ struct Row {
   long flips = 0;
   int iterations = 0, converged = 0, fellBack = 0;
   char error[160] = {0};
+  char note[400] = {0};  // mm: how each stage ended
 };
 
 segment::Mesh makeSheet(double targetFaces, bool developable, double turns) {
@@ -79,6 +80,9 @@ Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
       row.fDeg = m.fDeg;
       row.e = m.e;
       row.flips = long(m.flips);
+      for (const std::string& note : r.notes) {
+        if (note.rfind("mm:", 0) == 0) std::snprintf(row.note, sizeof row.note, "%s", note.c_str());
+      }
     } catch (const std::exception& e) {
       std::snprintf(row.error, sizeof row.error, "%s", e.what());
     }
@@ -109,6 +113,7 @@ void printRow(const char* name, const char* method, std::size_t faces, const Row
   std::printf("%-30s %-9s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
               r.seconds, r.rssMb, r.angleSeconds, r.iterations, r.l2, r.linf, r.fDeg, r.e, r.flips,
               r.fellBack ? "  (fell back to LSCM)" : (r.converged ? "" : "  (not converged)"));
+  if (r.note[0]) std::printf("%30s %s\n", "", r.note);
 }
 
 }  // namespace
@@ -177,6 +182,10 @@ int main(int argc, char** argv) {
       "  1 M-face sheet, LSCM:  libigl lscm 37 s / 1.27 GB\n"
       "  cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
       "  isometric: libigl SLIM (via flatboi) gives NaNs above ~500 k vertices; users decimate first\n"
+      "  mm, 100 k-face sheet (issue 19): 432 folded faces, Linf 46; this code before the untangle pass (8a54211):\n"
+      "    1.5 turns developable 292 s, L2 1.000000, Linf 1.00027, 0 flips, 1815 relax iterations (converged)\n"
+      "    1.5 turns bumps        96 s, L2 1.000016, Linf 1.01389, 0 flips,  239 relax iterations (converged)\n"
+      "    3 turns developable   267 s, L2 1.000000, Linf 1.00074, 0 flips, 2000 relax iterations (not converged)\n"
       "Targets: ABF++ 1 M faces <= 30 s, <= 1.5 GB, L2 <= 1.0001; LSCM 1 M faces <= 6 s, <= 1 GB; lion-head ABF++ <= "
       "0.3 s;\n  isometric 1 M faces <= 60 s, no flips, lower L2 and Linf than ABF++; mm 100 k faces L2 <= 1.05, no "
       "flips\n");

@@ -340,6 +340,22 @@ DistortionMetrics repairedMetrics(const FlattenResult& r) {
   return computeMetrics(measured, r.map.uv);
 }
 
+segment::Mesh makeTorus(int n, int m) {
+  segment::Mesh torus;
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < n; ++i) {
+      const double u = 2 * kPi * i / n, v = 2 * kPi * j / m;
+      torus.positions.push_back({(3 + std::cos(v)) * std::cos(u), (3 + std::cos(v)) * std::sin(u), std::sin(v)});
+    }
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < n; ++i) {
+      const auto id = [&](int a, int b) { return std::uint32_t(((b + m) % m) * n + (a + n) % n); };
+      torus.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      torus.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return torus;
+}
+
 bool hasNote(const FlattenResult& r, const std::string& words) {
   for (const auto& note : r.notes) {
     if (note.find(words) != std::string::npos) return true;
@@ -382,19 +398,7 @@ TEST(Flatten, RepairFlattensWhatItWouldRefuseWithoutFlips) {
   }
   {
     SCOPED_TRACE("torus");
-    segment::Mesh torus;
-    const int n = 16, m = 8;
-    for (int j = 0; j < m; ++j)
-      for (int i = 0; i < n; ++i) {
-        const double u = 2 * kPi * i / n, v = 2 * kPi * j / m;
-        torus.positions.push_back({(3 + std::cos(v)) * std::cos(u), (3 + std::cos(v)) * std::sin(u), std::sin(v)});
-      }
-    for (int j = 0; j < m; ++j)
-      for (int i = 0; i < n; ++i) {
-        const auto id = [&](int a, int b) { return std::uint32_t(((b + m) % m) * n + (a + n) % n); };
-        torus.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-        torus.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-      }
+    const segment::Mesh torus = makeTorus(16, 8);
     const FlattenResult r = unfurl::flatten::flatten(torus, options);
     EXPECT_EQ(repairedMetrics(r).flips, 0u);
     ASSERT_EQ(r.repair.cuts.size(), 1u);
@@ -442,4 +446,17 @@ TEST(Flatten, RepairFlattensEverySharedNegativeMeshWithoutFlipsAndSaysWhatChange
     }
   }
   EXPECT_GE(count, expected.size());
+}
+
+TEST(Flatten, RepairGivesBitIdenticalMapsOnOneAndTwoThreads) {
+  const segment::Mesh torus = makeTorus(40, 16);
+  FlattenOptions options;
+  options.repair = true;
+  std::vector<Vec2d> maps[2];
+  for (int threads : {1, 2}) {
+    tbb::global_control control(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    maps[threads - 1] = unfurl::flatten::flatten(torus, options).map.uv;
+  }
+  ASSERT_EQ(maps[0].size(), maps[1].size());
+  EXPECT_EQ(std::memcmp(maps[0].data(), maps[1].data(), maps[0].size() * sizeof(Vec2d)), 0);
 }
