@@ -294,6 +294,26 @@ TEST(CliFlatten, ClosedMeshExitsWith3AndWritesNothing) {
   EXPECT_EQ(runCli("flatten " + shellQuote((dir / "tet.off").string()) + " --method nope").code, 2);
 }
 
+TEST(CliFlatten, RepairCutsAClosedMeshOpenAndReportsItInJsonAndOnStderr) {
+  test::TempDir dir;
+  segment::writeOff(dir / "tet.off", test::makeTetrahedron());
+  const RunResult r = runCli("flatten " + shellQuote((dir / "tet.off").string()) + " --repair --json -o " +
+                             shellQuote((dir / "out.obj").string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["flips"], 0);
+  EXPECT_EQ(j["repair"]["changed"], true);
+  ASSERT_EQ(j["repair"]["cuts"].size(), 1u);
+  EXPECT_EQ(j["repair"]["cuts"][0]["reason"], "closed");
+  EXPECT_EQ(j["repair"]["cuts"][0]["edges"], 2);
+  EXPECT_EQ(j["repair"]["added_vertices"], 1);
+  EXPECT_EQ(j["vertices"], 5);  // the repaired mesh is what was flattened and written
+  EXPECT_NE(r.err.find("repair: cut a closed component open along 2 edges"), std::string::npos) << r.err;
+  const segment::Mesh written = segment::readMesh(dir / "out.obj").mesh;
+  EXPECT_EQ(written.vertexCount(), 5u);
+  EXPECT_EQ(written.faceCount(), 4u);
+}
+
 TEST(CliCompare, WritesThePaperTablesWhoseNumbersMatchTheWrittenObjs) {
   test::TempDir dir;
   segment::writeObj(dir / "cap.obj", test::makeSphericalCap(8, 12.0, 5.0));
