@@ -139,7 +139,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   }
   bar.finish();
   const double seconds = nowSeconds() - start;
-  if (result.repaired) read.mesh = result.repair.mesh;                          // write and measure as flattened
+  if (result.repaired) read.mesh = result.repair.mesh;                        // write and measure as flattened
   if (!result.orientedFaces.empty()) read.mesh.faces = result.orientedFaces;  // write and measure as flattened
   const flatten::DistortionMetrics m = flatten::computeMetrics(read.mesh, result.map.uv);
 

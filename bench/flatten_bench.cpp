@@ -144,7 +144,8 @@ int main(int argc, char** argv) {
     const segment::SpiralSheet sheet{segment::SpiralSheetParams{}};
     for (const segment::PhantomSegment& seg : segment::makePhantomSegments(sheet)) {
       for (flatten::Method m : list) {
-        printRow(("phantom " + seg.name).c_str(), flatten::methodName(m), seg.mesh.faceCount(), runIsolated(seg.mesh, m));
+        printRow(("phantom " + seg.name).c_str(), flatten::methodName(m), seg.mesh.faceCount(),
+                 runIsolated(seg.mesh, m));
       }
     }
   }

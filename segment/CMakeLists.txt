@@ -10,6 +10,7 @@ unfurl_module(NAME unfurl_segment
     src/overlap.cpp
     src/phantom.cpp
     src/repair.cpp
+    src/repair_report.cpp
     src/ply_io.cpp
     src/stl_io.cpp
     src/topology.cpp

@@ -195,11 +195,11 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
                   "after relax%s",
                   m.unfurlSteps, m.collideSteps, m.collideSettled ? "settled" : "not settled", m.relaxIterations,
                   relaxStopName(m.relaxStop), m.flippedAfterRelax,
-                  m.untangleRounds > 0 ? (", untangled in " + std::to_string(m.untangleRounds) + " rounds (" +
-                                          std::to_string(m.untangledVertices) + " vertices moved) to " +
-                                          std::to_string(m.flippedFaces))
-                                             .c_str()
-                                       : "");
+                  m.untangleRounds > 0
+                      ? (", untangled in " + std::to_string(m.untangleRounds) + " rounds (" +
+                         std::to_string(m.untangledVertices) + " vertices moved) to " + std::to_string(m.flippedFaces))
+                            .c_str()
+                      : "");
     r.note = text;
     return r;
   }

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 #include <queue>
 #include <utility>
@@ -175,9 +174,9 @@ std::vector<std::uint8_t> facesToDropForManifoldEdges(const std::vector<Face>& f
 
 // Dijkstra over mesh edges (plus optional extra adjacency), resetting only what it touched.
 struct Graph {
-  std::vector<std::uint32_t> first;                 // CSR per vertex
+  std::vector<std::uint32_t> first;                           // CSR per vertex
   std::vector<std::pair<std::uint32_t, std::uint32_t>> arcs;  // (to, edge)
-  std::vector<double> length;                       // per edge
+  std::vector<double> length;                                 // per edge
 };
 
 Graph buildGraph(std::size_t vertexCount, const std::vector<std::array<std::uint32_t, 2>>& ends,
@@ -241,33 +240,16 @@ struct ShortestPaths {
     return far;
   }
   // Edges of the path from v back to a source.
-  std::vector<std::uint32_t> pathTo(const Graph& g, std::uint32_t v,
-                                    const std::vector<std::array<std::uint32_t, 2>>& ends) const {
+  std::vector<std::uint32_t> pathTo(std::uint32_t v, const std::vector<std::array<std::uint32_t, 2>>& ends) const {
     std::vector<std::uint32_t> path;
     while (parentEdge[v] != kNone) {
       const std::uint32_t e = parentEdge[v];
       path.push_back(e);
       v = ends[e][0] == v ? ends[e][1] : ends[e][0];
     }
-    (void)g;
     return path;
   }
 };
-
-}  // namespace
-
-const char* cutReasonName(CutReason reason) noexcept {
-  switch (reason) {
-    case CutReason::NonOrientable: return "non_orientable";
-    case CutReason::Closed: return "closed";
-    case CutReason::Handles: return "handles";
-    case CutReason::NearlyClosed: return "nearly_closed";
-  }
-  return "unknown";
-}
-
-
-namespace {
 
 struct CutSet {
   std::vector<RepairCut> cuts;
@@ -415,7 +397,7 @@ CutSet openComponents(const Work& w, const RepairOptions& options) {
     if (k.loops == 0 && options.cutClosed) {
       const std::uint32_t a = paths.run(graph, {k.lowest});
       const std::uint32_t b = paths.run(graph, {a});
-      std::vector<std::uint32_t> path = paths.pathTo(graph, b, edges.ends);
+      std::vector<std::uint32_t> path = paths.pathTo(b, edges.ends);
       if (path.size() == 1) {  // an interior slit needs two edges to open: go on to another neighbour
         for (std::uint32_t i = graph.first[b]; i < graph.first[b + 1]; ++i) {
           if (graph.arcs[i].first != a) {
@@ -428,7 +410,7 @@ CutSet openComponents(const Work& w, const RepairOptions& options) {
     } else if (k.loops > 0 && options.minBoundaryRatio > 0.0 && k.area > 0.0 &&
                k.longestLoop * k.longestLoop / (4.0 * kPi * k.area) < options.minBoundaryRatio) {
       const std::uint32_t far = paths.run(graph, k.boundaryVertices);
-      addCut(set, w, edges, length, paths.pathTo(graph, far, edges.ends), CutReason::NearlyClosed, 0);
+      addCut(set, w, edges, length, paths.pathTo(far, edges.ends), CutReason::NearlyClosed, 0);
     }
   }
 
@@ -517,17 +499,6 @@ CutSet openComponents(const Work& w, const RepairOptions& options) {
   return set;
 }
 
-std::string firstIndices(const std::vector<std::uint32_t>& list, std::size_t shown = 8) {
-  std::string s;
-  for (std::size_t i = 0; i < list.size() && i < shown; ++i) s += (i ? ", " : "") + std::to_string(list[i]);
-  if (list.size() > shown) s += ", ...";
-  return s;
-}
-
-std::string plural(std::size_t count, const char* word, const char* many = nullptr) {
-  return std::to_string(count) + " " + (count == 1 ? word : many ? many : (std::string(word) + "s").c_str());
-}
-
 }  // namespace
 
 RepairResult repairMesh(const Mesh& input, const RepairOptions& options) {
@@ -601,63 +572,6 @@ RepairResult repairMesh(const Mesh& input, const RepairOptions& options) {
   r.vertexOrigin = std::move(w.vertexOrigin);
   r.faceOrigin = std::move(w.faceOrigin);
   return r;
-}
-
-bool RepairResult::changed() const noexcept {
-  return !droppedDegenerateFaces.empty() || !droppedDuplicateFaces.empty() || !droppedNonManifoldFaces.empty() ||
-         !flippedFaces.empty() || !splitVertices.empty() || !cuts.empty() || addedVertices > 0;
-}
-
-std::vector<std::string> RepairResult::describe() const {
-  std::vector<std::string> lines;
-  if (!droppedDegenerateFaces.empty()) {
-    lines.push_back("repair: dropped " + plural(droppedDegenerateFaces.size(), "degenerate face") + " (input faces " +
-                    firstIndices(droppedDegenerateFaces) + ")");
-  }
-  if (!droppedDuplicateFaces.empty()) {
-    lines.push_back("repair: dropped " + plural(droppedDuplicateFaces.size(), "duplicate face") + " (input faces " +
-                    firstIndices(droppedDuplicateFaces) + ")");
-  }
-  if (!droppedNonManifoldFaces.empty()) {
-    lines.push_back("repair: dropped " + plural(droppedNonManifoldFaces.size(), "face") + " to make " +
-                    plural(nonManifoldEdges, "non-manifold edge") + " manifold (input faces " +
-                    firstIndices(droppedNonManifoldFaces) + ")");
-  }
-  if (!splitVertices.empty()) {
-    std::vector<std::uint32_t> ids;
-    std::size_t copies = 0;
-    for (const VertexSplit& s : splitVertices) {
-      ids.push_back(s.vertex);
-      copies += s.copies;
-    }
-    lines.push_back("repair: split " + plural(splitVertices.size(), "non-manifold vertex", "non-manifold vertices") + " into separate fans (+" +
-                    plural(copies, "vertex copy", "vertex copies") + "; input vertices " + firstIndices(ids) + ")");
-  }
-  if (!flippedFaces.empty()) {
-    lines.push_back("repair: reoriented " + plural(flippedFaces.size(), "face") + " (input faces " +
-                    firstIndices(flippedFaces) + ")");
-  }
-  for (const RepairCut& c : cuts) {
-    std::vector<std::uint32_t> ids;
-    for (const auto& e : c.edges) {
-      ids.push_back(e[0]);
-      ids.push_back(e[1]);
-    }
-    char text[160];
-    const char* what = c.reason == CutReason::NonOrientable ? "a non-orientable patch"
-                       : c.reason == CutReason::Closed      ? "a closed component"
-                       : c.reason == CutReason::NearlyClosed ? "a nearly closed component"
-                                                             : "a component with handles";
-    std::snprintf(text, sizeof text, "repair: cut %s%s open along %s (length %.4g; edges between input vertices ",
-                  what, c.reason == CutReason::Handles ? (" (genus " + std::to_string(c.genus) + ")").c_str() : "",
-                  plural(c.edges.size(), "edge").c_str(), c.length);
-    lines.push_back(text + firstIndices(ids) + ")");
-  }
-  if (addedVertices > 0) {
-    lines.push_back("repair: " + plural(addedVertices, "vertex", "vertices") + " added in all; " + plural(components, "chart") +
-                    " to flatten");
-  }
-  return lines;
 }
 
 }  // namespace unfurl::segment

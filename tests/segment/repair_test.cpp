@@ -43,7 +43,8 @@ Mesh makeTorus(int nu, int nv, double R = 3.0, double r = 1.0) {
   for (int i = 0; i < nu; ++i) {
     for (int j = 0; j < nv; ++j) {
       const double a = 2.0 * kPi * i / nu, b = 2.0 * kPi * j / nv;
-      m.positions.push_back({(R + r * std::cos(b)) * std::cos(a), (R + r * std::cos(b)) * std::sin(a), r * std::sin(b)});
+      m.positions.push_back(
+          {(R + r * std::cos(b)) * std::cos(a), (R + r * std::cos(b)) * std::sin(a), r * std::sin(b)});
     }
   }
   auto id = [&](int i, int j) { return std::uint32_t((i % nu) * nv + (j % nv)); };
@@ -64,7 +65,8 @@ Mesh makeSphere(int rings, int segments, double radius = 2.0) {
     const double p = kPi * i / rings;
     for (int j = 0; j < segments; ++j) {
       const double a = 2.0 * kPi * j / segments;
-      m.positions.push_back({radius * std::sin(p) * std::cos(a), radius * std::sin(p) * std::sin(a), radius * std::cos(p)});
+      m.positions.push_back(
+          {radius * std::sin(p) * std::cos(a), radius * std::sin(p) * std::sin(a), radius * std::cos(p)});
     }
   }
   m.positions.push_back({0, 0, -radius});

@@ -96,9 +96,9 @@ struct MassSpringOptions {
   double relaxTimeStep = 10.0;
 
   // Stage 4: untangle.
-  bool untangle = true;        ///< false: leave folds as the relax stage ends (still counted)
-  int untangleRings = 2;       ///< vertex rings grown around the folded faces in the first round
-  int untangleMaxRounds = 6;   ///< rounds at most (the rings double each round)
+  bool untangle = true;       ///< false: leave folds as the relax stage ends (still counted)
+  int untangleRings = 2;      ///< vertex rings grown around the folded faces in the first round
+  int untangleMaxRounds = 6;  ///< rounds at most (the rings double each round)
 
   /// Faces with area below degenerateAreaRatio × the mean face area are refused.
   double degenerateAreaRatio = 1.0e-12;
@@ -131,14 +131,14 @@ struct MassSpringResult {
   double energy = 0.0;              ///< final spring energy (2D)
   /// RMS over edge springs of (|uv_i − uv_j| − L) / L at the end; maxEdgeError the largest |·|.
   double residual = 0.0, maxEdgeError = 0.0;
-  bool converged = false;                  ///< relax stopped on its tolerance, not on its iteration cap
+  bool converged = false;                   ///< relax stopped on its tolerance, not on its iteration cap
   RelaxStop relaxStop = RelaxStop::NotRun;  ///< why the relax stage stopped
   /// Stage 2 ended with every particle within collideTolerance of the plane (not on the step cap).
   bool collideSettled = false;
-  std::size_t flippedAfterCollide = 0;  ///< folded faces of the plane projection (the relax start)
-  std::size_t flippedAfterRelax = 0;    ///< folded faces when the relax stage ended (before untangling)
-  int untangleRounds = 0;               ///< re-embeddings the untangle pass ran (0: nothing folded)
-  std::size_t untangledVertices = 0;    ///< vertices it moved, summed over rounds
+  std::size_t flippedAfterCollide = 0;     ///< folded faces of the plane projection (the relax start)
+  std::size_t flippedAfterRelax = 0;       ///< folded faces when the relax stage ended (before untangling)
+  int untangleRounds = 0;                  ///< re-embeddings the untangle pass ran (0: nothing folded)
+  std::size_t untangledVertices = 0;       ///< vertices it moved, summed over rounds
   std::vector<double> relaxEnergyHistory;  ///< E before the first and after each relax iteration
   std::size_t flippedFaces = 0;            ///< faces with signed uv area <= 0 (folds) at the end
   bool mirrored = false;                   ///< u was negated so most of the area keeps the 3D orientation

@@ -11,7 +11,8 @@
 //  3. orient every component consistently (breadth-first over two-face edges, the majority of a
 //     patch keeps its stored orientation); a non-orientable (Möbius-like) patch is cut along the
 //     edges where the search meets itself with the wrong orientation, which makes it orientable;
-//  4. split non-manifold vertices: a vertex whose faces form several fans gets one copy per fan
+//  4. split non-manifold vertices (run before step 3, so orientation sees manifold fans): a vertex whose faces form
+//  several fans gets one copy per fan
 //     beyond the first (also what cuts open the edges of step 3 and 5);
 //  5. cut open, per component: a closed genus-0 surface along the shortest edge path between two
 //     far vertices (two Dijkstra sweeps); a surface with handles along a cut graph (tree-cotree:
@@ -35,13 +36,13 @@
 namespace unfurl::segment {
 
 struct RepairOptions {
-  bool dropDegenerateFaces = true;   ///< step 1: repeated index or zero area
-  bool dropDuplicateFaces = true;    ///< step 1: same vertex set as an earlier face (first kept)
-  bool fixNonManifoldEdges = true;   ///< step 2
-  bool orient = true;                ///< step 3 (with the cuts of non-orientable patches)
+  bool dropDegenerateFaces = true;       ///< step 1: repeated index or zero area
+  bool dropDuplicateFaces = true;        ///< step 1: same vertex set as an earlier face (first kept)
+  bool fixNonManifoldEdges = true;       ///< step 2
+  bool orient = true;                    ///< step 3 (with the cuts of non-orientable patches)
   bool splitNonManifoldVertices = true;  ///< step 4
-  bool cutClosed = true;             ///< step 5 for closed genus-0 components
-  bool cutHandles = true;            ///< step 5 for components with genus > 0
+  bool cutClosed = true;                 ///< step 5 for closed genus-0 components
+  bool cutHandles = true;                ///< step 5 for components with genus > 0
   /// Step 5 for nearly closed components (see flatten's minBoundaryRatio); 0 disables.
   double minBoundaryRatio = 0.01;
 };
@@ -71,8 +72,8 @@ struct VertexSplit {
 
 struct RepairResult {
   Mesh mesh;  ///< positions (input ones first, then the copies) and faces; normals/uvs follow
-  std::vector<std::uint32_t> vertexOrigin;  ///< per repaired vertex: the input vertex it copies
-  std::vector<std::uint32_t> faceOrigin;    ///< per repaired face: the input face it is
+  std::vector<std::uint32_t> vertexOrigin;             ///< per repaired vertex: the input vertex it copies
+  std::vector<std::uint32_t> faceOrigin;               ///< per repaired face: the input face it is
   std::vector<std::uint32_t> droppedDegenerateFaces;   ///< input face indices
   std::vector<std::uint32_t> droppedDuplicateFaces;    ///< input face indices
   std::vector<std::uint32_t> droppedNonManifoldFaces;  ///< input face indices (step 2)
