@@ -5,7 +5,9 @@
 // and the paper's metrics beside the baselines measured on this machine kind (quoted from the
 // flattening issue: those tools are not installed here).
 //
-//   build/bench/bench_flatten [--max-faces N] [--methods abf,abfpp,lscm,isometric,mm] [--shared DIR]
+//   build/bench/bench_flatten [--max-faces N] [--min-faces N] [--methods abf,abfpp,lscm,isometric,mm]
+//                             [--shared DIR] [--developable 1] [--turns T] [--phantom 1]
+// --phantom 1 adds the phantom scroll's segments (phantom::makePhantomSegments) first.
 
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -35,14 +37,16 @@ struct Row {
   long flips = 0;
   int iterations = 0, converged = 0, fellBack = 0;
   char error[160] = {0};
+  char note[400] = {0};  // mm: how each stage ended
 };
 
-segment::Mesh makeSheet(double targetFaces) {
+segment::Mesh makeSheet(double targetFaces, bool developable, double turns) {
   phantom::SpiralSheetParams params;
-  params.turns = 1.5;
+  params.turns = turns;
   // Gentle cockling along the normal: without it the sheet is developable and ABF++ has nothing
-  // to solve (φ already satisfies every constraint).
-  params.bumpAmplitude = 1.5;
+  // to solve (φ already satisfies every constraint). --developable drops it (the material
+  // model's known answer: a fold-free sheet with L2 = 1).
+  params.bumpAmplitude = developable ? 0.0 : 1.5;
   const phantom::SpiralSheet sheet(params);
   const double aspect = sheet.length() / params.height;
   const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
@@ -76,6 +80,9 @@ Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
       row.fDeg = m.fDeg;
       row.e = m.e;
       row.flips = long(m.flips);
+      for (const std::string& note : r.notes) {
+        if (note.rfind("mm:", 0) == 0) std::snprintf(row.note, sizeof row.note, "%s", note.c_str());
+      }
     } catch (const std::exception& e) {
       std::snprintf(row.error, sizeof row.error, "%s", e.what());
     }
@@ -94,18 +101,19 @@ Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
 }
 
 void printHeader() {
-  std::printf("%-26s %-9s %9s %8s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
+  std::printf("%-30s %-9s %9s %8s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
               "RSS MB", "angles s", "iter", "L2", "Linf", "F(M) deg²", "E(M)", "flips");
 }
 
 void printRow(const char* name, const char* method, std::size_t faces, const Row& r) {
   if (r.error[0]) {
-    std::printf("%-26s %-9s %9zu   failed: %s\n", name, method, faces, r.error);
+    std::printf("%-30s %-9s %9zu   failed: %s\n", name, method, faces, r.error);
     return;
   }
-  std::printf("%-26s %-9s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
+  std::printf("%-30s %-9s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
               r.seconds, r.rssMb, r.angleSeconds, r.iterations, r.l2, r.linf, r.fDeg, r.e, r.flips,
               r.fellBack ? "  (fell back to LSCM)" : (r.converged ? "" : "  (not converged)"));
+  if (r.note[0]) std::printf("%30s %s\n", "", r.note);
 }
 
 }  // namespace
@@ -113,8 +121,16 @@ void printRow(const char* name, const char* method, std::size_t faces, const Row
 int main(int argc, char** argv) {
   double maxFaces = 1.0e6;
   std::string methods = "abf,abfpp,lscm,isometric,mm";
+  double minFaces = 0.0;
+  bool developable = false;
+  bool phantom = false;
+  double turns = 1.5;
   std::filesystem::path shared = "../shared/data";
   for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--min-faces")) minFaces = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--developable")) developable = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--phantom")) phantom = std::atoi(argv[i + 1]) != 0;
+    if (!std::strcmp(argv[i], "--turns")) turns = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--max-faces")) maxFaces = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--methods")) methods = argv[i + 1];
     if (!std::strcmp(argv[i], "--shared")) shared = argv[i + 1];
@@ -124,19 +140,29 @@ int main(int argc, char** argv) {
   for (std::string m; std::getline(ss, m, ',');) list.push_back(flatten::methodFromName(m));
 
   printHeader();
+  if (phantom) {  // the phantom scroll's segments (developable, 3 turns), as `unfurl phantom` cuts them
+    const phantom::SpiralSheet sheet{phantom::SpiralSheetParams{}};
+    for (const phantom::PhantomSegment& seg : phantom::makePhantomSegments(sheet)) {
+      for (flatten::Method m : list) {
+        printRow(("phantom " + seg.name).c_str(), flatten::methodName(m), seg.mesh.faceCount(),
+                 runIsolated(seg.mesh, m));
+      }
+    }
+  }
   for (double faces : {1.0e4, 1.0e5, 1.0e6}) {
     if (faces > maxFaces) break;
-    const segment::Mesh mesh = makeSheet(faces);
+    if (faces < minFaces) continue;
+    const segment::Mesh mesh = makeSheet(faces, developable, turns);
     char name[64];
-    std::snprintf(name, sizeof name, "sheet 1.5 turns, bumps");
+    std::snprintf(name, sizeof name, "sheet %g turns, %s", turns, developable ? "developable" : "bumps");
     for (flatten::Method m : list) {
       if (m == flatten::Method::Abf && faces > 1.5e5) {
-        std::printf("%-26s %-9s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",
+        std::printf("%-30s %-9s %9zu   skipped (full-KKT sparse LU: minutes at this size; ABF++ solves the same)\n",
                     name, "abf", mesh.faceCount());
         continue;
       }
       if (m == flatten::Method::Mm && faces > 1.5e5) {
-        std::printf("%-26s %-9s %9zu   skipped (mass-spring above 150 k faces: minutes of relaxation)\n", name, "mm",
+        std::printf("%-30s %-9s %9zu   skipped (mass-spring above 150 k faces: minutes of relaxation)\n", name, "mm",
                     mesh.faceCount());
         continue;
       }
@@ -157,6 +183,10 @@ int main(int argc, char** argv) {
       "  1 M-face sheet, LSCM:  libigl lscm 37 s / 1.27 GB\n"
       "  cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
       "  isometric: libigl SLIM (via flatboi) gives NaNs above ~500 k vertices; users decimate first\n"
+      "  mm, 100 k-face sheet (issue 19): 432 folded faces, Linf 46; this code before the untangle pass (8a54211):\n"
+      "    1.5 turns developable 292 s, L2 1.000000, Linf 1.00027, 0 flips, 1815 relax iterations (converged)\n"
+      "    1.5 turns bumps        96 s, L2 1.000016, Linf 1.01389, 0 flips,  239 relax iterations (converged)\n"
+      "    3 turns developable   267 s, L2 1.000000, Linf 1.00074, 0 flips, 2000 relax iterations (not converged)\n"
       "Targets: ABF++ 1 M faces <= 30 s, <= 1.5 GB, L2 <= 1.0001; LSCM 1 M faces <= 6 s, <= 1 GB; lion-head ABF++ <= "
       "0.3 s;\n  isometric 1 M faces <= 60 s, no flips, lower L2 and Linf than ABF++; mm 100 k faces L2 <= 1.05, no "
       "flips\n");

@@ -15,6 +15,7 @@ unfurl_module(NAME unfurl_flatten
     src/slim.cpp
     src/sparse_cholesky.cpp
     src/tutte.cpp
+    src/untangle.cpp
     src/uv_map.cpp
   PUBLIC_DEPS unfurl_segment
   PRIVATE_DEPS unfurl_cholmod Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json)

@@ -9,6 +9,8 @@ unfurl_module(NAME unfurl_segment
     src/obj_io.cpp
     src/off_io.cpp
     src/overlap.cpp
+    src/repair.cpp
+    src/repair_report.cpp
     src/ply_io.cpp
     src/stl_io.cpp
     src/topology.cpp

@@ -8,6 +8,7 @@
 #include <numeric>
 #include <string>
 
+#include "untangle.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/tutte.hpp"
 #include "unfurl/segment/cleanup.hpp"
@@ -300,7 +301,18 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
     r.energy = m.energy;
     r.angleSeconds = m.unfurlSeconds + m.collideSeconds;
     r.reconstructionSeconds = m.relaxSeconds;
-    if (m.flippedFaces > 0) r.note = "mm: " + std::to_string(m.flippedFaces) + " faces fold (negative area)";
+    char text[400];
+    std::snprintf(text, sizeof text,
+                  "mm: unfurl %d steps, collide %d steps (%s), relax %d iterations (stopped: %s); %zu folded faces "
+                  "after relax%s",
+                  m.unfurlSteps, m.collideSteps, m.collideSettled ? "settled" : "not settled", m.relaxIterations,
+                  relaxStopName(m.relaxStop), m.flippedAfterRelax,
+                  m.untangleRounds > 0
+                      ? (", untangled in " + std::to_string(m.untangleRounds) + " rounds (" +
+                         std::to_string(m.untangledVertices) + " vertices moved) to " + std::to_string(m.flippedFaces))
+                            .c_str()
+                      : "");
+    r.note = text;
     return r;
   }
   if (options.method == Method::Isometric) return flattenIsometricComponent(mesh, options, lscmOptions, progress);
@@ -392,10 +404,21 @@ Method methodFromName(const std::string& name) {
   throw InvalidInputError("unknown flattening method '" + name + "' (expected abf, abfpp, lscm, mm or isometric)");
 }
 
-FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options) {
+FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  input.validate();
+  given.validate();
   FlattenResult result;
+  if (options.repair) {
+    options.progress.report(0.0, "repairing topology");
+    segment::RepairOptions repairOptions = options.repairOptions;
+    if (repairOptions.minBoundaryRatio > 0.0)
+      repairOptions.minBoundaryRatio = std::max(repairOptions.minBoundaryRatio, options.minBoundaryRatio);
+    result.repair = segment::repairMesh(given, repairOptions);
+    result.repaired = true;
+    for (std::string& line : result.repair.describe()) result.notes.push_back(std::move(line));
+    if (!result.repair.changed()) result.notes.push_back("repair: nothing to repair");
+  }
+  const segment::Mesh& input = options.repair ? result.repair.mesh : given;
   result.method = options.method;
   result.usedMethod = options.method;
   options.progress.report(0.0, "checking topology");
@@ -462,6 +485,35 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
     }
     const double lo = double(i) / double(components.size()), hi = double(i + 1) / double(components.size());
     ComponentResult cr = flattenComponent(*work, options, lscmOptions, options.progress.sub(lo, hi));
+    if (options.repair) {
+      if (const std::size_t flips = countFlips(*work, cr.uv); flips > 0) {
+        // Repair promises a usable map: a Tutte embedding (flip-free) improved by the isometric
+        // iterations, which keep it flip-free.
+        std::vector<Vec2d> start = detail::tutteDisk(*work);
+        const std::size_t tutteFlips = countFlips(*work, start);
+        char text[320];
+        if (tutteFlips == 0) {
+          IsometricOptions iso = options.isometric;
+          const IsometricResult i = flattenIsometric(*work, start, iso);
+          const std::size_t after = countFlips(*work, i.uv);
+          std::snprintf(text, sizeof text,
+                        "repair: %s: the %s map had %zu flipped faces; re-flattened from a Tutte embedding with %d "
+                        "isometric iterations (%s), %zu flipped faces",
+                        which.c_str(), methodName(cr.used), flips, i.iterations,
+                        i.converged ? "converged" : "not converged", after);
+          cr.uv = i.uv;
+          cr.converged = i.converged;
+          cr.iterations += i.iterations;
+          cr.used = Method::Isometric;
+        } else {
+          std::snprintf(text, sizeof text,
+                        "repair: %s: the %s map has %zu flipped faces and its Tutte embedding %zu (rounding): kept "
+                        "the %s map",
+                        which.c_str(), methodName(cr.used), flips, tutteFlips, methodName(cr.used));
+        }
+        result.notes.push_back(text);
+      }
+    }
     filledMesh = segment::Mesh{};
     cr.uv.resize(part.positions.size());  // drops the virtual fill vertices, if any
     NormalizeOptions normalize = options.normalize;

@@ -15,6 +15,7 @@
 #include "unfurl/flatten/slim.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/mesh.hpp"
+#include "unfurl/segment/repair.hpp"
 
 namespace unfurl::flatten {
 
@@ -80,6 +81,13 @@ struct FlattenOptions {
   /// L²/(4πA) below this means a nearly closed surface (a pinhole) that cannot flatten sensibly.
   /// (A disk has 1, a hemisphere 0.5, a scroll segment ≈ 1.4.)
   double minBoundaryRatio = 0.01;
+  /// Repair the topology first instead of refusing it (segment/repair.hpp: drop unusable and
+  /// non-manifold faces, split non-manifold vertices, orient, cut Möbius-like, closed, nearly
+  /// closed and higher-genus components open); every piece is flattened as its own chart. The
+  /// result then maps the repaired mesh (FlattenResult::repair.mesh), not the input.
+  bool repair = false;
+  /// Options of the repair (its minBoundaryRatio is raised to this struct's minBoundaryRatio).
+  segment::RepairOptions repairOptions;
   Progress progress;
 };
 
@@ -100,17 +108,21 @@ struct FlattenResult {
   std::vector<segment::Face> orientedFaces;
   double seconds = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
   std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
-  std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing...)
+  std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing, repairs...)
   /// What ran, per component joined by ",": Isometric's start ("tutte-cotan", "tutte-uniform",
   /// "lscm", "abfpp"), solver ("slim", "constant-proxy") and how it stopped (slimStopName; for the
   /// constant proxy "converged", "stalled" or "max-iterations");
   /// LSCM's pin choice (lscmPinsName of the kept pair) when free-boundary LSCM ran (Method::Lscm, a
   /// fallback, or an lscm start). Empty when not applicable.
   std::string isometricStart, isometricSolver, isometricStop, lscmPins;
+  /// options.repair: what the repair changed (every change with counts and indices) and the
+  /// repaired mesh, whose vertices map.uv follows (measure and write the map with it).
+  bool repaired = false;
+  segment::RepairResult repair;
 };
 
 /// \throw TopologyError for closed, non-manifold, non-orientable or higher-genus input (naming
-/// the counts); InvalidInputError for empty input or degenerate faces; CancelledError.
+/// the counts) unless options.repair; InvalidInputError for empty input or degenerate faces; CancelledError.
 FlattenResult flatten(const segment::Mesh& mesh, const FlattenOptions& options = {});
 
 }  // namespace unfurl::flatten
