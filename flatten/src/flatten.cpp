@@ -505,6 +505,8 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
           cr.converged = i.converged;
           cr.iterations += i.iterations;
           cr.used = Method::Isometric;
+          // The map is the isometric solver's now: the result names the method that made it.
+          result.usedMethod = Method::Isometric;
         } else {
           std::snprintf(text, sizeof text,
                         "repair: %s: the %s map has %zu flipped faces and its Tutte embedding %zu (rounding): kept "
