@@ -6,7 +6,7 @@ endforeach()
 # sparse_cholesky is internal: its test sees the module's private headers and Eigen.
 target_include_directories(flatten_sparse_cholesky_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
 target_link_libraries(flatten_sparse_cholesky_test PRIVATE Eigen3::Eigen)
-target_include_directories(flatten_tutte_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
+target_include_directories(flatten_untangle_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
 target_link_libraries(flatten_metrics_test PRIVATE TBB::tbb)
 target_link_libraries(flatten_error_images_test PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(flatten_flatten_test PRIVATE TBB::tbb)
