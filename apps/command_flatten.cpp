@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "cli.hpp"
+#include "render_args.hpp"
 #include "unfurl/core/stream_reader.hpp"
 #include "unfurl/flatten/error_images.hpp"
 #include "unfurl/flatten/flatten.hpp"
@@ -42,8 +43,7 @@ void writeImages(const Output& out, const std::filesystem::path& dir, const segm
 }  // namespace
 
 int runFlatten(const std::vector<std::string>& arguments) {
-  Args args("flatten", "MESH --method abf|abfpp|lscm|mm|isometric [options] -o OUT.obj",
-            {{"method", 'm', "NAME",
+  std::vector<OptionSpec> specs = {{"method", 'm', "NAME",
               "abf, abfpp (default), lscm, mm (mass-spring) or isometric (ABF++ then symmetric Dirichlet)"},
              {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
              {"tolerance", 0, "T", "ABF/ABF++ gradient tolerance (default 1e-10)"},
@@ -51,7 +51,9 @@ int runFlatten(const std::vector<std::string>& arguments) {
              {"pins", 0, "A,B", "LSCM pinned vertices (0-based), default: farthest boundary pair"},
              {"no-fallback", 0, "", "fail instead of falling back to LSCM when ABF/ABF++ does not converge"},
              {"no-align", 0, "", "keep the solver's rotation (default: main axis horizontal)"},
-             {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}});
+             {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}};
+  specs.insert(specs.end(), kOrientOptions.begin(), kOrientOptions.end());
+  Args args("flatten", "MESH --method abf|abfpp|lscm|mm|isometric [options] -o OUT.obj", specs);
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path input = args.positional()[0];
@@ -96,6 +98,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   bar.finish();
   const double seconds = nowSeconds() - start;
   if (!result.orientedFaces.empty()) read.mesh.faces = result.orientedFaces;  // write and measure as flattened
+  const Json orientation = applyOrientation(args, false, read.mesh, result.map, out);
   const flatten::DistortionMetrics m = flatten::computeMetrics(read.mesh, result.map.uv);
 
   Json j;
@@ -122,6 +125,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["width"] = result.map.max.x - result.map.min.x;
   j["height"] = result.map.max.y - result.map.min.y;
   j["notes"] = result.notes;
+  j["orientation"] = orientation;
   flatten::writeUvObj(output, read.mesh, result.map, {}, j.dump());
   if (args.has("images")) writeImages(out, args.value("images"), read.mesh, result.map.uv, m, j);
 

@@ -133,7 +133,10 @@ int runMerge(const std::vector<std::string>& arguments) {
   }
   merge::SeamReportContext context{{}, voxelSize, heatmaps, written};
   for (const fs::path& p : paths) context.segments.push_back(p.string());
-  const std::string reportText = merge::seamReportJson(inputs, merged, options, context);
+  Json reportJson = Json::parse(merge::seamReportJson(inputs, merged, options, context));
+  reportJson["orientation"] = Json::array();
+  for (const FlattenedMesh& f : flat) reportJson["orientation"].push_back(f.orientationJson);
+  const std::string reportText = reportJson.dump(2);
   writeTextFile(report.string(), reportText + "\n");
   bar.finish();
   if (args.json()) {

@@ -190,8 +190,9 @@ int runRender(const std::vector<std::string>& arguments) {
   reportRender(args, out, s, vol, r, {"mesh", meshPath.string()},
                {{"clamp_to_neighbours", options.clampToNeighbours},
                 {"neighbours", neighbourPaths},
-                {"flatten", flat.flattenJson}},
-               {{"flatten", flat.flattenJson}}, start);
+                {"flatten", flat.flattenJson},
+                {"orientation", flat.orientationJson}},
+               {{"flatten", flat.flattenJson}, {"orientation", flat.orientationJson}}, start);
   return kExitOk;
 }
 
@@ -219,11 +220,20 @@ int runPpm(const std::vector<std::string>& arguments) {
   texture::exportPpm(args.value("output"), flat.read.mesh, flat.map, scale, progress.sub(0.5, 1.0));
   bar.finish();
   const texture::RasterGrid grid = texture::makeRasterGrid(flat.map, scale, 256);
+  const Json sidecar = {{"output", args.value("output")},
+                        {"mesh", meshPath.string()},
+                        {"width", grid.width},
+                        {"height", grid.height},
+                        {"scale", scale},
+                        {"flatten", flat.flattenJson},
+                        {"orientation", flat.orientationJson}};
+  writeTextFile(args.value("output") + ".json", sidecar.dump(2) + "\n");
   if (args.json()) {
     printJson({{"output", args.value("output")},
                {"width", grid.width},
                {"height", grid.height},
-               {"flatten", flat.flattenJson}});
+               {"flatten", flat.flattenJson},
+               {"orientation", flat.orientationJson}});
   } else {
     out.say(args.value("output") + ": " + std::to_string(grid.width) + " x " + std::to_string(grid.height) +
             " per-pixel map (Volume Cartographer PPM)");

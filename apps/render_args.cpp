@@ -3,9 +3,12 @@
 #include "render_args.hpp"
 
 #include <cctype>
+#include <cmath>
 #include <sstream>
 
 #include "unfurl/flatten/flatten.hpp"
+#include "unfurl/core/stream_reader.hpp"
+#include "unfurl/segment/normals.hpp"
 
 namespace unfurl::cli {
 namespace {
@@ -61,25 +64,134 @@ FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshP
     for (const Vec2d& uv : f.map.uv) box.add({uv.x, uv.y, 0.0});
     f.map.min = {box.min.x, box.min.y};
     f.map.max = {box.max.x, box.max.y};
+    f.orientationJson = applyOrientation(args, true, f.read.mesh, f.map, out);
     return f;
   }
   flatten::FlattenOptions fo;
   fo.method = flatten::methodFromName(args.value("flatten", "abfpp"));
   fo.progress = progress;
-  // Scrolls are scanned standing: +z up in the image keeps the text upright.
-  if (!args.has("no-upright")) fo.normalize.up = {0.0, 0.0, 1.0};
   flatten::FlattenResult r = flatten::flatten(f.read.mesh, fo);
   if (!r.orientedFaces.empty()) f.read.mesh.faces = r.orientedFaces;
   f.map = std::move(r.map);
   f.flattenJson = {{"method", flatten::methodName(r.usedMethod)}, {"converged", r.converged}, {"seconds", r.seconds}};
+  f.orientationJson = applyOrientation(args, false, f.read.mesh, f.map, out);
   return f;
 }
 
-const std::vector<OptionSpec> kUvOptions = {
-    {"flatten", 0, "METHOD", "flatten the mesh with METHOD first (default abfpp)"},
-    {"uv-from-mesh", 0, "", "use the mesh's own texture coordinates (an OBJ from unfurl flatten)"},
-    {"no-upright", 0, "", "keep the flattening's main axis horizontal instead of turning +z up"},
+const std::vector<OptionSpec> kOrientOptions = {
+    {"up", 0, "AXIS", "+x|-x|+y|-y|+z|-z: the volume axis to the top of the image (default -z: slice 0 at the top), "
+                      "or none for the flattening's own frame"},
+    {"flip", 0, "none|h|v", "mirror the image left-right (h) or top-bottom (v), last (default none)"},
+    {"flip-normals", 0, "", "turn the normals over: sample and view from the other side of the sheet"},
+    {"orient-normals", 0, "outward|inward", "point the normals away from / towards the scroll's axis first"},
+    {"axis", 0, "x,y,z:dx,dy,dz", "the scroll's axis for --orient-normals (default: estimated from the segment)"},
 };
+
+const std::vector<OptionSpec> kUvOptions = [] {
+  std::vector<OptionSpec> specs = {
+      {"flatten", 0, "METHOD", "flatten the mesh with METHOD first (default abfpp)"},
+      {"uv-from-mesh", 0, "", "use the mesh's own texture coordinates (an OBJ from unfurl flatten)"},
+      {"no-upright", 0, "", "the same as --up none (kept for scripts)"},
+  };
+  specs.insert(specs.end(), kOrientOptions.begin(), kOrientOptions.end());
+  return specs;
+}();
+
+
+namespace {
+
+// "x,y,z:dx,dy,dz" → the axis.
+segment::ScrollAxis parseAxis(const std::string& text) {
+  const auto colon = text.find(':');
+  std::vector<double> v;
+  bool ok = colon != std::string::npos;
+  if (ok) {
+    for (const std::string& part : {text.substr(0, colon), text.substr(colon + 1)}) {
+      const std::vector<std::string> items = commaList(part);
+      if (items.size() != 3) ok = false;
+      for (const std::string& item : items) {
+        double x = 0.0;
+        if (!parseNumber(item, x) || !std::isfinite(x)) ok = false;
+        v.push_back(x);
+      }
+    }
+  }
+  if (!ok || v.size() != 6 || (v[3] == 0.0 && v[4] == 0.0 && v[5] == 0.0)) {
+    throw UsageError("--axis wants x,y,z:dx,dy,dz (a point and a non-zero direction), got '" + text + "'");
+  }
+  return {{v[0], v[1], v[2]}, {v[3], v[4], v[5]}};
+}
+
+}  // namespace
+
+Json applyOrientation(const Args& args, bool ownUvs, segment::Mesh& mesh, flatten::UvMap& map, const Output& out) {
+  flatten::OrientOptions o;
+  const bool asked = args.has("up") || args.has("flip") || args.has("flip-normals") || args.has("orient-normals");
+  try {
+    o.up = flatten::parseUpAxis(args.value("up", ownUvs || args.has("no-upright") ? "none" : "-z"));
+  } catch (const InvalidInputError& e) {
+    throw UsageError(std::string("--up: ") + e.what());
+  }
+  try {
+    o.flip = flatten::parseImageFlip(args.value("flip", "none"));
+  } catch (const InvalidInputError& e) {
+    throw UsageError(std::string("--flip: ") + e.what());
+  }
+  // A map of one's own keeps its frame and its viewing side unless asked otherwise.
+  o.lookAlongNormal = !(ownUvs && !asked);
+  o.flipNormals = args.has("flip-normals");
+  Json j;
+  j["up"] = flatten::upAxisName(o.up);
+  j["flip"] = flatten::imageFlipName(o.flip);
+  j["flip_normals"] = o.flipNormals;
+  j["orient_normals"] = nullptr;
+  if (args.has("axis") && !args.has("orient-normals")) throw UsageError("--axis is for --orient-normals");
+  if (args.has("orient-normals")) {
+    const std::string want = args.value("orient-normals");
+    if (want != "outward" && want != "inward") {
+      throw UsageError("--orient-normals wants outward or inward, got '" + want + "'");
+    }
+    segment::ScrollAxis axis;
+    bool estimated = !args.has("axis");
+    if (estimated) {
+      segment::Mesh probe = mesh;
+      if (!probe.hasNormals()) segment::computeVertexNormals(probe);
+      const segment::AxisEstimate e = segment::estimateScrollAxis(probe);
+      axis = e.axis;
+      if (!e.reliable) {
+        out.warn("--orient-normals: the segment is nearly flat (flatness " + std::to_string(e.flatness) +
+                 "), its estimated axis is a guess; give --axis x,y,z:dx,dy,dz to be sure");
+      }
+      j["axis_reliable"] = e.reliable;
+    } else {
+      axis = parseAxis(args.value("axis"));
+    }
+    segment::Mesh probe = mesh;
+    if (!probe.hasNormals()) segment::computeVertexNormals(probe);
+    const double outward = segment::outwardFraction(probe, axis);
+    const bool isOutward = outward >= 0.5;
+    const bool turn = isOutward != (want == "outward");
+    o.flipNormals = o.flipNormals != turn;
+    j["orient_normals"] = want;
+    j["axis"] = {{"point", {axis.point.x, axis.point.y, axis.point.z}},
+                 {"direction", {axis.direction.x, axis.direction.y, axis.direction.z}},
+                 {"estimated", estimated}};
+    j["outward_fraction"] = outward;
+    j["normals_turned"] = turn;
+  }
+  const flatten::OrientResult r = flatten::orientUvMap(mesh, map, o);
+  j["look_along_normal"] = o.lookAlongNormal;
+  j["normals_flipped"] = o.flipNormals;
+  j["up_applied"] = r.upApplied;
+  j["rotation"] = r.rotation;
+  j["mirrored"] = r.mirrored;
+  if (o.up != flatten::UpAxis::None && !r.upApplied) {
+    out.warn(std::string("--up ") + flatten::upAxisName(o.up) +
+             ": the sheet hardly changes along that axis (gradient " + std::to_string(r.upGradient) +
+             "), kept the flattening's frame");
+  }
+  return j;
+}
 
 const std::vector<OptionSpec> kRenderOptions = {
     {"method", 0, "M", "intersection or composite (default composite)"},

@@ -22,11 +22,23 @@ struct FlattenedMesh {
   segment::ReadResult read;
   flatten::UvMap map;
   Json flattenJson = nullptr;
+  Json orientationJson = nullptr;  ///< what applyOrientation did (the sidecars' "orientation")
 };
 FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshPath, const Output& out,
                             const Progress& progress);
 /// The options loadFlattened reads.
 extern const std::vector<OptionSpec> kUvOptions;
+
+/// --up, --flip, --flip-normals, --orient-normals, --axis: the image's orientation, shared by
+/// flatten, render, ppm export and merge (kUvOptions includes them).
+extern const std::vector<OptionSpec> kOrientOptions;
+
+/// Orients a flattened (or own, with --uv-from-mesh) uv map as the options say and returns what was
+/// done, for the sidecar: {"up", "up_applied", "flip", "flip_normals", "look_along_normal",
+/// "orient_normals", "axis", ...}. The defaults (README, "Orientation"): --up -z, the sheet seen
+/// looking along its normals. With --uv-from-mesh the map keeps its own frame unless --up, --flip,
+/// --flip-normals or --orient-normals is given.
+Json applyOrientation(const Args& args, bool ownUvs, segment::Mesh& mesh, flatten::UvMap& map, const Output& out);
 
 /// The options `unfurl render`, `unfurl ppm import` and `unfurl merge` share: sampling, tiles,
 /// output type, preview, mask, layer stack.

@@ -16,6 +16,7 @@
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/stream_reader.hpp"
 #include "unfurl/segment/io.hpp"
+#include "unfurl/segment/normals.hpp"
 
 namespace unfurl::flatten {
 namespace {
@@ -178,6 +179,109 @@ UvMap normalizeUvMap(const Mesh& mesh, std::vector<Vec2d> uv, const NormalizeOpt
   map.max = b.max;
   map.uv = std::move(uv);
   return map;
+}
+
+UpAxis parseUpAxis(std::string_view name) {
+  static constexpr std::pair<std::string_view, UpAxis> kNames[] = {
+      {"none", UpAxis::None}, {"+x", UpAxis::PosX}, {"-x", UpAxis::NegX}, {"+y", UpAxis::PosY},
+      {"-y", UpAxis::NegY},   {"+z", UpAxis::PosZ}, {"-z", UpAxis::NegZ}};
+  for (const auto& [n, a] : kNames) {
+    if (name == n) return a;
+  }
+  throw InvalidInputError("up axis wants +x, -x, +y, -y, +z, -z or none, got '" + std::string(name) + "'");
+}
+
+const char* upAxisName(UpAxis axis) {
+  switch (axis) {
+    case UpAxis::PosX: return "+x";
+    case UpAxis::NegX: return "-x";
+    case UpAxis::PosY: return "+y";
+    case UpAxis::NegY: return "-y";
+    case UpAxis::PosZ: return "+z";
+    case UpAxis::NegZ: return "-z";
+    case UpAxis::None: break;
+  }
+  return "none";
+}
+
+Vec3d upVector(UpAxis axis) {
+  switch (axis) {
+    case UpAxis::PosX: return {1.0, 0.0, 0.0};
+    case UpAxis::NegX: return {-1.0, 0.0, 0.0};
+    case UpAxis::PosY: return {0.0, 1.0, 0.0};
+    case UpAxis::NegY: return {0.0, -1.0, 0.0};
+    case UpAxis::PosZ: return {0.0, 0.0, 1.0};
+    case UpAxis::NegZ: return {0.0, 0.0, -1.0};
+    case UpAxis::None: break;
+  }
+  return {};
+}
+
+ImageFlip parseImageFlip(std::string_view name) {
+  if (name == "none") return ImageFlip::None;
+  if (name == "h") return ImageFlip::Horizontal;
+  if (name == "v") return ImageFlip::Vertical;
+  throw InvalidInputError("flip wants none, h or v, got '" + std::string(name) + "'");
+}
+
+const char* imageFlipName(ImageFlip flip) {
+  return flip == ImageFlip::Horizontal ? "h" : flip == ImageFlip::Vertical ? "v" : "none";
+}
+
+OrientResult orientUvMap(Mesh& mesh, UvMap& map, const OrientOptions& options) {
+  requireUvCount(mesh, map.uv, "orientUvMap");
+  OrientResult result;
+  const bool viewMirror = options.lookAlongNormal != options.flipNormals;  // each is one mirror
+  const bool odd = viewMirror != (options.flip != ImageFlip::None);
+  if ((odd || options.flipNormals) && !mesh.hasNormals()) segment::computeVertexNormals(mesh);
+  if (options.flipNormals) {
+    for (Vec3d& n : mesh.normals) n = -n;
+  }
+  std::vector<Vec2d>& uv = map.uv;
+  if (viewMirror) {
+    for (Vec2d& p : uv) p.x = -p.x;
+  }
+  const Vec3d up = upVector(options.up);
+  if (up != Vec3d{}) {
+    // Area-weighted mean of the per-face gradients of w = up·p over the uv plane.
+    Vec2d g{};
+    double weight = 0.0;
+    for (const segment::Face& f : mesh.faces) {
+      const Vec2d e1 = uv[f[1]] - uv[f[0]], e2 = uv[f[2]] - uv[f[0]];
+      const double det = cross(e1, e2);
+      if (!(std::abs(det) > 0.0)) continue;
+      const double w1 = dot(mesh.positions[f[1]] - mesh.positions[f[0]], up);
+      const double w2 = dot(mesh.positions[f[2]] - mesh.positions[f[0]], up);
+      // Solve [e1; e2] g_f = [w1; w2].
+      const Vec2d gf{(w1 * e2.y - w2 * e1.y) / det, (e1.x * w2 - e2.x * w1) / det};
+      const double a = 0.5 * std::abs(det);
+      g += gf * a;
+      weight += a;
+    }
+    if (weight > 0.0) g = g / weight;
+    result.upGradient = std::sqrt(dot(g, g));
+    if (std::isfinite(result.upGradient) && result.upGradient >= options.minUpGradient) {
+      result.rotation = kPi / 2.0 - std::atan2(g.y, g.x);  // turns g onto +v (the top of the image)
+      result.upApplied = true;
+      const double c = std::cos(result.rotation), s = std::sin(result.rotation);
+      for (Vec2d& p : uv) p = Vec2d{c * p.x - s * p.y, s * p.x + c * p.y};
+    }
+  }
+  if (options.flip == ImageFlip::Horizontal) {
+    for (Vec2d& p : uv) p.x = -p.x;
+  } else if (options.flip == ImageFlip::Vertical) {
+    for (Vec2d& p : uv) p.y = -p.y;
+  }
+  if (odd) {
+    for (segment::Face& f : mesh.faces) std::swap(f[1], f[2]);  // counter-clockwise again
+  }
+  result.mirrored = odd;
+  const Bounds b = boundsOf(uv);
+  for (Vec2d& p : uv) p -= b.min;
+  map.min = {0.0, 0.0};
+  map.max = b.max - b.min;
+  map.rotation += result.rotation;
+  return result;
 }
 
 void writeUvObj(const std::filesystem::path& path, const Mesh& mesh, const UvMap& map, const UvObjOptions& options,

@@ -49,7 +49,6 @@ std::vector<FlattenedSegment> flattenDemoSegments(const PhantomRun& run, const P
     const auto& seg = run.segments[i];
     flatten::FlattenOptions options;
     options.method = flatten::Method::AbfPlusPlus;
-    options.normalize.up = {0.0, 0.0, 1.0};  // +z up: the text comes out upright
     options.progress =
         progress.sub(double(i) / double(run.segments.size()), double(i + 1) / double(run.segments.size()));
     FlattenedSegment f;
@@ -57,8 +56,14 @@ std::vector<FlattenedSegment> flattenDemoSegments(const PhantomRun& run, const P
     f.result = flatten::flatten(seg.mesh, options);
     f.metrics = flatten::computeMetrics(seg.mesh, f.result.map.uv, {false});
     f.groundTruthRms = rigidFitRms(f.result.map.uv, seg.sheetCoords);
+    // unfurl's default orientation (−z up, seen looking along the normals): the text reads upright.
+    segment::Mesh oriented = seg.mesh;
+    if (!f.result.orientedFaces.empty()) oriented.faces = f.result.orientedFaces;
+    flatten::orientUvMap(oriented, f.result.map);
+    f.result.orientedFaces = oriented.faces;
+    f.normals = oriented.normals;
     f.path = seg.path.parent_path() / (seg.name + "_abfpp.obj");
-    flatten::writeUvObj(f.path, seg.mesh, f.result.map, {}, "{\"method\": \"abfpp\"}");
+    flatten::writeUvObj(f.path, oriented, f.result.map, {}, "{\"method\": \"abfpp\"}");
     out.push_back(std::move(f));
   }
   return out;
@@ -91,7 +96,7 @@ struct GroundTruthCheck {
       const segment::Face& face = mesh.faces[std::size_t(g.face[p])];
       Vec2d sh{};
       for (int k = 0; k < 3; ++k) sh += seg.sheetCoords[face[std::size_t(k)]] * g.barycentric[p][std::size_t(k)];
-      const int gx = int(std::floor(sh.x)), gy = int(run.sheetHeight - std::floor(sh.y)) - 1;
+      const int gx = int(std::floor(sh.x)), gy = int(std::floor(sh.y));  // inkSheetPoint's inverse
       if (gx < 0 || gy < 0 || gx >= run.inkImage.width() || gy >= run.inkImage.height()) continue;
       ncc.add(t.values[p], run.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0);
     }
@@ -114,6 +119,7 @@ void renderDemoSegments(const std::filesystem::path& dir, const PhantomRun& run,
     const WrittenSegment& seg = run.segments[i];
     segment::Mesh mesh = seg.mesh;
     if (!f.result.orientedFaces.empty()) mesh.faces = f.result.orientedFaces;
+    if (!f.normals.empty()) mesh.normals = f.normals;
     const Progress part = progress.sub(double(i) / double(flat.size()), double(i + 1) / double(flat.size()));
     texture::RenderOptions band = inkBand(run);
     band.progress = part.sub(0.0, 0.4);
@@ -153,6 +159,7 @@ DemoMerge mergeDemoSegments(const std::filesystem::path& dir, const PhantomRun& 
   for (std::size_t i = 0; i < flat.size(); ++i) {
     meshes.push_back(run.segments[i].mesh);
     if (!flat[i].result.orientedFaces.empty()) meshes.back().faces = flat[i].result.orientedFaces;
+    if (!flat[i].normals.empty()) meshes.back().normals = flat[i].normals;
   }
   std::vector<merge::MergeInput> inputs;
   for (std::size_t i = 0; i < flat.size(); ++i) inputs.push_back({flat[i].name, &meshes[i], flat[i].result.map.uv});
@@ -185,10 +192,10 @@ DemoMerge mergeDemoSegments(const std::filesystem::path& dir, const PhantomRun& 
   std::vector<segment::Mesh> bumpyMeshes(segments.size());
   for (std::size_t i = 0; i < segments.size(); ++i) {
     flatten::FlattenOptions fo;
-    fo.normalize.up = {0.0, 0.0, 1.0};
     flatten::FlattenResult r = flatten::flatten(segments[i].mesh, fo);
     bumpyMeshes[i] = segments[i].mesh;
     if (!r.orientedFaces.empty()) bumpyMeshes[i].faces = r.orientedFaces;
+    flatten::orientUvMap(bumpyMeshes[i], r.map);
     bumpy.push_back({segments[i].name, &bumpyMeshes[i], r.map.uv});
   }
   merge::MergeOptions bumpyOptions;

@@ -149,8 +149,8 @@ PhantomSlices::PhantomSlices(const PhantomVolumeParams& params)
 
 double PhantomSlices::inkCoverage(double s, double h) const noexcept {
   if (!m_anyInk) return 0.0;
-  // Pixel (x, y) is centred at (x + ½, H − y − ½).
-  const double u = s - 0.5, v = (m_params.sheet.height - h) - 0.5;
+  // Pixel (x, y) is centred at (x + ½, y + ½) (inkSheetPoint: row 0 at the lowest slices).
+  const double u = s - 0.5, v = h - 0.5;
   if (!(u > -1.0 && v > -1.0 && u < m_inkImage.width() && v < m_inkImage.height())) return 0.0;
   const int x0 = int(std::floor(u)), y0 = int(std::floor(v));
   const double fx = u - x0, fy = v - y0;

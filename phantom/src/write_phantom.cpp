@@ -41,7 +41,7 @@ InkCheck checkInk(const PhantomVolume& phantom, const SpiralSheet& sheet,
         for (int dx = -1; dx <= 1; ++dx) inked += gt.at(x + dx, y + dy) > 0 ? 1 : 0;
       }
       if (inked != 0 && inked != 9) continue;
-      const Vec2d sh = inkPixelCentre(x, y, params.sheet.height);
+      const Vec2d sh = inkSheetPoint(x, y);
       samples.push_back({sampler.sampleIndex(sheet.point(sh.x, sh.y) + sheet.normal(sh.x) * offset), inked == 9});
     }
   }
@@ -149,7 +149,8 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
       lines.push_back({{"column", l.column},
                        {"line", l.line},
                        {"s_range", {l.s0, l.s1}},
-                       {"h_range", {l.h0, l.h1}},
+                       // The layout counts h from the top line down; the volume puts row 0 at h = 0.
+                       {"h_range", {v.sheet.height - l.h1, v.sheet.height - l.h0}},
                        {"text", l.text}});
     }
     meta["volume"] = {{"file", "volume.vdb"},
@@ -184,9 +185,10 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
         {"width", phantom.inkImage.width()},
         {"height", phantom.inkImage.height()},
         {"mapping",
-         "pixel (x, y) covers sheet s in [x, x+1), h in [H - y - 1, H - y) with H = sheet height (1 px = 1 voxel); "
-         "255 = ink. The ink lies at SpiralSheet point(s, h) + d * normal(s) for d in [thickness/2, "
-         "thickness/2 + ink_thickness]: the recto, seen from outside the roll, reads like the image"}};
+         "pixel (x, y) covers sheet s in [x, x+1), h in [y, y+1) (1 px = 1 voxel; row 0, the first line, at the "
+         "lowest slices); 255 = ink. The ink lies at SpiralSheet point(s, h) + d * normal(s) for d in "
+         "[thickness/2, thickness/2 + ink_thickness]: seen looking along the normals (from inside the roll) "
+         "with -z up, unfurl's default orientation, it reads like the image"}};
   }
   writeTextFile(dir / "phantom.json", meta.dump(2) + "\n");
   progress.report(1.0, "done");

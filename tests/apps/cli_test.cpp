@@ -398,6 +398,58 @@ TEST(CliPpm, ImportRendersAnExportedMapLikeRenderRendersTheMesh) {
   }
 }
 
+TEST(CliOrientation, EveryCommandRecordsUpFlipAndNormalsInItsSidecar) {
+  test::TempDir dir;
+  ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 60 -o " + shellQuote(dir.path().string())).code, 0);
+  const std::string volume = shellQuote((dir / "volume.vdb").string());
+  const std::string mesh = shellQuote((dir / "segments" / "segment_00.obj").string());
+  // The default: -z up, seen looking along the normals, no flip.
+  const RunResult plain = runCli("render --volume " + volume + " --mesh " + mesh + " -r 2 -o " +
+                                 shellQuote((dir / "a.tif").string()) + " --json");
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  const auto a = nlohmann::json::parse(test::readFile(dir / "a.tif.json"))["orientation"];
+  EXPECT_EQ(a["up"], "-z");
+  EXPECT_EQ(a["flip"], "none");
+  EXPECT_EQ(a["flip_normals"], false);
+  EXPECT_EQ(a["look_along_normal"], true);
+  EXPECT_EQ(a["up_applied"], true);
+  EXPECT_TRUE(a["orient_normals"].is_null());
+  // Every option, spelled as documented.
+  const RunResult all = runCli("render --volume " + volume + " --mesh " + mesh + " -r 2 --up +z --flip h " +
+                               "--flip-normals --orient-normals inward -o " + shellQuote((dir / "b.tif").string()));
+  ASSERT_EQ(all.code, 0) << all.err;
+  const auto b = nlohmann::json::parse(test::readFile(dir / "b.tif.json"))["orientation"];
+  EXPECT_EQ(b["up"], "+z");
+  EXPECT_EQ(b["flip"], "h");
+  EXPECT_EQ(b["flip_normals"], true);
+  EXPECT_EQ(b["orient_normals"], "inward");
+  EXPECT_EQ(b["axis"]["estimated"], true);
+  // The phantom's normals point out of the roll: inward turns them (and --flip-normals again).
+  EXPECT_EQ(b["normals_turned"], true);
+  EXPECT_EQ(b["normals_flipped"], false);
+  const RunResult given = runCli("ppm export " + mesh + " --orient-normals outward --axis 0,0,0:0,0,1 --up none -o " +
+                                 shellQuote((dir / "m.ppm").string()));
+  ASSERT_EQ(given.code, 0) << given.err;
+  const auto c = nlohmann::json::parse(test::readFile(dir / "m.ppm.json"))["orientation"];
+  EXPECT_EQ(c["up"], "none");
+  EXPECT_EQ(c["axis"]["estimated"], false);
+  const RunResult flat = runCli("flatten " + mesh + " --up -x --flip v -o " + shellQuote((dir / "f.obj").string()));
+  ASSERT_EQ(flat.code, 0) << flat.err;
+  const auto f = nlohmann::json::parse(test::readFile(dir / "f.obj.json"))["orientation"];
+  EXPECT_EQ(f["up"], "-x");
+  EXPECT_EQ(f["flip"], "v");
+  // Misspellings are usage errors naming the option.
+  const RunResult badUp = runCli("render --volume " + volume + " --mesh " + mesh + " --up z -o x.tif");
+  EXPECT_EQ(badUp.code, 2);
+  EXPECT_NE(badUp.err.find("--up"), std::string::npos) << badUp.err;
+  const RunResult badFlip = runCli("flatten " + mesh + " --flip x -o " + shellQuote((dir / "g.obj").string()));
+  EXPECT_EQ(badFlip.code, 2);
+  EXPECT_NE(badFlip.err.find("--flip"), std::string::npos) << badFlip.err;
+  EXPECT_EQ(runCli("flatten " + mesh + " --orient-normals sideways -o " + shellQuote((dir / "h.obj").string())).code, 2);
+  EXPECT_EQ(runCli("flatten " + mesh + " --orient-normals inward --axis 1,2 -o " + shellQuote((dir / "h.obj").string())).code,
+            2);
+}
+
 TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
   test::TempDir dir;
   ASSERT_EQ(runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -o " + shellQuote(dir.path().string())).code, 0);

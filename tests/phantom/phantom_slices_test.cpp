@@ -104,8 +104,10 @@ TEST(PhantomSlices, GroundTruthImageIsTheLayoutsInk) {
     for (int x = 0; x < image.width(); ++x) {
       const Vec2d c = inkPixelCentre(x, y, height);
       ASSERT_EQ(image.at(x, y), source.inkAt(c.x, c.y) ? 255 : 0);
-      // At pixel centres the volume's in-plane ink fill is the pixel itself.
-      ASSERT_DOUBLE_EQ(source.inkCoverage(c.x, c.y), image.at(x, y) / 255.0);
+      // At pixel centres the volume's in-plane ink fill is the pixel itself, placed with row 0 at
+      // the lowest slices (inkSheetPoint: unfurl's default orientation reads it upright).
+      const Vec2d v = inkSheetPoint(x, y);
+      ASSERT_DOUBLE_EQ(source.inkCoverage(v.x, v.y), image.at(x, y) / 255.0);
       ink += image.at(x, y) != 0;
     }
   }
@@ -159,7 +161,7 @@ TEST(PhantomSlices, GroundTruthPixelsPredictTheVolumeOnTheRecto) {
   int inked = 0, blank = 0, voxels = 0;
   for (int y = 1; y + 1 < image.height(); ++y) {
     for (int x = 1; x + 1 < image.width(); ++x) {
-      const Vec2d c = inkPixelCentre(x, y, p.sheet.height);
+      const Vec2d c = inkSheetPoint(x, y);
       const Vec3d q = sheet.point(c.x, c.y) + sheet.normal(c.x) * inkMid;
       const double mean = source.meanValue(q);
       if (image.at(x, y)) {

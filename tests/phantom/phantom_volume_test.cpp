@@ -50,7 +50,7 @@ TEST(PhantomVolume, InkIsWhereTheGroundTruthImageSays) {
         for (int dx = -1; dx <= 1; ++dx) inked += ink.at(x + dx, y + dy) > 0 ? 1 : 0;
       }
       if (inked != 0 && inked != 9) continue;
-      const Vec2d sh = inkPixelCentre(x, y, params.sheet.height);
+      const Vec2d sh = inkSheetPoint(x, y);
       const Vec3d p = sheet.point(sh.x, sh.y) + sheet.normal(sh.x) * offset;
       const float v = sampler.sampleIndex(p);
       if (inked == 9) {

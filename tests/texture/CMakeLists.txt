@@ -5,3 +5,4 @@ unfurl_test(texture_ppm_render_test LABEL texture SOURCES ppm_render_test.cpp LI
 unfurl_test(texture_raster_test LABEL texture SOURCES raster_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_surface_tracer_test LABEL texture SOURCES surface_tracer_test.cpp LIBS unfurl_texture unfurl_phantom)
 unfurl_test(texture_render_test LABEL texture SOURCES render_test.cpp LIBS unfurl_texture unfurl_phantom TBB::tbb)
+unfurl_test(texture_orientation_test LABEL texture SOURCES orientation_test.cpp LIBS unfurl_texture)

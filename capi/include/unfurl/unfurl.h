@@ -817,7 +817,8 @@ UNFURL_API unfurl_status_t unfurl_phantom_get_sheet_coords(const unfurl_phantom_
  * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_phantom_get_volume(const unfurl_phantom_t* phantom, unfurl_volume_t** volume);
 /* Borrowed: the ground-truth ink image (255 = ink), width x height bytes row-major; pixel (x, y)
- * covers sheet s in [x, x + 1), h in [H - y - 1, H - y). INVALID_ARGUMENT without volume.
+ * covers sheet s in [x, x + 1), h in [y, y + 1): row 0 (the first line) at the lowest slices, as
+ * unfurl's default orientation reads it upright (README, "Orientation"). INVALID_ARGUMENT without volume.
  * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_phantom_get_ink_image(const unfurl_phantom_t* phantom, const uint8_t** pixels,
                                                         int32_t* width, int32_t* height);

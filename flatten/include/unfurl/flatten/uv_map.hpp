@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "unfurl/core/math.hpp"
@@ -38,6 +39,54 @@ struct NormalizeOptions {
 /// Applies the normalizations in the order of the fields and fills UvMap's bookkeeping.
 /// \throw InvalidInputError if uv.size() != vertex count or the uv area is zero/non-finite.
 UvMap normalizeUvMap(const segment::Mesh& mesh, std::vector<Vec2d> uv, const NormalizeOptions& options = {});
+
+/// The volume axis the top of the image points to (`--up`).
+enum class UpAxis { None, PosX, NegX, PosY, NegY, PosZ, NegZ };
+/// A mirror of the image (`--flip`): Horizontal turns left and right, Vertical top and bottom.
+enum class ImageFlip { None, Horizontal, Vertical };
+
+/// How a flattened segment is turned into an image: which side of the sheet it shows, which way is
+/// up, and an optional mirror. Applied by orientUvMap() after normalizeUvMap(). The defaults are
+/// unfurl's documented convention (README, "Orientation"): the sheet seen looking along its normals
+/// (as Volume Cartographer shows a segment: its v runs down the image), −z (slice 0) at the top.
+struct OrientOptions {
+  /// None: keep the flattening's own frame (main axis horizontal). Otherwise rotate so that the
+  /// direction in which this axis grows over the surface points to the top of the image. Default
+  /// NegZ: the lowest slice index at the top, as one pages through a TIFF stack.
+  UpAxis up = UpAxis::NegZ;
+  /// true: the image shows the sheet as seen by a viewer looking along the normals (the normals
+  /// point into the page). false: seen from the side the normals point to (unfurl < 0.16).
+  bool lookAlongNormal = true;
+  /// Turn the normals over first: sample and view from the other side of the sheet (the image is
+  /// mirrored, as a real view from the other side would be).
+  bool flipNormals = false;
+  ImageFlip flip = ImageFlip::None;  ///< mirror applied last, in the image's frame
+  /// The up axis is used only when it changes by at least this much per voxel along the surface
+  /// (a sheet perpendicular to it keeps its frame, and OrientResult says so).
+  double minUpGradient = 1e-3;
+};
+
+struct OrientResult {
+  double rotation = 0.0;       ///< radians, counter-clockwise, applied for `up`
+  bool upApplied = false;      ///< false for UpAxis::None or a sheet perpendicular to the axis
+  double upGradient = 0.0;     ///< |∇(up·p)| over the uv map, per voxel
+  bool mirrored = false;       ///< the uv map was mirrored an odd number of times (faces reversed)
+};
+
+UpAxis parseUpAxis(std::string_view name);  ///< "+x" … "-z", "none"; \throw InvalidInputError
+const char* upAxisName(UpAxis axis);
+Vec3d upVector(UpAxis axis);  ///< unit vector, zero for None
+ImageFlip parseImageFlip(std::string_view name);  ///< "none", "h", "v"; \throw InvalidInputError
+const char* imageFlipName(ImageFlip flip);
+
+/// Orients the image of a flattened segment: flips the normals if asked, mirrors the uv map for
+/// the viewing side, rotates it for `up`, applies `flip`, and moves it back to the origin. Every
+/// mirror keeps the uv map counter-clockwise by reversing the faces of `mesh` (so metrics, merging
+/// and the solvers see no flipped faces) while the per-vertex normals used for sampling stay where
+/// they were (they are computed first when the mesh has none): the image changes, the sampling
+/// direction changes only with flipNormals.
+/// \throw InvalidInputError if the uv count differs from the vertex count.
+OrientResult orientUvMap(segment::Mesh& mesh, UvMap& map, const OrientOptions& options = {});
 
 struct UvObjOptions {
   std::string textureFile;                  ///< written into an MTL beside the OBJ when set

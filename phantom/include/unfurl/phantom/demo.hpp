@@ -54,6 +54,9 @@ struct FlattenedSegment {
   flatten::FlattenResult result;
   flatten::DistortionMetrics metrics;
   double groundTruthRms = 0.0;  // voxels, after the best rigid fit to the sheet coordinates
+  // The vertex normals the render samples along once the map is oriented (orientUvMap reverses
+  // the faces for the viewing side and keeps the normals where they were); empty: the mesh's own.
+  std::vector<Vec3d> normals;
   // The render of the recto (composite max) and its fidelity to the ground-truth ink.
   std::filesystem::path texture, preview;
   texture::RenderResult render;

@@ -95,6 +95,12 @@ inline Vec2d inkPixelCentre(int x, int y, double sheetHeight) {
   return {double(x) + 0.5, sheetHeight - double(y) - 0.5};
 }
 
+/// Where the centre of pixel (x, y) of the ground-truth ink image lies on the sheet in the volume:
+/// (s, h) = (x + ½, y + ½). The text is placed for unfurl's default orientation (README,
+/// "Orientation"): its first line (row 0) at the lowest slices, so that the default render (−z up,
+/// seen looking along the segments' normals) reads upright, as real scans of that kind do.
+inline Vec2d inkSheetPoint(int x, int y) { return {double(x) + 0.5, double(y) + 0.5}; }
+
 /// Generates the phantom volume slice by slice into a VolumeBuilder (memory: the grid plus one
 /// slice). Progress stage "phantom volume" per slice.
 /// \throw InvalidInputError for bad parameters (naming the parameter), OutOfMemoryError for an

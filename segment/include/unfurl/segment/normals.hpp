@@ -27,4 +27,29 @@ struct NormalOptions {
 /// Sets mesh.normals (unit length; zero for vertices without non-degenerate faces).
 void computeVertexNormals(Mesh& mesh, const NormalOptions& options = {});
 
+/// A scroll's axis: the line point + t · direction (direction unit length).
+struct ScrollAxis {
+  Vec3d point;
+  Vec3d direction{0.0, 0.0, 1.0};
+};
+
+struct AxisEstimate {
+  ScrollAxis axis;
+  /// false when the segment is too flat to say where its axis is (the normals hardly turn about
+  /// any direction, or the centre is ill-conditioned); the axis is then only a guess.
+  bool reliable = false;
+  /// Smallest over middle eigenvalue of Σ a n nᵀ: near 0 for a cylinder patch, near 1 for a sphere.
+  double flatness = 0.0;
+};
+
+/// Estimates the axis of the scroll a segment lies on: its direction is the direction of least
+/// variance of the area-weighted normals (a cylinder's normals all lie perpendicular to its axis),
+/// its point the least-squares meeting point of the normal lines in the plane across the axis
+/// (the centre of a cylinder fit). Uses the mesh's normals, or face normals when it has none.
+/// \throw InvalidInputError if the mesh has no non-degenerate face.
+AxisEstimate estimateScrollAxis(const Mesh& mesh);
+
+/// Area-weighted fraction of the surface whose normal points away from the axis (outward).
+double outwardFraction(const Mesh& mesh, const ScrollAxis& axis);
+
 }  // namespace unfurl::segment
