@@ -300,5 +300,71 @@ TEST(UvMapUp, TurnsTheUpDirectionOntoPlusV) {
   EXPECT_NEAR(plain.max.x - plain.min.x, 12.0, 1e-9);
 }
 
+TEST(OrientUvMap, NamesRoundTripAndMisspellingsAreRefused) {
+  for (const char* name : {"+x", "-x", "+y", "-y", "+z", "-z", "none"}) EXPECT_STREQ(upAxisName(parseUpAxis(name)), name);
+  for (const char* name : {"none", "h", "v"}) EXPECT_STREQ(imageFlipName(parseImageFlip(name)), name);
+  EXPECT_THROW(parseUpAxis("z"), InvalidInputError);
+  EXPECT_THROW(parseUpAxis("+Z"), InvalidInputError);
+  EXPECT_THROW(parseImageFlip("horizontal"), InvalidInputError);
+  EXPECT_EQ(upVector(UpAxis::NegZ), (Vec3d{0.0, 0.0, -1.0}));
+  EXPECT_EQ(upVector(UpAxis::None), Vec3d{});
+}
+
+TEST(OrientUvMap, DefaultMirrorsForTheViewingSideTurnsMinusZUpAndKeepsTheNormals) {
+  // The sheet y = 3 over x ∈ [0, 12], z ∈ [0, 7], uv = (x, z): counter-clockwise, normal −y.
+  segment::Mesh mesh = test::makeGrid(12, 7, 1.0);
+  UvMap map;
+  for (Vec3d& p : mesh.positions) {
+    p = {p.x, 3.0, p.y};
+    map.uv.push_back({p.x, p.z});
+  }
+  segment::Mesh original = mesh;
+  const OrientResult r = orientUvMap(mesh, map);
+  EXPECT_TRUE(r.upApplied);
+  EXPECT_TRUE(r.mirrored);
+  EXPECT_NEAR(r.upGradient, 1.0, 1e-12);
+  for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
+    EXPECT_GT(signedUvArea(mesh, map.uv, f), 0.0);  // the faces were reversed with the mirror
+    EXPECT_EQ(mesh.faces[f][0], original.faces[f][0]);
+    EXPECT_EQ(mesh.faces[f][1], original.faces[f][2]);
+  }
+  ASSERT_TRUE(mesh.hasNormals());  // the sampling normals stay the original winding's: −y
+  for (const Vec3d& n : mesh.normals) EXPECT_NEAR(n.y, -1.0, 1e-9);
+  for (std::size_t i = 0; i < mesh.vertexCount(); ++i) {
+    EXPECT_NEAR(map.uv[i].y, 7.0 - mesh.positions[i].z, 1e-9);  // −z up: z = 0 on the top row
+    EXPECT_NEAR(map.uv[i].x, mesh.positions[i].x, 1e-9);        // and +x still to the right
+  }
+  EXPECT_NEAR(map.min.x, 0.0, 0.0);
+  EXPECT_NEAR(map.max.x, 12.0, 1e-9);
+  EXPECT_NEAR(map.max.y, 7.0, 1e-9);
+
+  // --up +y on this sheet: y never changes, the frame is kept and the result says so.
+  segment::Mesh flat = original;
+  UvMap same;
+  for (const Vec3d& p : flat.positions) same.uv.push_back({p.x, p.z});
+  OrientOptions o;
+  o.up = UpAxis::PosY;
+  o.lookAlongNormal = false;
+  const OrientResult kept = orientUvMap(flat, same, o);
+  EXPECT_FALSE(kept.upApplied);
+  EXPECT_FALSE(kept.mirrored);
+  EXPECT_EQ(kept.rotation, 0.0);
+  EXPECT_FALSE(flat.hasNormals());  // nothing mirrored: nothing to keep
+
+  // --flip-normals: the normals turn over and the view with them (no net mirror with the default side).
+  segment::Mesh back = original;
+  UvMap turned;
+  for (const Vec3d& p : back.positions) turned.uv.push_back({p.x, p.z});
+  OrientOptions f;
+  f.flipNormals = true;
+  const OrientResult fr = orientUvMap(back, turned, f);
+  EXPECT_FALSE(fr.mirrored);
+  for (const Vec3d& n : back.normals) EXPECT_NEAR(n.y, 1.0, 1e-9);
+  for (std::size_t i = 0; i < back.vertexCount(); ++i) {
+    EXPECT_NEAR(turned.uv[i].y, 7.0 - back.positions[i].z, 1e-9);
+    EXPECT_NEAR(turned.uv[i].x, 12.0 - back.positions[i].x, 1e-9);  // seen from +y: +x to the left
+  }
+}
+
 }  // namespace
 }  // namespace unfurl::flatten
