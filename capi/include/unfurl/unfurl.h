@@ -451,8 +451,11 @@ typedef struct unfurl_flatten_options {
   int32_t fallback_to_lscm;         /* default 1: an ABF/ABF++ that does not converge falls back to LSCM */
   int32_t orient_consistently;      /* default 1: inconsistently oriented faces are reoriented on a copy */
   int32_t fill_holes;               /* default 1 */
-  double up[3];                     /* non-zero: turn this 3D direction to +v (text upright for a scroll
-                                       scanned standing: (0, 0, 1)); default (0, 0, 0): main axis horizontal */
+  double up[3];                     /* non-zero: turn this 3D direction to +v (the top of the image); default
+                                       (0, 0, 0): main axis horizontal. The map is seen from the side the
+                                       normals point to; the CLI's default orientation (README,
+                                       "Orientation": -z up, seen looking along the normals) is not in the
+                                       C API yet, so the phantom's text comes out mirrored here */
   int32_t align_main_axis;          /* default 1 */
   int32_t abf_max_iterations;       /* default 30 */
   double abf_gradient_tolerance;    /* default 1e-10 */
