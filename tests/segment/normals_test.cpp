@@ -235,5 +235,30 @@ TEST(Normals, RejectsBadInput) {
   }
 }
 
+TEST(ScrollAxis, CylinderPatchGivesItsAxisAndWhichWayItsNormalsPoint) {
+  // makeCylinderPatch: x = r sin θ, z = r (1 − cos θ), y along the axis, which is the line
+  // x = 0, z = r; counter-clockwise seen from outside, so the winding normals point outward.
+  Mesh mesh = test::makeCylinderPatch(24, 10, 40.0, 1.2, 30.0);
+  computeVertexNormals(mesh);
+  const AxisEstimate e = estimateScrollAxis(mesh);
+  EXPECT_TRUE(e.reliable);
+  EXPECT_LT(e.flatness, 1e-3);
+  EXPECT_GT(std::abs(e.axis.direction.y), 0.999);
+  // Within 1 % of the radius: the faces are chords, their normal lines miss the axis slightly.
+  EXPECT_NEAR(e.axis.point.x, 0.0, 0.4);
+  EXPECT_NEAR(e.axis.point.z, 40.0, 0.4);
+  const double outward = outwardFraction(mesh, e.axis);
+  for (Vec3d& n : mesh.normals) n = -n;
+  EXPECT_NEAR(outward + outwardFraction(mesh, e.axis), 1.0, 1e-12);
+  EXPECT_TRUE(outward == 1.0 || outward == 0.0);
+}
+
+TEST(ScrollAxis, FlatSheetIsNotReliable) {
+  Mesh mesh = makeGrid(8, 8, 1.0);
+  const AxisEstimate e = estimateScrollAxis(mesh);
+  EXPECT_FALSE(e.reliable);
+  EXPECT_THROW(estimateScrollAxis(Mesh{}), InvalidInputError);
+}
+
 }  // namespace
 }  // namespace unfurl::segment
