@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "cli.hpp"
+#include "render_args.hpp"
 #include "unfurl/core/stream_reader.hpp"
 #include "unfurl/flatten/error_images.hpp"
 #include "unfurl/flatten/flatten.hpp"
@@ -68,8 +69,7 @@ Json repairJson(const segment::RepairResult& r) {
 }  // namespace
 
 int runFlatten(const std::vector<std::string>& arguments) {
-  Args args("flatten", "MESH --method abf|abfpp|lscm|mm|isometric [options] -o OUT.obj",
-            {{"method", 'm', "NAME",
+  std::vector<OptionSpec> specs = {{"method", 'm', "NAME",
               "abf, abfpp (default), lscm, mm (mass-spring) or isometric (Tutte/LSCM start, then SLIM)"},
              {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
              {"gradient-tolerance", 0, "T", "ABF/ABF++ stop when the gradient norm is below T (default 1e-10)"},
@@ -80,7 +80,9 @@ int runFlatten(const std::vector<std::string>& arguments) {
              {"repair", 0, "",
               "repair non-manifold, non-orientable, closed or higher-genus input instead of refusing it (splits, "
               "drops and cuts are reported; the output is the repaired mesh)"},
-             {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}});
+             {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}};
+  specs.insert(specs.end(), kOrientOptions.begin(), kOrientOptions.end());
+  Args args("flatten", "MESH --method abf|abfpp|lscm|mm|isometric [options] -o OUT.obj", specs);
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path input = args.positional()[0];
@@ -127,6 +129,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   const double seconds = nowSeconds() - start;
   if (result.repaired) read.mesh = result.repair.mesh;                        // write and measure as flattened
   if (!result.orientedFaces.empty()) read.mesh.faces = result.orientedFaces;  // write and measure as flattened
+  const Json orientation = applyOrientation(args, false, read.mesh, result.map, out);
   const flatten::DistortionMetrics m = flatten::computeMetrics(read.mesh, result.map.uv);
 
   Json j;
@@ -158,6 +161,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["height"] = result.map.max.y - result.map.min.y;
   j["notes"] = result.notes;
   if (result.repaired) j["repair"] = repairJson(result.repair);
+  j["orientation"] = orientation;
   flatten::writeUvObj(output, read.mesh, result.map, {}, j.dump());
   if (args.has("images")) writeImages(out, args.value("images"), read.mesh, result.map.uv, m, j);
 
