@@ -24,6 +24,16 @@ option(UNFURL_WERROR "Treat warnings as errors" OFF)
 option(UNFURL_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang only; instruments everything with ASan+UBSan and coverage)" OFF)
 set(UNFURL_SANITIZE "" CACHE STRING "Sanitizers for every target: 'address,undefined' or 'thread' (empty: none)")
 
+# ccache, when installed, makes rebuilds of unchanged sources (another clone, another build folder)
+# nearly free; it changes nothing in what is built.
+option(UNFURL_CCACHE "Compile through ccache when it is installed" ON)
+find_program(UNFURL_CCACHE_PROGRAM ccache)
+if(UNFURL_CCACHE AND UNFURL_CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  # CCACHE_BASEDIR=/: paths are hashed relative to the build folder, so clones share entries.
+  set(CMAKE_C_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=/ ${UNFURL_CCACHE_PROGRAM})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=/ ${UNFURL_CCACHE_PROGRAM})
+endif()
+
 add_compile_options(-Wall -Wextra)
 if(UNFURL_WERROR)
   add_compile_options(-Werror)
