@@ -9,6 +9,7 @@
 #include <cstring>
 #include <vector>
 
+#include "phantom_fixtures.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 
@@ -20,24 +21,7 @@ using namespace unfurl::phantom;
 namespace {
 
 // A small phantom (2 turns, 64 voxels high, 2-voxel dots): ~230 × 230 × 75 voxels.
-PhantomVolumeParams smallParams() {
-  PhantomVolumeParams p;
-  p.sheet.turns = 2.0;
-  p.sheet.innerRadius = 30.0;
-  p.sheet.outerRadius = 110.0;
-  p.sheet.height = 64.0;
-  p.sheet.center = {120.0, 120.0, 6.0};
-  p.text.dotSize = 2.0;
-  p.text.letterSpacing = 2.0;
-  p.text.lineSpacing = 4.0;
-  p.text.columnWidth = 120.0;
-  p.text.columnGap = 24.0;
-  p.text.marginStart = 16.0;
-  p.text.marginEnd = 16.0;
-  p.text.marginTop = 6.0;
-  p.text.marginBottom = 6.0;
-  return p;
-}
+PhantomVolumeParams smallParams() { return test::smallPhantomParams(2.0, 30.0, 110.0, 120.0, 2.0, 2.0, 4.0); }
 
 std::vector<float> readSlice(PhantomSlices& source, int z) {
   std::vector<float> slice(std::size_t(source.dims()[0]) * std::size_t(source.dims()[1]));
@@ -422,8 +406,7 @@ TEST(PhantomSlices, RejectsBadParametersAndSlicesOutOfRange) {
 
   PhantomSlices source(smallParams());
   std::vector<float> slice(std::size_t(source.dims()[0]) * std::size_t(source.dims()[1]));
-  test::expectError([&] { source.readSlice(source.dims()[2], slice.data()); }, Status::InvalidInput,
-                    {"out of range"});
+  test::expectError([&] { source.readSlice(source.dims()[2], slice.data()); }, Status::InvalidInput, {"out of range"});
   test::expectError([&] { source.readSlice(-1, slice.data()); }, Status::InvalidInput, {"out of range"});
 }
 

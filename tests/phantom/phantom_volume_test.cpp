@@ -5,30 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include "phantom_fixtures.hpp"
 #include "test_support.hpp"
 
 namespace unfurl::phantom {
 using namespace volume;
 namespace {
 
-PhantomVolumeParams smallParams() {
-  PhantomVolumeParams p;
-  p.sheet.turns = 1.5;
-  p.sheet.innerRadius = 30.0;
-  p.sheet.outerRadius = 90.0;
-  p.sheet.height = 64.0;
-  p.sheet.center = {100.0, 100.0, 6.0};
-  p.text.dotSize = 3.0;  // 3-voxel strokes: their middle pixels have all-ink neighbourhoods
-  p.text.letterSpacing = 3.0;
-  p.text.lineSpacing = 5.0;
-  p.text.columnWidth = 120.0;
-  p.text.columnGap = 24.0;
-  p.text.marginStart = 16.0;
-  p.text.marginEnd = 16.0;
-  p.text.marginTop = 6.0;
-  p.text.marginBottom = 6.0;
-  return p;
-}
+// 3-voxel strokes: their middle pixels have all-ink neighbourhoods.
+PhantomVolumeParams smallParams() { return test::smallPhantomParams(1.5, 30.0, 90.0, 100.0, 3.0, 3.0, 5.0); }
 
 TEST(PhantomVolume, InkIsWhereTheGroundTruthImageSays) {
   const PhantomVolumeParams params = smallParams();
