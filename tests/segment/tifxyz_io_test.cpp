@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "test_support.hpp"
+#include "tiff_writers.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/tifxyz.hpp"
 
@@ -301,6 +302,14 @@ TEST(TifxyzMesh, RejectsInconsistentGrids) {
   EXPECT_TRUE(contains(errorOf([&] { tifxyzGridToMesh(grid); }), "tifxyz grid"));
 }
 
+/// A valid folder dir/seg of 5 × 4 planes 20 voxels apart (scale 0.05), for a test to change.
+class TifxyzValidFolder : public testing::Test {
+protected:
+  TifxyzValidFolder() { writeFolder(dir / "seg", p, metaJson(0.05, 0.05)); }
+  TempDir dir;
+  Planes p = makePlanes(5, 4, 20.0f);
+};
+
 // --- reading folders --------------------------------------------------------------------------------
 
 TEST(TifxyzReader, ReadsAFolderAsAMesh) {
@@ -345,10 +354,7 @@ TEST(TifxyzReader, ReadsTiledAndCompressedTiffs) {
   EXPECT_NEAR(grid.measuredStep[1], 20.0, 1e-9);
 }
 
-TEST(TifxyzReader, RejectsMismatchedSizesNamingBothFiles) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, RejectsMismatchedSizesNamingBothFiles) {
   Planes small = makePlanes(5, 3, 20.0f);
   writeTestTiff(dir / "seg" / "y.tif", 5, 3, small.y, SAMPLEFORMAT_IEEEFP);
   const std::string m = errorOf([&] { readTifxyzGrid(dir / "seg"); });
@@ -358,10 +364,7 @@ TEST(TifxyzReader, RejectsMismatchedSizesNamingBothFiles) {
   EXPECT_TRUE(contains(m, "5 x 4")) << m;
 }
 
-TEST(TifxyzReader, RejectsUint16Coordinates) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, RejectsUint16Coordinates) {
   writeTestTiff(dir / "seg" / "x.tif", 5, 4, std::vector<std::uint16_t>(20, 7), SAMPLEFORMAT_UINT);
   const std::string m = errorOf([&] { readTifxyzGrid(dir / "seg"); });
   EXPECT_TRUE(contains(m, "x.tif")) << m;
@@ -369,29 +372,20 @@ TEST(TifxyzReader, RejectsUint16Coordinates) {
   EXPECT_TRUE(contains(m, "float32")) << m;
 }
 
-TEST(TifxyzReader, RejectsMultiChannelCoordinates) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, RejectsMultiChannelCoordinates) {
   writeTestTiff(dir / "seg" / "z.tif", 5, 4, p.z, SAMPLEFORMAT_IEEEFP, {.samples = 3});
   const std::string m = errorOf([&] { readTifxyzGrid(dir / "seg"); });
   EXPECT_TRUE(contains(m, "z.tif")) << m;
   EXPECT_TRUE(contains(m, "3 channels")) << m;
 }
 
-TEST(TifxyzReader, RejectsAFileThatIsNotATiff) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, RejectsAFileThatIsNotATiff) {
   writeFile(dir / "seg" / "z.tif", "this is not a TIFF");
   const std::string m = errorOf([&] { readTifxyzGrid(dir / "seg"); });
   EXPECT_TRUE(contains(m, "z.tif: not a readable TIFF")) << m;
 }
 
-TEST(TifxyzReader, MissingYTifIsAnIoError) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, MissingYTifIsAnIoError) {
   fs::remove(dir / "seg" / "y.tif");
   EXPECT_TRUE(contains(errorOf([&] { readTifxyzGrid(dir / "seg"); }, Status::Io), "y.tif: no such file"));
 }
@@ -407,10 +401,7 @@ TEST(TifxyzReader, MissingFolderOrMetaJsonIsAnIoError) {
   EXPECT_TRUE(contains(errorOf([&] { readTifxyzGrid(dir / "seg"); }, Status::Io), "meta.json"));
 }
 
-TEST(TifxyzReader, RejectsBadMetaJson) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, RejectsBadMetaJson) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"{\"format\": \"tifxyz\", ", "not valid JSON"},
       {"[1, 2]", "expected a JSON object"},
@@ -527,10 +518,7 @@ TEST(TifxyzReader, TreatsOnlyAllMinusOneCellsAsInvalid) {
   EXPECT_EQ(tifxyzGridToMesh(grid).faceCount(), 0u);  // every quad touches the centre cell
 }
 
-TEST(TifxyzReader, AppliesAMaskOfTheSameSize) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, AppliesAMaskOfTheSameSize) {
   std::vector<std::uint8_t> mask(20, 255);
   mask[7] = 0;  // col 2, row 1
   writeTestTiff(dir / "seg" / "mask.tif", 5, 4, mask, SAMPLEFORMAT_UINT);
@@ -546,10 +534,7 @@ TEST(TifxyzReader, AppliesAMaskOfTheSameSize) {
   EXPECT_EQ(readTifxyz(dir / "seg").mesh.faceCount(), 2u * 4u * 3u - 2u);
 }
 
-TEST(TifxyzReader, SamplesALargerMaskAtCellCentres) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, SamplesALargerMaskAtCellCentres) {
   for (const int k : {2, 3}) {
     SCOPED_TRACE(k);
     const int mw = 5 * k, mh = 4 * k;
@@ -565,10 +550,7 @@ TEST(TifxyzReader, SamplesALargerMaskAtCellCentres) {
   }
 }
 
-TEST(TifxyzReader, RejectsAMaskOfAnotherSizeOrType) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, RejectsAMaskOfAnotherSizeOrType) {
   writeTestTiff(dir / "seg" / "mask.tif", 7, 4, std::vector<std::uint8_t>(28, 255), SAMPLEFORMAT_UINT);
   std::string m = errorOf([&] { readTifxyzGrid(dir / "seg"); });
   EXPECT_TRUE(contains(m, "mask.tif: is 7 x 4 pixels")) << m;
@@ -580,27 +562,22 @@ TEST(TifxyzReader, RejectsAMaskOfAnotherSizeOrType) {
   EXPECT_TRUE(contains(m, "mask.tif: sample type is float32")) << m;
 }
 
+/// A tifxyz folder whose x, y, z images declare width × height float32 cells in one Deflate strip
+/// of `stripBytes` bytes (see test::writeOneStripTiff), with a valid meta.json.
+void writeDeclaredGrid(const fs::path& folder, std::uint32_t width, std::uint32_t height, std::size_t stripBytes) {
+  fs::create_directories(folder);
+  for (const char* name : {"x.tif", "y.tif", "z.tif"}) {
+    ASSERT_NO_FATAL_FAILURE(test::writeOneStripTiff(folder / name, width, height, 32, SAMPLEFORMAT_IEEEFP,
+                                                    COMPRESSION_ADOBE_DEFLATE, stripBytes));
+  }
+  writeFile(folder / "meta.json", metaJson(0.05, 0.05));
+}
+
 // Below the cell limit but far beyond the data: 30000 x 30000 cells (21.6 GB as points) whose
 // Deflate strips hold 16 bytes. Refused before the grid is allocated, naming the file.
 TEST(TifxyzReader, RefusesGridsWhoseDataCannotHoldTheDeclaredSize) {
   TempDir dir;
-  fs::create_directories(dir / "lying");
-  for (const char* name : {"x.tif", "y.tif", "z.tif"}) {
-    TIFF* tiff = TIFFOpen((dir / "lying" / name).c_str(), "w");
-    ASSERT_NE(tiff, nullptr);
-    TIFFSetField(tiff, TIFFTAG_IMAGEWIDTH, std::uint32_t(30000));
-    TIFFSetField(tiff, TIFFTAG_IMAGELENGTH, std::uint32_t(30000));
-    TIFFSetField(tiff, TIFFTAG_BITSPERSAMPLE, std::uint16_t(32));
-    TIFFSetField(tiff, TIFFTAG_SAMPLESPERPIXEL, std::uint16_t(1));
-    TIFFSetField(tiff, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_IEEEFP);
-    TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
-    TIFFSetField(tiff, TIFFTAG_ROWSPERSTRIP, std::uint32_t(30000));
-    TIFFSetField(tiff, TIFFTAG_COMPRESSION, COMPRESSION_ADOBE_DEFLATE);
-    char raw[16] = {};
-    ASSERT_EQ(TIFFWriteRawStrip(tiff, 0, raw, sizeof(raw)), tmsize_t(sizeof(raw)));
-    TIFFClose(tiff);
-  }
-  writeFile(dir / "lying" / "meta.json", metaJson(0.05, 0.05));
+  ASSERT_NO_FATAL_FAILURE(writeDeclaredGrid(dir / "lying", 30000, 30000, 16));
   const std::string m = errorOf([&] { readTifxyzGrid(dir / "lying"); }, Status::InvalidInput);
   EXPECT_TRUE(contains(m, (dir / "lying" / "x.tif").string())) << m;
   EXPECT_TRUE(contains(m, "30000 x 30000")) << m;
@@ -612,32 +589,13 @@ TEST(TifxyzReader, RefusesGridsOverTheCellLimitBeforeAllocating) {
   // for Deflate's largest ratio (a shorter strip is a corrupt file: InvalidInput): the reader must
   // stop at the cell limit before decoding or allocating anything.
   TempDir dir;
-  fs::create_directories(dir / "huge");
-  for (const char* name : {"x.tif", "y.tif", "z.tif"}) {
-    TIFF* tiff = TIFFOpen((dir / "huge" / name).c_str(), "w");
-    ASSERT_NE(tiff, nullptr);
-    TIFFSetField(tiff, TIFFTAG_IMAGEWIDTH, std::uint32_t(32769));
-    TIFFSetField(tiff, TIFFTAG_IMAGELENGTH, std::uint32_t(32768));
-    TIFFSetField(tiff, TIFFTAG_BITSPERSAMPLE, std::uint16_t(32));
-    TIFFSetField(tiff, TIFFTAG_SAMPLESPERPIXEL, std::uint16_t(1));
-    TIFFSetField(tiff, TIFFTAG_SAMPLEFORMAT, SAMPLEFORMAT_IEEEFP);
-    TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
-    TIFFSetField(tiff, TIFFTAG_ROWSPERSTRIP, std::uint32_t(32768));
-    TIFFSetField(tiff, TIFFTAG_COMPRESSION, COMPRESSION_ADOBE_DEFLATE);
-    std::vector<char> raw(4200000);
-    ASSERT_EQ(TIFFWriteRawStrip(tiff, 0, raw.data(), tmsize_t(raw.size())), tmsize_t(raw.size()));
-    TIFFClose(tiff);
-  }
-  writeFile(dir / "huge" / "meta.json", metaJson(0.05, 0.05));
+  ASSERT_NO_FATAL_FAILURE(writeDeclaredGrid(dir / "huge", 32769, 32768, 4200000));
   const std::string m = errorOf([&] { readTifxyzGrid(dir / "huge"); }, Status::OutOfMemory);
   EXPECT_TRUE(contains(m, "x.tif")) << m;
   EXPECT_TRUE(contains(m, "32769 x 32768")) << m;
 }
 
-TEST(TifxyzReader, ReportsProgress) {
-  TempDir dir;
-  Planes p = makePlanes(5, 4, 20.0f);
-  writeFolder(dir / "seg", p, metaJson(0.05, 0.05));
+TEST_F(TifxyzValidFolder, ReportsProgress) {
   ReadOptions options;
   double last = -1.0;
   options.progress = Progress([&](double fraction, std::string_view) {

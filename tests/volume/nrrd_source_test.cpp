@@ -12,9 +12,6 @@
 
 namespace {
 
-namespace fs = std::filesystem;
-using unfurl::Status;
-using unfurl::volume::detail::openNrrdSource;
 using namespace unfurl::test;
 
 constexpr int kW = 64, kH = 64, kD = 32;
@@ -33,15 +30,7 @@ TEST(NrrdSource, ReadsRawAttachedLittleEndianVoxelForVoxel) {
                                    "spacing:=not a field\n\n") +
                                 bytesOf(volume, false));
   const auto source = openNrrdSource(dir / "v.nrrd");
-  const auto& info = source->info();
-  EXPECT_EQ(info.format, "nrrd");
-  EXPECT_EQ(info.dtype, "uint16");
-  EXPECT_EQ(info.width, kW);
-  EXPECT_EQ(info.height, kH);
-  EXPECT_EQ(info.depth, kD);
-  ASSERT_TRUE(info.voxelSizeUm.has_value());
-  EXPECT_DOUBLE_EQ(*info.voxelSizeUm, 7.91);
-  EXPECT_TRUE(info.warnings.empty());
+  expectCleanInfo(source->info(), "nrrd", "uint16", kW, kH, kD, 7.91);
   expectVoxelForVoxel(*source, volume);
 }
 

@@ -11,9 +11,6 @@
 
 namespace {
 
-namespace fs = std::filesystem;
-using unfurl::Status;
-using unfurl::volume::detail::openSliceSource;
 using namespace unfurl::test;
 
 constexpr int kW = 12, kH = 7, kD = 3;

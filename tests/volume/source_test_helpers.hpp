@@ -17,8 +17,15 @@
 #include <vector>
 
 #include "slice_source.hpp"
+#include "unfurl/core/error.hpp"
 
 namespace unfurl::test {
+
+// The names every slice source test uses (they say `using namespace unfurl::test;`).
+namespace fs = std::filesystem;
+using unfurl::Status;
+using volume::detail::openMetaImageSource, volume::detail::openNrrdSource, volume::detail::openSliceSource,
+    volume::detail::openTiffSource;
 
 /// 65535 at the origin, then falling in steps of 97: covers values >= 2^15 and the full range.
 inline std::uint16_t pattern16(int x, int y, int z) {
@@ -202,5 +209,19 @@ void expectVoxelForVoxel(volume::detail::SliceSource& source, const std::vector<
 
 /// True when `text` contains `part`.
 inline bool contains(std::string_view text, std::string_view part) { return text.find(part) != std::string_view::npos; }
+
+/// The header fields a reader reports for a width × height × depth file of `dtype` with a voxel size
+/// of `voxelSizeUm` and nothing to warn about.
+inline void expectCleanInfo(const volume::detail::SliceSourceInfo& info, const std::string& format,
+                            const std::string& dtype, int width, int height, int depth, double voxelSizeUm) {
+  EXPECT_EQ(info.format, format);
+  EXPECT_EQ(info.dtype, dtype);
+  EXPECT_EQ(info.width, width);
+  EXPECT_EQ(info.height, height);
+  EXPECT_EQ(info.depth, depth);
+  ASSERT_TRUE(info.voxelSizeUm.has_value());
+  EXPECT_DOUBLE_EQ(*info.voxelSizeUm, voxelSizeUm);
+  EXPECT_TRUE(info.warnings.empty());
+}
 
 }  // namespace unfurl::test

@@ -8,12 +8,10 @@
 #include "slice_source.hpp"
 #include "source_test_helpers.hpp"
 #include "test_support.hpp"
+#include "tiff_writers.hpp"
 
 namespace {
 
-namespace fs = std::filesystem;
-using unfurl::Status;
-using unfurl::volume::detail::openTiffSource;
 using namespace unfurl::test;
 
 constexpr int kW = 64, kH = 48, kD = 6;
@@ -350,18 +348,7 @@ TEST(TiffSource, RefusesAHugeDeclaredSliceInASmallFileWhenOpened) {
   for (const std::uint16_t compression : {COMPRESSION_NONE, COMPRESSION_ADOBE_DEFLATE}) {
     SCOPED_TRACE(compression);
     const fs::path path = dir / "huge.tif";
-    TIFF* tiff = TIFFOpen(path.c_str(), "w");
-    ASSERT_NE(tiff, nullptr);
-    TIFFSetField(tiff, TIFFTAG_IMAGEWIDTH, std::uint32_t(40000));
-    TIFFSetField(tiff, TIFFTAG_IMAGELENGTH, std::uint32_t(40000));
-    TIFFSetField(tiff, TIFFTAG_BITSPERSAMPLE, std::uint16_t(16));
-    TIFFSetField(tiff, TIFFTAG_SAMPLESPERPIXEL, std::uint16_t(1));
-    TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC, PHOTOMETRIC_MINISBLACK);
-    TIFFSetField(tiff, TIFFTAG_COMPRESSION, compression);
-    TIFFSetField(tiff, TIFFTAG_ROWSPERSTRIP, std::uint32_t(40000));
-    char raw[64] = {};
-    ASSERT_EQ(TIFFWriteRawStrip(tiff, 0, raw, sizeof(raw)), tmsize_t(sizeof(raw)));
-    TIFFClose(tiff);
+    ASSERT_NO_FATAL_FAILURE(writeOneStripTiff(path, 40000, 40000, 16, 0, compression, 64));
     const std::string m = errorOf([&] { openTiffSource(path); }, Status::Io);
     EXPECT_TRUE(contains(m, path.string())) << m;
     EXPECT_TRUE(contains(m, "40000 x 40000 uint16")) << m;
