@@ -3,10 +3,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
 #include <vector>
 
 #include "test_support.hpp"
+#include "tiled_image_fixtures.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/tiled_image.hpp"
 
@@ -28,14 +30,8 @@ void writePatternTile(TiledExrWriter& writer, int width, int height, int tile, i
   writer.writeTile(tx, ty, buffer.data(), stride * sizeof(float));
 }
 
-std::vector<std::pair<int, int>> shuffledTiles(int tilesX, int tilesY, unsigned seed) {
-  std::vector<std::pair<int, int>> order;
-  for (int ty = 0; ty < tilesY; ++ty)
-    for (int tx = 0; tx < tilesX; ++tx) order.emplace_back(tx, ty);
-  std::mt19937 rng(seed);
-  std::shuffle(order.begin(), order.end(), rng);
-  return order;
-}
+using test::shuffledTiles;
+using test::unwritableFolder;
 
 void writePatternFile(const fs::path& path, int width, int height, const TiledExrOptions& options, unsigned seed) {
   TiledExrWriter writer(path, width, height, options);
@@ -43,15 +39,6 @@ void writePatternFile(const fs::path& path, int width, int height, const TiledEx
     writePatternTile(writer, width, height, options.tileSize, tx, ty);
   }
   writer.commit();
-}
-
-fs::path unwritableFolder(const test::TempDir& dir) {
-  fs::create_directory(dir / "ro");
-  fs::permissions(dir / "ro", fs::perms::owner_read | fs::perms::owner_exec);
-  std::FILE* probe = std::fopen((dir / "ro" / "probe").c_str(), "wb");
-  if (!probe) return dir / "ro";
-  std::fclose(probe);
-  return "/proc";  // root: permissions are not enforced, /proc refuses new files
 }
 
 }  // namespace
@@ -117,14 +104,10 @@ TEST(TiledExr, SameTilesInTheSameOrderGiveIdenticalBytes) {
   test::TempDir dir;
   TiledExrOptions options;
   options.tileSize = 16;
-  writePatternFile(dir / "a.exr", 50, 33, options, 11);
-  writePatternFile(dir / "b.exr", 50, 33, options, 11);
-  EXPECT_EQ(test::readFile(dir / "a.exr"), test::readFile(dir / "b.exr"));
   // RANDOM_Y stores tiles in write order: another order gives other bytes, identical pixels.
-  writePatternFile(dir / "c.exr", 50, 33, options, 12);
-  EXPECT_NE(test::readFile(dir / "a.exr"), test::readFile(dir / "c.exr"));
-  const ImageF a = readExr(dir / "a.exr"), c = readExr(dir / "c.exr");
-  EXPECT_TRUE(std::equal(a.data(), a.data() + a.size(), c.data()));
+  test::expectBytesFollowTheTileOrder(
+      dir, "exr", 11, [&](const fs::path& path, unsigned seed) { writePatternFile(path, 50, 33, options, seed); },
+      [](const fs::path& path) { return readExr(path); });
 }
 
 TEST(TiledExr, MissingTileFailsCommitAndLeavesNoFile) {
@@ -132,23 +115,19 @@ TEST(TiledExr, MissingTileFailsCommitAndLeavesNoFile) {
   TiledExrOptions options;
   options.tileSize = 16;
   TiledExrWriter writer(dir / "m.exr", 40, 20, options);
-  for (auto [tx, ty] : shuffledTiles(3, 2, 5)) {
-    if (tx == 2 && ty == 0) continue;
-    writePatternTile(writer, 40, 20, 16, tx, ty);
-  }
-  test::expectError([&] { writer.commit(); }, Status::InvalidInput, {"m.exr", "1 of 6 tiles", "(2, 0)"});
-  EXPECT_TRUE(fs::is_empty(dir.path()));
+  test::expectAMissingTileFailsCommit(
+      dir, "m.exr", 2, 0, [&](int tx, int ty) { writePatternTile(writer, 40, 20, 16, tx, ty); },
+      [&] { writer.commit(); });
 }
 
 TEST(TiledExr, DestructionWithoutCommitLeavesNoFile) {
   test::TempDir dir;
-  {
-    TiledExrWriter writer(dir / "d.exr", 20, 20, {});
+  test::expectDestructionWithoutCommitLeavesNoFile(dir, [&] {
+    auto writer = std::make_unique<TiledExrWriter>(dir / "d.exr", 20, 20, TiledExrOptions{});
     std::vector<float> tile(20 * 20, 0.5f);
-    writer.writeTile(0, 0, tile.data(), 80);
-    EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
-  }
-  EXPECT_TRUE(fs::is_empty(dir.path()));
+    writer->writeTile(0, 0, tile.data(), 80);
+    return writer;
+  });
 }
 
 TEST(TiledExr, RejectsBadTilesSizesKeysAndFolders) {
@@ -157,10 +136,8 @@ TEST(TiledExr, RejectsBadTilesSizesKeysAndFolders) {
   options.tileSize = 16;
   TiledExrWriter writer(dir / "t.exr", 20, 20, options);
   std::vector<float> tile(16 * 16, 1.0f);
-  test::expectError([&] { writer.writeTile(0, 2, tile.data(), 64); }, Status::InvalidInput, {"t.exr", "(0, 2)"});
-  test::expectError([&] { writer.writeTile(0, 0, tile.data(), 60); }, Status::InvalidInput, {"row stride 60"});
-  writer.writeTile(0, 0, tile.data(), 64);
-  test::expectError([&] { writer.writeTile(0, 0, tile.data(), 64); }, Status::InvalidInput, {"written twice"});
+  test::expectTheTileChecks("t.exr", 0, 2, 64, 60,
+                            [&](int tx, int ty, std::size_t stride) { writer.writeTile(tx, ty, tile.data(), stride); });
 
   test::expectError([&] { TiledExrWriter(dir / "no" / "x.exr", 20, 20, options); }, Status::Io,
                     {"x.exr", "does not exist"});
@@ -263,11 +240,9 @@ TEST(MultiPartExr, PartsComeBackInOrderWithTheirNamesAttributesAndValues) {
 
 TEST(MultiPartExr, SameTilesInTheSameOrderGiveIdenticalBytes) {
   test::TempDir dir;
-  writeMultiPartPattern(dir / "a.exr", 40, 33, 16, 5);
-  writeMultiPartPattern(dir / "b.exr", 40, 33, 16, 5);
-  EXPECT_EQ(test::readFile(dir / "a.exr"), test::readFile(dir / "b.exr"));
-  writeMultiPartPattern(dir / "c.exr", 40, 33, 16, 6);
-  EXPECT_NE(test::readFile(dir / "a.exr"), test::readFile(dir / "c.exr"));
+  test::expectBytesFollowTheTileOrder(
+      dir, "exr", 5, [&](const fs::path& path, unsigned seed) { writeMultiPartPattern(path, 40, 33, 16, seed); },
+      nullptr);
 }
 
 TEST(MultiPartExr, MissingTileOrDestructionLeavesNoFile) {

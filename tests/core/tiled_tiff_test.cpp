@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
 #include <numeric>
 #include <random>
 #include <vector>
 
 #include "test_support.hpp"
+#include "tiled_image_fixtures.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/tiled_image.hpp"
 
@@ -52,26 +54,8 @@ void writePatternTile(TiledTiffWriter& writer, TileSampleType type, int width, i
   writer.writeTile(tx, ty, buffer.data(), stride);
 }
 
-/// A folder files cannot be created in: a read-only folder in `dir`, or /proc when permissions are
-/// not enforced (running as root).
-fs::path unwritableFolder(const test::TempDir& dir) {
-  fs::create_directory(dir / "ro");
-  fs::permissions(dir / "ro", fs::perms::owner_read | fs::perms::owner_exec);
-  std::FILE* probe = std::fopen((dir / "ro" / "probe").c_str(), "wb");
-  if (!probe) return dir / "ro";
-  std::fclose(probe);
-  return "/proc";
-}
-
-/// Tile indices (tx, ty) in a shuffled order (fixed seed).
-std::vector<std::pair<int, int>> shuffledTiles(int tilesX, int tilesY, unsigned seed) {
-  std::vector<std::pair<int, int>> order;
-  for (int ty = 0; ty < tilesY; ++ty)
-    for (int tx = 0; tx < tilesX; ++tx) order.emplace_back(tx, ty);
-  std::mt19937 rng(seed);
-  std::shuffle(order.begin(), order.end(), rng);
-  return order;
-}
+using test::shuffledTiles;
+using test::unwritableFolder;
 
 void writePatternFile(const fs::path& path, int width, int height, const TiledTiffOptions& options, unsigned seed) {
   TiledTiffWriter writer(path, width, height, options);
@@ -168,14 +152,10 @@ TEST(TiledTiff, SameTilesInTheSameOrderGiveIdenticalBytes) {
   TiledTiffOptions options;
   options.tileSize = 16;
   options.compression = TiffCompression::Deflate;
-  writePatternFile(dir / "a.tif", 50, 33, options, 11);
-  writePatternFile(dir / "b.tif", 50, 33, options, 11);
-  EXPECT_EQ(test::readFile(dir / "a.tif"), test::readFile(dir / "b.tif"));
   // Another order stores the tiles in another order: different bytes, identical pixels.
-  writePatternFile(dir / "c.tif", 50, 33, options, 12);
-  EXPECT_NE(test::readFile(dir / "a.tif"), test::readFile(dir / "c.tif"));
-  const ImageF a = readTiffAsFloat(dir / "a.tif"), c = readTiffAsFloat(dir / "c.tif");
-  EXPECT_TRUE(std::equal(a.data(), a.data() + a.size(), c.data()));
+  test::expectBytesFollowTheTileOrder(
+      dir, "tif", 11, [&](const fs::path& path, unsigned seed) { writePatternFile(path, 50, 33, options, seed); },
+      [](const fs::path& path) { return readTiffAsFloat(path); });
 }
 
 TEST(TiledTiff, MissingTileFailsCommitAndLeavesNoFile) {
@@ -185,23 +165,19 @@ TEST(TiledTiff, MissingTileFailsCommitAndLeavesNoFile) {
   TiledTiffWriter writer(dir / "m.tif", 40, 20, options);  // 3 x 2 tiles
   ASSERT_EQ(writer.tilesX(), 3);
   ASSERT_EQ(writer.tilesY(), 2);
-  for (auto [tx, ty] : shuffledTiles(3, 2, 5)) {
-    if (tx == 1 && ty == 1) continue;
-    writePatternTile(writer, options.sampleType, 40, 20, 16, tx, ty);
-  }
-  test::expectError([&] { writer.commit(); }, Status::InvalidInput, {"m.tif", "1 of 6 tiles", "(1, 1)"});
-  EXPECT_TRUE(fs::is_empty(dir.path()));
+  test::expectAMissingTileFailsCommit(
+      dir, "m.tif", 1, 1, [&](int tx, int ty) { writePatternTile(writer, options.sampleType, 40, 20, 16, tx, ty); },
+      [&] { writer.commit(); });
 }
 
 TEST(TiledTiff, DestructionWithoutCommitLeavesNoFile) {
   test::TempDir dir;
-  {
-    TiledTiffWriter writer(dir / "d.tif", 20, 20, {});
+  test::expectDestructionWithoutCommitLeavesNoFile(dir, [&] {
+    auto writer = std::make_unique<TiledTiffWriter>(dir / "d.tif", 20, 20, TiledTiffOptions{});
     std::vector<std::uint16_t> tile(20 * 20, 5);
-    writer.writeTile(0, 0, tile.data(), 40);
-    EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
-  }
-  EXPECT_TRUE(fs::is_empty(dir.path()));
+    writer->writeTile(0, 0, tile.data(), 40);
+    return writer;
+  });
 }
 
 TEST(TiledTiff, RejectsBadTilesSizesAndFolders) {
@@ -210,10 +186,8 @@ TEST(TiledTiff, RejectsBadTilesSizesAndFolders) {
   options.tileSize = 16;
   TiledTiffWriter writer(dir / "t.tif", 20, 20, options);
   std::vector<std::uint16_t> tile(16 * 16, 1);
-  test::expectError([&] { writer.writeTile(2, 0, tile.data(), 32); }, Status::InvalidInput, {"t.tif", "(2, 0)"});
-  test::expectError([&] { writer.writeTile(0, 0, tile.data(), 30); }, Status::InvalidInput, {"row stride 30"});
-  writer.writeTile(0, 0, tile.data(), 32);
-  test::expectError([&] { writer.writeTile(0, 0, tile.data(), 32); }, Status::InvalidInput, {"written twice"});
+  test::expectTheTileChecks("t.tif", 2, 0, 32, 30,
+                            [&](int tx, int ty, std::size_t stride) { writer.writeTile(tx, ty, tile.data(), stride); });
 
   test::expectError([&] { TiledTiffWriter(dir / "no" / "x.tif", 20, 20, options); }, Status::Io,
                     {"x.tif", "does not exist"});
