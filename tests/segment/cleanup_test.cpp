@@ -162,21 +162,7 @@ TEST(Cleanup, OrientsEachComponentByItsOwnMajority) {
 }
 
 TEST(Cleanup, ReportsAMoebiusStripAsNonOrientable) {
-  Mesh mesh;
-  const int n = 8;
-  for (int i = 0; i < n; ++i) {
-    const double t = 2 * kPi * i / n;
-    for (double s : {0.5, -0.5}) {
-      const double r = 2 + s * std::cos(t / 2);
-      mesh.positions.push_back({r * std::cos(t), r * std::sin(t), s * std::sin(t / 2)});
-    }
-  }
-  for (int i = 0; i < n; ++i) {
-    std::uint32_t nextTop = 2 * ((i + 1) % n), nextBottom = nextTop + 1;
-    if (i == n - 1) std::swap(nextTop, nextBottom);
-    mesh.faces.push_back({std::uint32_t(2 * i), std::uint32_t(2 * i + 1), nextBottom});
-    mesh.faces.push_back({std::uint32_t(2 * i), nextBottom, nextTop});
-  }
+  Mesh mesh = test::makeMoebiusStrip(8);
   const CleanupReport report = cleanup(mesh);
   EXPECT_EQ(report.nonOrientableComponents, 1u);
   EXPECT_EQ(diagnose(mesh).inconsistentEdges, 1u);  // one edge must stay inconsistent
@@ -285,12 +271,7 @@ TEST(Cleanup, RejectsInvalidInput) {
   options.weldTolerance = -1.0;
   EXPECT_THROW(cleanup(mesh, options), InvalidInputError);
   mesh.faces.push_back({0, 1, 9});
-  try {
-    cleanup(mesh);
-    FAIL() << "expected InvalidInputError";
-  } catch (const InvalidInputError& e) {
-    EXPECT_NE(std::string(e.what()).find("face 2 references vertex 9"), std::string::npos) << e.what();
-  }
+  test::expectError([&] { cleanup(mesh); }, Status::InvalidInput, {"face 2 references vertex 9"});
 }
 
 TEST(Cleanup, IsDeterministic) {

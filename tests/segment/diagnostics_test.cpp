@@ -14,6 +14,7 @@ namespace unfurl::segment {
 namespace {
 
 using test::makeGrid;
+using test::makeMoebiusStrip;
 using test::makeTetrahedron;
 
 /// Appends `other` to `mesh` as a separate piece (indices shifted).
@@ -51,26 +52,6 @@ Mesh makeTorus(int n, int m) {
       mesh.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
       mesh.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
     }
-  }
-  return mesh;
-}
-
-/// A Möbius strip of n quads (2n triangles); the last quad closes the strip with a half twist.
-Mesh makeMoebius(int n) {
-  Mesh mesh;
-  for (int i = 0; i < n; ++i) {
-    const double t = 2 * kPi * i / n;
-    for (double s : {0.5, -0.5}) {
-      const double r = 2 + s * std::cos(t / 2);
-      mesh.positions.push_back({r * std::cos(t), r * std::sin(t), s * std::sin(t / 2)});
-    }
-  }
-  for (int i = 0; i < n; ++i) {
-    const std::uint32_t top = 2 * i, bottom = 2 * i + 1;
-    std::uint32_t nextTop = 2 * ((i + 1) % n), nextBottom = nextTop + 1;
-    if (i == n - 1) std::swap(nextTop, nextBottom);  // the half twist
-    mesh.faces.push_back({top, bottom, nextBottom});
-    mesh.faces.push_back({top, nextBottom, nextTop});
   }
   return mesh;
 }
@@ -147,7 +128,7 @@ TEST(Diagnostics, TorusHasGenusOne) {
 
 TEST(Diagnostics, MoebiusStripIsNotOrientable) {
   const int n = 10;
-  const MeshDiagnostics d = diagnose(makeMoebius(n));
+  const MeshDiagnostics d = diagnose(makeMoebiusStrip(n));
   EXPECT_EQ(d.eulerCharacteristic, 0);
   EXPECT_EQ(d.boundaryLoops, 1u);
   EXPECT_EQ(d.boundaryLoopLengths.front(), std::size_t(2 * n));  // one boundary that goes round twice

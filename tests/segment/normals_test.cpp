@@ -227,12 +227,7 @@ TEST(Normals, RejectsBadInput) {
   options.smoothingRadius = -1.0;
   EXPECT_THROW(computeVertexNormals(mesh, options), InvalidInputError);
   mesh.faces.push_back({0, 1, 4});
-  try {
-    computeVertexNormals(mesh);
-    FAIL() << "expected InvalidInputError";
-  } catch (const InvalidInputError& e) {
-    EXPECT_NE(std::string(e.what()).find("face 2 references vertex 4"), std::string::npos) << e.what();
-  }
+  test::expectError([&] { computeVertexNormals(mesh); }, Status::InvalidInput, {"face 2 references vertex 4"});
 }
 
 }  // namespace

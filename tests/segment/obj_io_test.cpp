@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "mesh_io_fixtures.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/io.hpp"
@@ -18,13 +19,9 @@ namespace {
 
 using test::expectError;
 
-/// Expects readObj on `text` to fail with InvalidInputError naming the file and `line`.
+/// Expects readObj of `text` (in bad.obj) to fail naming the file, `line` (when not 0) and `what`.
 void expectInvalidObj(const std::string& text, std::size_t line, const std::string& what) {
-  test::TempDir dir;
-  const auto path = dir / "bad.obj";
-  test::writeFile(path, text);
-  expectError([&] { readObj(path); }, Status::InvalidInput,
-              {"bad.obj", line ? "line " + std::to_string(line) + ":" : std::string(), what});
+  test::expectInvalidMeshText([](const auto& path) { readObj(path); }, "bad.obj", text, line, what);
 }
 
 bool sameBits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
@@ -243,59 +240,48 @@ TEST(ObjReader, UnreferencedVerticesGetZeroAttributes) {
   EXPECT_EQ(r.mesh.normals[0], (Vec3d{0, 1, 0}));
 }
 
-TEST(ObjReader, RejectsIndexZero) { expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", 4, "index 0"); }
+namespace {
 
-TEST(ObjReader, RejectsFacesWithFewerThanThreeCorners) {
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", 4, "at least 3 corners, found 2");
+/// Files readObj must refuse.
+const test::InvalidMeshText kInvalidObj[] = {
+    {"IndexZero", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n", 4, "index 0"},
+    {"FacesWithFewerThanThreeCorners", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", 4, "at least 3 corners, found 2"},
+    {"OutOfRangeIndexNamingTheFaceLine", "v 0 0 0\nv 1 0 0\nf 1 2 3\nv 0 1 0\nf 1 2 4\nv 1 1 1\nf 1 2 6\n", 7,
+     "face references vertex 6, but the file has 4 vertices"},
+    {"OutOfRangeTextureAndNormalIndices1", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/2 3/1\n", 5,
+     "face references texture coordinate 2, but the file has 1 texture coordinates"},
+    {"OutOfRangeTextureAndNormalIndices2", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//1 2//1 3//1\n", 4,
+     "face references normal 1, but the file has 0 normals"},
+    {"RelativeIndexBeforeTheFirstVertex", "v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n", 3, "relative vertex index -3"},
+    {"MalformedNumbers1", "v 0 0 0\nv 1 0x1 0\nv 0 1 0\nf 1 2 3\n", 2, "malformed number '0x1'"},
+    {"MalformedNumbers2", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 zero\nf 1 2 3\n", 4, "malformed number 'zero'"},
+    {"MalformedNumbers3", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1e999\nf 1 2 3\n", 4, "malformed number"},
+    {"MalformedFaceCorners1", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3x\n", 4, "malformed face corner '3x'"},
+    {"MalformedFaceCorners2", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/ 2 3\n", 4, "malformed face corner '1/'"},
+    {"MalformedFaceCorners3", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/ 2 3\n", 4, "malformed face corner"},
+    {"MalformedFaceCorners4", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1/1 2 3\n", 4, "malformed face corner"},
+    {"VerticesWithTooFewOrTooManyValues1", "v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", 1,
+     "vertex needs 3 coordinates, found 2"},
+    {"VerticesWithTooFewOrTooManyValues2", "v 0 0 0 1 2 3 4 5\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", 1,
+     "too many values for a vertex"},
+    {"VerticesWithTooFewOrTooManyValues3", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 1\nf 1 2 3\n", 4,
+     "normal needs 3 values, found 2"},
+    {"NanCoordinates", "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", 2, "non-finite vertex coordinate"},
+    {"InfiniteCoordinates1", "v 0 0 0\nv 1 0 0\nv -inf 1 0\nf 1 2 3\n", 3, "non-finite vertex coordinate"},
+    {"InfiniteCoordinates2", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn inf 0 0\nf 1 2 3\n", 4, "non-finite normal"},
+    {"NulBytes", "v 0 0 0\nv 1 0 0\nv 0 1\0 0\nf 1 2 3\n"s, 3, "byte 0x00 at column 6: not a text file"},
+    {"FilesWithoutFaces", "# only vertices\nv 0 0 0\nv 1 0 0\nv 0 1 0\n", 4, "without any face (3 vertices read)"},
+};
+
+class ObjReaderRejects : public testing::TestWithParam<test::InvalidMeshText> {};
+
+}  // namespace
+
+TEST_P(ObjReaderRejects, TheFileNamingTheLineAndTheProblem) {
+  expectInvalidObj(GetParam().text, GetParam().line, GetParam().what);
 }
 
-TEST(ObjReader, RejectsOutOfRangeIndexNamingTheFaceLine) {
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nf 1 2 3\nv 0 1 0\nf 1 2 4\nv 1 1 1\nf 1 2 6\n", 7,
-                   "face references vertex 6, but the file has 4 vertices");
-}
-
-TEST(ObjReader, RejectsOutOfRangeTextureAndNormalIndices) {
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/2 3/1\n", 5,
-                   "face references texture coordinate 2, but the file has 1 texture coordinates");
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//1 2//1 3//1\n", 4,
-                   "face references normal 1, but the file has 0 normals");
-}
-
-TEST(ObjReader, RejectsRelativeIndexBeforeTheFirstVertex) {
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nf -1 -2 -3\nv 0 1 0\n", 3, "relative vertex index -3");
-}
-
-TEST(ObjReader, RejectsMalformedNumbers) {
-  expectInvalidObj("v 0 0 0\nv 1 0x1 0\nv 0 1 0\nf 1 2 3\n", 2, "malformed number '0x1'");
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 zero\nf 1 2 3\n", 4, "malformed number 'zero'");
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1e999\nf 1 2 3\n", 4, "malformed number");
-}
-
-TEST(ObjReader, RejectsMalformedFaceCorners) {
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3x\n", 4, "malformed face corner '3x'");
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/ 2 3\n", 4, "malformed face corner '1/'");
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/ 2 3\n", 4, "malformed face corner");
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1/1/1 2 3\n", 4, "malformed face corner");
-}
-
-TEST(ObjReader, RejectsVerticesWithTooFewOrTooManyValues) {
-  expectInvalidObj("v 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", 1, "vertex needs 3 coordinates, found 2");
-  expectInvalidObj("v 0 0 0 1 2 3 4 5\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", 1, "too many values for a vertex");
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 1\nf 1 2 3\n", 4, "normal needs 3 values, found 2");
-}
-
-TEST(ObjReader, RejectsNanCoordinates) {
-  expectInvalidObj("v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n", 2, "non-finite vertex coordinate");
-}
-
-TEST(ObjReader, RejectsInfiniteCoordinates) {
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv -inf 1 0\nf 1 2 3\n", 3, "non-finite vertex coordinate");
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nvn inf 0 0\nf 1 2 3\n", 4, "non-finite normal");
-}
-
-TEST(ObjReader, RejectsNulBytes) {
-  expectInvalidObj("v 0 0 0\nv 1 0 0\nv 0 1\0 0\nf 1 2 3\n"s, 3, "byte 0x00 at column 6: not a text file");
-}
+INSTANTIATE_TEST_SUITE_P(Cases, ObjReaderRejects, testing::ValuesIn(kInvalidObj), test::caseName);
 
 TEST(ObjReader, RejectsBinaryData) {
   std::string bytes = "v 0 0 0\n";
@@ -307,10 +293,6 @@ TEST(ObjReader, RejectsEmptyFile) {
   test::TempDir dir;
   test::writeFile(dir / "empty.obj", "");
   expectError([&] { readObj(dir / "empty.obj"); }, Status::InvalidInput, {"empty.obj", "empty"});
-}
-
-TEST(ObjReader, RejectsFilesWithoutFaces) {
-  expectInvalidObj("# only vertices\nv 0 0 0\nv 1 0 0\nv 0 1 0\n", 4, "without any face (3 vertices read)");
 }
 
 TEST(ObjReader, MissingFileIsAnIoError) {

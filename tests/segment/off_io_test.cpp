@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "mesh_io_fixtures.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/io.hpp"
@@ -18,11 +19,9 @@ namespace {
 
 using test::expectError;
 
+/// Expects readOff of `text` (in bad.off) to fail naming the file, `line` (when not 0) and `what`.
 void expectInvalidOff(const std::string& text, std::size_t line, const std::string& what) {
-  test::TempDir dir;
-  const auto path = dir / "bad.off";
-  test::writeFile(path, text);
-  expectError([&] { readOff(path); }, Status::InvalidInput, {"bad.off", "line " + std::to_string(line) + ":", what});
+  test::expectInvalidMeshText([](const auto& path) { readOff(path); }, "bad.off", text, line, what);
 }
 
 ReadResult readText(const std::string& text) {
@@ -111,79 +110,54 @@ TEST(OffReader, AcceptsAMissingHeaderKeyword) {
   EXPECT_EQ(readText("3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").mesh.faceCount(), 1u);
 }
 
-TEST(OffReader, RejectsTruncatedVertices) {
-  expectInvalidOff(
-      "OFF\n4 2 0\n0.000000000 0.000000000 0.000000000\n1.000000000 0.000000000 0.000000000\n"
-      "1.000000000 1.000000000 0.000000000\n",
-      5, "truncated: the header declares 4 vertices, found 3");
+namespace {
+
+/// Files readOff must refuse.
+const test::InvalidMeshText kInvalidOff[] = {
+    {"TruncatedVertices",
+     "OFF\n4 2 0\n0.000000000 0.000000000 0.000000000\n1.000000000 0.000000000 0.000000000\n"
+     "1.000000000 1.000000000 0.000000000\n",
+     5, "truncated: the header declares 4 vertices, found 3"},
+    {"TruncatedFaces", "OFF\n4 2 0\n" + kSquare + "3 0 1 2\n", 7, "declares 2 faces, found 1"},
+    {"CountsLargerThanTheFileBeforeAllocating1", "OFF\n1000000 2000000 0\n0 0 0\n3 0 0 0\n", 2, "only 14 bytes follow"},
+    // Beyond the 32-bit index limit too: a short file is truncated (a lying header), not a mesh too
+    // big for unfurl (OutOfMemory is for counts the file's bytes could hold).
+    {"CountsLargerThanTheFileBeforeAllocating2", "OFF\n1000000000000 1 0\n0 0 0\n", 2,
+     "truncated: the header declares 1000000000000 vertices"},
+    {"CountsLargerThanTheFileBeforeAllocating3", "OFF\n1 42949672951 0\n0 0 0\n", 2, "42949672951 faces"},
+    {"VerticesWithTooFewValues1", "OFF\n3 1 0\n0 0 0\n1.00000 0.00000\n0 1 0\n3 0 1 2\n", 4, "vertex needs 3 values"},
+    {"VerticesWithTooFewValues2", "NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0\n0 1 0 0 0 1\n3 0 1 2\n", 4, "x y z nx ny nz"},
+    {"VerticesWithTooManyValues", "OFF\n3 1 0\n0 0 0\n1 0 0 1 2 3 4 5 6 7 8 9 10\n0 1 0\n3 0 1 2\n", 4,
+     "too many values"},
+    {"FacesWithTooManyValues", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 1 1 1 1 1\n", 6, "too many values"},
+    {"FacesWithTooFewIndices", "OFF\n4 1 0\n" + kSquare + "4 0 1 2\n", 7, "declares 4 corners but lists 3"},
+    {"IndicesOutOfRange1", "OFF\n4 2 0\n" + kSquare + "3 0 1 2\n3 0 2 4\n", 8,
+     "references vertex 4, but the file has 4"},
+    {"IndicesOutOfRange2", "OFF\n4 1 0\n" + kSquare + "3 0 -1 2\n", 7, "references vertex -1"},
+    {"FacesWithFewerThanThreeCorners", "OFF\n4 1 0\n" + kSquare + "2 0 1\n", 7, "at least 3 corners, found 2"},
+    {"MalformedNumbers1", "OFF\n3 1 0\n0 0 0\n1 0,5 0\n0 1 0\n3 0 1 2\n", 4, "malformed number '0,5'"},
+    {"MalformedNumbers2", "OFF\nthree 1 0\n", 2, "malformed count 'three'"},
+    {"MalformedNumbers3", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2.5\n", 6, "malformed vertex index '2.5'"},
+    {"NonFiniteCoordinates1", "OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n", 4, "non-finite vertex coordinate"},
+    {"NonFiniteCoordinates2", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 inf 0\n3 0 1 2\n", 5, "non-finite vertex coordinate"},
+    {"OtherDimensions1", "4OFF\n3 1 0\n0 0 0 1\n1 0 0 1\n0 1 0 1\n3 0 1 2\n", 1, "only 3D vertices"},
+    {"OtherDimensions2", "nOFF\n2\n3 1 0\n0 0\n1 0\n0 1\n3 0 1 2\n", 1, "only 3D vertices"},
+    {"BinaryOff", "OFF BINARY\n"s + std::string(40, '\0'), 1, "binary OFF is not supported"},
+    {"OtherFiles1", "ply\nformat ascii 1.0\n", 1, "not an OFF file"},
+    {"OtherFiles2", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1\x01 0\n3 0 1 2\n", 5, "not a text file"},
+    {"DataAfterTheLastFace", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 2 1\n", 7,
+     "unexpected data after the last face"},
+};
+
+class OffReaderRejects : public testing::TestWithParam<test::InvalidMeshText> {};
+
+}  // namespace
+
+TEST_P(OffReaderRejects, TheFileNamingTheLineAndTheProblem) {
+  expectInvalidOff(GetParam().text, GetParam().line, GetParam().what);
 }
 
-TEST(OffReader, RejectsTruncatedFaces) {
-  expectInvalidOff("OFF\n4 2 0\n" + kSquare + "3 0 1 2\n", 7, "declares 2 faces, found 1");
-}
-
-TEST(OffReader, RejectsCountsLargerThanTheFileBeforeAllocating) {
-  expectInvalidOff("OFF\n1000000 2000000 0\n0 0 0\n3 0 0 0\n", 2, "only 14 bytes follow");
-  // Beyond the 32-bit index limit too: a short file is truncated (a lying header), not a mesh too
-  // big for unfurl (OutOfMemory is for counts the file's bytes could hold).
-  expectInvalidOff("OFF\n1000000000000 1 0\n0 0 0\n", 2, "truncated: the header declares 1000000000000 vertices");
-  expectInvalidOff("OFF\n1 42949672951 0\n0 0 0\n", 2, "42949672951 faces");
-}
-
-TEST(OffReader, RejectsVerticesWithTooFewValues) {
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1.00000 0.00000\n0 1 0\n3 0 1 2\n", 4, "vertex needs 3 values");
-  expectInvalidOff("NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0\n0 1 0 0 0 1\n3 0 1 2\n", 4, "x y z nx ny nz");
-}
-
-TEST(OffReader, RejectsVerticesWithTooManyValues) {
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1 0 0 1 2 3 4 5 6 7 8 9 10\n0 1 0\n3 0 1 2\n", 4, "too many values");
-}
-
-TEST(OffReader, RejectsFacesWithTooManyValues) {
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 1 1 1 1 1\n", 6, "too many values");
-}
-
-TEST(OffReader, RejectsFacesWithTooFewIndices) {
-  expectInvalidOff("OFF\n4 1 0\n" + kSquare + "4 0 1 2\n", 7, "declares 4 corners but lists 3");
-}
-
-TEST(OffReader, RejectsIndicesOutOfRange) {
-  expectInvalidOff("OFF\n4 2 0\n" + kSquare + "3 0 1 2\n3 0 2 4\n", 8, "references vertex 4, but the file has 4");
-  expectInvalidOff("OFF\n4 1 0\n" + kSquare + "3 0 -1 2\n", 7, "references vertex -1");
-}
-
-TEST(OffReader, RejectsFacesWithFewerThanThreeCorners) {
-  expectInvalidOff("OFF\n4 1 0\n" + kSquare + "2 0 1\n", 7, "at least 3 corners, found 2");
-}
-
-TEST(OffReader, RejectsMalformedNumbers) {
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1 0,5 0\n0 1 0\n3 0 1 2\n", 4, "malformed number '0,5'");
-  expectInvalidOff("OFF\nthree 1 0\n", 2, "malformed count 'three'");
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2.5\n", 6, "malformed vertex index '2.5'");
-}
-
-TEST(OffReader, RejectsNonFiniteCoordinates) {
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n", 4, "non-finite vertex coordinate");
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1 0 0\n0 inf 0\n3 0 1 2\n", 5, "non-finite vertex coordinate");
-}
-
-TEST(OffReader, RejectsOtherDimensions) {
-  expectInvalidOff("4OFF\n3 1 0\n0 0 0 1\n1 0 0 1\n0 1 0 1\n3 0 1 2\n", 1, "only 3D vertices");
-  expectInvalidOff("nOFF\n2\n3 1 0\n0 0\n1 0\n0 1\n3 0 1 2\n", 1, "only 3D vertices");
-}
-
-TEST(OffReader, RejectsBinaryOff) {
-  expectInvalidOff("OFF BINARY\n"s + std::string(40, '\0'), 1, "binary OFF is not supported");
-}
-
-TEST(OffReader, RejectsOtherFiles) {
-  expectInvalidOff("ply\nformat ascii 1.0\n", 1, "not an OFF file");
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1\x01 0\n3 0 1 2\n", 5, "not a text file");
-}
-
-TEST(OffReader, RejectsDataAfterTheLastFace) {
-  expectInvalidOff("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 2 1\n", 7, "unexpected data after the last face");
-}
+INSTANTIATE_TEST_SUITE_P(Cases, OffReaderRejects, testing::ValuesIn(kInvalidOff), test::caseName);
 
 TEST(OffReader, RejectsEmptyFilesAndFilesWithoutFaces) {
   test::TempDir dir;

@@ -4,10 +4,14 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
 #include <map>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
+
+#include "unfurl/core/math.hpp"
 
 namespace unfurl::test {
 
@@ -99,6 +103,25 @@ segment::Mesh makeTetrahedron() {
   segment::Mesh mesh;
   mesh.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
   mesh.faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  return mesh;
+}
+
+segment::Mesh makeMoebiusStrip(int n) {
+  segment::Mesh mesh;
+  for (int i = 0; i < n; ++i) {
+    const double t = 2 * kPi * i / n;
+    for (double s : {0.5, -0.5}) {
+      const double r = 2 + s * std::cos(t / 2);
+      mesh.positions.push_back({r * std::cos(t), r * std::sin(t), s * std::sin(t / 2)});
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const std::uint32_t top = 2 * i, bottom = 2 * i + 1;
+    std::uint32_t nextTop = 2 * ((i + 1) % n), nextBottom = nextTop + 1;
+    if (i == n - 1) std::swap(nextTop, nextBottom);  // the half twist
+    mesh.faces.push_back({top, bottom, nextBottom});
+    mesh.faces.push_back({top, nextBottom, nextTop});
+  }
   return mesh;
 }
 

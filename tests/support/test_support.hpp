@@ -86,5 +86,8 @@ segment::Mesh makeSphericalCap(int n, double radius, double extent);
 segment::Mesh submesh(const segment::Mesh& mesh, const std::function<bool(const Vec3d&)>& keep);
 /// A closed tetrahedron (4 vertices, 4 consistently oriented faces).
 segment::Mesh makeTetrahedron();
+/// A Möbius strip of n quads (2n triangles) around the z axis (radius 2, width 1); the last quad
+/// closes the strip with a half twist.
+segment::Mesh makeMoebiusStrip(int n);
 
 }  // namespace unfurl::test
