@@ -14,11 +14,8 @@
 
 namespace {
 
-using unfurl::Vec2d;
-using unfurl::Vec3d;
-using unfurl::flatten::conformalEnergy;
-using unfurl::flatten::LscmOptions;
-using unfurl::flatten::LscmResult;
+using unfurl::Vec2d, unfurl::Vec3d;
+using unfurl::flatten::conformalEnergy, unfurl::flatten::LscmOptions, unfurl::flatten::LscmResult;
 using unfurl::segment::Mesh;
 
 /// Deterministic value in [-1, 1] from an integer.
@@ -87,6 +84,17 @@ std::size_t flips(const Mesh& mesh, const std::vector<Vec2d>& uv) {
   return count;
 }
 
+/// Largest relative deviation of `ratios` from their mean (stored in *meanOut when given).
+double relativeSpread(const std::vector<double>& ratios, double* meanOut = nullptr) {
+  double mean = 0.0;
+  for (const double r : ratios) mean += r;
+  mean /= double(ratios.size());
+  double spread = 0.0;
+  for (const double r : ratios) spread = std::max(spread, std::abs(r - mean) / mean);
+  if (meanOut) *meanOut = mean;
+  return spread;
+}
+
 /// Largest relative deviation of |uv_a − uv_b| / |p_a − p_b| from its mean over all vertex pairs.
 double pairDistanceRatioSpread(const Mesh& mesh, const std::vector<Vec2d>& uv, double* meanRatio = nullptr) {
   std::vector<double> ratios;
@@ -95,13 +103,7 @@ double pairDistanceRatioSpread(const Mesh& mesh, const std::vector<Vec2d>& uv, d
       ratios.push_back(unfurl::norm(uv[a] - uv[b]) / unfurl::norm(mesh.positions[a] - mesh.positions[b]));
     }
   }
-  double mean = 0.0;
-  for (const double r : ratios) mean += r;
-  mean /= double(ratios.size());
-  double spread = 0.0;
-  for (const double r : ratios) spread = std::max(spread, std::abs(r - mean) / mean);
-  if (meanRatio) *meanRatio = mean;
-  return spread;
+  return relativeSpread(ratios, meanRatio);
 }
 
 /// Largest relative deviation of the UV/3D edge-length ratio from its mean over all edges.
@@ -113,12 +115,7 @@ double edgeRatioSpread(const Mesh& mesh, const std::vector<Vec2d>& uv) {
       ratios.push_back(unfurl::norm(uv[a] - uv[b]) / unfurl::norm(mesh.positions[a] - mesh.positions[b]));
     }
   }
-  double mean = 0.0;
-  for (const double r : ratios) mean += r;
-  mean /= double(ratios.size());
-  double spread = 0.0;
-  for (const double r : ratios) spread = std::max(spread, std::abs(r - mean) / mean);
-  return spread;
+  return relativeSpread(ratios);
 }
 
 /// The 3 corner angles of every face, in corner order.

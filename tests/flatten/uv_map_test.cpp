@@ -14,14 +14,9 @@
 
 namespace {
 
-using unfurl::Vec2d;
-using unfurl::Vec3d;
-using unfurl::flatten::NormalizeOptions;
-using unfurl::flatten::normalizeUvMap;
-using unfurl::flatten::physicalUvs;
-using unfurl::flatten::signedUvArea;
-using unfurl::flatten::UvMap;
-using unfurl::flatten::writeUvObj;
+using unfurl::Vec2d, unfurl::Vec3d;
+using unfurl::flatten::NormalizeOptions, unfurl::flatten::normalizeUvMap, unfurl::flatten::physicalUvs,
+    unfurl::flatten::signedUvArea, unfurl::flatten::UvMap, unfurl::flatten::writeUvObj;
 using unfurl::segment::Mesh;
 
 constexpr double kWidth = 12.0, kHeight = 5.0;

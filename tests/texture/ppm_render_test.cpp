@@ -127,12 +127,17 @@ std::size_t filesIn(const fs::path& dir) {
   return n;
 }
 
-TEST(PpmRender, AnExportedPlaneRendersLikeTheMeshWithEveryMethod) {
+/// The linear volume, a temporary folder for the maps and default render options.
+class PpmRenderOfLinearVolume : public testing::Test {
+protected:
   const volume::Volume v = linearVolume();
-  const Segment s = plane();
   test::TempDir dir;
-  exportPpm(dir / "plane.ppm", s.mesh, s.map);
   RenderOptions o;
+};
+
+TEST_F(PpmRenderOfLinearVolume, AnExportedPlaneRendersLikeTheMeshWithEveryMethod) {
+  const Segment s = plane();
+  exportPpm(dir / "plane.ppm", s.mesh, s.map);
   o.tileSize = 16;  // 2 × 2 tiles, bands of 16 and 12 rows
   o.method = RenderMethod::Intersection;
   const Picture surface = renderMap(v, dir / "plane.ppm", o);
@@ -179,12 +184,9 @@ TEST(PpmRender, AnExportedPlaneRendersLikeTheMeshWithEveryMethod) {
   expectSameRender(renderMesh(v, s, o), layers);
 }
 
-TEST(PpmRender, AnExportedCylinderPatchWithInterpolatedNormalsRendersLikeTheMesh) {
-  const volume::Volume v = linearVolume();
+TEST_F(PpmRenderOfLinearVolume, AnExportedCylinderPatchWithInterpolatedNormalsRendersLikeTheMesh) {
   const Segment s = cylinder();
-  test::TempDir dir;
   exportPpm(dir / "cylinder.ppm", s.mesh, s.map);
-  RenderOptions o;
   o.tileSize = 16;
   o.method = RenderMethod::Intersection;
   const Picture mesh = renderMesh(v, s, o);
@@ -218,12 +220,9 @@ TEST(PpmRender, AnExportedCylinderPatchWithInterpolatedNormalsRendersLikeTheMesh
   expectSameRender(renderMesh(v, s, o), renderMap(v, dir / "cylinder.ppm", o));
 }
 
-TEST(PpmRender, GivesTheSameValuesOnOneAndTwoThreads) {
-  const volume::Volume v = linearVolume();
-  test::TempDir dir;
+TEST_F(PpmRenderOfLinearVolume, GivesTheSameValuesOnOneAndTwoThreads) {
   const Segment s = cylinder();
   exportPpm(dir / "c.ppm", s.mesh, s.map);
-  RenderOptions o;
   o.tileSize = 8;
   o.filter = Filter::TrimmedMean;
   std::vector<float> one, two;
@@ -282,9 +281,8 @@ TEST(PpmRender, TheSourceReadsEachBandOnceAndServesAllItsTiles) {
   test::expectError([&] { small.loadTile(0, 0); }, Status::OutOfMemory, {"p.ppm", "16128 bytes", "smaller tiles"});
 }
 
-TEST(PpmRender, APointOutsideTheVolumeNamesTheFileThePixelAndThePoint) {
-  const volume::Volume v = linearVolume();  // index bounds [0, 39]³, 2 voxels of slack
-  test::TempDir dir;
+TEST_F(PpmRenderOfLinearVolume, APointOutsideTheVolumeNamesTheFileThePixelAndThePoint) {
+  // v: index bounds [0, 39]³, 2 voxels of slack
   PerPixelMap map;
   map.width = 5;
   map.height = 4;
@@ -303,7 +301,6 @@ TEST(PpmRender, APointOutsideTheVolumeNamesTheFileThePixelAndThePoint) {
   map.pixel(1, 1)[5] = 0.0;  // empty: its point is not looked at
   map.pixel(1, 1)[0] = 1e6;
   writePpm(dir / "ok.ppm", map);
-  RenderOptions o;
   o.method = RenderMethod::Intersection;
   o.tileSize = 16;
   const Picture ok = renderMap(v, dir / "ok.ppm", o);
@@ -332,9 +329,7 @@ TEST(PpmRender, APointOutsideTheVolumeNamesTheFileThePixelAndThePoint) {
   EXPECT_EQ(filesIn(dir.path()), 2u);  // the two maps: no black image, no temporary
 }
 
-TEST(PpmRender, NormalsThatAreNotUnitLengthAreNormalizedAndCounted) {
-  const volume::Volume v = linearVolume();
-  test::TempDir dir;
+TEST_F(PpmRenderOfLinearVolume, NormalsThatAreNotUnitLengthAreNormalizedAndCounted) {
   const Segment s = plane();
   exportPpm(dir / "unit.ppm", s.mesh, s.map);
   PerPixelMap map = readPpm(dir / "unit.ppm");
@@ -347,7 +342,6 @@ TEST(PpmRender, NormalsThatAreNotUnitLengthAreNormalizedAndCounted) {
     }
   }
   writePpm(dir / "scaled.ppm", map);
-  RenderOptions o;
   o.tileSize = 16;
   o.radius = 3.0;
   o.filter = Filter::Max;
@@ -361,12 +355,9 @@ TEST(PpmRender, NormalsThatAreNotUnitLengthAreNormalizedAndCounted) {
       << fixed.result.warnings[0];
 }
 
-TEST(PpmRender, WritesTheTiffMaskAndMetadataAndLeavesNothingWhenCancelled) {
-  const volume::Volume v = linearVolume();
-  test::TempDir dir;
+TEST_F(PpmRenderOfLinearVolume, WritesTheTiffMaskAndMetadataAndLeavesNothingWhenCancelled) {
   const Segment s = plane();
   exportPpm(dir / "p.ppm", s.mesh, s.map);
-  RenderOptions o;
   o.tileSize = 16;
   o.method = RenderMethod::Intersection;
   RenderOutput out;
@@ -400,26 +391,20 @@ TEST(PpmRender, WritesTheTiffMaskAndMetadataAndLeavesNothingWhenCancelled) {
   EXPECT_EQ(filesIn(dir.path()), before);
 }
 
-TEST(PpmRender, ATruncatedMapIsAnIoErrorNamingTheFileAndNothingIsWritten) {
-  const volume::Volume v = linearVolume();
-  test::TempDir dir;
+TEST_F(PpmRenderOfLinearVolume, ATruncatedMapIsAnIoErrorNamingTheFileAndNothingIsWritten) {
   const Segment s = plane();
   exportPpm(dir / "t.ppm", s.mesh, s.map);
   fs::resize_file(dir / "t.ppm", fs::file_size(dir / "t.ppm") - 100);
-  RenderOptions o;
   o.tileSize = 16;
   test::expectError([&] { renderPpmToImage(v, dir / "t.ppm", o, dir / "t.tif"); }, Status::Io, {"t.ppm", "truncated"});
   EXPECT_FALSE(fs::exists(dir / "t.tif"));
   test::expectError([&] { renderPpmToImage(v, dir / "missing.ppm", o, dir / "t.tif"); }, Status::Io, {"missing.ppm"});
 }
 
-TEST(PpmRender, RejectsOptionsThatNeedAMeshOrAnotherGrid) {
-  const volume::Volume v = linearVolume();
-  test::TempDir dir;
+TEST_F(PpmRenderOfLinearVolume, RejectsOptionsThatNeedAMeshOrAnotherGrid) {
   const Segment s = plane();
   exportPpm(dir / "p.ppm", s.mesh, s.map);
   const auto none = [](const RenderedTile&) {};
-  RenderOptions o;
   o.scale = 2.0;
   test::expectError([&] { renderPpmTiles(v, dir / "p.ppm", o, none); }, Status::InvalidInput,
                     {"p.ppm", "scale must be 1"});

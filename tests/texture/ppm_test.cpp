@@ -15,11 +15,8 @@ namespace {
 
 namespace fs = std::filesystem;
 using unfurl::Status;
-using unfurl::test::errorOf;
-using unfurl::test::expectError;
-using unfurl::test::readFile;
-using unfurl::test::TempDir;
-using unfurl::test::writeFile;
+using unfurl::test::errorOf, unfurl::test::expectError, unfurl::test::readFile, unfurl::test::TempDir,
+    unfurl::test::writeFile;
 using namespace unfurl::texture;
 
 const std::string kHeader = "width: 4\nheight: 3\ndim: 6\nordered: true\ntype: double\nversion: 1\n<>\n";

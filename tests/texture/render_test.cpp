@@ -15,10 +15,11 @@
 #include <string>
 #include <vector>
 
+#include "phantom_fixtures.hpp"
 #include "render_fixtures.hpp"
 #include "test_support.hpp"
-#include "unfurl/phantom/sheet.hpp"
 #include "unfurl/phantom/phantom_volume.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 namespace unfurl::texture {
 namespace {
@@ -45,11 +46,19 @@ std::vector<float> renderAll(const volume::Volume& v, const Plane& p, const Rend
   return image;
 }
 
-TEST(Render, SamplesTheVolumeAtEachPixelsPointAndAlongTheNormal) {
+/// The linear volume and the plane in it, a temporary folder, 16-pixel tiles and default outputs.
+class RenderPlane : public testing::Test {
+protected:
+  RenderPlane() { o.tileSize = 16; }
   const volume::Volume v = linearVolume();
   const Plane p = plane();
+  test::TempDir dir;
   RenderOptions o;
-  o.tileSize = 16;  // several tiles, clipped at the edges
+  RenderOutput out;
+};
+
+TEST_F(RenderPlane, SamplesTheVolumeAtEachPixelsPointAndAlongTheNormal) {
+  // 16-pixel tiles: several tiles, clipped at the edges
   o.method = RenderMethod::Intersection;
   RasterGrid grid;
   const std::vector<float> surface = renderAll(v, p, o, &grid);
@@ -103,11 +112,8 @@ TEST(Render, APointRendererGivesThePixelsValues) {
   test::expectError([&] { PointRenderer(v, o); }, Status::InvalidInput, {"point renderer"});
 }
 
-TEST(Render, ReportsTilesDoneAndTheirRate) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  RenderOptions o;
-  o.tileSize = 16;  // 2 x 2 tiles
+TEST_F(RenderPlane, ReportsTilesDoneAndTheirRate) {
+  // 16-pixel tiles: 2 x 2 tiles
   std::vector<std::string> stages;
   o.progress = Progress([&](double, std::string_view stage) {
     stages.emplace_back(stage);
@@ -138,11 +144,7 @@ TEST(Render, AConstantVolumeRendersConstantWithEveryFilterAndInterpolation) {
   }
 }
 
-TEST(Render, GivesTheSameValuesOnOneAndTwoThreads) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderPlane, GivesTheSameValuesOnOneAndTwoThreads) {
   o.filter = Filter::TrimmedMean;
   o.interpolation = volume::Interpolation::Tricubic;
   std::vector<float> one, two;
@@ -178,11 +180,7 @@ struct ShiftedSource : TileGeometrySource {
   }
 };
 
-TEST(Render, TakesItsGeometryFromAnyTileSource) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderPlane, TakesItsGeometryFromAnyTileSource) {
   o.method = RenderMethod::Intersection;
   const UvRasterizer rasterizer(p.mesh, p.map, makeRasterGrid(p.map, 1.0, 16));
   ShiftedSource source(rasterizer);
@@ -225,14 +223,8 @@ TEST(Render, TakesItsGeometryFromAnyTileSource) {
   test::expectError([&] { renderToImage(v, plain, o, "unused.tif"); }, Status::InvalidInput, {"16 px", "32 px"});
 }
 
-TEST(Render, WritesATiledTiffAndLeavesNothingWhenCancelled) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderPlane, WritesATiledTiffAndLeavesNothingWhenCancelled) {
   o.method = RenderMethod::Intersection;
-  RenderOutput out;
   out.sampleType = TileSampleType::Float32;
   out.maskPath = dir / "mask.tif";
   const RenderResult r = renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out);
@@ -257,15 +249,9 @@ TEST(Render, WritesATiledTiffAndLeavesNothingWhenCancelled) {
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 1);
 }
 
-TEST(Render, WritesALayerStackOnePlanePerOffset) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderPlane, WritesALayerStackOnePlanePerOffset) {
   o.layers = 5;
   o.interval = 2.0;  // offsets −4, −2, 0, 2, 4 along +z
-  RenderOutput out;
   out.sampleType = TileSampleType::Float32;
   const RenderResult r = renderLayers(v, p.mesh, p.map, o, dir / "layers", out);
   EXPECT_EQ(r.samples, 5u * 28u * 28u);
@@ -315,14 +301,9 @@ bool sameBits(const ImageF& a, const ImageF& b) {
          std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
 }
 
-TEST(Render, WritesATiledExrHoldingTheRawValuesAsHalfOrFloat) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderPlane, WritesATiledExrHoldingTheRawValuesAsHalfOrFloat) {
   o.method = RenderMethod::Intersection;
-  RenderOutput out;  // EXR default: half
+  // out: the default, EXR half
   out.exrCompression = ExrCompression::Piz;
   out.previewPath = dir / "plane.png";
   const RenderResult r = renderToImage(v, p.mesh, p.map, o, dir / "plane.exr", out);
@@ -355,14 +336,8 @@ TEST(Render, WritesATiledExrHoldingTheRawValuesAsHalfOrFloat) {
   }
 }
 
-TEST(Render, RejectsUnknownExtensionsSampleTypesTheFormatCannotHoldAndSharedPaths) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderPlane, RejectsUnknownExtensionsSampleTypesTheFormatCannotHoldAndSharedPaths) {
   o.method = RenderMethod::Intersection;
-  RenderOutput out;
   test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane.png", out); }, Status::InvalidInput,
                     {"plane.png", "unknown image extension '.png'", ".tif, .tiff or .exr"});
   test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "plane", out); }, Status::InvalidInput,
@@ -403,17 +378,11 @@ TEST(Render, RejectsUnknownExtensionsSampleTypesTheFormatCannotHoldAndSharedPath
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
 }
 
-TEST(Render, CancelledExrRendersLeaveNoFileAndNoTemporary) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
+TEST_F(RenderPlane, CancelledExrRendersLeaveNoFileAndNoTemporary) {
   const segment::Mesh above = planeAt(26.5, 2.0, 18.0);
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
   o.layers = 3;
   o.neighbours = {&above};
   o.progress = Progress([](double f, std::string_view) { return f < 0.3; });
-  RenderOutput out;
   out.maskPath = dir / "mask.tif";
   out.spacingPath = dir / "spacing.exr";
   out.spacingBackPath = dir / "back.tif";
@@ -424,15 +393,9 @@ TEST(Render, CancelledExrRendersLeaveNoFileAndNoTemporary) {
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
 }
 
-TEST(Render, WritesALayerStackAsOneMultiPartExrInLayerOrder) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderPlane, WritesALayerStackAsOneMultiPartExrInLayerOrder) {
   o.layers = 5;
   o.interval = 2.0;  // offsets −4, −2, 0, 2, 4 along +z
-  RenderOutput out;
   out.sampleType = TileSampleType::Float32;
   out.maskPath = dir / "mask.tif";
   const RenderResult r = renderLayers(v, p.mesh, p.map, o, dir / "stack.exr", out);
@@ -457,17 +420,11 @@ TEST(Render, WritesALayerStackAsOneMultiPartExrInLayerOrder) {
   EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir.path()), {}), 2);
 }
 
-TEST(Render, SpacingMapsOfParallelPlanesAreTheirDistanceAndNanWhereTheRaysMiss) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
+TEST_F(RenderPlane, SpacingMapsOfParallelPlanesAreTheirDistanceAndNanWhereTheRaysMiss) {
   // 6.5 voxels above over x < 18, 7.25 below over x > 10 (pixel centres are at half voxels).
   const segment::Mesh above = planeAt(26.5, 2.0, 18.0), below = planeAt(12.75, 10.0, 30.0);
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
   o.method = RenderMethod::Intersection;
   o.neighbours = {&above, &below};
-  RenderOutput out;
   out.spacingPath = dir / "spacing.tif";
   out.spacingBackPath = dir / "back.exr";
   int observed = 0;
@@ -518,12 +475,8 @@ TEST(Render, SpacingMapsOfParallelPlanesAreTheirDistanceAndNanWhereTheRaysMiss) 
   renderTiles(v, p.mesh, p.map, o, [&](const RenderedTile& t) { EXPECT_EQ(t.spacing, nullptr); });
 }
 
-TEST(Render, ClampsTheSamplesBeforeANeighbourSurface) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
+TEST_F(RenderPlane, ClampsTheSamplesBeforeANeighbourSurface) {
   const segment::Mesh above = planeAt(26.5, 2.0, 18.0);
-  RenderOptions o;
-  o.tileSize = 16;
   o.radius = 8.0;
   o.direction = 1;
   o.filter = Filter::Max;
@@ -542,18 +495,12 @@ TEST(Render, ClampsTheSamplesBeforeANeighbourSurface) {
   }
 }
 
-TEST(Render, WritesIdenticalBytesOnOneAndTwoThreads) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
+TEST_F(RenderPlane, WritesIdenticalBytesOnOneAndTwoThreads) {
   const segment::Mesh above = planeAt(26.5, 2.0, 18.0);
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
   o.filter = Filter::Median;
   o.radius = 3.0;
   o.layers = 4;
   o.neighbours = {&above};
-  RenderOutput out;
   for (int threads : {1, 2}) {
     tbb::global_control c(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
     const std::string n = std::to_string(threads);
@@ -641,18 +588,7 @@ TEST(Render, SpacingOfThePhantomsWrapsIsItsWrapSpacing) {
 }
 
 TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
-  phantom::PhantomVolumeParams params;
-  params.sheet.turns = 1.5;
-  params.sheet.innerRadius = 30.0;
-  params.sheet.outerRadius = 90.0;
-  params.sheet.height = 64.0;
-  params.sheet.center = {100.0, 100.0, 6.0};
-  params.text.columnWidth = 120.0;
-  params.text.columnGap = 24.0;
-  params.text.marginStart = 16.0;
-  params.text.marginEnd = 16.0;
-  params.text.marginTop = 6.0;
-  params.text.marginBottom = 6.0;
+  const phantom::PhantomVolumeParams params = test::smallPhantomParams(1.5, 30.0, 90.0, 100.0);
   const phantom::PhantomVolume phantom = phantom::makePhantomVolume(params);
   const phantom::SpiralSheet sheet(params.sheet);
   phantom::PhantomSegmentOptions segOptions;
@@ -694,14 +630,8 @@ TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
 // Cancelled at any progress report (a few chosen at random over a full run's count), on 1 or 2
 // threads, a render to TIFF (with its mask) or to a multi-part EXR stack stops with CancelledError
 // and leaves no file, not even a temporary.
-TEST(Render, CancelledAtAnyProgressReportLeavesNothing) {
-  const volume::Volume v = linearVolume();
-  const Plane p = plane();
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderPlane, CancelledAtAnyProgressReportLeavesNothing) {
   o.layers = 3;
-  RenderOutput out;
   out.maskPath = dir / "mask.tif";
   // The number of reports of a full run of each (image with mask, layer stack).
   int totals[2] = {0, 0};
