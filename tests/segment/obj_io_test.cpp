@@ -303,19 +303,7 @@ TEST(ObjReader, MissingFileIsAnIoError) {
 TEST(ObjReader, ReportsProgressAndCanBeCancelled) {
   test::TempDir dir;
   test::writeFile(dir / "m.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-  std::vector<double> fractions;
-  ReadOptions options;
-  options.progress = Progress([&](double f, std::string_view) {
-    fractions.push_back(f);
-    return true;
-  });
-  readObj(dir / "m.obj", options);
-  ASSERT_GE(fractions.size(), 2u);
-  EXPECT_EQ(fractions.front(), 0.0);
-  EXPECT_EQ(fractions.back(), 1.0);
-
-  options.progress = Progress([](double, std::string_view) { return false; });
-  expectError([&] { readObj(dir / "m.obj", options); }, Status::Cancelled, {});
+  test::expectFromZeroToOne(test::fractionsThenCancel([&](const ReadOptions& o) { readObj(dir / "m.obj", o); }));
 }
 
 TEST(ObjWriter, RoundTripIsBitExact) {

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "mesh_io_fixtures.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/progress.hpp"
@@ -406,16 +407,10 @@ TEST(PlyReader, WarnsAboutBytesAfterTheLastElement) {
 TEST(PlyReader, ReportsProgressAndCanBeCancelled) {
   TempDir dir;
   writePly(dir / "g.ply", test::makeGrid(20, 20));
-  double last = -1.0;
-  ReadOptions options;
-  options.progress = Progress([&](double fraction, std::string_view) {
-    last = fraction;
-    return true;
-  });
-  readPly(dir / "g.ply", options);
-  EXPECT_EQ(last, 1.0);
-  options.progress = Progress([](double, std::string_view) { return false; });
-  errorOf([&] { readPly(dir / "g.ply", options); }, Status::Cancelled);
+  const std::vector<double> fractions =
+      test::fractionsThenCancel([&](const ReadOptions& o) { readPly(dir / "g.ply", o); });
+  ASSERT_FALSE(fractions.empty());
+  EXPECT_EQ(fractions.back(), 1.0);
 }
 
 TEST(PlyReader, ReadsTheSharedLegoMesh) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "mesh_io_fixtures.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/io.hpp"
@@ -327,18 +328,9 @@ TEST(StlReader, ReportsProgressAndCanBeCancelled) {
   for (const bool binary : {true, false}) {
     test::TempDir dir;
     writeStl(dir / "m.stl", test::makeGrid(3, 3), binary);
-    std::vector<double> fractions;
-    ReadOptions options;
-    options.progress = Progress([&](double f, std::string_view) {
-      fractions.push_back(f);
-      return true;
-    });
-    EXPECT_EQ(readStl(dir / "m.stl", options).mesh.faceCount(), 18u);
-    ASSERT_GE(fractions.size(), 2u);
-    EXPECT_EQ(fractions.front(), 0.0);
-    EXPECT_EQ(fractions.back(), 1.0);
-    options.progress = Progress([](double, std::string_view) { return false; });
-    expectError([&] { readStl(dir / "m.stl", options); }, Status::Cancelled, {});
+    const std::vector<double> fractions = test::fractionsThenCancel(
+        [&](const ReadOptions& o) { EXPECT_EQ(readStl(dir / "m.stl", o).mesh.faceCount(), 18u); });
+    test::expectFromZeroToOne(fractions);
   }
 }
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "mesh_io_fixtures.hpp"
 #include "test_support.hpp"
 #include "tiff_writers.hpp"
 #include "unfurl/core/error.hpp"
@@ -596,16 +597,10 @@ TEST(TifxyzReader, RefusesGridsOverTheCellLimitBeforeAllocating) {
 }
 
 TEST_F(TifxyzValidFolder, ReportsProgress) {
-  ReadOptions options;
-  double last = -1.0;
-  options.progress = Progress([&](double fraction, std::string_view) {
-    last = fraction;
-    return true;
-  });
-  readTifxyz(dir / "seg", options);
-  EXPECT_EQ(last, 1.0);
-  options.progress = Progress([](double, std::string_view) { return false; });
-  errorOf([&] { readTifxyz(dir / "seg", options); }, Status::Cancelled);
+  const std::vector<double> fractions =
+      test::fractionsThenCancel([&](const ReadOptions& o) { readTifxyz(dir / "seg", o); });
+  ASSERT_FALSE(fractions.empty());
+  EXPECT_EQ(fractions.back(), 1.0);
 }
 
 }  // namespace

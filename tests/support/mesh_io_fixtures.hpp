@@ -6,8 +6,12 @@
 #include <cstddef>
 #include <ostream>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "test_support.hpp"
+#include "unfurl/core/progress.hpp"
+#include "unfurl/segment/io.hpp"
 
 namespace unfurl::test {
 
@@ -35,6 +39,29 @@ void expectInvalidMeshText(Read read, const std::string& fileName, const std::st
   writeFile(path, text);
   expectError([&] { read(path); }, Status::InvalidInput,
               {fileName, line ? "line " + std::to_string(line) + ":" : std::string(), what});
+}
+
+/// Calls read(options) with a progress callback that records every fraction it reports, then with
+/// one that says stop, which must end it with Cancelled; returns the recorded fractions.
+template <typename Read>
+std::vector<double> fractionsThenCancel(Read read) {
+  std::vector<double> fractions;
+  segment::ReadOptions options;
+  options.progress = Progress([&](double f, std::string_view) {
+    fractions.push_back(f);
+    return true;
+  });
+  read(options);
+  options.progress = Progress([](double, std::string_view) { return false; });
+  expectError([&] { read(options); }, Status::Cancelled, {});
+  return fractions;
+}
+
+/// At least two fractions reported, from 0 to 1.
+inline void expectFromZeroToOne(const std::vector<double>& fractions) {
+  ASSERT_GE(fractions.size(), 2u);
+  EXPECT_EQ(fractions.front(), 0.0);
+  EXPECT_EQ(fractions.back(), 1.0);
 }
 
 }  // namespace unfurl::test
