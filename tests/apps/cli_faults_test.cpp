@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_runner.hpp"
 #include "test_support.hpp"
 #include "unfurl/segment/io.hpp"
 
@@ -29,29 +30,12 @@ namespace {
 namespace fs = std::filesystem;
 using namespace unfurl;
 
-struct RunResult {
-  int code = -1;  ///< exit code, or -1 when killed by a signal
-  std::string out, err;
-};
-
-std::string shellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using test::RunResult;
+using test::shellQuote;
 
 /// Runs `prefix; unfurl arguments` in sh (the prefix sets limits, e.g. ulimit -f).
 RunResult runCli(const std::string& arguments, const std::string& prefix = "", const std::string& stdoutTo = "") {
-  test::TempDir io;
-  const std::string out = stdoutTo.empty() ? shellQuote((io / "out").string()) : stdoutTo;
-  const std::string command = (prefix.empty() ? "" : prefix + "; ") + "exec " + shellQuote(UNFURL_CLI) + " " +
-                              arguments + " >" + out + " 2>" + shellQuote((io / "err").string()) + " </dev/null";
-  const int status = std::system(command.c_str());
-  RunResult r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  if (stdoutTo.empty()) r.out = test::readFile(io / "out");
-  r.err = test::readFile(io / "err");
-  return r;
+  return test::runCommand(shellQuote(UNFURL_CLI), arguments, prefix, stdoutTo);
 }
 
 /// Starts the CLI directly (no shell), sends SIGINT after `delay` (none if 0), returns its exit code
@@ -277,31 +261,32 @@ void expectIdenticalFilesOnOneAndTwoThreadsAndAcrossRuns(const test::TempDir& di
     // What a run measures of itself: its timings, its memory, its thread count.
     static const std::regex measured(R"re("[a-z_]*(seconds|rss_mb|threads)": [^,\n}]*)re");
     text = std::regex_replace(text, measured, "");
-  for (std::size_t k = text.find(folder); k != std::string::npos; k = text.find(folder, k))
-    text.replace(k, folder.size(), "OUT");
-  return text;
-};
-std::vector<std::map<std::string, std::string>> runs;
-for (const char* threads : {"1", "2", "2"}) {
-  const fs::path out = dir / (name + std::to_string(runs.size()));
-  fs::create_directory(out);
-  std::string command = arguments;
-  for (std::size_t k = command.find("OUT"); k != std::string::npos; k = command.find("OUT", k + 1))
-    command.replace(k, 3, out.string());
-  const RunResult r = runCli(command + " --threads " + threads);
-  ASSERT_EQ(r.code, 0) << r.err;
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::directory_iterator(out)) {
-    const std::string file = e.path().filename().string(), bytes = test::readFile(e.path());
-    files[file] = file.size() > 5 && file.substr(file.size() - 5) == ".json" ? normalized(bytes, out.string()) : bytes;
+    for (std::size_t k = text.find(folder); k != std::string::npos; k = text.find(folder, k))
+      text.replace(k, folder.size(), "OUT");
+    return text;
+  };
+  std::vector<std::map<std::string, std::string>> runs;
+  for (const char* threads : {"1", "2", "2"}) {
+    const fs::path out = dir / (name + std::to_string(runs.size()));
+    fs::create_directory(out);
+    std::string command = arguments;
+    for (std::size_t k = command.find("OUT"); k != std::string::npos; k = command.find("OUT", k + 1))
+      command.replace(k, 3, out.string());
+    const RunResult r = runCli(command + " --threads " + threads);
+    ASSERT_EQ(r.code, 0) << r.err;
+    std::map<std::string, std::string> files;
+    for (const auto& e : fs::directory_iterator(out)) {
+      const std::string file = e.path().filename().string(), bytes = test::readFile(e.path());
+      files[file] =
+          file.size() > 5 && file.substr(file.size() - 5) == ".json" ? normalized(bytes, out.string()) : bytes;
+    }
+    ASSERT_FALSE(files.empty());
+    runs.push_back(std::move(files));
   }
-  ASSERT_FALSE(files.empty());
-  runs.push_back(std::move(files));
-}
-for (std::size_t k = 1; k < runs.size(); ++k) {
-  ASSERT_EQ(runs[k].size(), runs[0].size());
-  for (const auto& [file, bytes] : runs[0]) EXPECT_TRUE(runs[k].at(file) == bytes) << file << ", run " << k;
-}
+  for (std::size_t k = 1; k < runs.size(); ++k) {
+    ASSERT_EQ(runs[k].size(), runs[0].size());
+    for (const auto& [file, bytes] : runs[0]) EXPECT_TRUE(runs[k].at(file) == bytes) << file << ", run " << k;
+  }
 }
 
 TEST(CliFaults, FlattenWritesIdenticalBytesOnOneAndTwoThreadsAndAcrossRuns) {

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "cli_runner.hpp"
 #include "test_support.hpp"
 #include "unfurl/segment/io.hpp"
 
@@ -36,33 +37,14 @@ constexpr bool kSanitized = false;
 
 const fs::path kCorpus = UNFURL_MALFORMED_DIR;
 
-struct RunResult {
-  int code = -1;  ///< exit code, or -signal when killed
-  std::string out, err;
-  double seconds = 0.0;
-};
-
-std::string shellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using test::RunResult;
+using test::shellQuote;
 
 /// Runs the CLI with a 2 GB address-space limit (not under sanitizers: their shadow memory needs
 /// far more) and a 60 s timeout: a reader that tries to allocate what a header claims fails here.
 RunResult runCli(const std::string& arguments) {
-  test::TempDir io;
-  std::string command = "timeout -s KILL 60 " + shellQuote(UNFURL_CLI) + " " + arguments + " >" +
-                        shellQuote((io / "out").string()) + " 2>" + shellQuote((io / "err").string()) + " </dev/null";
-  if (!kSanitized) command = "ulimit -v 2097152; " + command;
-  const auto t0 = std::chrono::steady_clock::now();
-  const int status = std::system(command.c_str());
-  RunResult r;
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = test::readFile(io / "out");
-  r.err = test::readFile(io / "err");
-  return r;
+  return test::runCommand("timeout -s KILL 60 " + shellQuote(UNFURL_CLI), arguments,
+                          kSanitized ? "" : "ulimit -v 2097152");
 }
 
 struct Case {

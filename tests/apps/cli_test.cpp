@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "cli_runner.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/tiled_image.hpp"
 #include "unfurl/segment/io.hpp"
@@ -18,28 +19,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
+using test::RunResult;
+using test::shellQuote;
 
-std::string shellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-RunResult runCli(const std::string& arguments) {
-  test::TempDir io;
-  const std::string command = shellQuote(UNFURL_CLI) + " " + arguments + " >" + shellQuote((io / "out").string()) +
-                              " 2>" + shellQuote((io / "err").string()) + " </dev/null";
-  const int status = std::system(command.c_str());
-  RunResult r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = test::readFile(io / "out");
-  r.err = test::readFile(io / "err");
-  return r;
-}
+RunResult runCli(const std::string& arguments) { return test::runCommand(shellQuote(UNFURL_CLI), arguments); }
 
 std::size_t lineCount(const std::string& s) { return std::size_t(std::count(s.begin(), s.end(), '\n')); }
 
