@@ -33,6 +33,7 @@ struct Cell {
   long flips = 0;
   int iterations = 0, converged = 0, fellBack = 0;
   char usedMethod[16] = {0};
+  char fallbackReason[400] = {0};
   char metrics[1024] = {0};  // flatten::metricsJson of the flattening
   char error[240] = {0};
 };
@@ -95,6 +96,7 @@ Cell runCell(const segment::Mesh& mesh, flatten::Method method, const fs::path& 
       cell.converged = r.converged;
       cell.fellBack = r.fellBack;
       std::snprintf(cell.usedMethod, sizeof cell.usedMethod, "%s", flatten::methodName(r.usedMethod));
+      std::snprintf(cell.fallbackReason, sizeof cell.fallbackReason, "%s", r.fallbackReason.c_str());
       fs::create_directories(dir);
       flatten::writeUvObj(dir / "flattened.obj", measured, r.map);
       flatten::writeErrorImages(dir, measured, r.map.uv, m);
@@ -156,9 +158,15 @@ int runCompare(const std::vector<std::string>& arguments) {
   report["methods"] = Json::array();
   for (auto m : methods) report["methods"].push_back(flatten::methodName(m));
   report["meshes"] = Json::array();
+  report["warnings"] = Json::array();
   for (std::size_t i = 0; i < meshes.size(); ++i) {
     const fs::path path = meshes[i];
-    const segment::Mesh mesh = segment::readMesh(path).mesh;
+    segment::ReadResult read = segment::readMesh(path);
+    for (const auto& w : read.warnings) {
+      out.warn(path.string() + ": " + w);
+      report["warnings"].push_back(path.string() + ": " + w);
+    }
+    const segment::Mesh mesh = std::move(read.mesh);
     Json entry{{"path", path.string()}, {"faces", mesh.faceCount()}, {"results", Json::object()}};
     for (std::size_t j = 0; j < methods.size(); ++j) {
       progress.report((double(i) * methods.size() + j) / double(meshes.size() * methods.size()),
@@ -170,11 +178,13 @@ int runCompare(const std::vector<std::string>& arguments) {
       if (c.ok) {
         r = Json::parse(c.metrics);
         r.update(Json{{"iterations", c.iterations},
-             {"converged", bool(c.converged)},
-             {"fallback", c.fellBack ? Json(c.usedMethod) : Json(nullptr)},
-             {"seconds", c.seconds},
-             {"peak_rss_mb", c.rssMb},
-             {"output", (cellDir / "flattened.obj").string()}});
+                      {"converged", bool(c.converged)},
+                      {"fallback", c.fellBack ? Json(c.usedMethod) : Json(nullptr)},
+                      {"fallback_reason", c.fellBack ? Json(c.fallbackReason) : Json(nullptr)},
+                      {"used_method", c.usedMethod},
+                      {"seconds", c.seconds},
+                      {"peak_rss_mb", c.rssMb},
+                      {"output", (cellDir / "flattened.obj").string()}});
       } else {
         r = {{"error", c.error}, {"seconds", nullptr}, {"peak_rss_mb", c.rssMb}};
       }
@@ -185,7 +195,28 @@ int runCompare(const std::vector<std::string>& arguments) {
   bar.finish();
 
   // tables.md and tables.csv: one table per quantity, meshes as rows, methods as columns; a failed
-  // method shows "—" and its reason is listed under the table.
+  // method shows "—" and its reason is listed under the table. A cell whose map another method
+  // produced (a fallback, a skipped isometric) is marked ‡, one that did not converge †, in the
+  // cell itself, with the reason under the table (tables.md) or as a "note" row (tables.csv).
+  const auto marks = [](const Cell& c) {
+    std::string m;
+    if (c.ok && c.fellBack) m += " ‡";
+    if (c.ok && !c.converged) m += " †";
+    return m;
+  };
+  const auto markReason = [](const Cell& c) {
+    std::string r;
+    if (c.ok && c.fellBack) r += std::string("‡ the map is ") + c.usedMethod + "'s: " + c.fallbackReason;
+    if (c.ok && !c.converged) {
+      r += std::string(r.empty() ? "" : "; ") + "† did not converge (" + std::to_string(c.iterations) + " iterations)";
+    }
+    return r;
+  };
+  const auto csvQuote = [](const std::string& text) {
+    std::string q = "\"";
+    for (char ch : text) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
+    return q + "\"";
+  };
   struct Quantity {
     const char* title;
     const char* key;
@@ -198,7 +229,7 @@ int runCompare(const std::vector<std::string>& arguments) {
                                  {"E(M) area error (Table A.4)", "E", &Cell::e, "%.5g"},
                                  {"time, seconds", "seconds", &Cell::seconds, "%.3f"},
                                  {"peak memory, MiB", "peak_rss_mb", &Cell::rssMb, "%.0f"}};
-  std::string md = "# Distortion of flattening methods\n\n", csv = "quantity,mesh";
+  std::string md = "# Distortion of flattening methods\n\n", csv = "quantity,mesh", notes;
   for (auto m : methods) csv += std::string(",") + flatten::methodName(m);
   csv += "\n";
   for (const auto& q : quantities) {
@@ -207,7 +238,7 @@ int runCompare(const std::vector<std::string>& arguments) {
     md += "\n|---|";
     for (std::size_t j = 0; j < methods.size(); ++j) md += "---|";
     md += "\n";
-    std::string reasons;
+    std::string reasons, marked;
     for (std::size_t i = 0; i < meshes.size(); ++i) {
       const std::string name = fs::path(meshes[i]).filename().string();
       md += "| " + name + " |";
@@ -216,18 +247,25 @@ int runCompare(const std::vector<std::string>& arguments) {
         const Cell& c = cells[i][j];
         const bool show = c.ok || q.field == &Cell::rssMb;
         const std::string v = show ? number(c.*(q.field), q.format) : "—";
-        md += " " + v + (c.ok && c.flips > 0 ? " (" + std::to_string(c.flips) + " flips)" : "") + " |";
-        csv += "," + (show ? v : std::string());
-        if (!c.ok && q.field == &Cell::l2) {
+        const std::string mark = show ? marks(c) : std::string();
+        md += " " + v + mark + (c.ok && c.flips > 0 ? " (" + std::to_string(c.flips) + " flips)" : "") + " |";
+        csv += "," + (show ? v + mark : std::string());
+        if (!c.ok) {
           reasons += "- " + name + ", " + flatten::methodName(methods[j]) + ": " + c.error + "\n";
+        } else if (!mark.empty()) {
+          marked += "- " + name + ", " + flatten::methodName(methods[j]) + ": " + markReason(c) + "\n";
+          if (q.field == &Cell::l2)
+            notes += "note," + name + "," + flatten::methodName(methods[j]) + "," + csvQuote(markReason(c)) + "\n";
         }
       }
       md += "\n";
       csv += "\n";
     }
     if (!reasons.empty()) md += "\nFailed (—):\n" + reasons;
+    if (!marked.empty()) md += "\nMarked (‡ another method produced the map, † not converged):\n" + marked;
     md += "\n";
   }
+  csv += notes;
   writeTextFile(dir / "tables.md", md);
   writeTextFile(dir / "tables.csv", csv);
   writeTextFile(dir / "report.json", report.dump(2) + "\n");

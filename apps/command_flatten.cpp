@@ -104,6 +104,10 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["iterations"] = result.iterations;
   j["fallback"] = result.fellBack ? Json(flatten::methodName(result.usedMethod)) : Json(nullptr);
   j["fallback_reason"] = result.fellBack ? Json(result.fallbackReason) : Json(nullptr);
+  j["used_method"] = flatten::methodName(result.usedMethod);
+  j["start_method"] =
+      result.method == flatten::Method::Isometric ? Json(flatten::methodName(result.startMethod)) : Json(nullptr);
+  j["start_reason"] = result.startReason.empty() ? Json(nullptr) : Json(result.startReason);
   j["seconds"] = seconds;
   j["peak_rss_mb"] = peakRssMb();
   j["scale"] = result.map.scale;
@@ -122,6 +126,8 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["width"] = result.map.max.x - result.map.min.x;
   j["height"] = result.map.max.y - result.map.min.y;
   j["notes"] = result.notes;
+  j["warnings"] = Json::array();
+  for (const auto& w : read.warnings) j["warnings"].push_back(input.string() + ": " + w);
   flatten::writeUvObj(output, read.mesh, result.map, {}, j.dump());
   if (args.has("images")) writeImages(out, args.value("images"), read.mesh, result.map.uv, m, j);
 
@@ -134,7 +140,8 @@ int runFlatten(const std::vector<std::string>& arguments) {
                 input.string().c_str(), read.mesh.faceCount(), flatten::methodName(result.usedMethod), seconds,
                 result.iterations, result.converged ? "converged" : "not converged");
   out.say(line);
-  if (result.fellBack) out.say("fell back to LSCM: " + result.fallbackReason);
+  if (result.fellBack)
+    out.say(std::string("fell back to ") + flatten::methodName(result.usedMethod) + ": " + result.fallbackReason);
   for (const auto& note : result.notes) out.say(note);
   sayMetrics(out, m);
   std::snprintf(line, sizeof line, "wrote %s (%.1f x %.1f voxels)", output.string().c_str(),

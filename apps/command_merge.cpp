@@ -1,6 +1,8 @@
 // unfurl merge SEG1 SEG2 ... -o OUT: overlapping segments placed in one canvas, the seam measured;
 // with --volume the merged canvas rendered (composite), else the aligned uv meshes and the report.
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -19,6 +21,26 @@ namespace unfurl::cli {
 namespace {
 
 namespace fs = std::filesystem;
+
+// The name of each segment in the outputs (NAME_merged.obj, heatmaps, the report): its file stem,
+// or, where two segments share a stem (a/seg.obj, b/seg.obj; tifxyz folders both named "surface"),
+// the stem with its parent folder and, if that still collides, its position: one never overwrites
+// another's outputs.
+std::vector<std::string> segmentNames(const std::vector<fs::path>& paths) {
+  std::vector<std::string> names;
+  for (const fs::path& p : paths) names.push_back(p.stem().string());
+  const auto count = [&](const std::string& name) { return std::count(names.begin(), names.end(), name); };
+  std::vector<std::string> out = names;
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    if (count(names[i]) < 2) continue;
+    const std::string parent = fs::absolute(paths[i]).parent_path().filename().string();
+    if (!parent.empty()) out[i] = parent + '_' + names[i];
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (std::count(out.begin(), out.end(), out[i]) > 1) out[i] += "_" + std::to_string(i + 1);
+  }
+  return out;
+}
 
 }  // namespace
 
@@ -55,6 +77,11 @@ int runMerge(const std::vector<std::string>& arguments) {
   options.alignment.warp = args.has("warp");
   options.alignment.fixedSegment = std::size_t(args.integer("fixed", 0));
   options.seamAware = args.has("seam-aware");
+  if (options.seamAware && options.alignment.warp) {
+    throw UsageError(
+        "--warp and --seam-aware cannot be combined: seam-aware re-flattens each segment from its rigid placement, "
+        "so the warp would not be applied; choose one");
+  }
   options.seamWeight = args.number("seam-weight", options.seamWeight);
   RenderSettings settings;
   merge::CompositeOptions composite;
@@ -85,9 +112,25 @@ int runMerge(const std::vector<std::string>& arguments) {
         loadFlattened(args, paths[i], out, progress.sub(0.3 * double(i) / double(n), 0.3 * double(i + 1) / double(n))));
   }
   std::vector<merge::MergeInput> inputs;
-  for (std::size_t i = 0; i < n; ++i) inputs.push_back({paths[i].stem().string(), &flat[i].read.mesh, flat[i].map.uv});
+  const std::vector<std::string> names = segmentNames(paths);
+  for (std::size_t i = 0; i < n; ++i) inputs.push_back({names[i], &flat[i].read.mesh, flat[i].map.uv});
   options.progress = progress.sub(0.3, render ? 0.6 : 1.0);
   merge::MergeResult merged = merge::mergeSegments(inputs, options);
+  std::vector<std::string> mergeWarnings;
+  const auto warn = [&](const std::string& w) {
+    mergeWarnings.push_back(w);
+    out.warn(w);
+  };
+  if (!merged.alignment.converged) {
+    warn("merge: the alignment did not converge after " + std::to_string(merged.alignment.iterations) +
+         " iterations (rms " + std::to_string(merged.alignment.rms) + " voxels): the placement is the last iterate");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (options.seamAware && merged.segments[i].placed && !merged.segments[i].converged) {
+      warn("merge: the seam-aware re-flattening of " + inputs[i].name + " did not converge after " +
+           std::to_string(merged.segments[i].iterations) + " iterations");
+    }
+  }
 
   std::string written;
   std::error_code ec;
@@ -115,7 +158,7 @@ int runMerge(const std::vector<std::string>& arguments) {
     co.progress = progress.sub(0.6, 1.0);
     settings.output.metadata.values["unfurl:merge"] = std::to_string(sources.size()) + " segments";
     merge::renderComposite(*vol, sources, merged.canvasMin, merged.canvasMax, co, composite, settings.target,
-                             settings.output);
+                           settings.output);
     written = settings.target.string();
   }
   // Heatmaps beside the report: <report stem>_<a>_<b>.png.
@@ -139,6 +182,10 @@ int runMerge(const std::vector<std::string>& arguments) {
   if (args.json()) {
     Json summary = Json::parse(reportText);
     summary["report"] = report.string();
+    std::vector<std::string> warnings;
+    for (const FlattenedMesh& f : flat) warnings.insert(warnings.end(), f.warnings.begin(), f.warnings.end());
+    warnings.insert(warnings.end(), mergeWarnings.begin(), mergeWarnings.end());
+    summary["warnings"] = warnings;
     summary["seconds"] = nowSeconds() - start;
     summary["peak_rss_mb"] = peakRssMb();
     printJson(summary);
@@ -153,10 +200,16 @@ int runMerge(const std::vector<std::string>& arguments) {
     if (!s.overlaps) continue;
     std::snprintf(line, sizeof line,
                   "  %s + %s: overlap %.0f vx² (%.0f%% / %.0f%%), seam RMS %.3f (naive %.3f), p95 %.3f, max %.3f, "
-                  "baseline shift %+.3f, ncc %.3f -> %.3f",
+                  "baseline shift %+.3f",
                   inputs[s.a].name.c_str(), inputs[s.b].name.c_str(), s.areaA, 100.0 * s.fractionA, 100.0 * s.fractionB,
-                  s.after.rms, s.before.rms, s.after.p95, s.after.max, s.after.baselineShift, s.nccBefore, s.nccAfter);
-    out.say(line);
+                  s.after.rms, s.before.rms, s.after.p95, s.after.max, s.after.baselineShift);
+    std::string text = line;
+    // The image agreement needs the renders: measured with --volume only.
+    if (std::isfinite(s.nccBefore) && std::isfinite(s.nccAfter)) {
+      std::snprintf(line, sizeof line, ", ncc %.3f -> %.3f", s.nccBefore, s.nccAfter);
+      text += line;
+    }
+    out.say(text);
   }
   std::size_t apart = 0;
   for (const auto& s : merged.pairs) apart += s.overlaps ? 0 : 1;

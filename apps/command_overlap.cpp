@@ -104,6 +104,9 @@ int runOverlap(const std::vector<std::string>& arguments) {
     j["samples_a"] = r.samplesA;
     j["samples_b"] = r.samplesB;
     j["correspondences"] = r.correspondences.size();
+    j["warnings"] = Json::array();
+    for (const auto& w : a.warnings) j["warnings"].push_back(pathA.string() + ": " + w);
+    for (const auto& w : b.warnings) j["warnings"].push_back(pathB.string() + ": " + w);
     if (r.overlaps) {
       const DistanceStats s = distanceStats(r.correspondences);
       j["distance"] = {{"min", s.min}, {"mean", s.mean}, {"median", s.median}, {"p95", s.p95}, {"max", s.max}};

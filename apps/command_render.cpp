@@ -34,6 +34,8 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
                   const Json& sidecarExtras, const Json& summaryExtras, double start) {
   const texture::RenderOptions& options = s.options;
   for (const std::string& w : r.warnings) out.warn(w);
+  Json warnings = summaryExtras.contains("warnings") ? summaryExtras["warnings"] : Json::array();
+  for (const std::string& w : r.warnings) warnings.push_back(w);
   const double seconds = nowSeconds() - start;
   Json sidecar;
   sidecar["unfurl_version"] = versionString();
@@ -79,7 +81,9 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
     j["max"] = r.maxValue;
     j["method"] = texture::renderMethodName(options.method);
     j["filter"] = texture::filterName(options.filter);
-    for (const auto& [key, value] : summaryExtras.items()) j[key] = value;
+    for (const auto& [key, value] : summaryExtras.items())
+      if (key != "warnings") j[key] = value;
+    j["warnings"] = warnings;
     j["render_seconds"] = r.seconds;
     j["megapixels_per_second"] = r.seconds > 0 ? megapixels / r.seconds : 0.0;
     j["seconds"] = seconds;
@@ -190,8 +194,10 @@ int runRender(const std::vector<std::string>& arguments) {
   reportRender(args, out, s, vol, r, {"mesh", meshPath.string()},
                {{"clamp_to_neighbours", options.clampToNeighbours},
                 {"neighbours", neighbourPaths},
-                {"flatten", flat.flattenJson}},
-               {{"flatten", flat.flattenJson}}, start);
+                {"flatten", flat.flattenJson},
+                {"tifxyz_scale", flat.tifxyzScaleJson}},
+               {{"flatten", flat.flattenJson}, {"tifxyz_scale", flat.tifxyzScaleJson}, {"warnings", flat.warnings}},
+               start);
   return kExitOk;
 }
 
@@ -219,11 +225,26 @@ int runPpm(const std::vector<std::string>& arguments) {
   texture::exportPpm(args.value("output"), flat.read.mesh, flat.map, scale, progress.sub(0.5, 1.0));
   bar.finish();
   const texture::RasterGrid grid = texture::makeRasterGrid(flat.map, scale, 256);
+  // The sidecar OUT.ppm.json: what the map was made from (FORMATS.md).
+  Json sidecar;
+  sidecar["unfurl_version"] = versionString();
+  sidecar["mesh"] = meshPath.string();
+  sidecar["width"] = grid.width;
+  sidecar["height"] = grid.height;
+  sidecar["scale"] = scale;
+  sidecar["uv_min"] = {grid.uvMin.x, grid.uvMin.y};
+  sidecar["uv_max"] = {grid.uvMax.x, grid.uvMax.y};
+  sidecar["uv_from_mesh"] = args.has("uv-from-mesh");
+  sidecar["flatten"] = flat.flattenJson;
+  sidecar["tifxyz_scale"] = flat.tifxyzScaleJson;
+  writeTextFile(args.value("output") + ".json", sidecar.dump(2) + "\n");
   if (args.json()) {
     printJson({{"output", args.value("output")},
                {"width", grid.width},
                {"height", grid.height},
-               {"flatten", flat.flattenJson}});
+               {"flatten", flat.flattenJson},
+               {"tifxyz_scale", flat.tifxyzScaleJson},
+               {"warnings", flat.warnings}});
   } else {
     out.say(args.value("output") + ": " + std::to_string(grid.width) + " x " + std::to_string(grid.height) +
             " per-pixel map (Volume Cartographer PPM)");

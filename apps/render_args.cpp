@@ -53,10 +53,34 @@ std::vector<std::string> commaList(const std::string& text) {
 FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshPath, const Output& out,
                             const Progress& progress) {
   FlattenedMesh f;
-  f.read = segment::readMesh(meshPath);
-  for (const auto& w : f.read.warnings) out.warn(meshPath.string() + ": " + w);
+  segment::ReadOptions readOptions;
+  const std::string scaleChoice = args.value("tifxyz-scale", "measured");
+  try {
+    readOptions.tifxyzScale = segment::parseTifxyzScale(scaleChoice);
+  } catch (const InvalidInputError&) {
+    throw UsageError("--tifxyz-scale wants declared or measured, got '" + scaleChoice + "'");
+  }
+  f.read = segment::readMesh(meshPath, readOptions);
+  const auto warn = [&](const std::string& w) {
+    f.warnings.push_back(meshPath.string() + ": " + w);
+    out.warn(f.warnings.back());
+  };
+  for (const auto& w : f.read.warnings) warn(w);
+  if (f.read.tifxyzScale) {
+    const auto& t = *f.read.tifxyzScale;
+    f.tifxyzScaleJson = {{"choice", segment::tifxyzScaleName(t.used)},
+                         {"used", args.has("uv-from-mesh")},
+                         {"declared", {t.declared[0], t.declared[1]}},
+                         {"measured", {t.measured[0], t.measured[1]}},
+                         {"applied", {t.applied[0], t.applied[1]}}};
+  }
   if (args.has("uv-from-mesh")) {
-    f.map.uv = flatten::physicalUvs(meshPath, f.read.mesh);
+    std::vector<std::string> uvWarnings;
+    f.map.uv = flatten::physicalUvs(meshPath, f.read.mesh, &uvWarnings);
+    for (const std::string& w : uvWarnings) {
+      f.warnings.push_back(w);
+      out.warn(w);
+    }
     Box3d box;
     for (const Vec2d& uv : f.map.uv) box.add({uv.x, uv.y, 0.0});
     f.map.min = {box.min.x, box.min.y};
@@ -71,7 +95,22 @@ FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshP
   flatten::FlattenResult r = flatten::flatten(f.read.mesh, fo);
   if (!r.orientedFaces.empty()) f.read.mesh.faces = r.orientedFaces;
   f.map = std::move(r.map);
-  f.flattenJson = {{"method", flatten::methodName(r.usedMethod)}, {"converged", r.converged}, {"seconds", r.seconds}};
+  f.flattenJson = {{"method", flatten::methodName(r.usedMethod)},
+                   {"requested", flatten::methodName(r.method)},
+                   {"converged", r.converged},
+                   {"iterations", r.iterations},
+                   {"fallback", r.fellBack ? Json(flatten::methodName(r.usedMethod)) : Json(nullptr)},
+                   {"fallback_reason", r.fellBack ? Json(r.fallbackReason) : Json(nullptr)},
+                   {"seconds", r.seconds}};
+  if (r.fellBack) {
+    warn(std::string("the flattening fell back from ") + flatten::methodName(r.method) + " to " +
+         flatten::methodName(r.usedMethod) + ": " + r.fallbackReason);
+  }
+  if (!r.converged) {
+    warn(std::string("the flattening (") + flatten::methodName(r.usedMethod) + ") did not converge after " +
+         std::to_string(r.iterations) + " iterations (gradient norm " + std::to_string(r.gradientNorm) +
+         "): the map is the last iterate");
+  }
   return f;
 }
 
@@ -79,6 +118,9 @@ const std::vector<OptionSpec> kUvOptions = {
     {"flatten", 0, "METHOD", "flatten the mesh with METHOD first (default abfpp)"},
     {"uv-from-mesh", 0, "", "use the mesh's own texture coordinates (an OBJ from unfurl flatten)"},
     {"no-upright", 0, "", "keep the flattening's main axis horizontal instead of turning +z up"},
+    {"tifxyz-scale", 0, "declared|measured",
+     "with --uv-from-mesh of a tifxyz: the grid step of its raster, meta.json's scale or the measured one "
+     "(default measured)"},
 };
 
 const std::vector<OptionSpec> kRenderOptions = {

@@ -17,11 +17,17 @@ namespace unfurl::cli {
 std::vector<std::string> commaList(const std::string& text);
 
 /// The mesh and its uv map: the mesh's own texture coordinates (--uv-from-mesh) or a flattening
-/// (--flatten METHOD, default abfpp, +z turned up unless --no-upright).
+/// (--flatten METHOD, default abfpp, +z turned up unless --no-upright). A tifxyz grid's own uvs
+/// step by --tifxyz-scale (default measured).
 struct FlattenedMesh {
   segment::ReadResult read;
   flatten::UvMap map;
   Json flattenJson = nullptr;
+  /// tifxyz input: which grid scale the uvs use (--tifxyz-scale), for the sidecar; null otherwise.
+  Json tifxyzScaleJson = nullptr;
+  /// Every warning already printed (reading, a flattening that fell back or did not converge),
+  /// each naming the file: the --json summaries list them.
+  std::vector<std::string> warnings;
 };
 FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshPath, const Output& out,
                             const Progress& progress);

@@ -167,6 +167,8 @@ struct ComponentResult {
   Method used;
   bool fellBack = false;
   std::string fallbackReason;
+  Method start = Method::AbfPlusPlus;  ///< isometric: the start's method; else = used
+  std::string startReason;
   std::string note;
   bool converged = true;
   int iterations = 0;
@@ -178,6 +180,7 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
                                  const LscmOptions& lscmOptions, const Progress& progress) {
   ComponentResult r;
   r.used = options.method;
+  r.start = options.method;
   if (options.method == Method::Mm) {
     MassSpringOptions mm = options.massSpring;
     mm.progress = progress;
@@ -196,8 +199,15 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
     FlattenOptions start = options;
     start.method = Method::AbfPlusPlus;
     r = flattenComponent(mesh, start, lscmOptions, progress.sub(0.0, 0.5));
+    r.start = r.used;
+    if (r.fellBack) r.startReason = r.fallbackReason;
     if (const std::size_t flips = countFlips(mesh, r.uv); flips > 0) {
-      r.note = "isometric skipped: its starting map has " + std::to_string(flips) + " flipped faces";
+      // The map is the start's: report that method as the one that ran.
+      const std::string skipped = "isometric skipped: its starting map (" + std::string(methodName(r.used)) + ") has " +
+                                  std::to_string(flips) + " flipped faces";
+      r.note = skipped;
+      r.fallbackReason = r.fellBack ? skipped + "; " + r.fallbackReason : skipped;
+      r.fellBack = true;
       return r;
     }
     IsometricOptions iso = options.isometric;
@@ -209,7 +219,13 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
     r.converged = r.converged && i.converged;
     r.iterations += i.iterations;
     r.energy = i.energy;
-    if (!r.fellBack) r.used = Method::Isometric;
+    // Isometric ran (from whatever start): it produced the map. A start from LSCM is said.
+    r.used = Method::Isometric;
+    r.fellBack = false;
+    r.fallbackReason.clear();
+    if (r.start != Method::AbfPlusPlus) {
+      r.note = std::string("isometric started from ") + methodName(r.start) + ": " + r.startReason;
+    }
     return r;
   }
   LscmOptions lscmOpts = lscmOptions;
@@ -249,6 +265,7 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
     }
     r.fellBack = true;
     r.used = Method::Lscm;
+    r.start = Method::Lscm;
   }
   lscmOpts.progress = progress.sub(options.method == Method::Lscm ? 0.0 : 0.8, 1.0);
   const auto t0 = std::chrono::steady_clock::now();
@@ -286,6 +303,7 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
   FlattenResult result;
   result.method = options.method;
   result.usedMethod = options.method;
+  result.startMethod = options.method;
   options.progress.report(0.0, "checking topology");
   segment::MeshDiagnostics d = segment::diagnose(input);
   checkTopology(d);
@@ -361,12 +379,16 @@ FlattenResult flatten(const segment::Mesh& input, const FlattenOptions& options)
       for (std::size_t v = 0; v < c.vertices.size(); ++v) uv[c.vertices[v]] = placed.uv[v] + Vec2d{offsetX, 0.0};
     }
     offsetX += (placed.max.x - placed.min.x) + options.componentGap;
+    const std::string prefix = components.size() > 1 ? "component " + std::to_string(i) + ": " : std::string();
+    // What produced the map: the component's method (the substitution wins when components differ).
+    if (i == 0 || cr.used != options.method) result.usedMethod = cr.used;
+    if (i == 0 || cr.start != options.method) result.startMethod = cr.start;
     if (cr.fellBack) {
       result.fellBack = true;
-      result.usedMethod = Method::Lscm;
-      result.fallbackReason += (result.fallbackReason.empty() ? "" : "; ") +
-                               (components.size() > 1 ? "component " + std::to_string(i) + ": " : std::string()) +
-                               cr.fallbackReason;
+      result.fallbackReason += (result.fallbackReason.empty() ? "" : "; ") + prefix + cr.fallbackReason;
+    }
+    if (!cr.startReason.empty()) {
+      result.startReason += (result.startReason.empty() ? "" : "; ") + prefix + cr.startReason;
     }
     result.converged = result.converged && cr.converged;
     if (!cr.note.empty()) result.notes.push_back(cr.note);

@@ -227,7 +227,8 @@ void writeUvObj(const std::filesystem::path& path, const Mesh& mesh, const UvMap
   writeTextFile(std::filesystem::path(path.string() + ".json"), sidecar.dump(2) + "\n");
 }
 
-std::vector<Vec2d> physicalUvs(const std::filesystem::path& objPath, const Mesh& meshWithUvs) {
+std::vector<Vec2d> physicalUvs(const std::filesystem::path& objPath, const Mesh& meshWithUvs,
+                               std::vector<std::string>* warnings) {
   if (!meshWithUvs.hasUvs()) {
     throw InvalidInputError(fileMessage(objPath, "the mesh has no per-vertex texture coordinates (vt)"));
   }
@@ -260,7 +261,31 @@ std::vector<Vec2d> physicalUvs(const std::filesystem::path& objPath, const Mesh&
     for (std::size_t v = 0; v < uv.size(); ++v) uv[v] = meshWithUvs.uvs[v] * extent + Vec2d{ox, oy};
     return uv;
   }
-  return meshWithUvs.uvs;
+  // No size header. Normalized texture coordinates ([0, 1]) say nothing about the physical size:
+  // take it from the surface (2D area = 3D area), as unfurl's own flattenings are normalized.
+  const Bounds b = boundsOf(meshWithUvs.uvs);
+  if (!(b.min.x >= 0.0 && b.min.y >= 0.0 && b.max.x <= 1.0 && b.max.y <= 1.0)) return meshWithUvs.uvs;
+  double uvArea = 0.0;
+  for (std::size_t f = 0; f < meshWithUvs.faceCount(); ++f)
+    uvArea += std::abs(signedUvArea(meshWithUvs, meshWithUvs.uvs, f));
+  const double area = segment::totalArea(meshWithUvs);
+  if (!(uvArea > 0.0) || !(area > 0.0) || !std::isfinite(area)) {
+    throw InvalidInputError(fileMessage(objPath,
+                                        "its texture coordinates lie in [0, 1] without a size header, and "
+                                        "their area (" +
+                                            formatNumber(uvArea) + ") or the surface's (" + formatNumber(area) +
+                                            " voxels²) is zero: no physical size"));
+  }
+  const double factor = std::sqrt(area / uvArea);
+  if (warnings) {
+    warnings->push_back(
+        fileMessage(objPath, "texture coordinates lie in [0, 1] and carry no unfurl size header: scaled by " +
+                                 formatNumber(factor) + " so the uv area equals the surface area (" +
+                                 formatNumber(area) + " voxels²)"));
+  }
+  std::vector<Vec2d> uv(meshWithUvs.uvs.size());
+  for (std::size_t v = 0; v < uv.size(); ++v) uv[v] = meshWithUvs.uvs[v] * factor;
+  return uv;
 }
 
 }  // namespace unfurl::flatten

@@ -159,6 +159,13 @@ MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOp
   if (!(options.seamBand >= 0.0) || !std::isfinite(options.seamBand)) {
     throw InvalidInputError("merge: seamBand must be >= 0");
   }
+  if (options.seamAware && options.alignment.warp) {
+    // The re-flattening starts from the rigid placement (a thin-plate warp may fold the start) and
+    // replaces it over the whole segment: a warp would be fitted and then silently dropped.
+    throw InvalidInputError(
+        "merge: the residual warp and seam-aware placement cannot be combined: seam-aware re-flattens each segment "
+        "from its rigid placement, so the warp would not be applied; choose one");
+  }
   std::vector<Box3d> boxes(n);
   for (std::size_t i = 0; i < n; ++i) {
     const MergeInput& s = segments[i];
@@ -319,6 +326,23 @@ MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOp
       lineWeights.push_back(w[k]);
     }
     seam.seamLine = displacementStats(line, lineWeights, options.textDirection);
+    // Held out: the same overlap sampled on the offset lattice, none of whose points the
+    // placement was fit on.
+    {
+      segment::OverlapOptions o = options.overlap;
+      o.offsetLattice = true;
+      o.progress = progress.sub(0.95, 0.99);
+      const segment::OverlapResult held = segment::findOverlap(*segments[seam.a].mesh, *segments[seam.b].mesh, o);
+      std::vector<Vec2d> d;
+      std::vector<double> hw;
+      d.reserve(held.correspondences.size());
+      for (const segment::Correspondence& c : held.correspondences) {
+        d.push_back(segment::interpolateUv(*segments[seam.b].mesh, result.segments[seam.b].canvasUv, c.faceB, c.baryB) -
+                    segment::interpolateUv(*segments[seam.a].mesh, result.segments[seam.a].canvasUv, c.faceA, c.baryA));
+        hw.push_back(c.area);
+      }
+      seam.heldOut = displacementStats(d, hw, options.textDirection);
+    }
     sum2 += seam.after.rms * seam.after.rms * seam.after.weight;
     weights += seam.after.weight;
   }

@@ -70,6 +70,8 @@ std::string seamReportJson(const std::vector<MergeInput>& inputs, const MergeRes
     if (s.overlaps) {
       e["seam"] = statsJson(s.after, voxelSizeUm);
       e["seam_line"] = statsJson(s.seamLine, voxelSizeUm);
+      // In-sample (`seam`: the points the placement was fit on) and held out (the offset lattice).
+      e["seam_held_out"] = statsJson(s.heldOut, voxelSizeUm);
       e["seam_before"] = statsJson(s.before, voxelSizeUm);
       e["ncc_before"] = nullableNumber(s.nccBefore);
       e["ncc_after"] = nullableNumber(s.nccAfter);

@@ -234,6 +234,7 @@ struct Rules {
   double tolerance = 0.0;
   double minCosine = 1.0;
   bool ignoreOrientation = true;
+  bool offset = false;  ///< the offset sampling lattice (OverlapOptions::offsetLattice)
 };
 
 struct BlockResult {
@@ -277,8 +278,11 @@ SideResult matchSide(const Surface& from, const Surface& to, const Bvh& bvh, con
           for (std::uint32_t i = 0; i + j < n; ++i) {
             for (int down = 0; down < 2; ++down) {
               if (down && i + j + 2 > n) break;
-              const double third = down ? 2.0 / 3.0 : 1.0 / 3.0;
-              const double u = (double(i) + third) * step, v = (double(j) + third) * step;
+              // Centroids: up (1/3, 1/3), down (2/3, 2/3); the offset lattice is half-way from the
+              // centroid to the corner (1, 0): up (2/3, 1/6), down (5/6, 1/3).
+              const double cu = rules.offset ? (down ? 5.0 / 6.0 : 2.0 / 3.0) : (down ? 2.0 / 3.0 : 1.0 / 3.0);
+              const double cv = rules.offset ? (down ? 1.0 / 3.0 : 1.0 / 6.0) : (down ? 2.0 / 3.0 : 1.0 / 3.0);
+              const double u = (double(i) + cu) * step, v = (double(j) + cv) * step;
               ++out.samples;
               Query q;
               q.target = &to;
@@ -371,6 +375,7 @@ OverlapResult findOverlap(const Mesh& a, const Mesh& b, const OverlapOptions& op
 
   Rules rules;
   rules.tolerance = options.tolerance;
+  rules.offset = options.offsetLattice;
   rules.minCosine = std::cos(options.maxNormalAngleDeg * kPi / 180.0) - kCosineSlack;
   rules.ignoreOrientation = options.ignoreOrientation;
   // Progress: each side's BVH, then its samples, in proportion to the work.

@@ -335,9 +335,11 @@ void checkScale(const fs::path& metaPath, TifxyzGrid& grid, const ReadOptions& o
       "] voxels, but the measured median step between neighbouring cells is " + details + " (tolerance factor " +
       formatNumber(tolerance) + "); a scale of " + suggestion + " would fit";
   if (options.tifxyzCheckScale) {
-    throw InvalidInputError(fileMessage(metaPath, message + " (or disable the scale check to accept it)"));
+    throw InvalidInputError(fileMessage(metaPath, message + " (refused: the strict scale check is on)"));
   }
-  addWarning(warnings, fileMessage(metaPath, message + " (accepted: the scale check is disabled)"));
+  addWarning(warnings,
+             fileMessage(metaPath, message + " (accepted: the geometry is the xyz values; the scale only sets the "
+                                             "grid's own raster, where --tifxyz-scale declared|measured chooses)"));
 }
 
 /// Shape and contents checks shared by the mesh conversion and the writer.
@@ -532,8 +534,28 @@ TifxyzGrid readTifxyzGrid(const std::filesystem::path& folder, const ReadOptions
   return grid;
 }
 
-Mesh tifxyzGridToMesh(const TifxyzGrid& grid) {
+std::array<double, 2> tifxyzAppliedScale(const TifxyzGrid& grid, TifxyzScale uvScale) {
+  std::array<double, 2> s = grid.scale;
+  if (uvScale == TifxyzScale::Measured) {
+    for (std::size_t a = 0; a < 2; ++a)
+      if (grid.measuredStep[a] > 0.0 && std::isfinite(grid.measuredStep[a])) s[a] = 1.0 / grid.measuredStep[a];
+  }
+  return s;
+}
+
+const char* tifxyzScaleName(TifxyzScale scale) noexcept {
+  return scale == TifxyzScale::Measured ? "measured" : "declared";
+}
+
+TifxyzScale parseTifxyzScale(const std::string& name) {
+  if (name == "declared") return TifxyzScale::Declared;
+  if (name == "measured") return TifxyzScale::Measured;
+  throw InvalidInputError("tifxyz scale must be declared or measured, got '" + name + "'");
+}
+
+Mesh tifxyzGridToMesh(const TifxyzGrid& grid, TifxyzScale uvScale) {
   validateGrid(grid, "tifxyz grid");
+  const std::array<double, 2> scale = tifxyzAppliedScale(grid, uvScale);
   const std::size_t w = std::size_t(grid.width), h = std::size_t(grid.height);
   constexpr std::uint32_t kUnused = std::numeric_limits<std::uint32_t>::max();
   std::vector<std::uint32_t> index(w * h, kUnused);
@@ -559,7 +581,7 @@ Mesh tifxyzGridToMesh(const TifxyzGrid& grid) {
     if (index[i] == kUnused) continue;
     index[i] = next++;
     mesh.positions.push_back(grid.points[i]);
-    mesh.uvs.push_back({double(i % w) / grid.scale[0], double(i / w) / grid.scale[1]});
+    mesh.uvs.push_back({double(i % w) / scale[0], double(i / w) / scale[1]});
   }
   mesh.faces.reserve(2 * quads);
   for (std::size_t r = 0; r + 1 < h; ++r) {
@@ -579,7 +601,18 @@ ReadResult readTifxyz(const std::filesystem::path& path, const ReadOptions& opti
   ReadOptions gridOptions = options;
   gridOptions.progress = options.progress.sub(0.0, 0.9);
   const TifxyzGrid grid = readTifxyzGrid(path, gridOptions, &result.warnings);
-  result.mesh = tifxyzGridToMesh(grid);
+  result.mesh = tifxyzGridToMesh(grid, options.tifxyzScale);
+  ReadResult::TifxyzScaleUse use;
+  use.used = options.tifxyzScale;
+  use.declared = grid.scale;
+  for (std::size_t a = 0; a < 2; ++a) use.measured[a] = grid.measuredStep[a] > 0.0 ? 1.0 / grid.measuredStep[a] : 0.0;
+  use.applied = tifxyzAppliedScale(grid, options.tifxyzScale);
+  if (options.tifxyzScale == TifxyzScale::Measured && (use.measured[0] == 0.0 || use.measured[1] == 0.0)) {
+    result.warnings.push_back(fileMessage(path, "no measured grid step along " +
+                                                    std::string(use.measured[0] == 0.0 ? "columns" : "rows") +
+                                                    ": the declared scale is used there"));
+  }
+  result.tifxyzScale = use;
   result.sourceFaces = result.mesh.faces.size();
   if (result.mesh.faces.empty()) {
     std::size_t valid = 0;

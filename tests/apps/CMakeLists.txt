@@ -11,3 +11,7 @@ add_dependencies(apps_cli_malformed_test unfurl)
 unfurl_test(apps_cli_faults_test LABEL apps SOURCES cli_faults_test.cpp LIBS unfurl_segment)
 target_compile_definitions(apps_cli_faults_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>")
 add_dependencies(apps_cli_faults_test unfurl)
+# Issue 16: tifxyz scales as VC3D writes them, and reports that say what ran.
+unfurl_test(apps_cli_reports_test LABEL apps SOURCES cli_reports_test.cpp LIBS unfurl_segment nlohmann_json::nlohmann_json)
+target_compile_definitions(apps_cli_reports_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>")
+add_dependencies(apps_cli_reports_test unfurl)

@@ -12,8 +12,8 @@
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/metrics.hpp"
-#include "unfurl/segment/io.hpp"
 #include "unfurl/phantom/sheet.hpp"
+#include "unfurl/segment/io.hpp"
 
 using namespace unfurl;
 using namespace unfurl::flatten;
@@ -133,6 +133,42 @@ TEST(Flatten, NonConvergenceFallsBackToLscmAndSaysWhy) {
   EXPECT_EQ(r.usedMethod, Method::Lscm);
   EXPECT_NE(r.fallbackReason.find("did not converge"), std::string::npos) << r.fallbackReason;
   EXPECT_NE(r.fallbackReason.find("flipped faces"), std::string::npos) << r.fallbackReason;
+}
+
+// usedMethod is what produced the map. Isometric whose start (ABF++, one iteration, kept without
+// the LSCM fallback) folds is skipped: the map is ABF++'s, and the result says so.
+TEST(Flatten, SkippedIsometricReportsTheStartsMethodAsTheOneThatRan) {
+  UNFURL_REQUIRE_SHARED_DATA(data);
+  const auto oblong = segment::readMesh(data / "meshes" / "negative" / "cgal_oblong-shuffled.off").mesh;
+  FlattenOptions options;
+  options.method = Method::Isometric;
+  options.fallbackToLscm = false;
+  options.abf.maxIterations = 1;
+  const FlattenResult r = unfurl::flatten::flatten(oblong, options);
+  EXPECT_EQ(r.method, Method::Isometric);
+  EXPECT_EQ(r.usedMethod, Method::AbfPlusPlus);
+  EXPECT_TRUE(r.fellBack);
+  EXPECT_NE(r.fallbackReason.find("isometric skipped"), std::string::npos) << r.fallbackReason;
+}
+
+// Isometric from a start that fell back to LSCM: isometric ran (usedMethod), from LSCM (startMethod).
+TEST(Flatten, IsometricStartedFromLscmSaysSo) {
+  UNFURL_REQUIRE_SHARED_DATA(data);
+  const auto oblong = segment::readMesh(data / "meshes" / "negative" / "cgal_oblong-shuffled.off").mesh;
+  FlattenOptions options;
+  options.method = Method::Isometric;
+  const FlattenResult r = unfurl::flatten::flatten(oblong, options);
+  EXPECT_EQ(r.startMethod, Method::Lscm);
+  EXPECT_NE(r.startReason.find("did not converge"), std::string::npos) << r.startReason;
+  if (r.fellBack) {  // LSCM's start folded too: skipped, and the map is LSCM's
+    EXPECT_EQ(r.usedMethod, Method::Lscm);
+    EXPECT_NE(r.fallbackReason.find("isometric skipped"), std::string::npos) << r.fallbackReason;
+  } else {
+    EXPECT_EQ(r.usedMethod, Method::Isometric);
+    bool said = false;
+    for (const auto& n : r.notes) said = said || n.find("isometric started from lscm") != std::string::npos;
+    EXPECT_TRUE(said);
+  }
 }
 
 TEST(Flatten, RefusesClosedNonManifoldAndHigherGenusMeshes) {

@@ -211,18 +211,39 @@ TEST(UvMap, BadExtraJsonFailsBeforeWritingAnything) {
   }
 }
 
+// Normalized vt ([0, 1], as Volume Cartographer writes them) carry no size: scaled so the uv area
+// equals the 3D area, with a warning, never a 1 x 1 voxel map.
+TEST(UvMap, PhysicalUvsOfNormalizedVtWithoutHeaderTakeTheSurfaceArea) {
+  unfurl::test::TempDir dir;
+  const auto path = dir / "vc.obj";
+  unfurl::test::writeFile(path,
+                          "# made by hand\n"
+                          "v 0 0 0\nv 40 0 0\nv 0 40 0\n"          // 800 voxels²
+                          "vt 0.25 0.5\nvt 0.75 0.5\nvt 0.25 1\n"  // 0.125 uv units²
+                          "f 1/1 2/2 3/3\n");
+  const Mesh mesh = unfurl::segment::readObj(path).mesh;
+  std::vector<std::string> warnings;
+  const std::vector<Vec2d> uv = physicalUvs(path, mesh, &warnings);
+  ASSERT_EQ(uv.size(), 3u);
+  EXPECT_NEAR(uv[1].x - uv[0].x, 40.0, 1e-9);  // factor sqrt(800 / 0.125) = 80
+  EXPECT_NEAR(uv[2].y - uv[0].y, 40.0, 1e-9);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("vc.obj"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("[0, 1]"), std::string::npos) << warnings[0];
+}
+
 TEST(UvMap, PhysicalUvsOfAnOrdinaryObjAreItsVt) {
   unfurl::test::TempDir dir;
   const auto path = dir / "plain.obj";
   unfurl::test::writeFile(path,
                           "# made by hand\n"
                           "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
-                          "vt 0.25 0.5\nvt 0.75 0.5\nvt 0.25 1\n"
+                          "vt 0.25 0.5\nvt 1.75 0.5\nvt 0.25 2\n"
                           "f 1/1 2/2 3/3\n");
   const Mesh mesh = unfurl::segment::readObj(path).mesh;
   ASSERT_TRUE(mesh.hasUvs());
   const std::vector<Vec2d> uv = physicalUvs(path, mesh);
-  EXPECT_EQ(uv, mesh.uvs);
+  EXPECT_EQ(uv, mesh.uvs);  // beyond [0, 1]: already in voxels
 
   Mesh noUvs = mesh;
   noUvs.uvs.clear();

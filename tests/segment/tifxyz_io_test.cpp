@@ -441,11 +441,13 @@ TEST(TifxyzReader, RejectsAnotherFormatString) {
   EXPECT_TRUE(contains(m, "expected \"tifxyz\"")) << m;
 }
 
-TEST(TifxyzReader, RejectsAScaleTwentyTimesOffAndSuggestsTheRightOne) {
+TEST(TifxyzReader, StrictCheckRejectsAScaleTwentyTimesOffAndSuggestsTheRightOne) {
   TempDir dir;
   Planes p = makePlanes(6, 5, 20.0f);  // 20-voxel grid, but meta.json says 1 cell per voxel
   writeFolder(dir / "seg", p, metaJson(1.0, 1.0));
-  const std::string m = errorOf([&] { readTifxyzGrid(dir / "seg"); });
+  ReadOptions strict;
+  strict.tifxyzCheckScale = true;
+  const std::string m = errorOf([&] { readTifxyzGrid(dir / "seg", strict); });
   EXPECT_TRUE(contains(m, "meta.json")) << m;
   EXPECT_TRUE(contains(m, "\"scale\" [1, 1]")) << m;
   EXPECT_TRUE(contains(m, "grid step of [1, 1] voxels")) << m;
@@ -453,12 +455,11 @@ TEST(TifxyzReader, RejectsAScaleTwentyTimesOffAndSuggestsTheRightOne) {
   EXPECT_TRUE(contains(m, "a scale of [0.0499961, 0.05] would fit")) << m;
 }
 
-TEST(TifxyzReader, AcceptsAWrongScaleWithAWarningWhenTheCheckIsDisabled) {
+TEST(TifxyzReader, AcceptsAWrongScaleWithAWarningByDefault) {
   TempDir dir;
   Planes p = makePlanes(6, 5, 20.0f);
   writeFolder(dir / "seg", p, metaJson(1.0, 1.0));
-  ReadOptions options;
-  options.tifxyzCheckScale = false;
+  const ReadOptions options;
   std::vector<std::string> warnings;
   const TifxyzGrid grid = readTifxyzGrid(dir / "seg", options, &warnings);
   EXPECT_EQ(grid.scale, (std::array<double, 2>{1.0, 1.0}));
@@ -479,10 +480,47 @@ TEST(TifxyzReader, ScaleToleranceIsConfigurable) {
   EXPECT_NO_THROW(readTifxyzGrid(dir / "seg"));
   ReadOptions strict;
   strict.tifxyzScaleTolerance = 1.1;
+  strict.tifxyzCheckScale = true;
   EXPECT_TRUE(contains(errorOf([&] { readTifxyzGrid(dir / "seg", strict); }), "tolerance factor 1.1"));
   ReadOptions bad;
   bad.tifxyzScaleTolerance = 0.5;
   EXPECT_TRUE(contains(errorOf([&] { readTifxyzGrid(dir / "seg", bad); }), "tolerance"));
+}
+
+// VC3D's own fixtures declare [0.0078125, 0.0078125] (a 128-voxel step) while their grids step
+// about 88 voxels along columns and 12 along rows: read with a warning naming both, never refused.
+TEST(TifxyzReader, AnisotropicMismatchedScaleIsAWarningAndMeasuredUvsFollowTheGrid) {
+  TempDir dir;
+  Planes p;
+  p.width = 7;
+  p.height = 9;
+  for (int r = 0; r < p.height; ++r) {
+    for (int c = 0; c < p.width; ++c) {
+      p.x.push_back(1000.0f + 88.0f * float(c));
+      p.y.push_back(2000.0f);
+      p.z.push_back(500.0f + 12.0f * float(r));
+    }
+  }
+  writeFolder(dir / "seg", p, metaJson(0.0078125, 0.0078125));
+  ReadResult r = readTifxyz(dir / "seg");
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_TRUE(contains(r.warnings[0], "\"scale\" [0.0078125, 0.0078125]")) << r.warnings[0];
+  EXPECT_TRUE(contains(r.warnings[0], "grid step of [128, 128]")) << r.warnings[0];
+  EXPECT_TRUE(contains(r.warnings[0], "88 along columns, 12 along rows")) << r.warnings[0];
+  ASSERT_TRUE(r.tifxyzScale.has_value());
+  EXPECT_EQ(r.tifxyzScale->used, TifxyzScale::Declared);
+  EXPECT_NEAR(r.tifxyzScale->measured[0], 1.0 / 88.0, 1e-9);
+  EXPECT_NEAR(r.tifxyzScale->measured[1], 1.0 / 12.0, 1e-9);
+  EXPECT_NEAR(r.mesh.uvs.back().x, 6 * 128.0, 1e-9);  // declared: 128 voxels per cell
+  EXPECT_NEAR(r.mesh.uvs.back().y, 8 * 128.0, 1e-9);
+  ReadOptions measured;
+  measured.tifxyzScale = TifxyzScale::Measured;
+  r = readTifxyz(dir / "seg", measured);
+  EXPECT_EQ(r.tifxyzScale->used, TifxyzScale::Measured);
+  EXPECT_NEAR(r.mesh.uvs.back().x, 6 * 88.0, 1e-6);
+  EXPECT_NEAR(r.mesh.uvs.back().y, 8 * 12.0, 1e-6);
+  EXPECT_EQ(parseTifxyzScale("measured"), TifxyzScale::Measured);
+  EXPECT_THROW(parseTifxyzScale("auto"), unfurl::InvalidInputError);
 }
 
 TEST(TifxyzReader, WarnsWhenNoNeighbouringCellsAreValid) {

@@ -150,8 +150,9 @@ def surfaces():
     xs, ys, zs = grid_planes(4, 3)
     tifxyz("tifxyz/mismatched_grid", META, xs, ys, zs, 4, 3, hy=2)
     case("tifxyz/mismatched_grid", "mesh", 3, ["y.tif", "4 x 2", "4 x 3"], "y.tif smaller than x.tif")
-    tifxyz("tifxyz/wrong_scale", META.replace("[1.0, 1.0]", "[0.05, 0.05]"), xs, ys, zs, 4, 3)
-    case("tifxyz/wrong_scale", "mesh", 3, ["meta.json", "scale"], "scale 0.05 for a grid step of 1 voxel")
+    # A scale the grid contradicts is only a warning (issue 16); a zero scale stays an error.
+    tifxyz("tifxyz/zero_scale", META.replace("[1.0, 1.0]", "[0.0, 1.0]"), xs, ys, zs, 4, 3)
+    case("tifxyz/zero_scale", "mesh", 3, ["meta.json", "scale"], "scale 0 along columns")
     nx = list(xs)
     nx[5] = float("nan")
     tifxyz("tifxyz/nan_coordinates", META, nx, ys, zs, 4, 3)

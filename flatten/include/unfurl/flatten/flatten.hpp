@@ -54,11 +54,18 @@ struct FlattenOptions {
 };
 
 struct FlattenResult {
-  UvMap map;                                ///< one uv per vertex of the input (unreferenced vertices: (0, 0))
-  Method method = Method::AbfPlusPlus;      ///< requested
-  Method usedMethod = Method::AbfPlusPlus;  ///< actually used (differs after a fallback)
+  UvMap map;                            ///< one uv per vertex of the input (unreferenced vertices: (0, 0))
+  Method method = Method::AbfPlusPlus;  ///< requested
+  /// The method that actually produced the map: differs after a fallback, and for isometric when
+  /// it was skipped (its start had flips: the start's method is reported).
+  Method usedMethod = Method::AbfPlusPlus;
+  /// True when usedMethod is not the requested method (a fallback to LSCM, a skipped isometric).
   bool fellBack = false;
   std::string fallbackReason;
+  /// Isometric: the method of the map it started from (abfpp, or lscm when ABF++ fell back), and
+  /// why when that is not abfpp; otherwise equal to usedMethod and empty.
+  Method startMethod = Method::AbfPlusPlus;
+  std::string startReason;
   bool converged = true;      ///< the method's own convergence (LSCM: always true)
   int iterations = 0;         ///< Newton iterations (ABF/ABF++, + isometric iterations; MM: relax iterations), summed
   double gradientNorm = 0.0;  ///< largest final ‖∇L‖∞ over components

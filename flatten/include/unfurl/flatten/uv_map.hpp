@@ -51,9 +51,14 @@ struct UvObjOptions {
 void writeUvObj(const std::filesystem::path& path, const segment::Mesh& mesh, const UvMap& map,
                 const UvObjOptions& options = {}, const std::string& extraJson = "{}");
 
-/// Reads the physical UVs back from an OBJ written by writeUvObj (vt × the extent in the header);
-/// for other OBJs with vt and other sources (a tifxyz folder's grid uvs, a PLY's), the uvs as they are.
-/// \throw InvalidInputError if the mesh has no per-vertex UVs.
-std::vector<Vec2d> physicalUvs(const std::filesystem::path& objPath, const segment::Mesh& meshWithUvs);
+/// Reads the physical UVs back from an OBJ written by writeUvObj (vt × the extent in the header).
+/// An OBJ without that header whose vt all lie in [0, 1] (normalized texture coordinates, as Volume
+/// Cartographer and most tools write them) carries no size: its uvs are scaled uniformly so the
+/// 2D area equals the 3D area (1 uv unit = 1 voxel), with a warning saying so, never taken as a
+/// 1 × 1 voxel map. Other OBJs' vt and other sources (a tifxyz folder's grid uvs, a PLY's): the
+/// uvs as they are. Warnings go to `warnings` when given.
+/// \throw InvalidInputError if the mesh has no per-vertex UVs, or [0, 1] uvs of zero area.
+std::vector<Vec2d> physicalUvs(const std::filesystem::path& objPath, const segment::Mesh& meshWithUvs,
+                               std::vector<std::string>* warnings = nullptr);
 
 }  // namespace unfurl::flatten

@@ -28,11 +28,11 @@
 #include "unfurl/core/math.hpp"
 #include "unfurl/core/progress.hpp"
 #include "unfurl/flatten/isometric.hpp"
+#include "unfurl/merge/alignment.hpp"
+#include "unfurl/merge/seam_metrics.hpp"
 #include "unfurl/segment/mesh.hpp"
 #include "unfurl/segment/overlap.hpp"
-#include "unfurl/merge/alignment.hpp"
 #include "unfurl/texture/render.hpp"
-#include "unfurl/merge/seam_metrics.hpp"
 
 namespace unfurl::merge {
 
@@ -70,6 +70,10 @@ struct PairSeam {
   DisplacementStats before;    ///< the naive merge (translations only), over the overlap
   DisplacementStats after;     ///< over the overlap
   DisplacementStats seamLine;  ///< after, on the seam line
+  /// After, measured on points the placement was not fit on: the overlap sampled on the offset
+  /// lattice (OverlapOptions::offsetLattice, about half a spacing from the fitted samples). The
+  /// alignment and the seam-aware re-flattening only see `after`'s points, so `after` is in-sample.
+  DisplacementStats heldOut;
   /// NCC of the two segments' renders over the overlap, before / after (measureImageAgreement;
   /// NaN until measured).
   double nccBefore = std::numeric_limits<double>::quiet_NaN();
@@ -97,7 +101,8 @@ struct MergeResult {
   double seconds = 0.0;
 };
 
-/// \throw InvalidInputError for fewer than 2 segments, a null mesh, a uv count that differs from the
+/// \throw InvalidInputError for fewer than 2 segments, seamAware together with alignment.warp
+/// (the re-flattening would drop the warp), a null mesh, a uv count that differs from the
 /// vertex count, a pair whose overlap is oriented oppositely (normals disagree: reorient one
 /// segment) or bad options; SolverError when the overlaps do not determine the placement;
 /// CancelledError.

@@ -20,7 +20,8 @@ struct SeamReportContext {
 /// The report as JSON text (2-space indented): unfurl_version, segments, model, warp, seam_aware,
 /// canvas, placements (per segment: name, placed, angle_deg, scale, translation, L2, independent_L2,
 /// and seam-aware: iterations, converged, constraint_rms), pairs (a, b, overlaps, overlap areas and
-/// fractions, correspondences; overlapping: seam, seam_line, seam_before, ncc_before, ncc_after,
+/// fractions, correspondences; overlapping: seam (in-sample), seam_line, seam_held_out (offset
+/// lattice, points the placement was not fit on), seam_before, ncc_before, ncc_after,
 /// heatmap), seam_rms, alignment (converged, iterations, rms, rms_without_warp, unplaced), units,
 /// output, seconds. NCCs not measured are null.
 std::string seamReportJson(const std::vector<MergeInput>& inputs, const MergeResult& result,

@@ -4,7 +4,9 @@
 // with an InvalidInputError naming the file and the line or byte offset, and never return a
 // partial mesh. Writers write under a temporary name and rename when complete.
 
+#include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,17 +22,31 @@ const char* formatName(MeshFormat format) noexcept;
 /// By extension (case-insensitive), a folder → Tifxyz. \throw InvalidInputError if unknown.
 MeshFormat formatFromPath(const std::filesystem::path& path);
 
+/// tifxyz: which grid step becomes the segment's own uv raster (the uvs of the mesh read from it).
+/// Declared: meta.json's `scale` (cells per voxel); Measured: 1 / the median measured step between
+/// neighbouring valid cells, per axis. The geometry (xyz) is the same either way.
+enum class TifxyzScale { Declared, Measured };
+/// "declared" or "measured".
+const char* tifxyzScaleName(TifxyzScale scale) noexcept;
+/// "declared" or "measured". \throw InvalidInputError otherwise.
+TifxyzScale parseTifxyzScale(const std::string& name);
+
 struct ReadOptions {
   /// Format to read; Auto picks it from the extension (a folder is tifxyz).
   MeshFormat format = MeshFormat::Auto;
   /// STL stores each triangle's corners separately; corners closer than this (voxels) are welded
   /// into one vertex. 0 welds bit-identical corners only (what STL writers produce).
   double stlWeldTolerance = 0.0;
-  /// tifxyz: the measured median grid step must lie within [1/f, f] × the step that meta.json's
-  /// `scale` declares; otherwise the file is rejected as having a wrong scale.
+  /// tifxyz: the measured median grid step should lie within [1/f, f] × the step that meta.json's
+  /// `scale` declares; outside it the scale "contradicts the grid" (a warning naming both values).
   double tifxyzScaleTolerance = 2.0;
-  /// tifxyz: set to false to accept a contradicting `scale` (the mismatch then becomes a warning).
-  bool tifxyzCheckScale = true;
+  /// tifxyz: true refuses a `scale` that contradicts the grid (InvalidInputError). The default
+  /// accepts it with a warning: real VC3D segments declare a nominal scale their grids do not
+  /// follow, and the geometry is the xyz values; the scale only matters for `tifxyzScale`.
+  /// An absent, zero, negative or non-finite scale is always an error.
+  bool tifxyzCheckScale = false;
+  /// tifxyz: the grid step of the mesh's uvs (see TifxyzScale).
+  TifxyzScale tifxyzScale = TifxyzScale::Declared;
   /// Reports the fraction of the file read; cancel → CancelledError.
   Progress progress;
 };
@@ -42,6 +58,13 @@ struct ReadResult {
   std::size_t sourceFaces = 0;
   /// Things that were accepted but worth knowing (e.g. "dropped inconsistent per-corner UVs").
   std::vector<std::string> warnings;
+  /// tifxyz only: the grid scale (cells per voxel, columns then rows) meta.json declares, the one
+  /// measured from the grid (0 where no neighbouring cells exist), and which the uvs use.
+  struct TifxyzScaleUse {
+    TifxyzScale used = TifxyzScale::Declared;
+    std::array<double, 2> declared{0, 0}, measured{0, 0}, applied{0, 0};
+  };
+  std::optional<TifxyzScaleUse> tifxyzScale;
 };
 
 /// Reads any supported format. \throw IoError (missing/unreadable), InvalidInputError (malformed).

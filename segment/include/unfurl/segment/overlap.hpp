@@ -14,9 +14,9 @@
 // coordinates, ties go to the lowest face index, so the result does not depend on the BVH.
 //
 // Sampling: a face of area α gets n = ⌈√α / spacing⌉ subdivisions per edge, i.e. n² congruent
-// sub-triangles, and one sample at the centroid of each: each sample stands for α / n² ≤ spacing²
-// of area and the samples of a face sum to its area. The density follows the area only (a long
-// sliver gets as few samples as a compact face of the same area).
+// sub-triangles, and one sample at the centroid of each (offsetLattice: half-way to a corner): each sample stands for α
+// / n² ≤ spacing² of area and the samples of a face sum to its area. The density follows the area only (a long sliver
+// gets as few samples as a compact face of the same area).
 
 #include <array>
 #include <cstddef>
@@ -34,6 +34,10 @@ struct OverlapOptions {
   double maxNormalAngleDeg = 30.0;  ///< normals (face normals) must agree within this angle
   bool ignoreOrientation = true;    ///< compare |n_A · n_B| (segments may be oriented oppositely)
   double spacing = 1.0;             ///< voxels between samples on A (even, deterministic sampling)
+  /// Sample each sub-triangle half-way from its centroid to its first +u corner instead of at the
+  /// centroid: a second lattice, offset by about half a spacing, none of whose points is a point of
+  /// the default one (a held-out set for measurements of a fit made on the default lattice).
+  bool offsetLattice = false;
   /// Samples on A plus samples on B above this are refused before any work (a spacing far below
   /// the mesh's scale); each correspondence takes about 120 bytes.
   std::size_t maxSamples = 100'000'000;

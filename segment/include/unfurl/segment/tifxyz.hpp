@@ -25,14 +25,19 @@ struct TifxyzGrid {
   std::array<double, 2> measuredStep{0, 0};
 };
 
-/// Reads and checks the folder (equal sizes, float32, finite values, `scale` consistent with the
-/// measured grid step unless options say otherwise). Warnings go to `warnings` when given.
+/// Reads and checks the folder (equal sizes, float32, finite values, a positive finite `scale`; a
+/// scale the measured grid step contradicts is a warning, or an error with tifxyzCheckScale). Warnings go to `warnings`
+/// when given.
 TifxyzGrid readTifxyzGrid(const std::filesystem::path& folder, const ReadOptions& options = {},
                           std::vector<std::string>* warnings = nullptr);
 
 /// Each grid quad whose four corners are valid becomes two triangles; vertices are the valid
-/// cells that such a quad uses; uvs are the cells' (col / scale[0], row / scale[1]) in voxels.
-Mesh tifxyzGridToMesh(const TifxyzGrid& grid);
+/// cells that such a quad uses; uvs are the cells' (col / s[0], row / s[1]) in voxels, where s is
+/// the declared `scale` or (Measured) 1 / measuredStep per axis (the declared one on an axis
+/// without a measured step).
+Mesh tifxyzGridToMesh(const TifxyzGrid& grid, TifxyzScale uvScale = TifxyzScale::Declared);
+/// The scale tifxyzGridToMesh applies for `uvScale` (cells per voxel, columns then rows).
+std::array<double, 2> tifxyzAppliedScale(const TifxyzGrid& grid, TifxyzScale uvScale);
 
 /// Writes a folder (created if missing) with x.tif, y.tif, z.tif, mask.tif and meta.json.
 void writeTifxyz(const std::filesystem::path& folder, const TifxyzGrid& grid);
