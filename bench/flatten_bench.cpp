@@ -22,8 +22,8 @@
 
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
-#include "unfurl/segment/io.hpp"
 #include "unfurl/phantom/sheet.hpp"
+#include "unfurl/segment/io.hpp"
 
 using namespace unfurl;
 
@@ -152,11 +152,12 @@ int main(int argc, char** argv) {
     std::printf("(%s not found: lion-head row skipped)\n", lion.c_str());
   }
   std::printf(
-      "\nBaselines measured on this machine kind (quoted from the flattening issue; not installed here):\n"
-      "  1 M-face sheet, ABF++: OpenABF 461 s / 7.0 GB (default solver), 188 s / 3.3 GB (CHOLMOD)\n"
-      "  1 M-face sheet, LSCM:  libigl lscm 37 s / 1.27 GB\n"
-      "  cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
-      "  isometric: libigl SLIM (via flatboi) gives NaNs above ~500 k vertices; users decimate first\n"
+      "\nBaselines QUOTED, not measured by this benchmark: the numbers reported in the flattening issue, measured "
+      "there\n(on a machine of this kind, not this run; OpenABF, libigl, Blender and flatboi are not installed here):\n"
+      "  [quoted] 1 M-face sheet, ABF++: OpenABF 461 s / 7.0 GB (default solver), 188 s / 3.3 GB (CHOLMOD)\n"
+      "  [quoted] 1 M-face sheet, LSCM:  libigl lscm 37 s / 1.27 GB\n"
+      "  [quoted] cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
+      "  [quoted] isometric: libigl SLIM (via flatboi) gives NaNs above ~500 k vertices; users decimate first\n"
       "Targets: ABF++ 1 M faces <= 30 s, <= 1.5 GB, L2 <= 1.0001; LSCM 1 M faces <= 6 s, <= 1 GB; lion-head ABF++ <= "
       "0.3 s;\n  isometric 1 M faces <= 60 s, no flips, lower L2 and Linf than ABF++; mm 100 k faces L2 <= 1.05, no "
       "flips\n");

@@ -13,11 +13,11 @@
 #include <sstream>
 #include <string>
 
+#include "unfurl/phantom/sheet.hpp"
 #include "unfurl/segment/cleanup.hpp"
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/segment/normals.hpp"
-#include "unfurl/phantom/sheet.hpp"
 
 using namespace unfurl;
 using namespace unfurl::segment;
@@ -98,7 +98,8 @@ int main(int argc, char** argv) {
     row(label.c_str(), r, 0);
     if (faces != mesh.faceCount()) std::printf("  !! read %zu faces\n", faces);
     if (std::string(name) == "sheet.obj") {
-      const double b = timeBest([&] { faces = baselineIostreamObj(path); }, 1);
+      // The same repeats as unfurl's read (best of 3): the baseline gets the same warm cache.
+      const double b = timeBest([&] { faces = baselineIostreamObj(path); });
       row("read  sheet.obj (iostream baseline)", b, 0);
     }
   }

@@ -163,8 +163,9 @@ int main(int argc, char** argv) {
   const Pattern patterns[] = {{"render", renderPattern()}, {"lines", linesPattern()}, {"random", randomPattern()}};
 
   std::printf("\nsingle thread, trilinear, M samples/s (median of %d runs)\n", repeats);
-  std::printf("%-8s %12s %14s %12s %10s %16s\n", "pattern", "samples", "unfurl", "BoxSampler", "dense",
-              "unfurl/BoxSampler");
+  std::printf("%-8s %12s %14s %12s %12s %10s %16s\n", "pattern", "samples", "unfurl warm", "unfurl cold", "BoxSampler",
+              "dense", "warm/BoxSampler");
+  std::printf("(warm: one sampler reused over the passes, its brick cache filled; cold: a new sampler per pass)\n");
   const std::string only = argc > 2 ? argv[2] : "";
   for (const Pattern& p : patterns) {
     if (!only.empty() && only != p.name) continue;
@@ -196,9 +197,18 @@ int main(int argc, char** argv) {
         }
       }
     }
+    // Cold: a new sampler each pass (empty brick cache), as a render's first tile sees it.
+    std::vector<double> coldRates;
+    double cCold = 0;
+    for (int r = 0; r < repeats; ++r) {
+      Sampler fresh = volume.sampler(Interpolation::Trilinear, so);
+      coldRates.push_back(passRate(
+          p.lines, [&](const Line& l, float* out) { fresh.sampleLine(l.start, l.step, l.count, out); }, cCold));
+    }
     const double unfurlRate = median(unfurlRates), boxRate = median(boxRates), denseRate = median(denseRates);
-    std::printf("%-8s %12zu %14.1f %12.1f %10.1f %16.2f\n", p.name, sampleCount(p.lines), unfurlRate / 1e6,
-                boxRate / 1e6, denseRate / 1e6, unfurlRate / boxRate);
+    const double coldRate = median(coldRates);
+    std::printf("%-8s %12zu %14.1f %12.1f %12.1f %10.1f %16.2f\n", p.name, sampleCount(p.lines), unfurlRate / 1e6,
+                coldRate / 1e6, boxRate / 1e6, denseRate / 1e6, unfurlRate / boxRate);
     // The three must agree (same points, same data): the sums differ only by float rounding.
     if (std::fabs(cUnfurl - cBox) > 1e-5 * std::fabs(cBox) || std::fabs(cUnfurl - cDense) > 1e-5 * std::fabs(cDense)) {
       std::printf("  MISMATCH: checksums %.9g %.9g %.9g\n", cUnfurl, cBox, cDense);

@@ -126,7 +126,8 @@ unfurl_status_t unfurl_flatten(const unfurl_mesh_t* mesh, const unfurl_flatten_o
     rec.fallbackReason = r.fallbackReason;
     for (const std::string& note : r.notes) logMessage(*m.ctx, UNFURL_LOG_INFO, std::string(fn) + ": " + note);
     if (r.fellBack)
-      logMessage(*m.ctx, UNFURL_LOG_WARNING, std::string(fn) + ": fell back to LSCM: " + r.fallbackReason);
+      logMessage(*m.ctx, UNFURL_LOG_WARNING,
+                 std::string(fn) + ": fell back to " + flatten::methodName(r.usedMethod) + ": " + r.fallbackReason);
     giveOut(out, std::move(h));
   });
 }

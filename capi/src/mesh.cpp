@@ -65,7 +65,7 @@ extern "C" {
 unfurl_status_t unfurl_mesh_load_options_init(unfurl_mesh_load_options_t* options, size_t struct_size) {
   unfurl_mesh_load_options_t d{};
   d.format = UNFURL_MESH_FORMAT_AUTO;
-  d.tifxyz_check_scale = 1;
+  d.tifxyz_check_scale = 0;
   d.stl_weld_tolerance = 0.0;
   d.tifxyz_scale_tolerance = 2.0;
   return initOptions(options, struct_size, d, "unfurl_mesh_load_options_init");

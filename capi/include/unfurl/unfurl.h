@@ -304,7 +304,7 @@ enum {
 typedef struct unfurl_mesh_load_options {
   size_t struct_size;
   int32_t format;                /* UNFURL_MESH_FORMAT_*, default AUTO */
-  int32_t tifxyz_check_scale;    /* default 1: refuse a meta.json scale the grid contradicts */
+  int32_t tifxyz_check_scale;    /* default 0: a meta.json scale the grid contradicts is a warning (logged); 1 refuses it */
   double stl_weld_tolerance;     /* voxels; default 0 (bit-identical corners) */
   double tifxyz_scale_tolerance; /* default 2 */
 } unfurl_mesh_load_options_t;
@@ -668,7 +668,8 @@ typedef struct unfurl_merge_options {
   size_t struct_size;
   int32_t model;      /* UNFURL_ALIGN_*, default RIGID */
   int32_t seam_aware; /* re-flatten each segment with its overlap held to its placed partners; default 0 */
-  int32_t warp;       /* fit a residual thin-plate spline per non-fixed segment; default 0 */
+  int32_t warp;       /* fit a residual thin-plate spline per non-fixed segment; default 0; refused (invalid input)
+                        together with seam_aware, whose re-flattening would not apply it */
   int32_t reserved_;
   uint64_t fixed_segment;      /* keeps its own frame (the canvas's); default 0 */
   double overlap_tolerance;    /* voxels between matched surface points; default 2 */
@@ -717,7 +718,7 @@ UNFURL_API unfurl_status_t unfurl_merge_get_info(const unfurl_merge_t* merge, un
  * "placements": [{"name", "placed", "angle_deg", "scale", "translation", "L2", "independent_L2"
  * (+ seam-aware: "iterations", "converged", "constraint_rms")}], "pairs": [{"a", "b", "overlaps",
  * "overlap_area", "overlap_area_b", "fraction_a", "fraction_b", "correspondences" (+ overlapping:
- * "seam", "seam_line", "seam_before", "ncc_before", "ncc_after")}], "seam_rms", "alignment":
+ * "seam", "seam_line", "seam_held_out", "seam_before", "ncc_before", "ncc_after")}], "seam_rms", "alignment":
  * {"converged", "iterations", "rms", "rms_without_warp", "unplaced"}, "units", "output",
  * "seconds"}; "seam" (after merging, over the overlap) / "seam_line" / "seam_before" (the naive
  * translation-only merge) hold {"mean": [dx, dy], "rms", "p95", "max", "baseline_shift", "count"}
