@@ -181,7 +181,10 @@ int runRender(const std::vector<std::string>& arguments) {
   neighbours.reserve(neighbourPaths.size());
   for (const std::string& path : neighbourPaths) {
     segment::ReadResult neighbour = segment::readMesh(path);
-    for (const auto& w : neighbour.warnings) out.warn(path + ": " + w);
+    for (const auto& w : neighbour.warnings) {
+      flat.warnings.push_back(path + ": " + w);
+      out.warn(flat.warnings.back());
+    }
     neighbours.push_back(std::move(neighbour.mesh));
   }
   for (const segment::Mesh& m : neighbours) options.neighbours.push_back(&m);
