@@ -142,6 +142,12 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["isometric_solver"] = result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricSolver);
   j["isometric_stop"] = result.isometricStop.empty() ? Json(nullptr) : Json(result.isometricStop);
   j["lscm_pins"] = result.lscmPins.empty() ? Json(nullptr) : Json(result.lscmPins);
+  j["used_method"] = flatten::methodName(result.usedMethod);
+  // The start of the isometric solver, named exactly (tutte-cotan, tutte-uniform, lscm, abfpp).
+  j["start_method"] = result.method == flatten::Method::Isometric && !result.isometricStart.empty()
+                          ? Json(result.isometricStart)
+                          : Json(nullptr);
+  j["start_reason"] = result.startReason.empty() ? Json(nullptr) : Json(result.startReason);
   j["seconds"] = seconds;
   j["peak_rss_mb"] = peakRssMb();
   j["scale"] = result.map.scale;
@@ -162,6 +168,8 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["notes"] = result.notes;
   if (result.repaired) j["repair"] = repairJson(result.repair);
   j["orientation"] = orientation;
+  j["warnings"] = Json::array();
+  for (const auto& w : read.warnings) j["warnings"].push_back(input.string() + ": " + w);
   flatten::writeUvObj(output, read.mesh, result.map, {}, j.dump());
   if (args.has("images")) writeImages(out, args.value("images"), read.mesh, result.map.uv, m, j);
 
@@ -177,7 +185,8 @@ int runFlatten(const std::vector<std::string>& arguments) {
                 input.string().c_str(), read.mesh.faceCount(), flatten::methodName(result.usedMethod), seconds,
                 result.iterations, result.converged ? "converged" : "not converged");
   out.say(line);
-  if (result.fellBack) out.say("fell back to LSCM: " + result.fallbackReason);
+  if (result.fellBack)
+    out.say(std::string("fell back to ") + flatten::methodName(result.usedMethod) + ": " + result.fallbackReason);
   if (!result.isometricStart.empty()) {
     out.say("isometric: " + result.isometricSolver + " from " + result.isometricStart + ", stopped by " +
             result.isometricStop);

@@ -24,8 +24,8 @@
 
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
-#include "unfurl/segment/io.hpp"
 #include "unfurl/phantom/sheet.hpp"
+#include "unfurl/segment/io.hpp"
 
 using namespace unfurl;
 
@@ -178,12 +178,13 @@ int main(int argc, char** argv) {
     std::printf("(%s not found: lion-head row skipped)\n", lion.c_str());
   }
   std::printf(
-      "\nBaselines measured on this machine kind (quoted from the flattening issue; not installed here):\n"
-      "  1 M-face sheet, ABF++: OpenABF 461 s / 7.0 GB (default solver), 188 s / 3.3 GB (CHOLMOD)\n"
-      "  1 M-face sheet, LSCM:  libigl lscm 37 s / 1.27 GB\n"
-      "  cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
-      "  isometric: libigl SLIM (via flatboi) gives NaNs above ~500 k vertices; users decimate first\n"
-      "  mm, 100 k-face sheet (issue 19): 432 folded faces, Linf 46; this code before the untangle pass (8a54211):\n"
+      "\nBaselines QUOTED, not measured by this benchmark: the numbers reported in the flattening issue, measured "
+      "there\n(on a machine of this kind, not this run; OpenABF, libigl, Blender and flatboi are not installed here):\n"
+      "  [quoted] 1 M-face sheet, ABF++: OpenABF 461 s / 7.0 GB (default solver), 188 s / 3.3 GB (CHOLMOD)\n"
+      "  [quoted] 1 M-face sheet, LSCM:  libigl lscm 37 s / 1.27 GB\n"
+      "  [quoted] cgal_lion-head.off, ABF++ unwrap: Blender 3.4 1.9 s\n"
+      "  [quoted] isometric: libigl SLIM (via flatboi) gives NaNs above ~500 k vertices; users decimate first\n"
+      "  [quoted] mm, 100 k-face sheet: 432 folded faces, Linf 46; this code before the untangle pass (8a54211):\n"
       "    1.5 turns developable 292 s, L2 1.000000, Linf 1.00027, 0 flips, 1815 relax iterations (converged)\n"
       "    1.5 turns bumps        96 s, L2 1.000016, Linf 1.01389, 0 flips,  239 relax iterations (converged)\n"
       "    3 turns developable   267 s, L2 1.000000, Linf 1.00074, 0 flips, 2000 relax iterations (not converged)\n"

@@ -171,6 +171,8 @@ struct ComponentResult {
   Method used;
   bool fellBack = false;
   std::string fallbackReason;
+  Method start = Method::AbfPlusPlus;  ///< isometric: the start's method; else = used
+  std::string startReason;
   std::string note;
   bool converged = true;
   int iterations = 0;
@@ -248,13 +250,29 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
     ComponentResult a = flattenComponent(mesh, abf, lscmOptions, progress.sub(0.0, 0.5));
     const std::string name = a.fellBack ? "lscm" : "abfpp";
     if (a.fellBack) r.lscmPins = a.lscmPins;
+    a.start = a.used;
+    if (a.fellBack) a.startReason = a.fallbackReason;
     // ABF++'s map as it is (not rescaled), exactly as the earlier path started: a flip check only.
     if (const std::size_t flips = countFlips(mesh, a.uv); flips > 0) {
-      a.note = "isometric skipped: its starting map (" + name + ") has " + std::to_string(flips) + " flipped faces";
+      // The map is the start's: that method is the one that ran, and the skip is a fallback.
+      const std::string skipped =
+          "isometric skipped: its starting map (" + name + ") has " + std::to_string(flips) + " flipped faces";
+      a.note = skipped;
+      a.fallbackReason = a.fellBack ? skipped + "; " + a.fallbackReason : skipped;
+      a.fellBack = true;
       return a;
+    }
+    r.start = a.used;
+    r.startReason = a.startReason;
+    if (a.used != Method::AbfPlusPlus) {
+      r.note = std::string("isometric started from ") + methodName(a.used) + ": " + a.startReason;
     }
     const double energy = symmetricDirichletEnergy(mesh, a.uv);
     chosen = IsometricCandidate{name, std::move(a.uv), energy};
+  } else {
+    // One of the candidates (Tutte or LSCM), chosen for the lowest energy among the flip-free ones.
+    r.start = chosen.name == "lscm" ? Method::Lscm : Method::Isometric;
+    r.startReason = chosen.name + ": the lowest symmetric Dirichlet energy of the flip-free candidate starts";
   }
   r.angleSeconds = secondsSince(t0);
   r.isometricStart = chosen.name;
@@ -291,6 +309,7 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
                                  const LscmOptions& lscmOptions, const Progress& progress) {
   ComponentResult r;
   r.used = options.method;
+  r.start = options.method;
   if (options.method == Method::Mm) {
     MassSpringOptions mm = options.massSpring;
     mm.progress = progress;
@@ -353,6 +372,7 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
     }
     r.fellBack = true;
     r.used = Method::Lscm;
+    r.start = Method::Lscm;
   }
   lscmOpts.progress = progress.sub(options.method == Method::Lscm ? 0.0 : 0.8, 1.0);
   const auto t0 = std::chrono::steady_clock::now();
@@ -421,6 +441,7 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
   const segment::Mesh& input = options.repair ? result.repair.mesh : given;
   result.method = options.method;
   result.usedMethod = options.method;
+  result.startMethod = options.method;
   options.progress.report(0.0, "checking topology");
   segment::MeshDiagnostics d = segment::diagnose(input);
   checkTopology(d);
@@ -527,12 +548,16 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
       for (std::size_t v = 0; v < c.vertices.size(); ++v) uv[c.vertices[v]] = placed.uv[v] + Vec2d{offsetX, 0.0};
     }
     offsetX += (placed.max.x - placed.min.x) + options.componentGap;
+    const std::string prefix = components.size() > 1 ? "component " + std::to_string(i) + ": " : std::string();
+    // What produced the map: the component's method (the substitution wins when components differ).
+    if (i == 0 || cr.used != options.method) result.usedMethod = cr.used;
+    if (i == 0 || cr.start != options.method) result.startMethod = cr.start;
     if (cr.fellBack) {
       result.fellBack = true;
-      result.usedMethod = Method::Lscm;
-      result.fallbackReason += (result.fallbackReason.empty() ? "" : "; ") +
-                               (components.size() > 1 ? "component " + std::to_string(i) + ": " : std::string()) +
-                               cr.fallbackReason;
+      result.fallbackReason += (result.fallbackReason.empty() ? "" : "; ") + prefix + cr.fallbackReason;
+    }
+    if (!cr.startReason.empty()) {
+      result.startReason += (result.startReason.empty() ? "" : "; ") + prefix + cr.startReason;
     }
     result.converged = result.converged && cr.converged;
     if (!cr.note.empty()) result.notes.push_back(cr.note);

@@ -19,3 +19,7 @@ unfurl_test(apps_cli_zarr_read_test LABEL apps SOURCES cli_zarr_read_test.cpp LI
 target_compile_definitions(apps_cli_zarr_read_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>"
                            UNFURL_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_dependencies(apps_cli_zarr_test unfurl)
+# Issue 16: tifxyz scales as VC3D writes them, and reports that say what ran.
+unfurl_test(apps_cli_reports_test LABEL apps SOURCES cli_reports_test.cpp LIBS unfurl_segment nlohmann_json::nlohmann_json)
+target_compile_definitions(apps_cli_reports_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unfurl>")
+add_dependencies(apps_cli_reports_test unfurl)
