@@ -1,9 +1,10 @@
-// unfurl flatten MESH --method abf|abfpp|lscm -o OUT.obj and unfurl metrics MESH_WITH_UV.
+// unfurl flatten MESH --method abf|abfpp|lscm|mm|isometric -o OUT.obj: one flattening, measured.
 
 #include <cstdio>
 #include <filesystem>
 
 #include "cli.hpp"
+#include "metrics_report.hpp"
 #include "render_args.hpp"
 #include "unfurl/core/stream_reader.hpp"
 #include "unfurl/flatten/error_images.hpp"
@@ -14,31 +15,6 @@
 
 namespace unfurl::cli {
 namespace {
-
-Json metricsObject(const flatten::DistortionMetrics& m) { return Json::parse(flatten::metricsJson(m)); }
-
-void sayMetrics(const Output& out, const flatten::DistortionMetrics& m) {
-  char line[200];
-  std::snprintf(line, sizeof line, "L2 %.6f   Linf %.6f   F(M) %.6g deg²   F_abf %.6g   E(M) %.6g", m.l2, m.linf,
-                m.fDeg, m.fAbf, m.e);
-  out.say(line);
-  std::snprintf(line, sizeof line,
-                "flips %zu   degenerate %zu   angle error mean %.4f° max %.4f°   area ratio p1 %.4f p50 %.4f p99 %.4f",
-                m.flips, m.degenerate, m.angleErrorMeanDeg, m.angleErrorMaxDeg, m.areaRatioP1, m.areaRatioP50,
-                m.areaRatioP99);
-  out.say(line);
-}
-
-void writeImages(const Output& out, const std::filesystem::path& dir, const segment::Mesh& mesh,
-                 const std::vector<Vec2d>& uv, const flatten::DistortionMetrics& m, Json& j) {
-  const auto images = flatten::writeErrorImages(dir, mesh, uv, m);
-  Json list = Json::array();
-  for (const auto& i : images) {
-    list.push_back({{"quantity", i.quantity}, {"path", i.path.string()}, {"range", {i.rangeMin, i.rangeMax}}});
-    out.say("wrote " + i.path.string());
-  }
-  j["images"] = list;
-}
 
 // Every change of --repair, with input indices.
 Json repairJson(const segment::RepairResult& r) {
@@ -69,18 +45,19 @@ Json repairJson(const segment::RepairResult& r) {
 }  // namespace
 
 int runFlatten(const std::vector<std::string>& arguments) {
-  std::vector<OptionSpec> specs = {{"method", 'm', "NAME",
-              "abf, abfpp (default), lscm, mm (mass-spring) or isometric (Tutte/LSCM start, then SLIM)"},
-             {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
-             {"gradient-tolerance", 0, "T", "ABF/ABF++ stop when the gradient norm is below T (default 1e-10)"},
-             {"uniform-weights", 0, "", "ABF/ABF++ energy weights 1 instead of the optimal-angle weights"},
-             {"pins", 0, "A,B", "LSCM pinned vertices (0-based), default: farthest boundary pair"},
-             {"no-fallback", 0, "", "fail instead of falling back to LSCM when ABF/ABF++ does not converge"},
-             {"no-align", 0, "", "keep the solver's rotation (default: main axis horizontal)"},
-             {"repair", 0, "",
-              "repair non-manifold, non-orientable, closed or higher-genus input instead of refusing it (splits, "
-              "drops and cuts are reported; the output is the repaired mesh)"},
-             {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}};
+  std::vector<OptionSpec> specs = {
+      {"method", 'm', "NAME",
+       "abf, abfpp (default), lscm, mm (mass-spring) or isometric (Tutte/LSCM start, then SLIM)"},
+      {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
+      {"gradient-tolerance", 0, "T", "ABF/ABF++ stop when the gradient norm is below T (default 1e-10)"},
+      {"uniform-weights", 0, "", "ABF/ABF++ energy weights 1 instead of the optimal-angle weights"},
+      {"pins", 0, "A,B", "LSCM pinned vertices (0-based), default: farthest boundary pair"},
+      {"no-fallback", 0, "", "fail instead of falling back to LSCM when ABF/ABF++ does not converge"},
+      {"no-align", 0, "", "keep the solver's rotation (default: main axis horizontal)"},
+      {"repair", 0, "",
+       "repair non-manifold, non-orientable, closed or higher-genus input instead of refusing it (splits, "
+       "drops and cuts are reported; the output is the repaired mesh)"},
+      {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}};
   specs.insert(specs.end(), kOrientOptions.begin(), kOrientOptions.end());
   Args args("flatten", "MESH --method abf|abfpp|lscm|mm|isometric [options] -o OUT.obj", specs);
   if (!args.parse(arguments, 1, 1)) return kExitOk;
@@ -199,47 +176,6 @@ int runFlatten(const std::vector<std::string>& arguments) {
   std::snprintf(line, sizeof line, "wrote %s (%.1f x %.1f voxels)", output.string().c_str(),
                 result.map.max.x - result.map.min.x, result.map.max.y - result.map.min.y);
   out.say(line);
-  return kExitOk;
-}
-
-int runMetrics(const std::vector<std::string>& arguments) {
-  Args args("metrics", "MESH_WITH_UV [--images DIR] [--json]",
-            {{"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}});
-  if (!args.parse(arguments, 1, 1)) return kExitOk;
-  const Output out{args.json(), args.quiet()};
-  const std::filesystem::path input = args.positional()[0];
-  const double start = nowSeconds();
-  segment::ReadResult read = segment::readMesh(input);
-  for (const auto& w : read.warnings) out.warn(input.string() + ": " + w);
-  if (!read.mesh.hasUvs()) {
-    throw InvalidInputError(fileMessage(input, "has no per-vertex texture coordinates to measure"));
-  }
-  const std::vector<Vec2d> uv =
-      read.format == segment::MeshFormat::Obj ? flatten::physicalUvs(input, read.mesh) : read.mesh.uvs;
-  const flatten::DistortionMetrics m = flatten::computeMetrics(read.mesh, uv);
-  Json j;
-  j["method"] = nullptr;
-  j["converged"] = nullptr;
-  j["iterations"] = nullptr;
-  j["fallback"] = nullptr;
-  j["fallback_reason"] = nullptr;
-  j["seconds"] = nowSeconds() - start;
-  j["peak_rss_mb"] = peakRssMb();
-  j["scale"] = m.scale;
-  const Json metrics = metricsObject(m);
-  for (const auto& [key, value] : metrics.items()) j[key] = value;
-  j["output"] = args.has("images") ? Json(args.value("images")) : Json(nullptr);
-  j["input"] = input.string();
-  j["vertices"] = read.mesh.vertexCount();
-  j["faces"] = read.mesh.faceCount();
-  if (args.has("images")) writeImages(out, args.value("images"), read.mesh, uv, m, j);
-  if (args.json()) {
-    printJson(j);
-    return kExitOk;
-  }
-  out.say(input.string() + ": " + std::to_string(read.mesh.faceCount()) + " faces, area scale " +
-          std::to_string(m.scale));
-  sayMetrics(out, m);
   return kExitOk;
 }
 

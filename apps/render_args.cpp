@@ -2,13 +2,18 @@
 
 #include "render_args.hpp"
 
+#include <tbb/task_arena.h>
+
 #include <cctype>
 #include <cmath>
 #include <sstream>
 
-#include "unfurl/flatten/flatten.hpp"
+#include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/stream_reader.hpp"
+#include "unfurl/core/version.hpp"
+#include "unfurl/flatten/flatten.hpp"
 #include "unfurl/segment/normals.hpp"
+#include "unfurl/volume/volume.hpp"
 
 namespace unfurl::cli {
 namespace {
@@ -134,8 +139,9 @@ FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshP
 }
 
 const std::vector<OptionSpec> kOrientOptions = {
-    {"up", 0, "AXIS", "+x|-x|+y|-y|+z|-z: the volume axis to the top of the image (default -z: slice 0 at the top), "
-                      "or none for the flattening's own frame"},
+    {"up", 0, "AXIS",
+     "+x|-x|+y|-y|+z|-z: the volume axis to the top of the image (default -z: slice 0 at the top), "
+     "or none for the flattening's own frame"},
     {"flip", 0, "none|h|v", "mirror the image left-right (h) or top-bottom (v), last (default none)"},
     {"flip-normals", 0, "", "turn the normals over: sample and view from the other side of the sheet"},
     {"orient-normals", 0, "outward|inward", "point the normals away from / towards the scroll's axis first"},
@@ -154,7 +160,6 @@ const std::vector<OptionSpec> kUvOptions = [] {
   specs.insert(specs.end(), kOrientOptions.begin(), kOrientOptions.end());
   return specs;
 }();
-
 
 namespace {
 
@@ -265,7 +270,8 @@ const std::vector<OptionSpec> kRenderOptions = {
     {"exr-compression", 0, "C", "EXR: none, zip or piz (default zip)"},
     {"preview", 0, "PNG", "also write a downsampled 8-bit preview (of the centre layer with --layers)"},
     {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
-    {"layers", 0, "DIR|EXR|ZARR", "write a layer stack DIR/00.tif ..., one multi-part OUT.exr or one OUT.zarr (layers x H x W) instead"},
+    {"layers", 0, "DIR|EXR|ZARR",
+     "write a layer stack DIR/00.tif ..., one multi-part OUT.exr or one OUT.zarr (layers x H x W) instead"},
     {"layer-count", 0, "N", "layers in the stack (default 65: +-32 voxels at -i 1)"},
 };
 
@@ -310,6 +316,95 @@ RenderSettings parseRenderSettings(const Args& args) {
     }
   }
   return s;
+}
+
+// One render into s.target or the stack, from whatever geometry `renderImage` / `renderStack` use.
+texture::RenderResult runRenderSettings(
+    const RenderSettings& s, const std::function<texture::RenderResult(const std::filesystem::path&)>& renderImage,
+    const std::function<texture::RenderResult(const std::filesystem::path&)>& renderStack) {
+  return s.stack ? renderStack(s.layers) : renderImage(s.target);
+}
+
+// The end both commands share: the JSON sidecar beside the texture (inputs, options, sizes, version)
+// and the summary (--json or a human line). `input` is the geometry's key and path ("mesh" or "ppm");
+// the extras go after the sampling options in the sidecar and after "filter" in the summary.
+void reportRender(const Args& args, const Output& out, const RenderSettings& s, const volume::Volume& vol,
+                  const texture::RenderResult& r, const std::pair<std::string, std::string>& input,
+                  const Json& sidecarExtras, const Json& summaryExtras, double start) {
+  const texture::RenderOptions& options = s.options;
+  for (const std::string& w : r.warnings) out.warn(w);
+  Json warnings = summaryExtras.contains("warnings") ? summaryExtras["warnings"] : Json::array();
+  for (const std::string& w : r.warnings) warnings.push_back(w);
+  const double seconds = nowSeconds() - start;
+  Json sidecar;
+  sidecar["unfurl_version"] = versionString();
+  sidecar["volume"] = args.value("volume");
+  sidecar[input.first] = input.second;
+  sidecar["voxel_size_um"] = vol.info().voxelSizeUm;
+  sidecar["width"] = r.grid.width;
+  sidecar["height"] = r.grid.height;
+  sidecar["scale"] = options.scale;
+  sidecar["uv_min"] = {r.grid.uvMin.x, r.grid.uvMin.y};
+  sidecar["uv_max"] = {r.grid.uvMax.x, r.grid.uvMax.y};
+  sidecar["method"] = texture::renderMethodName(options.method);
+  sidecar["filter"] = texture::filterName(options.filter);
+  sidecar["radius"] = options.radius;
+  sidecar["interval"] = options.interval;
+  sidecar["direction"] = options.direction;
+  sidecar["offset"] = options.offset;
+  sidecar["interpolation"] = volume::interpolationName(options.interpolation);
+  for (const auto& [key, value] : sidecarExtras.items()) sidecar[key] = value;
+  sidecar["output"] = s.target.string();
+  sidecar["format"] = s.exr ? "exr" : s.target.extension() == ".zarr" ? "zarr" : "tiff";
+  sidecar["bit_depth"] = args.value("bit-depth", s.exr ? "half" : "uint16");
+  if (s.stack) sidecar["layers"] = options.layers;
+  if (!s.output.maskPath.empty()) sidecar["mask"] = s.output.maskPath.string();
+  if (!s.output.spacingPath.empty()) sidecar["spacing"] = s.output.spacingPath.string();
+  if (!s.output.spacingBackPath.empty()) sidecar["spacing_back"] = s.output.spacingBackPath.string();
+  if (!s.output.spacingPath.empty() || !s.output.spacingBackPath.empty()) {
+    sidecar["spacing_max_distance"] = options.spacingMaxDistance;
+  }
+  writeTextFile(s.sidecar.string(), sidecar.dump(2) + "\n");
+  const double megapixels = double(r.grid.width) * double(r.grid.height) / 1e6;
+  if (args.json()) {
+    Json j;
+    j["output"] = s.target.string();
+    j["width"] = r.grid.width;
+    j["height"] = r.grid.height;
+    j["tiles"] = r.grid.tilesX() * r.grid.tilesY();
+    j["covered_pixels"] = r.coveredPixels;
+    j["pixels_valid"] = r.coveredPixels;  // FORMATS.md's name for the covered pixels
+    j["threads"] = tbb::this_task_arena::max_concurrency();
+    j["samples"] = r.samples;
+    j["min"] = r.minValue;
+    j["max"] = r.maxValue;
+    j["method"] = texture::renderMethodName(options.method);
+    j["filter"] = texture::filterName(options.filter);
+    for (const auto& [key, value] : summaryExtras.items())
+      if (key != "warnings") j[key] = value;
+    j["warnings"] = warnings;
+    j["render_seconds"] = r.seconds;
+    j["megapixels_per_second"] = r.seconds > 0 ? megapixels / r.seconds : 0.0;
+    j["seconds"] = seconds;
+    j["peak_rss_mb"] = peakRssMb();
+    if (!s.output.previewPath.empty()) j["preview"] = s.output.previewPath.string();
+    if (!s.output.spacingPath.empty()) {
+      j["spacing"] = s.output.spacingPath.string();
+      j["spacing_hits"] = r.spacingHits;
+    }
+    if (!s.output.spacingBackPath.empty()) {
+      j["spacing_back"] = s.output.spacingBackPath.string();
+      j["spacing_back_hits"] = r.spacingBackHits;
+    }
+    printJson(j);
+  } else {
+    char line[300];
+    std::snprintf(line, sizeof line, "%s: %d x %d px (%llu covered), %s/%s, %.2f s render (%.2f Mpx/s), %.2f s in all",
+                  s.target.c_str(), r.grid.width, r.grid.height, (unsigned long long)r.coveredPixels,
+                  texture::renderMethodName(options.method), texture::filterName(options.filter), r.seconds,
+                  r.seconds > 0 ? megapixels / r.seconds : 0.0, seconds);
+    out.say(line);
+  }
 }
 
 }  // namespace unfurl::cli

@@ -3,7 +3,9 @@
 // flattened), and the render options and outputs of `unfurl render`, `unfurl ppm import` and
 // `unfurl merge --volume`.
 #include <filesystem>
+#include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli.hpp"
@@ -62,5 +64,18 @@ struct RenderSettings {
 };
 /// Outputs the render would refuse are refused here, before any flattening or reading.
 RenderSettings parseRenderSettings(const Args& args);
+
+/// One render into s.target or the stack, from whatever geometry `renderImage` / `renderStack` use.
+texture::RenderResult runRenderSettings(
+    const RenderSettings& s, const std::function<texture::RenderResult(const std::filesystem::path&)>& renderImage,
+    const std::function<texture::RenderResult(const std::filesystem::path&)>& renderStack);
+
+/// The end `render` and `ppm import` share: the JSON sidecar beside the texture (inputs, options,
+/// sizes, version) and the summary (--json or a human line). `input` is the geometry's key and path
+/// ("mesh" or "ppm"); the extras go after the sampling options in the sidecar and after "filter" in
+/// the summary.
+void reportRender(const Args& args, const Output& out, const RenderSettings& s, const volume::Volume& vol,
+                  const texture::RenderResult& r, const std::pair<std::string, std::string>& input,
+                  const Json& sidecarExtras, const Json& summaryExtras, double start);
 
 }  // namespace unfurl::cli
