@@ -99,8 +99,7 @@ int runDemo(const std::vector<std::string>& arguments) {
     out.say(line);
     for (const auto& p : m.merged.pairs) {
       if (!p.overlaps) continue;
-      std::snprintf(line, sizeof line,
-                    "  %s + %s: overlap %.0f vx², seam RMS %.4f vx, ncc of the renders %.3f -> %.3f",
+      std::snprintf(line, sizeof line, "  %s + %s: overlap %.0f vx², seam RMS %.4f vx, ncc of the renders %.3f -> %.3f",
                     flat[p.a].name.c_str(), flat[p.b].name.c_str(), p.areaA, p.after.rms, p.nccBefore, p.nccAfter);
       out.say(line);
     }

@@ -66,7 +66,7 @@ std::array<int, 6> parseCrop(const std::string& text) {
 
 }  // namespace
 
-bool isZarrOutput(const std::string& output);                                 // command_ingest_zarr.cpp
+bool isZarrOutput(const std::string& output);                               // command_ingest_zarr.cpp
 int runIngestZarr(const Args& args, const volume::IngestOptions& options);  // command_ingest_zarr.cpp
 
 int runIngest(const std::vector<std::string>& arguments) {
@@ -83,7 +83,8 @@ int runIngest(const std::vector<std::string>& arguments) {
                 {"no-compress", 0, "", "write uncompressed leaf data"},
                 {"levels", 0, "N", ".zarr: pyramid levels, 2x2x2 means (default 1)"},
                 {"chunks", 0, "N|z,y,x", ".zarr: chunk shape (default 64)"},
-                {"compressor", 0, "C[:L[:S]]", ".zarr: none, zstd, lz4, lz4hc, zlib, blosclz; level; shuffle none/byte/bit (default zstd:3:bit)"},
+                {"compressor", 0, "C[:L[:S]]",
+                 ".zarr: none, zstd, lz4, lz4hc, zlib, blosclz; level; shuffle none/byte/bit (default zstd:3:bit)"},
                 {"overwrite", 0, "", ".zarr: replace an existing store once the new one is complete"},
             });
   if (!args.parse(arguments, 1, 1)) return kExitOk;

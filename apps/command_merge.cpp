@@ -10,13 +10,13 @@
 
 #include "cli.hpp"
 #include "render_args.hpp"
-#include "volume_args.hpp"
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/version.hpp"
 #include "unfurl/merge/composite.hpp"
 #include "unfurl/merge/merge.hpp"
 #include "unfurl/merge/seam_report.hpp"
 #include "unfurl/volume/volume.hpp"
+#include "volume_args.hpp"
 
 namespace unfurl::cli {
 namespace {
@@ -57,7 +57,8 @@ int runMerge(const std::vector<std::string>& arguments) {
       {"distance-tolerance", 0, "VOXELS", "how far overlapping surfaces may lie apart (default 2)"},
       {"sample-spacing", 0, "VOXELS", "distance between overlap samples (default 1)"},
       {"report", 0, "JSON", "seam report path (default OUT/seams.json, or OUT.seams.json with --volume)"},
-      {"blend", 0, "MODE", "with --volume: feather or stretch, how overlapping segments are combined (default feather)"},
+      {"blend", 0, "MODE",
+       "with --volume: feather or stretch, how overlapping segments are combined (default feather)"},
       {"feather-width", 0, "VOXELS", "with --volume: width of the blend across the seam (default 4)"},
       {"sources", 0, "TIF", "with --volume: also write which segment each pixel came from"},
       {"scale", 0, "S", "with --volume: output pixels per voxel (default 1)"},

@@ -131,7 +131,6 @@ Json phantomJson(const std::filesystem::path& dir, const phantom::PhantomRun& ru
   return j;
 }
 
-void printPhantomSummary(const Output& out, const std::filesystem::path& dir, const phantom::PhantomRun& run) {
-}
+void printPhantomSummary(const Output& out, const std::filesystem::path& dir, const phantom::PhantomRun& run) {}
 
 }  // namespace unfurl::cli

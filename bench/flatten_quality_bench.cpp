@@ -22,8 +22,8 @@
 
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
-#include "unfurl/segment/io.hpp"
 #include "unfurl/phantom/sheet.hpp"
+#include "unfurl/segment/io.hpp"
 
 using namespace unfurl;
 

@@ -27,9 +27,9 @@
 #include <string>
 #include <vector>
 
+#include "unfurl/phantom/phantom_volume.hpp"
 #include "unfurl/phantom/sheet.hpp"
 #include "unfurl/texture/render.hpp"
-#include "unfurl/phantom/phantom_volume.hpp"
 
 using namespace unfurl;
 

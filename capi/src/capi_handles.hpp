@@ -12,8 +12,8 @@
 #include "unfurl/core/image.hpp"
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
-#include "unfurl/segment/mesh.hpp"
 #include "unfurl/merge/merge.hpp"
+#include "unfurl/segment/mesh.hpp"
 #include "unfurl/volume/volume.hpp"
 
 using MeshPtr = std::shared_ptr<const unfurl::segment::Mesh>;

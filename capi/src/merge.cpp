@@ -179,8 +179,7 @@ unfurl_status_t unfurl_merge_render(unfurl_merge_t* merge, const unfurl_volume_t
     if (o.mode != UNFURL_COMPOSITE_FEATHER && o.mode != UNFURL_COMPOSITE_LOWER_STRETCH) {
       badEnum(fn, "composite.mode", o.mode, "UNFURL_COMPOSITE_FEATHER, _LOWER_STRETCH");
     }
-    co.mode =
-        o.mode == UNFURL_COMPOSITE_FEATHER ? merge::CompositeMode::Feather : merge::CompositeMode::LowerStretch;
+    co.mode = o.mode == UNFURL_COMPOSITE_FEATHER ? merge::CompositeMode::Feather : merge::CompositeMode::LowerStretch;
     co.featherWidth = o.feather_width;
     if (o.sources_path != nullptr) co.sourceImagePath = std::filesystem::u8path(o.sources_path);
     std::vector<merge::CompositeSource> sources;
@@ -194,7 +193,7 @@ unfurl_status_t unfurl_merge_render(unfurl_merge_t* merge, const unfurl_volume_t
       agreement.progress = {};
       merge::measureImageAgreement(v.volume, m.inputs, measured, agreement);
       r = merge::renderComposite(v.volume, sources, measured.canvasMin, measured.canvasMax, c.options, co,
-                                   std::filesystem::u8path(path), c.output);
+                                 std::filesystem::u8path(path), c.output);
     });
     m.result = std::move(measured);
     m.json = reportJson(m.inputs, m.result, m.options);

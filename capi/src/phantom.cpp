@@ -1,12 +1,11 @@
 // C API: the synthetic scroll phantom (segments with ground-truth sheet coordinates, the CT volume,
 // the ground-truth ink image), generated in memory as `unfurl phantom` does.
 
-#include "unfurl/phantom/sheet.hpp"
-
 #include "capi_handles.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/phantom/demo.hpp"
 #include "unfurl/phantom/phantom_volume.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 using namespace unfurl;
 using namespace unfurl::capi;

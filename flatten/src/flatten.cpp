@@ -8,12 +8,12 @@
 #include <numeric>
 #include <string>
 
-#include "untangle.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/tutte.hpp"
 #include "unfurl/segment/cleanup.hpp"
 #include "unfurl/segment/diagnostics.hpp"
 #include "unfurl/segment/topology.hpp"
+#include "untangle.hpp"
 
 namespace unfurl::flatten {
 namespace {

@@ -19,9 +19,9 @@
 #include <vector>
 
 #include "sparse_cholesky.hpp"
-#include "untangle.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/uv_map.hpp"
+#include "untangle.hpp"
 
 namespace unfurl::flatten {
 

@@ -13,28 +13,28 @@
 #include <memory>
 #include <optional>
 
-#include "unfurl/texture/render_output.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/segment/topology.hpp"
+#include "unfurl/texture/render_output.hpp"
 
 namespace unfurl::merge {
 
 using texture::checkMeshInVolume;
+using texture::makeRasterGrid;
 using texture::PixelRect;
 using texture::PointRenderer;
 using texture::RasterGrid;
 using texture::RasterOptions;
+using texture::RenderedTile;
+using texture::renderGridToImage;
 using texture::RenderMethod;
 using texture::RenderOptions;
 using texture::RenderOutput;
 using texture::RenderResult;
-using texture::RenderedTile;
 using texture::TileGeometry;
 using texture::TileSink;
 using texture::UvRasterizer;
-using texture::makeRasterGrid;
-using texture::renderGridToImage;
 using texture::validateRenderOptions;
 
 const char* compositeModeName(CompositeMode mode) noexcept {

@@ -1,5 +1,7 @@
 // The demo's stages over a written phantom (unfurl/phantom/demo.hpp): flattening, rendering with
 // the ground-truth checks, merging.
+#include "unfurl/phantom/demo.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -9,7 +11,6 @@
 #include "unfurl/core/image.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/merge/seam_report.hpp"
-#include "unfurl/phantom/demo.hpp"
 
 namespace unfurl::phantom {
 
@@ -112,7 +113,7 @@ struct GroundTruthCheck {
 //   (the papyrus under the ink dominates it);
 // - a layer stack of 13 layers at step 1 (±6 voxels) in layers/<name>/.
 void renderDemoSegments(const std::filesystem::path& dir, const PhantomRun& run, std::vector<FlattenedSegment>& flat,
-                    const Progress& progress) {
+                        const Progress& progress) {
   const volume::Volume vol = volume::openVolume(dir / "volume.vdb");
   for (std::size_t i = 0; i < flat.size(); ++i) {
     FlattenedSegment& f = flat[i];
@@ -149,9 +150,9 @@ void renderDemoSegments(const std::filesystem::path& dir, const PhantomRun& run,
   }
 }
 
-
-DemoMerge mergeDemoSegments(const std::filesystem::path& dir, const PhantomRun& run, const std::vector<FlattenedSegment>& flat,
-                     const PhantomSetup& setup, const Progress& progress) {
+DemoMerge mergeDemoSegments(const std::filesystem::path& dir, const PhantomRun& run,
+                            const std::vector<FlattenedSegment>& flat, const PhantomSetup& setup,
+                            const Progress& progress) {
   const auto start = std::chrono::steady_clock::now();
   DemoMerge m;
   std::vector<segment::Mesh> meshes;
@@ -210,7 +211,8 @@ DemoMerge mergeDemoSegments(const std::filesystem::path& dir, const PhantomRun& 
   std::error_code ec;
   std::filesystem::create_directories(dir / "merge", ec);
   merge::SeamReportContext context;
-  for (const merge::MergeInput& input : inputs) context.segments.push_back((dir / "segments" / (input.name + ".obj")).string());
+  for (const merge::MergeInput& input : inputs)
+    context.segments.push_back((dir / "segments" / (input.name + ".obj")).string());
   context.voxelSizeUm = vol.info().voxelSizeUm;
   context.heatmaps.resize(m.merged.pairs.size());
   context.output = m.texture.string();
@@ -239,7 +241,8 @@ DemoResult runDemo(const std::filesystem::path& dir, const PhantomSetup& setup, 
   r.flattened = flattenDemoSegments(r.phantom, progress.sub(0.2, r.phantom.volume ? 0.5 : 1.0));
   if (r.phantom.volume) {
     renderDemoSegments(dir, r.phantom, r.flattened, progress.sub(0.5, 0.7));
-    if (r.flattened.size() >= 2) r.merge = mergeDemoSegments(dir, r.phantom, r.flattened, setup, progress.sub(0.7, 1.0));
+    if (r.flattened.size() >= 2)
+      r.merge = mergeDemoSegments(dir, r.phantom, r.flattened, setup, progress.sub(0.7, 1.0));
   }
   return r;
 }

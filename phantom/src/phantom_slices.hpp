@@ -27,8 +27,8 @@
 #include "text_layout.hpp"
 #include "unfurl/core/image.hpp"
 #include "unfurl/core/math.hpp"
-#include "unfurl/phantom/sheet.hpp"
 #include "unfurl/phantom/phantom_volume.hpp"
+#include "unfurl/phantom/sheet.hpp"
 
 namespace unfurl::phantom::detail {
 

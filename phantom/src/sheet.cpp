@@ -246,7 +246,7 @@ SheetLocation SpiralSheet::locate(const Vec3d& p) const {
 }
 
 segment::Mesh makeSheetMesh(const SpiralSheet& sheet, double s0, double s1, double h0, double h1, int columns, int rows,
-                   std::vector<Vec2d>* sheetCoords) {
+                            std::vector<Vec2d>* sheetCoords) {
   require(columns >= 2 && rows >= 2, "a sheet mesh needs at least 2 × 2 vertices");
   require(std::isfinite(s0) && std::isfinite(s1) && s0 < s1 && s0 >= 0 && s1 <= sheet.length() * (1 + 1e-12),
           "sheet range [s0, s1] must lie within [0, length]");

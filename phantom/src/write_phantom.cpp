@@ -24,12 +24,7 @@ void placeInIndexSpace(PhantomSetup& setup) {
 
 namespace {
 
-
-
-
-
-InkCheck checkInk(const PhantomVolume& phantom, const SpiralSheet& sheet,
-                  const PhantomVolumeParams& params) {
+InkCheck checkInk(const PhantomVolume& phantom, const SpiralSheet& sheet, const PhantomVolumeParams& params) {
   volume::Sampler sampler = phantom.volume.sampler(volume::Interpolation::Trilinear);
   const double offset = params.thickness / 2.0 + params.inkThickness / 2.0;
   const Image8& gt = phantom.inkImage;
@@ -194,6 +189,5 @@ PhantomRun writePhantom(const std::filesystem::path& dir, const PhantomSetup& se
   progress.report(1.0, "done");
   return run;
 }
-
 
 }  // namespace unfurl::phantom

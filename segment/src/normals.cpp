@@ -212,8 +212,8 @@ AxisEstimate estimateScrollAxis(const Mesh& mesh) {
   Vec3d d = vectors[0];
   // A stable sign: the axis points along the largest of its components' positive direction.
   const double big = std::abs(d.x) >= std::abs(d.y) && std::abs(d.x) >= std::abs(d.z) ? d.x
-                     : std::abs(d.y) >= std::abs(d.z)                               ? d.y
-                                                                                    : d.z;
+                     : std::abs(d.y) >= std::abs(d.z)                                 ? d.y
+                                                                                      : d.z;
   if (big < 0.0) d = -d;
   e.axis.direction = d;
   e.flatness = values[1] > 1e-9 * values[2] ? values[0] / values[1] : 1.0;

@@ -199,7 +199,7 @@ TEST(CliFaults, SigintAtRandomPointsOfRenderFlattenAndMergeLeavesNothing) {
   const fs::path sheet = dir / "big_sheet.obj";
   segment::writeObj(sheet, test::makeCylinderPatch(120, 80, 60.0, 2.0, 80.0));
   const std::vector<std::string> renderOptions{"--sampling", "composite", "--filter", "median",
-                                               "-r",       "4",         "--scale",  "2"};
+                                               "-r",         "4",         "--scale",  "2"};
   const auto command = [&](const std::string& name, const fs::path& out) {
     std::vector<std::string> c{name};
     if (name == "render") {

@@ -506,9 +506,11 @@ TEST(CliOrientation, EveryCommandRecordsUpFlipAndNormalsInItsSidecar) {
   const RunResult badFlip = runCli("flatten " + mesh + " --flip x -o " + shellQuote((dir / "g.obj").string()));
   EXPECT_EQ(badFlip.code, 2);
   EXPECT_NE(badFlip.err.find("--flip"), std::string::npos) << badFlip.err;
-  EXPECT_EQ(runCli("flatten " + mesh + " --orient-normals sideways -o " + shellQuote((dir / "h.obj").string())).code, 2);
-  EXPECT_EQ(runCli("flatten " + mesh + " --orient-normals inward --axis 1,2 -o " + shellQuote((dir / "h.obj").string())).code,
+  EXPECT_EQ(runCli("flatten " + mesh + " --orient-normals sideways -o " + shellQuote((dir / "h.obj").string())).code,
             2);
+  EXPECT_EQ(
+      runCli("flatten " + mesh + " --orient-normals inward --axis 1,2 -o " + shellQuote((dir / "h.obj").string())).code,
+      2);
 }
 
 TEST(CliRender, RendersAPhantomSegmentIntoATiledTiffAndAPreview) {
@@ -657,10 +659,10 @@ TEST(CliRender, WritesExrImagesMultiPartExrStacksAndSpacingMaps) {
   }
   const std::string base = "render --volume " + shellQuote((dir / "volume.vdb").string()) + " --mesh " +
                            shellQuote((dir / "segments" / "segment_02.obj").string()) + " --sampling intersection";
-  const RunResult r =
-      runCli(base + " --exr-compression piz --neighbours " + shellQuote(neighbours) + " --spacing-map " +
-             shellQuote((dir / "spacing.tif").string()) + " --spacing-back-map " + shellQuote((dir / "back.exr").string()) +
-             " --spacing-max 36 -o " + shellQuote((dir / "seg.exr").string()) + " --json");
+  const RunResult r = runCli(base + " --exr-compression piz --neighbours " + shellQuote(neighbours) +
+                             " --spacing-map " + shellQuote((dir / "spacing.tif").string()) + " --spacing-back-map " +
+                             shellQuote((dir / "back.exr").string()) + " --spacing-max 36 -o " +
+                             shellQuote((dir / "seg.exr").string()) + " --json");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_GT(j["spacing_hits"].get<long long>(), 0);

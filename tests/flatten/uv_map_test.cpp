@@ -317,7 +317,8 @@ TEST(UvMapUp, TurnsTheUpDirectionOntoPlusV) {
 }
 
 TEST(OrientUvMap, NamesRoundTripAndMisspellingsAreRefused) {
-  for (const char* name : {"+x", "-x", "+y", "-y", "+z", "-z", "none"}) EXPECT_STREQ(upAxisName(parseUpAxis(name)), name);
+  for (const char* name : {"+x", "-x", "+y", "-y", "+z", "-z", "none"})
+    EXPECT_STREQ(upAxisName(parseUpAxis(name)), name);
   for (const char* name : {"none", "h", "v"}) EXPECT_STREQ(imageFlipName(parseImageFlip(name)), name);
   EXPECT_THROW(parseUpAxis("z"), InvalidInputError);
   EXPECT_THROW(parseUpAxis("+Z"), InvalidInputError);

@@ -46,7 +46,8 @@ volume::Volume inkVolume(int nx, int ny, int nz, const std::function<bool(double
   std::vector<float> slice(std::size_t(nx) * std::size_t(ny));
   for (int z = 0; z < nz; ++z) {
     for (int y = 0; y < ny; ++y) {
-      for (int x = 0; x < nx; ++x) slice[std::size_t(y) * std::size_t(nx) + std::size_t(x)] = ink(x, y, z) ? 1.0f : 0.0f;
+      for (int x = 0; x < nx; ++x)
+        slice[std::size_t(y) * std::size_t(nx) + std::size_t(x)] = ink(x, y, z) ? 1.0f : 0.0f;
     }
     builder.addSlice(z, slice.data());
   }
@@ -66,9 +67,8 @@ struct Scene {
 Scene planeScene() {
   Scene s;
   s.mesh = gridMesh(24, 26, [](double u, double v) { return Vec3d{4.0 + u, 20.0, 3.0 + v}; });
-  s.volume = inkVolume(32, 40, 32, [](double x, double y, double z) {
-    return std::abs(y - 20.0) <= 1.0 && glyphF(x - 11.0, z - 9.0);
-  });
+  s.volume = inkVolume(
+      32, 40, 32, [](double x, double y, double z) { return std::abs(y - 20.0) <= 1.0 && glyphF(x - 11.0, z - 9.0); });
   // Text right = +x, text up = −z: the viewer is on right × up = x × (−z) = +y.
   s.readable = {0.0, 1.0, 0.0};
   return s;

@@ -9,8 +9,7 @@
 namespace unfurl::texture {
 
 std::vector<DependencyVersion> dependencyVersions() {
-  return {{"Embree", embree::version()},
-          {"OpenEXR", OPENEXR_VERSION_STRING}};
+  return {{"Embree", embree::version()}, {"OpenEXR", OPENEXR_VERSION_STRING}};
 }
 
 }  // namespace unfurl::texture

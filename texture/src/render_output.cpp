@@ -4,6 +4,8 @@
 // come from the pipeline (render.cpp) or from any other renderer of a RasterGrid (the merge's
 // composite).
 
+#include "unfurl/texture/render_output.hpp"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -19,7 +21,6 @@
 #include "unfurl/core/image.hpp"
 #include "unfurl/core/version.hpp"
 #include "unfurl/texture/render.hpp"
-#include "unfurl/texture/render_output.hpp"
 #include "unfurl/volume/zarr_write.hpp"
 
 namespace unfurl::texture {
@@ -165,7 +166,8 @@ private:
 };
 
 // The options of a Zarr image output: dtype and the metadata as a JSON object (text).
-volume::ZarrImageOptions zarrImageOptions(TileSampleType type, const SampleEncoding& encoding, const ImageMetadata& metadata) {
+volume::ZarrImageOptions zarrImageOptions(TileSampleType type, const SampleEncoding& encoding,
+                                          const ImageMetadata& metadata) {
   volume::ZarrImageOptions z;
   z.dtype = type == TileSampleType::UInt8    ? volume::ZarrDtype::UInt8
             : type == TileSampleType::UInt16 ? volume::ZarrDtype::UInt16
@@ -428,13 +430,16 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
   const std::string ext = lowerExtension(target);
   if (ext == ".tif" || ext == ".tiff") {
     throw InvalidInputError(
-        fileMessage(target, "render: a layer stack goes into a folder (00.tif ...), one multi-part .exr file or one "
-                            ".zarr store"));
+        fileMessage(target,
+                    "render: a layer stack goes into a folder (00.tif ...), one multi-part .exr file or one "
+                    ".zarr store"));
   }
   const bool exr = ext == ".exr";
   const bool zarr = ext == ".zarr";
-  const TileSampleType type =
-      valueSampleType(exr ? ImageFormat::Exr : zarr ? ImageFormat::Zarr : ImageFormat::Tiff, output, target);
+  const TileSampleType type = valueSampleType(exr    ? ImageFormat::Exr
+                                              : zarr ? ImageFormat::Zarr
+                                                     : ImageFormat::Tiff,
+                                              output, target);
   const std::vector<double> offsets = sampleOffsets(options);
   const int digits = options.layers > 100 ? 3 : 2;
   const auto layerName = [&](const char* prefix, std::size_t k, const char* suffix) {

@@ -2,7 +2,6 @@
 
 #include "unfurl/texture/surface_tracer.hpp"
 
-
 #include <cmath>
 #include <string>
 

@@ -184,19 +184,19 @@ typedef struct unfurl_volume_open_options {
   int32_t delayed_load;  /* 1 (default): read leaf data on demand (volumes larger than RAM) */
   int32_t reserved_;
   /* Zarr stores only (appended fields: callers built against older headers get the defaults). */
-  int32_t zarr_level;          /* 0 (default): the OME multiscale level sampled (index space stays level 0) */
+  int32_t zarr_level; /* 0 (default): the OME multiscale level sampled (index space stays level 0) */
   int32_t reserved2_;
-  double zarr_voxel_size_um;   /* 0 (default): from the OME scale, else 1 */
-  uint64_t zarr_cache_bytes;   /* 0 (default): 512 MiB decoded-chunk cache */
+  double zarr_voxel_size_um; /* 0 (default): from the OME scale, else 1 */
+  uint64_t zarr_cache_bytes; /* 0 (default): 512 MiB decoded-chunk cache */
 } unfurl_volume_open_options_t;
 /* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
  * Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_volume_open_options_init(unfurl_volume_open_options_t* options, size_t struct_size);
 
 /* Opens a .vdb file, or a Zarr store (a local folder holding .zarray / .zgroup / .zattrs /
- * zarr.json; see the zarr_* options; grid_name and delayed_load apply to .vdb only). IO if unreadable or not a VDB file; INVALID_INPUT naming the
- * grids present if the grid is missing or not scalar, or naming the store and key on bad zarr
- * metadata. Thread safety: any thread. */
+ * zarr.json; see the zarr_* options; grid_name and delayed_load apply to .vdb only). IO if unreadable or not a VDB
+ * file; INVALID_INPUT naming the grids present if the grid is missing or not scalar, or naming the store and key on bad
+ * zarr metadata. Thread safety: any thread. */
 UNFURL_API unfurl_status_t unfurl_volume_open(unfurl_context_t* ctx, const char* path,
                                               const unfurl_volume_open_options_t* options, unfurl_volume_t** out);
 
@@ -310,9 +310,10 @@ enum {
 
 typedef struct unfurl_mesh_load_options {
   size_t struct_size;
-  int32_t format;                /* UNFURL_MESH_FORMAT_*, default AUTO */
-  int32_t tifxyz_check_scale;    /* default 0: a meta.json scale the grid contradicts is a warning (logged); 1 refuses it */
-  double stl_weld_tolerance;     /* voxels; default 0 (bit-identical corners) */
+  int32_t format; /* UNFURL_MESH_FORMAT_*, default AUTO */
+  int32_t
+      tifxyz_check_scale;    /* default 0: a meta.json scale the grid contradicts is a warning (logged); 1 refuses it */
+  double stl_weld_tolerance; /* voxels; default 0 (bit-identical corners) */
   double tifxyz_scale_tolerance; /* default 2 */
 } unfurl_mesh_load_options_t;
 /* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.

@@ -67,15 +67,15 @@ struct OrientOptions {
 };
 
 struct OrientResult {
-  double rotation = 0.0;       ///< radians, counter-clockwise, applied for `up`
-  bool upApplied = false;      ///< false for UpAxis::None or a sheet perpendicular to the axis
-  double upGradient = 0.0;     ///< |∇(up·p)| over the uv map, per voxel
-  bool mirrored = false;       ///< the uv map was mirrored an odd number of times (faces reversed)
+  double rotation = 0.0;    ///< radians, counter-clockwise, applied for `up`
+  bool upApplied = false;   ///< false for UpAxis::None or a sheet perpendicular to the axis
+  double upGradient = 0.0;  ///< |∇(up·p)| over the uv map, per voxel
+  bool mirrored = false;    ///< the uv map was mirrored an odd number of times (faces reversed)
 };
 
 UpAxis parseUpAxis(std::string_view name);  ///< "+x" … "-z", "none"; \throw InvalidInputError
 const char* upAxisName(UpAxis axis);
-Vec3d upVector(UpAxis axis);  ///< unit vector, zero for None
+Vec3d upVector(UpAxis axis);                      ///< unit vector, zero for None
 ImageFlip parseImageFlip(std::string_view name);  ///< "none", "h", "v"; \throw InvalidInputError
 const char* imageFlipName(ImageFlip flip);
 

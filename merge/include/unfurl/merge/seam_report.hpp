@@ -11,10 +11,10 @@ namespace unfurl::merge {
 
 /// What the report says beyond the merge itself.
 struct SeamReportContext {
-  std::vector<std::string> segments;   ///< the inputs as the caller named them (file paths, or names)
-  double voxelSizeUm = 0.0;            ///< > 0: seam figures also in µm (rms_um, baseline_shift_um)
-  std::vector<std::string> heatmaps;   ///< per pair: its |d| heatmap's path ("" or missing: none)
-  std::string output;                  ///< what the merge wrote (a folder or an image; "" none)
+  std::vector<std::string> segments;  ///< the inputs as the caller named them (file paths, or names)
+  double voxelSizeUm = 0.0;           ///< > 0: seam figures also in µm (rms_um, baseline_shift_um)
+  std::vector<std::string> heatmaps;  ///< per pair: its |d| heatmap's path ("" or missing: none)
+  std::string output;                 ///< what the merge wrote (a folder or an image; "" none)
 };
 
 /// The report as JSON text (2-space indented): unfurl_version, segments, model, warp, seam_aware,

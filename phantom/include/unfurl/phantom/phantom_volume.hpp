@@ -65,10 +65,10 @@ struct PhantomTextLine {
 };
 
 struct PhantomVolumeParams {
-  SpiralSheetParams sheet;  ///< the geometry, shared with the segment meshes
-  double thickness = 6.0;            ///< sheet thickness (voxels), centred on the mid-surface
-  double inkThickness = 1.5;         ///< ink layer on the recto surface (voxels)
-  double margin = 4.0;               ///< air around the sheet's bounding box (voxels; cut at index 0)
+  SpiralSheetParams sheet;    ///< the geometry, shared with the segment meshes
+  double thickness = 6.0;     ///< sheet thickness (voxels), centred on the mid-surface
+  double inkThickness = 1.5;  ///< ink layer on the recto surface (voxels)
+  double margin = 4.0;        ///< air around the sheet's bounding box (voxels; cut at index 0)
   /// Intensities, in 16-bit CT-like units (values are rounded and clamped to [0, 65535]).
   double papyrusLevel = 24000.0;
   double fibreContrast = 0.15;   ///< peak relative fibre texture: papyrus ∈ level · [1 − c, 1 + c]
@@ -82,7 +82,7 @@ struct PhantomVolumeParams {
 };
 
 struct PhantomVolume {
-  volume::Volume volume;                         ///< threshold 1: air is inactive (background 0)
+  volume::Volume volume;                 ///< threshold 1: air is inactive (background 0)
   Image8 inkImage;                       ///< ground truth (255 = ink), see the convention above
   std::array<int, 3> indexMin{0, 0, 0};  ///< first voxel of the extent
   std::array<int, 3> dims{0, 0, 0};      ///< extent in voxels

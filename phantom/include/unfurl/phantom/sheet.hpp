@@ -122,7 +122,7 @@ private:
 /// the recto (normals point along SpiralSheet::normal). `sheetCoords` (if given) receives (s, h)
 /// of every vertex.
 segment::Mesh makeSheetMesh(const SpiralSheet& sheet, double s0, double s1, double h0, double h1, int columns, int rows,
-                   std::vector<Vec2d>* sheetCoords = nullptr);
+                            std::vector<Vec2d>* sheetCoords = nullptr);
 
 struct PhantomSegmentOptions {
   double segmentWidth = 360.0;  ///< arc length covered by one segment (voxels)
