@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "sparse_cholesky.hpp"
+#include "symmetric_dirichlet.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/topology.hpp"
 
@@ -65,9 +66,7 @@ struct FaceFrame {
   double area;   ///< 3D area
 };
 
-struct Jacobian {
-  double a, b, c, d;  ///< [[a, b], [c, d]]
-};
+using Jacobian = detail::Jacobian2;
 
 Jacobian jacobian(const FaceFrame& fr, Vec2d u0, Vec2d u1, Vec2d u2) {
   const Vec2d e1 = u1 - u0, e2 = u2 - u0;
@@ -82,59 +81,6 @@ double arapEnergy(const Jacobian& j) {
   const double r = std::hypot(j.a + j.d, j.c - j.b);
   const double s2 = (j.a - j.d) * (j.a - j.d) + (j.b + j.c) * (j.b + j.c);
   return 0.5 * (r - 2.0) * (r - 2.0) + 0.5 * s2;
-}
-
-/// ‖J‖² + ‖J⁻¹‖² − 4 for det J > 0, written as a sum of non-negative terms so it stays accurate
-/// near an isometry: (‖J‖² − 2 det)(1 + det⁻²) + 2 (det − 1)² / det, with
-/// ‖J‖² − 2 det = (a − d)² + (b + c)².
-double symmetricDirichletEnergy(const Jacobian& j) {
-  const double det = j.a * j.d - j.b * j.c;
-  const double conformal = (j.a - j.d) * (j.a - j.d) + (j.b + j.c) * (j.b + j.c);
-  return conformal * (1.0 + 1.0 / (det * det)) + 2.0 * (det - 1.0) * (det - 1.0) / det;
-}
-
-/// ∂/∂J of ‖J‖² (1 + det⁻²): 2 J (1 + det⁻²) − 2 ‖J‖² det⁻³ cof J, cof J = [[d, −c], [−b, a]].
-Jacobian symmetricDirichletGradient(const Jacobian& j) {
-  const double det = j.a * j.d - j.b * j.c;
-  const double norm2 = j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d;
-  const double s = 2.0 * (1.0 + 1.0 / (det * det)), w = 2.0 * norm2 / (det * det * det);
-  return {s * j.a - w * j.d, s * j.b + w * j.c, s * j.c + w * j.b, s * j.d - w * j.a};
-}
-
-/// Sums f(face) over all faces: chunk sums in parallel, combined in chunk order.
-template <typename F>
-double deterministicSum(std::size_t faceCount, const F& f) {
-  const std::size_t chunks = (faceCount + kChunk - 1) / kChunk;
-  std::vector<double> partial(chunks, 0.0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c) {
-      double s = 0.0;
-      const std::size_t end = std::min(faceCount, (c + 1) * kChunk);
-      for (std::size_t i = c * kChunk; i < end; ++i) s += f(i);
-      partial[c] = s;
-    }
-  });
-  double sum = 0.0;
-  for (const double p : partial) sum += p;
-  return sum;
-}
-
-/// Smallest positive root of a t² + b t + c (c > 0), +inf if none.
-double smallestPositiveRoot(double a, double b, double c) {
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  if (a == 0.0) return b < 0.0 ? -c / b : inf;
-  const double disc = b * b - 4.0 * a * c;
-  if (disc < 0.0) return inf;
-  const double s = std::sqrt(disc);
-  // Stable roots: q = −(b + sign(b) s)/2, t1 = q / a, t2 = c / q.
-  const double q = -0.5 * (b + (b >= 0.0 ? s : -s));
-  double best = inf;
-  if (q != 0.0) {
-    const double t1 = q / a, t2 = c / q;
-    if (t1 > 0.0) best = std::min(best, t1);
-    if (t2 > 0.0) best = std::min(best, t2);
-  }
-  return best;
 }
 
 std::string faceName(std::size_t f) { return "face " + std::to_string(f); }
@@ -365,14 +311,14 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
   const double exponent = options.exponent;
   // Per-face energy (+inf for a non-positive signed area) at uv + t d.
   const auto energyAt = [&](const std::vector<Vec2d>& base, const std::vector<Vec2d>* dir, double t) {
-    const double sum = deterministicSum(faceCount, [&](std::size_t f) {
+    const double sum = detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) {
       const Face& face = mesh.faces[f];
       Vec2d u[3];
       for (int k = 0; k < 3; ++k) u[k] = dir ? base[face[k]] + t * (*dir)[face[k]] : base[face[k]];
       if (!(cross(u[1] - u[0], u[2] - u[0]) > 0.0)) return std::numeric_limits<double>::infinity();
       const Jacobian j = jacobian(frames[f], u[0], u[1], u[2]);
       if (arap) return frames[f].area * arapEnergy(j);
-      const double e = symmetricDirichletEnergy(j);
+      const double e = detail::symmetricDirichletExcess(j);
       return frames[f].area * (exponent == 1.0 ? e : std::pow(e, exponent));
     });
     return (sum + constraintSum(base, dir, t)) / totalArea;
@@ -402,7 +348,8 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
           const Face& face = mesh.faces[f];
           const Vec2d e1 = base[face[1]] - base[face[0]], e2 = base[face[2]] - base[face[0]];
           const Vec2d d1 = dir[face[1]] - dir[face[0]], d2 = dir[face[2]] - dir[face[0]];
-          bound = std::min(bound, smallestPositiveRoot(cross(d1, d2), cross(e1, d2) + cross(d1, e2), cross(e1, e2)));
+          bound = std::min(bound,
+                           detail::smallestPositiveRoot(cross(d1, d2), cross(e1, d2) + cross(d1, e2), cross(e1, e2)));
         }
         chunkBound[c] = bound;
       }
@@ -426,9 +373,10 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
               perFace[2 * f] = h > 0.0 ? p / h : 1.0;
               perFace[2 * f + 1] = h > 0.0 ? q / h : 0.0;
             } else {
-              const Jacobian g = symmetricDirichletGradient(j);
+              const Jacobian g = detail::symmetricDirichletGradient(j);
               // d(e^p) = p e^(p−1) de
-              const double w = exponent == 1.0 ? 1.0 : exponent * std::pow(symmetricDirichletEnergy(j), exponent - 1.0);
+              const double w =
+                  exponent == 1.0 ? 1.0 : exponent * std::pow(detail::symmetricDirichletExcess(j), exponent - 1.0);
               double* out = &perFace[5 * f];
               out[0] = w * g.a, out[1] = w * g.b, out[2] = w * g.c, out[3] = w * g.d, out[4] = w;
             }
@@ -437,9 +385,10 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
     progress.check();
     // Symmetric Dirichlet with an exponent p ≠ 1: the proxy 2K is scaled by the area-weighted mean
     // of p e^(p−1) (the Hessian of e^p is p e^(p−1) times that of e near an isometry).
-    const double proxyScale = arap || exponent == 1.0 ? 1.0 : deterministicSum(faceCount, [&](std::size_t f) {
-                                                                return frames[f].area * perFace[5 * f + 4];
-                                                              }) / totalArea;
+    const double proxyScale =
+        arap || exponent == 1.0 ? 1.0 : detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) {
+                                          return frames[f].area * perFace[5 * f + 4];
+                                        }) / totalArea;
     if (!(proxyScale > 0.0) || !std::isfinite(proxyScale)) return Step::Stationary;
     // With constraints the proxy is proxyScale K + C, factored as K + C / scale: refactored when the
     // scale moved by more than 1 %. The scale is floored (near an isometry p e^(p−1) → 0 and C / scale
@@ -517,7 +466,7 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
       for (int k = 0; k < 3; ++k) r += constraints[c].bary[std::size_t(k)] * direction[face[k]];
       dCd += constraints[c].weight * dot(r, r);
     }
-    const double dKd = dCd + deterministicSum(faceCount, [&](std::size_t f) {
+    const double dKd = dCd + detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) {
                          const Face& face = mesh.faces[f];
                          const Jacobian j =
                              jacobian(frames[f], direction[face[0]], direction[face[1]], direction[face[2]]);

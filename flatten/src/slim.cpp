@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "sparse_cholesky.hpp"
+#include "symmetric_dirichlet.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/segment/topology.hpp"
 
@@ -54,64 +55,12 @@ struct Frame {
   double area;  ///< 3D area (0: degenerate)
 };
 
-struct Jac {
-  double a, b, c, d;  ///< [[a, b], [c, d]]
-};
+using Jac = detail::Jacobian2;
 
 Jac jacobian(const Frame& fr, Vec2d u0, Vec2d u1, Vec2d u2) {
   const Vec2d e1 = u1 - u0, e2 = u2 - u0;
   const Vec2d g1 = fr.g[1], g2 = fr.g[2];
   return {e1.x * g1.x + e2.x * g2.x, e1.x * g1.y + e2.x * g2.y, e1.y * g1.x + e2.y * g2.x, e1.y * g1.y + e2.y * g2.y};
-}
-
-/// ‖J‖² + ‖J⁻¹‖² − 4 for det > 0 as a sum of non-negative terms:
-/// ((a − d)² + (b + c)²)(1 + det⁻²) + 2 (det − 1)² / det.
-double excess(const Jac& j) {
-  const double det = j.a * j.d - j.b * j.c;
-  const double conformal = (j.a - j.d) * (j.a - j.d) + (j.b + j.c) * (j.b + j.c);
-  return conformal * (1.0 + 1.0 / (det * det)) + 2.0 * (det - 1.0) * (det - 1.0) / det;
-}
-
-/// ∂/∂J of ‖J‖² (1 + det⁻²).
-Jac excessGradient(const Jac& j) {
-  const double det = j.a * j.d - j.b * j.c;
-  const double norm2 = j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d;
-  const double s = 2.0 * (1.0 + 1.0 / (det * det)), w = 2.0 * norm2 / (det * det * det);
-  return {s * j.a - w * j.d, s * j.b + w * j.c, s * j.c + w * j.b, s * j.d - w * j.a};
-}
-
-/// Sums f(face) over faces: chunk sums in parallel, combined in chunk order.
-template <typename F>
-double deterministicSum(std::size_t faceCount, const F& f) {
-  const std::size_t chunks = (faceCount + kChunk - 1) / kChunk;
-  std::vector<double> partial(chunks, 0.0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t c = r.begin(); c != r.end(); ++c) {
-      double s = 0.0;
-      const std::size_t end = std::min(faceCount, (c + 1) * kChunk);
-      for (std::size_t i = c * kChunk; i < end; ++i) s += f(i);
-      partial[c] = s;
-    }
-  });
-  double sum = 0.0;
-  for (const double p : partial) sum += p;
-  return sum;
-}
-
-/// Smallest positive root of a t² + b t + c (c > 0), +inf if none.
-double smallestPositiveRoot(double a, double b, double c) {
-  if (a == 0.0) return b < 0.0 ? -c / b : kInf;
-  const double disc = b * b - 4.0 * a * c;
-  if (disc < 0.0) return kInf;
-  const double s = std::sqrt(disc);
-  const double q = -0.5 * (b + (b >= 0.0 ? s : -s));
-  double best = kInf;
-  if (q != 0.0) {
-    const double t1 = q / a, t2 = c / q;
-    if (t1 > 0.0) best = std::min(best, t1);
-    if (t2 > 0.0) best = std::min(best, t2);
-  }
-  return best;
 }
 
 std::vector<Frame> faceFrames(const Mesh& mesh) {
@@ -179,7 +128,7 @@ double symmetricDirichletEnergy(const Mesh& mesh, const std::vector<Vec2d>& uv, 
   }
   const std::vector<Frame> frames = faceFrames(mesh);
   const std::size_t faceCount = mesh.faceCount();
-  const double totalArea = deterministicSum(faceCount, [&](std::size_t f) { return frames[f].area; });
+  const double totalArea = detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) { return frames[f].area; });
   if (!(totalArea > 0.0)) return kInf;
   const auto jac = [&](std::size_t f) {
     const Face& face = mesh.faces[f];
@@ -190,20 +139,21 @@ double symmetricDirichletEnergy(const Mesh& mesh, const std::vector<Vec2d>& uv, 
     return cross(uv[face[1]] - uv[face[0]], uv[face[2]] - uv[face[0]]) > 0.0;
   };
   if (!optimalScale) {
-    return deterministicSum(faceCount,
-                            [&](std::size_t f) {
-                              if (frames[f].area == 0.0) return 0.0;
-                              return positive(f) ? frames[f].area * excess(jac(f)) : kInf;
-                            }) /
+    return detail::deterministicSum(faceCount, kChunk,
+                                    [&](std::size_t f) {
+                                      if (frames[f].area == 0.0) return 0.0;
+                                      return positive(f) ? frames[f].area * detail::symmetricDirichletExcess(jac(f))
+                                                         : kInf;
+                                    }) /
            totalArea;
   }
   // Σ A ‖J‖² and Σ A ‖J⁻¹‖² (= Σ A ‖J‖² / det²); E(s) = (s² a + b / s² − 4 ΣA) / ΣA.
-  const double a = deterministicSum(faceCount, [&](std::size_t f) {
+  const double a = detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) {
     if (frames[f].area == 0.0) return 0.0;
     const Jac j = jac(f);
     return positive(f) ? frames[f].area * (j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d) : kInf;
   });
-  const double b = deterministicSum(faceCount, [&](std::size_t f) {
+  const double b = detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) {
     if (frames[f].area == 0.0) return 0.0;
     const Jac j = jac(f);
     const double det = j.a * j.d - j.b * j.c;
@@ -343,14 +293,16 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   };
   // E at x + t d (+inf when a signed area is not positive).
   const auto energyAt = [&](const std::vector<Vec2d>& x, const std::vector<Vec2d>* dir, double t) {
-    return deterministicSum(faceCount,
-                            [&](std::size_t f) {
-                              const Face& face = mesh.faces[f];
-                              Vec2d u[3];
-                              for (int k = 0; k < 3; ++k) u[k] = dir ? x[face[k]] + t * (*dir)[face[k]] : x[face[k]];
-                              if (!(cross(u[1] - u[0], u[2] - u[0]) > 0.0)) return kInf;
-                              return frames[f].area * excess(jacobian(frames[f], u[0], u[1], u[2]));
-                            }) /
+    return detail::deterministicSum(faceCount, kChunk,
+                                    [&](std::size_t f) {
+                                      const Face& face = mesh.faces[f];
+                                      Vec2d u[3];
+                                      for (int k = 0; k < 3; ++k)
+                                        u[k] = dir ? x[face[k]] + t * (*dir)[face[k]] : x[face[k]];
+                                      if (!(cross(u[1] - u[0], u[2] - u[0]) > 0.0)) return kInf;
+                                      return frames[f].area *
+                                             detail::symmetricDirichletExcess(jacobian(frames[f], u[0], u[1], u[2]));
+                                    }) /
            totalArea;
   };
   const std::size_t chunks = (faceCount + kChunk - 1) / kChunk;
@@ -364,7 +316,8 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
           const Face& face = mesh.faces[f];
           const Vec2d e1 = x[face[1]] - x[face[0]], e2 = x[face[2]] - x[face[0]];
           const Vec2d d1 = dir[face[1]] - dir[face[0]], d2 = dir[face[2]] - dir[face[0]];
-          bound = std::min(bound, smallestPositiveRoot(cross(d1, d2), cross(e1, d2) + cross(d1, e2), cross(e1, e2)));
+          bound = std::min(bound,
+                           detail::smallestPositiveRoot(cross(d1, d2), cross(e1, d2) + cross(d1, e2), cross(e1, e2)));
         }
         chunkBound[c] = bound;
       }
@@ -450,13 +403,14 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
 
     // Line search.
     t0 = Clock::now();
-    const double slope = deterministicSum(faceCount,
-                                          [&](std::size_t f) {
-                                            const Jac g = excessGradient(jacobianAt(uv, f));
-                                            const Jac jd = jacobianAt(direction, f);
-                                            return frames[f].area * (g.a * jd.a + g.b * jd.b + g.c * jd.c + g.d * jd.d);
-                                          }) /
-                         totalArea;
+    const double slope =
+        detail::deterministicSum(faceCount, kChunk,
+                                 [&](std::size_t f) {
+                                   const Jac g = detail::symmetricDirichletGradient(jacobianAt(uv, f));
+                                   const Jac jd = jacobianAt(direction, f);
+                                   return frames[f].area * (g.a * jd.a + g.b * jd.b + g.c * jd.c + g.d * jd.d);
+                                 }) /
+        totalArea;
     if (!(slope < 0.0)) {
       result.stop = SlimStop::Stationary;
       result.lineSearchSeconds += secondsSince(t0);

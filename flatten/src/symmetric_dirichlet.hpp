@@ -1,0 +1,77 @@
+#pragma once
+// Internal: what the two symmetric-Dirichlet solvers (isometric.cpp: the constant-proxy gradient
+// iterations; slim.cpp: SLIM's reweighted local/global steps) share — the per-face energy written to
+// stay accurate near an isometry, its gradient, the flip-free step bound and a sum over faces that
+// gives the same bits on any number of threads.
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <limits>
+#include <vector>
+
+namespace unfurl::flatten::detail {
+
+/// A face's Jacobian (uv over its 3D frame).
+struct Jacobian2 {
+  double a, b, c, d;  ///< [[a, b], [c, d]]
+};
+
+/// ‖J‖² + ‖J⁻¹‖² − 4 for det J > 0, written as a sum of non-negative terms so it stays accurate
+/// near an isometry: (‖J‖² − 2 det)(1 + det⁻²) + 2 (det − 1)² / det, with
+/// ‖J‖² − 2 det = (a − d)² + (b + c)².
+inline double symmetricDirichletExcess(const Jacobian2& j) {
+  const double det = j.a * j.d - j.b * j.c;
+  const double conformal = (j.a - j.d) * (j.a - j.d) + (j.b + j.c) * (j.b + j.c);
+  return conformal * (1.0 + 1.0 / (det * det)) + 2.0 * (det - 1.0) * (det - 1.0) / det;
+}
+
+/// ∂/∂J of ‖J‖² (1 + det⁻²): 2 J (1 + det⁻²) − 2 ‖J‖² det⁻³ cof J, cof J = [[d, −c], [−b, a]].
+inline Jacobian2 symmetricDirichletGradient(const Jacobian2& j) {
+  const double det = j.a * j.d - j.b * j.c;
+  const double norm2 = j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d;
+  const double s = 2.0 * (1.0 + 1.0 / (det * det)), w = 2.0 * norm2 / (det * det * det);
+  return {s * j.a - w * j.d, s * j.b + w * j.c, s * j.c + w * j.b, s * j.d - w * j.a};
+}
+
+/// Sums f(face) over faces: sums of `chunk` faces in parallel, combined in chunk order (the same
+/// bits for any thread count).
+template <typename F>
+double deterministicSum(std::size_t faceCount, std::size_t chunk, const F& f) {
+  const std::size_t chunks = (faceCount + chunk - 1) / chunk;
+  std::vector<double> partial(chunks, 0.0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c) {
+      double s = 0.0;
+      const std::size_t end = std::min(faceCount, (c + 1) * chunk);
+      for (std::size_t i = c * chunk; i < end; ++i) s += f(i);
+      partial[c] = s;
+    }
+  });
+  double sum = 0.0;
+  for (const double p : partial) sum += p;
+  return sum;
+}
+
+/// Smallest positive root of a t² + b t + c (c > 0), +inf if none: where a face's signed area,
+/// a quadratic in the step length, first reaches zero (the flip-free step bound).
+inline double smallestPositiveRoot(double a, double b, double c) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  if (a == 0.0) return b < 0.0 ? -c / b : inf;
+  const double disc = b * b - 4.0 * a * c;
+  if (disc < 0.0) return inf;
+  const double s = std::sqrt(disc);
+  // Stable roots: q = −(b + sign(b) s)/2, t1 = q / a, t2 = c / q.
+  const double q = -0.5 * (b + (b >= 0.0 ? s : -s));
+  double best = inf;
+  if (q != 0.0) {
+    const double t1 = q / a, t2 = c / q;
+    if (t1 > 0.0) best = std::min(best, t1);
+    if (t2 > 0.0) best = std::min(best, t2);
+  }
+  return best;
+}
+
+}  // namespace unfurl::flatten::detail
