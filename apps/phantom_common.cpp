@@ -131,6 +131,26 @@ Json phantomJson(const std::filesystem::path& dir, const phantom::PhantomRun& ru
   return j;
 }
 
-void printPhantomSummary(const Output& out, const std::filesystem::path& dir, const phantom::PhantomRun& run) {}
+void printPhantomSummary(const Output& out, const std::filesystem::path& dir, const phantom::PhantomRun& run) {
+  char line[400];
+  std::snprintf(line, sizeof line, "phantom sheet: %.1f voxels long, wraps %.1f voxels apart; %zu segments in %s",
+                run.sheetLength, run.wrapSpacing, run.segments.size(), (dir / "segments").c_str());
+  out.say(line);
+  printSegmentTable(out, run);
+  if (run.volume) {
+    const auto& v = *run.volume;
+    out.say("");
+    std::snprintf(line, sizeof line, "volume %s: %d x %d x %d voxels from (%d, %d, %d), %.2f um, %llu active, %.1f s",
+                  v.path.c_str(), v.dims[0], v.dims[1], v.dims[2], v.indexMin[0], v.indexMin[1], v.indexMin[2],
+                  v.voxelSizeUm, (unsigned long long)v.activeVoxels, run.volumeSeconds);
+    out.say(line);
+    std::snprintf(line, sizeof line,
+                  "ink ground truth %s (%zu lines of text); on the recto: ink reads %.0f, blank %.0f, %.2f%% of %zu "
+                  "pixels agree with the ground truth",
+                  (dir / "ink_gt.png").c_str(), run.textLines, run.ink.inkMean, run.ink.blankMean,
+                  100.0 * run.ink.agreement, run.ink.inkPixels + run.ink.blankPixels);
+    out.say(line);
+  }
+}
 
 }  // namespace unfurl::cli
