@@ -9,3 +9,4 @@ unfurl_test(texture_render_test LABEL texture SOURCES render_test.cpp LIBS unfur
 unfurl_test(texture_render_zarr_test LABEL texture SOURCES render_zarr_test.cpp LIBS unfurl_texture nlohmann_json::nlohmann_json)
 target_compile_definitions(texture_render_zarr_test PRIVATE
   UNFURL_ZARR_CHECK_STORE="${PROJECT_SOURCE_DIR}/tests/volume/zarr_check_store.py")
+unfurl_test(texture_render_band_test LABEL texture SOURCES render_band_test.cpp LIBS unfurl_texture)

@@ -53,6 +53,10 @@ void validateRenderOptions(const RenderOptions& o) {
   if (o.radius / o.interval > 4096.0) bad("radius / interval exceeds 4096 samples per side");
   if (!(o.neighbourMargin >= 0.0)) bad("neighbour margin must be >= 0");
   if (o.tilesInFlight < 0) bad("tilesInFlight must be >= 0");
+  if (o.tileRow0 < 0) bad("tileRow0 must be >= 0");
+  if (o.tileRow1 >= 0 && o.tileRow1 < o.tileRow0) {
+    bad("the tile rows [" + std::to_string(o.tileRow0) + ", " + std::to_string(o.tileRow1) + ") are not a band");
+  }
   if (o.method == RenderMethod::Layers && (o.layers < 1 || o.layers > 1000)) bad("layers must be in [1, 1000]");
   if (!(o.spacingMaxDistance > 0.0) || o.spacingMaxDistance > 1e6) bad("spacingMaxDistance must be in (0, 1e6] voxels");
   for (const segment::Mesh* m : o.neighbours) {
@@ -258,7 +262,14 @@ RenderResult runPipeline(const volume::Volume& volume, TileGeometrySource& sourc
   const PixelKernel kernel{options, offsets, tracer};
 
   const int tilesX = result.grid.tilesX(), tilesY = result.grid.tilesY();
-  const long long tileCount = (long long)tilesX * tilesY;
+  // The band of tile rows (the whole grid by default).
+  const int row1 = options.tileRow1 < 0 ? tilesY : options.tileRow1;
+  if (row1 > tilesY || options.tileRow0 > row1) {
+    throw InvalidInputError("render: the tile rows [" + std::to_string(options.tileRow0) + ", " +
+                            std::to_string(row1) + ") are outside the grid's " + std::to_string(tilesY) + " rows");
+  }
+  const long long firstTile = (long long)options.tileRow0 * tilesX;
+  const long long tileCount = (long long)(row1 - options.tileRow0) * tilesX;
   const int inFlight =
       options.tilesInFlight > 0 ? options.tilesInFlight : std::max(2, 2 * tbb::this_task_arena::max_concurrency());
   // Reusable token buffers: a pool as large as the number of tiles in flight.
@@ -270,7 +281,7 @@ RenderResult runPipeline(const volume::Volume& volume, TileGeometrySource& sourc
   };
   tbb::enumerable_thread_specific<std::unique_ptr<ThreadState>> states;
 
-  long long next = 0, done = 0;
+  long long next = 0, done = 0;  // counted from firstTile
   float minValue = std::numeric_limits<float>::infinity(), maxValue = -minValue;
   tbb::parallel_pipeline(
       std::size_t(inFlight),
@@ -280,8 +291,8 @@ RenderResult runPipeline(const volume::Volume& volume, TileGeometrySource& sourc
           return nullptr;
         }
         TileWork* w = pool[std::size_t(next % (long long)pool.size())].get();
-        w->tx = int(next % tilesX);
-        w->ty = int(next / tilesX);
+        w->tx = int((firstTile + next) % tilesX);
+        w->ty = int((firstTile + next) / tilesX);
         w->loaded = source.loadTile(w->tx, w->ty);
         ++next;
         return w;

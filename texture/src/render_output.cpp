@@ -198,6 +198,22 @@ volume::ZarrImageOptions zarrImageOptions(TileSampleType type, const SampleEncod
   return z;
 }
 
+// The options of a Zarr layer stack (options.method: Layers): one chunk holds every layer.
+volume::ZarrImageOptions zarrLayerOptions(const volume::Volume& volume, const RenderOptions& options,
+                                          TileSampleType type, const SampleEncoding& encoding,
+                                          const ImageMetadata& metadata) {
+  const std::vector<double> offsets = sampleOffsets(options);
+  ImageMetadata m = metadata;
+  std::string list;
+  for (double o : offsets) list += (list.empty() ? "" : " ") + std::to_string(o);
+  m.values["unfurl:layer_offsets"] = list;
+  volume::ZarrImageOptions z = zarrImageOptions(type, encoding, m);
+  z.chunks = {int(offsets.size()), 128, 128};
+  z.layerSpacingUm = options.interval * volume.info().voxelSizeUm;
+  z.pixelSizeUm = volume.info().voxelSizeUm / options.scale;
+  return z;
+}
+
 // The tile's values as the Zarr writer takes them: integers already mapped by the encoding (the
 // same rule as TIFF), floats as they are.
 const float* zarrValues(const SampleEncoding& e, const float* values, std::size_t n, std::vector<float>& scratch) {
@@ -384,6 +400,15 @@ private:
   std::vector<std::uint32_t> m_count;
 };
 
+// An image needs every tile: a band (RenderOptions::tileRow0 / tileRow1) is for renderTiles.
+void refuseBand(const RenderOptions& options) {
+  if (options.tileRow0 != 0 || options.tileRow1 >= 0) {
+    throw InvalidInputError("render: an image output needs every tile row; a band of tile rows (tileRow0 = " +
+                            std::to_string(options.tileRow0) + ", tileRow1 = " + std::to_string(options.tileRow1) +
+                            ") is rendered with renderTiles");
+  }
+}
+
 // The options with the spacing rays on when an output asks for a spacing map.
 RenderOptions withSpacing(const RenderOptions& options, const RenderOutput& output) {
   RenderOptions traced = options;
@@ -396,6 +421,7 @@ RenderOptions withSpacing(const RenderOptions& options, const RenderOutput& outp
 RenderResult renderGridToImage(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
                                const fs::path& path, const RenderOutput& output, const TileRenderer& render) {
   validateRenderOptions(options);
+  refuseBand(options);
   const TileSampleType type = valueSampleType(imageFormatOf(path), output, path);
   checkDistinct({{"output", path},
                  {"mask", output.maskPath},
@@ -419,12 +445,10 @@ RenderResult renderGridToImage(const volume::Volume& volume, const RasterGrid& g
   return result;
 }
 
-namespace {
-
-// renderLayers over the tiles of `grid` that `render` produces (options: Layers, spacing rays set).
 RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
                               const fs::path& target, const RenderOutput& output, const TileRenderer& render) {
   validateRenderOptions(options);
+  refuseBand(options);
   const std::string ext = lowerExtension(target);
   if (ext == ".tif" || ext == ".tiff") {
     throw InvalidInputError(
@@ -460,15 +484,8 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
   std::vector<float> zarrScratch;
   std::vector<std::unique_ptr<PlaneWriter>> files;
   if (zarr) {
-    ImageMetadata m = metadata;
-    std::string list;
-    for (double o : offsets) list += (list.empty() ? "" : " ") + std::to_string(o);
-    m.values["unfurl:layer_offsets"] = list;
-    volume::ZarrImageOptions z = zarrImageOptions(type, encoding, m);
-    z.chunks = {int(offsets.size()), 128, 128};
-    z.layerSpacingUm = options.interval * volume.info().voxelSizeUm;
-    z.pixelSizeUm = volume.info().voxelSizeUm / options.scale;
-    zarrStack.emplace(target, grid.width, grid.height, int(offsets.size()), z);
+    zarrStack.emplace(target, grid.width, grid.height, int(offsets.size()),
+                      zarrLayerOptions(volume, options, type, encoding, metadata));
   } else if (exr) {
     std::vector<ExrPartOptions> parts(offsets.size());
     for (std::size_t k = 0; k < offsets.size(); ++k) {
@@ -519,6 +536,8 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
   return result;
 }
 
+namespace {
+
 // A source's grid is cut into the output's tiles: the two tile sizes must agree.
 void checkSourceTiles(const TileGeometrySource& source, const RenderOptions& options) {
   if (source.grid().tileSize != options.tileSize) {
@@ -534,6 +553,45 @@ RenderOptions layersWithSpacing(const RenderOptions& layerOptions, const RenderO
 }
 
 }  // namespace
+
+struct ZarrBandWriter::Impl {
+  SampleEncoding encoding;
+  bool layers = false;
+  std::vector<float> scratch;
+  std::optional<volume::ZarrImageWriter> writer;
+};
+
+ZarrBandWriter::ZarrBandWriter(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
+                               const fs::path& target, const RenderOutput& output, const fs::path& partial,
+                               bool create)
+    : m_impl(std::make_unique<Impl>()) {
+  validateRenderOptions(options);
+  if (imageFormatOf(target) != ImageFormat::Zarr) {
+    throw InvalidInputError(fileMessage(target, "render: a band writer writes .zarr stores only"));
+  }
+  Impl& m = *m_impl;
+  m.layers = options.method == RenderMethod::Layers;
+  const TileSampleType type = valueSampleType(ImageFormat::Zarr, output, target);
+  m.encoding = encodingFor(volume, type, output);
+  const ImageMetadata metadata = renderMetadata(volume, options, output);
+  volume::ZarrImageOptions z = m.layers ? zarrLayerOptions(volume, options, type, m.encoding, metadata)
+                                        : zarrImageOptions(type, m.encoding, metadata);
+  z.sharedPartial = partial;
+  z.sharedCreate = create;
+  m.writer.emplace(target, grid.width, grid.height, m.layers ? int(sampleOffsets(options).size()) : 0, z);
+}
+
+ZarrBandWriter::~ZarrBandWriter() = default;
+
+void ZarrBandWriter::add(const RenderedTile& t) {
+  Impl& m = *m_impl;
+  const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
+  const int layers = m.layers ? t.layerCount : 1;
+  m.writer->writeBlock(t.rect.x0, t.rect.y0, t.rect.width, t.rect.height, 0, layers,
+                       zarrValues(m.encoding, t.values, n * std::size_t(layers), m.scratch));
+}
+
+volume::ZarrWriteResult ZarrBandWriter::finishBand() { return m_impl->writer->finish(); }
 
 ImageFormat imageFormatOf(const std::filesystem::path& path) {
   const std::string ext = lowerExtension(path);

@@ -77,16 +77,25 @@ ZarrImageWriter::ZarrImageWriter(const fs::path& output, int width, int height, 
       throw InvalidInputError(fileMessage(output, "zarr image: attributesJson is not a JSON object"));
   }
   std::error_code ec;
-  if (fs::exists(output, ec) && !options.overwrite)
+  const bool shared = !options.sharedPartial.empty();
+  if (fs::exists(output, ec) && !options.overwrite && (!shared || options.sharedCreate))
     throw IoError(fileMessage(output, "already exists (remove it, or replace it with --overwrite)"));
   m.grid = {(m.depth() + m.chunk[0] - 1) / m.chunk[0], (height + m.chunk[1] - 1) / m.chunk[1],
             (width + m.chunk[2] - 1) / m.chunk[2]};
   m.done.assign(std::size_t(m.grid[0]) * m.grid[1] * m.grid[2], false);
   fs::path partial = output;
   partial += ".partial-" + randomSuffix();
-  m.partial = partial;
+  m.partial = shared ? options.sharedPartial : partial;
+  if (shared && !options.sharedCreate) {
+    // Attach: the store and its metadata were made by the creating writer.
+    if (!fs::exists(m.partial / "0" / ".zarray", ec))
+      throw IoError(fileMessage(m.partial, "zarr image: the shared partial store has no 0/.zarray"));
+    m.finished = true;  // nothing of this writer's to remove
+    return;
+  }
   fs::create_directories(m.partial / "0", ec);
   if (ec) throw IoError(fileMessage(m.partial, "cannot create the folder: " + ec.message()));
+  if (shared) m.finished = true;  // the folder outlives this writer
   try {
     writeJson(m.partial / ".zgroup", {{"zarr_format", 2}});
     Json shape = layers > 0 ? Json{layers, height, width} : Json{height, width};
@@ -121,9 +130,13 @@ ZarrImageWriter::ZarrImageWriter(const fs::path& output, int width, int height, 
     if (!extra.empty()) attrs["unfurl"] = extra;
     writeJson(m.partial / ".zattrs", attrs);
   } catch (...) {
-    fs::remove_all(m.partial, ec);
+    if (!shared) fs::remove_all(m.partial, ec);
     throw;
   }
+}
+
+void publishZarrStore(const fs::path& partial, const fs::path& output, bool overwrite) {
+  publishFolder(partial, output, overwrite);
 }
 
 ZarrImageWriter::~ZarrImageWriter() {
@@ -135,7 +148,7 @@ ZarrImageWriter::~ZarrImageWriter() {
 
 void ZarrImageWriter::writeBlock(int x0, int y0, int w, int h, int layer0, int layerCount, const float* data) {
   Impl& m = *m_impl;
-  if (m.finished) throw InternalError("zarr image writer: writeBlock() after finish()");
+  if (m.finished && m.options.sharedPartial.empty()) throw InternalError("zarr image writer: writeBlock() after finish()");
   if (x0 < 0 || y0 < 0 || layer0 < 0 || w < 1 || h < 1 || layerCount < 1 || x0 + w > m.width || y0 + h > m.height ||
       layer0 + layerCount > m.depth())
     throw InvalidInputError(fileMessage(m.output, "zarr image: block " + std::to_string(w) + " x " + std::to_string(h) +
@@ -193,7 +206,20 @@ void ZarrImageWriter::writeBlock(int x0, int y0, int w, int h, int layer0, int l
 
 ZarrWriteResult ZarrImageWriter::finish() {
   Impl& m = *m_impl;
-  if (m.finished) throw InternalError("zarr image writer: finish() called twice");
+  const bool shared = !m.options.sharedPartial.empty();
+  if (m.finished && !shared) throw InternalError("zarr image writer: finish() called twice");
+  if (shared) {
+    if (!m.pending.empty())
+      throw InvalidInputError(fileMessage(m.partial, "zarr image: " + std::to_string(m.pending.size()) +
+                                                         " chunks of this writer were left partly written"));
+    ZarrWriteResult r;
+    r.path = m.partial;
+    r.levelDims.push_back({m.width, m.height, m.depth()});
+    r.chunksWritten = m.chunks.load();
+    r.bytesWritten = m.bytes.load();
+    r.bytesRaw = r.chunksWritten * m.chunkPixels() * std::size_t(elementSize(m.options.dtype));
+    return r;
+  }
   const auto missing = std::find(m.done.begin(), m.done.end(), false);
   if (missing != m.done.end()) {
     const std::size_t i = std::size_t(missing - m.done.begin());

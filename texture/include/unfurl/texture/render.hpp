@@ -58,6 +58,14 @@ struct RenderOptions {
   bool traceSpacing = false;
   double spacingMaxDistance = 256.0;  ///< reach of the spacing rays (voxels); farther surfaces are misses
   int tilesInFlight = 0;              ///< 0: 2 × the TBB concurrency
+  /// renderTiles only: render just the band of tile rows [tileRow0, tileRow1) of the same grid
+  /// (tileRow1 < 0: to the last row), e.g. one work unit of a distributed render. The band's tiles
+  /// are bit-identical to the same tiles of a whole render (every pixel is computed on its own);
+  /// the sink sees only them, in row-major order, and RenderResult counts only them (progress runs
+  /// over the band). An image writer needs every tile: renderToImage / renderLayers refuse a band.
+  /// \throw InvalidInputError for a band outside the grid's rows (both named).
+  int tileRow0 = 0;
+  int tileRow1 = -1;
   Progress progress;                  ///< stage "render", per finished tile
 };
 

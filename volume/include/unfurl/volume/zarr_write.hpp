@@ -93,7 +93,20 @@ struct ZarrImageOptions {
   std::string attributesJson;
   bool overwrite = false;
   std::string name;  ///< multiscales "name" (default: the output's stem)
+  /// Several writers (processes) filling one store, e.g. a distributed render: empty (default):
+  /// this writer's own OUT.partial-XXXX, checked and renamed by finish(). Otherwise the partial
+  /// store all writers share: with sharedCreate the writer (one, first) creates the folder and
+  /// writes the metadata (keeping chunks already there: a resumed run); without it the writer
+  /// attaches to the existing folder and writes chunks only. Either way finish() neither checks
+  /// that every pixel was written nor renames (publishZarrStore does, once all are done), and the
+  /// destructor leaves the folder.
+  std::filesystem::path sharedPartial;
+  bool sharedCreate = false;
 };
+
+/// Renames a shared partial store (ZarrImageOptions::sharedPartial) onto `output` once every
+/// writer is done. \throw IoError if output exists (and !overwrite) or the rename fails.
+void publishZarrStore(const std::filesystem::path& partial, const std::filesystem::path& output, bool overwrite);
 
 /// A rendered image as OME-Zarr (one level, array "0"): layers == 0 gives a 2-D array (axes y, x),
 /// layers ≥ 1 a layer stack layers × height × width (axes z, y, x). Fed in blocks in any order
