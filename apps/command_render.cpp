@@ -132,6 +132,19 @@ int runPpmImport(const std::vector<std::string>& arguments) {
 }  // namespace
 
 int runRender(const std::vector<std::string>& arguments) {
+  return runRenderWith(
+      arguments,
+      [](const MeshRenderJob& job) {
+        return job.settings.stack ? texture::renderLayers(job.volume, job.mesh, job.map, job.options,
+                                                          job.settings.layers, job.settings.output)
+                                  : texture::renderToImage(job.volume, job.mesh, job.map, job.options,
+                                                           job.settings.target, job.settings.output);
+      },
+      true);
+}
+
+int runRenderWith(const std::vector<std::string>& arguments, const MeshRenderBackend& backend, bool report,
+                  const std::vector<OptionSpec>& extraOptions) {
   std::vector<OptionSpec> specs = kUvOptions;
   const std::vector<OptionSpec> own = {
       {"volume", 'v', "V.vdb", "the volume (index space = the mesh's coordinates)"},
@@ -146,6 +159,7 @@ int runRender(const std::vector<std::string>& arguments) {
   };
   specs.insert(specs.end(), own.begin(), own.end());
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
+  specs.insert(specs.end(), extraOptions.begin(), extraOptions.end());
   Args args("render", "--volume V.vdb --mesh SEG.obj -o OUT.tif|OUT.exr [options]", specs);
   if (!args.parse(arguments, 0, 0)) return kExitOk;
   if (!args.has("volume") || !args.has("mesh") || (!args.has("output") && !args.has("layers"))) {
@@ -166,7 +180,7 @@ int runRender(const std::vector<std::string>& arguments) {
   s.output.metadata.values["unfurl:mesh"] = args.value("mesh");
 
   const double start = nowSeconds();
-  ProgressBar bar(!args.quiet());
+  ProgressBar bar(report && !args.quiet());
   const Progress progress = bar.progress();
   const std::filesystem::path meshPath = args.value("mesh");
   const volume::Volume vol = volume::openVolume(args.value("volume"));
@@ -182,16 +196,17 @@ int runRender(const std::vector<std::string>& arguments) {
   }
   for (const segment::Mesh& m : neighbours) options.neighbours.push_back(&m);
   options.progress = progress.sub(args.has("uv-from-mesh") ? 0.0 : 0.3, 1.0);
-  const texture::RenderResult r = runRenderSettings(
-      s,
-      [&](const auto& path) { return texture::renderToImage(vol, flat.read.mesh, flat.map, options, path, s.output); },
-      [&](const auto& path) { return texture::renderLayers(vol, flat.read.mesh, flat.map, options, path, s.output); });
+  Json backendSummary = Json::object();
+  const texture::RenderResult r = backend(MeshRenderJob{vol, flat.read.mesh, flat.map, s, options, args, backendSummary});
   bar.finish();
+  if (!report) return kExitOk;
+  Json summary = {{"flatten", flat.flattenJson}};
+  for (const auto& [key, value] : backendSummary.items()) summary[key] = value;
   reportRender(args, out, s, vol, r, {"mesh", meshPath.string()},
                {{"clamp_to_neighbours", options.clampToNeighbours},
                 {"neighbours", neighbourPaths},
                 {"flatten", flat.flattenJson}},
-               {{"flatten", flat.flattenJson}}, start);
+               summary, start);
   return kExitOk;
 }
 

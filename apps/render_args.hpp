@@ -3,6 +3,7 @@
 // flattened), and the render options and outputs of `unfurl render`, `unfurl ppm import` and
 // `unfurl merge --volume`.
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,7 @@
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/texture/render.hpp"
+#include "unfurl/volume/volume.hpp"
 
 namespace unfurl::cli {
 
@@ -44,5 +46,23 @@ struct RenderSettings {
 };
 /// Outputs the render would refuse are refused here, before any flattening or reading.
 RenderSettings parseRenderSettings(const Args& args);
+
+/// What `unfurl render` hands its renderer once the volume is open and the segment flattened.
+struct MeshRenderJob {
+  const volume::Volume& volume;
+  const segment::Mesh& mesh;
+  const flatten::UvMap& map;
+  const RenderSettings& settings;        ///< outputs: settings.stack ? settings.layers : settings.target
+  const texture::RenderOptions& options;  ///< settings.options with the render command's own options
+  const Args& args;                       ///< the command line (for options a backend adds)
+  Json& summary;                          ///< keys the backend adds to the --json summary
+};
+/// Renders the job into its outputs (unfurl: renderToImage / renderLayers; unfurl-mpi: distributed).
+using MeshRenderBackend = std::function<texture::RenderResult(const MeshRenderJob&)>;
+/// `unfurl render ARGS` with the rendering done by `backend`. report = false: no progress bar, no
+/// sidecar and no summary (an MPI worker rank, whose backend writes nothing itself).
+/// `extraOptions`: options of the backend's own, accepted after render's.
+int runRenderWith(const std::vector<std::string>& arguments, const MeshRenderBackend& backend, bool report,
+                  const std::vector<OptionSpec>& extraOptions = {});
 
 }  // namespace unfurl::cli

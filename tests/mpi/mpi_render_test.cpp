@@ -1,0 +1,239 @@
+// unfurl-mpi render under mpirun: every output file byte-identical to `unfurl render`'s on 1, 2 and
+// 4 ranks (TIFF with mask and preview, layer stacks as zarr and TIFF folders, zarr images); a rank
+// that dies stops the job with a message naming it and its unit.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "test_support.hpp"
+
+using namespace unfurl;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct RunResult {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+RunResult runShell(const std::string& command) {
+  test::TempDir io;
+  const std::string full =
+      command + " >" + quote((io / "out").string()) + " 2>" + quote((io / "err").string()) + " </dev/null";
+  const int status = std::system(full.c_str());
+  RunResult r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = test::readFile(io / "out");
+  r.err = test::readFile(io / "err");
+  return r;
+}
+
+RunResult runCli(const std::string& arguments) { return runShell(quote(UNFURL_CLI) + " " + arguments); }
+
+// mpirun as root needs --allow-run-as-root; --oversubscribe lets 4 ranks share 2 cores.
+RunResult runMpi(int ranks, const std::string& arguments, const std::string& env = "") {
+  const std::string root = ::geteuid() == 0 ? " --allow-run-as-root" : "";
+  return runShell(env + quote(UNFURL_MPIEXEC) + root + " --oversubscribe -np " + std::to_string(ranks) + " " +
+                  quote(UNFURL_MPI_CLI) + " " + arguments);
+}
+
+// Every regular file under `root` (or `root` itself), by relative path, with its bytes; not a layer
+// folder's sidecar layers.json (it holds the flattening's seconds).
+std::map<std::string, std::string> filesUnder(const fs::path& root) {
+  std::map<std::string, std::string> files;
+  if (fs::is_regular_file(root)) {
+    files[root.filename().string()] = test::readFile(root);
+    return files;
+  }
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    if (e.is_regular_file() && e.path().filename() != "layers.json") files[fs::relative(e.path(), root).string()] = test::readFile(e.path());
+  }
+  return files;
+}
+
+// The small phantom of the CLI tests, made once.
+class MpiRender : public ::testing::Test {
+protected:
+  static void SetUpTestSuite() {
+    s_dir = std::make_unique<test::TempDir>();
+    const RunResult r = runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -q -o " + quote(s_dir->path().string()));
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  static void TearDownTestSuite() { s_dir.reset(); }
+
+  // The render arguments for the phantom's first segment: 3 px per voxel unless `extra` says, 64-px tiles (so several
+  // units of 128 px rows), with `extra` options and outputs.
+  static std::string renderArgs(const std::string& extra) {
+    return "render --volume " + quote((s_dir->path() / "volume.vdb").string()) + " --mesh " +
+           quote((s_dir->path() / "segments" / "segment_00.obj").string()) +
+           (extra.find("--scale") == std::string::npos ? " --scale 3" : "") + " --tile 64 -r 3 -q " + extra;
+  }
+
+  // `unfurl render` into dir/single and unfurl-mpi on 1, 2 and 4 ranks into dir/ranksN: every
+  // output (the paths in `outputs`, relative to each folder) has the same bytes.
+  static void expectSameAsSingleProcess(const std::string& options, const std::vector<std::string>& outputs,
+                                        const std::vector<std::string>& outputOptions, const std::string& threads) {
+    test::TempDir dir;
+    const auto args = [&](const fs::path& where) {
+      std::string a = options;
+      for (std::size_t k = 0; k < outputs.size(); ++k) a += " " + outputOptions[k] + " " + quote((where / outputs[k]).string());
+      return renderArgs(a);
+    };
+    fs::create_directories(dir / "single");
+    const RunResult single = runCli(args(dir / "single") + " --threads 2");
+    ASSERT_EQ(single.code, 0) << single.err;
+    for (int ranks : {1, 2, 4}) {
+      const fs::path where = dir / ("ranks" + std::to_string(ranks));
+      fs::create_directories(where);
+      const RunResult r = runMpi(ranks, args(where) + " --threads " + threads);
+      ASSERT_EQ(r.code, 0) << ranks << " ranks: " << r.err;
+      for (const std::string& output : outputs) {
+        const auto want = filesUnder(dir / "single" / output);
+        const auto got = filesUnder(where / output);
+        ASSERT_FALSE(want.empty()) << output;
+        ASSERT_EQ(got.size(), want.size()) << output << " on " << ranks << " ranks";
+        for (const auto& [name, bytes] : want) {
+          ASSERT_TRUE(got.count(name)) << output << "/" << name << " missing on " << ranks << " ranks";
+          EXPECT_TRUE(got.at(name) == bytes) << output << "/" << name << " differs on " << ranks << " ranks";
+        }
+      }
+      // Nothing but the outputs (and the sidecar) is left: no partial stores or temporaries.
+      for (const auto& e : fs::directory_iterator(where)) {
+        const std::string name = e.path().filename().string();
+        const bool expected = std::any_of(outputs.begin(), outputs.end(), [&](const std::string& o) {
+          return name == o || name == o + ".json";  // the output and its sidecar
+        });
+        EXPECT_TRUE(expected) << "left over: " << name;
+      }
+    }
+  }
+
+  static std::unique_ptr<test::TempDir> s_dir;
+};
+std::unique_ptr<test::TempDir> MpiRender::s_dir;
+
+TEST_F(MpiRender, ATiffWithMaskAndPreviewIsByteIdenticalOnOneTwoAndFourRanks) {
+  expectSameAsSingleProcess("--direction 1", {"seg.tif", "mask.tif", "seg.png"}, {"-o", "--mask", "--preview"}, "1");
+}
+
+TEST_F(MpiRender, AZarrImageIsByteIdenticalOnOneTwoAndFourRanks) {
+  expectSameAsSingleProcess("--filter mean", {"seg.zarr"}, {"-o"}, "2");
+}
+
+TEST_F(MpiRender, ZarrAndTiffLayerStacksAreByteIdenticalOnOneTwoAndFourRanks) {
+  expectSameAsSingleProcess("--layer-count 5 --bit-depth uint8", {"stack.zarr"}, {"--layers"}, "1");
+  expectSameAsSingleProcess("--layer-count 3", {"stack"}, {"--layers"}, "1");
+}
+
+TEST_F(MpiRender, TheJsonSummaryCountsTheWholeRender) {
+  test::TempDir dir;
+  const RunResult single = runCli(renderArgs("-o " + quote((dir / "a.tif").string()) + " --json"));
+  ASSERT_EQ(single.code, 0) << single.err;
+  const RunResult mpi = runMpi(2, renderArgs("-o " + quote((dir / "b.tif").string()) + " --json"));
+  ASSERT_EQ(mpi.code, 0) << mpi.err;
+  for (const char* key : {"\"covered_pixels\"", "\"samples\"", "\"width\"", "\"height\""}) {
+    const auto line = [&](const std::string& out) {
+      const std::size_t at = out.find(key);
+      return at == std::string::npos ? std::string() : out.substr(at, out.find('\n', at) - at);
+    };
+    ASSERT_FALSE(line(single.out).empty()) << key;
+    EXPECT_EQ(line(mpi.out), line(single.out));
+  }
+}
+
+TEST_F(MpiRender, BadInputFailsOnEveryRankWithOneMessageAndTheExitCode) {
+  test::TempDir dir;
+  const RunResult r = runMpi(2, "render --volume " + quote((dir / "none.vdb").string()) + " --mesh " +
+                                    quote((s_dir->path() / "segments" / "segment_00.obj").string()) + " -o " +
+                                    quote((dir / "x.tif").string()));
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.err.find("none.vdb"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "x.tif"));
+}
+
+TEST_F(MpiRender, ARankThatDiesStopsTheJobNamingItsUnit) {
+  test::TempDir dir;
+  const RunResult r =
+      runMpi(2, renderArgs("--scale 8 -o " + quote((dir / "x.tif").string())), "UNFURL_MPI_TEST_DIE_AFTER=1 ");
+  EXPECT_NE(r.code, 0);
+  // Rank 0 names the unit the dead rank held (mpirun names the rank and the signal).
+  EXPECT_NE(r.err.find("rank 1: unit "), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "x.tif"));
+}
+
+TEST_F(MpiRender, AZarrRunKilledMidwayThenResumedGivesTheUninterruptedBytes) {
+  test::TempDir dir;
+  fs::create_directories(dir / "want");
+  fs::create_directories(dir / "got");
+  const std::string options = " --scale 8 --filter mean --bit-depth uint8";
+  const RunResult single = runCli(renderArgs(options + " -o " + quote((dir / "want" / "seg.zarr").string())));
+  ASSERT_EQ(single.code, 0) << single.err;
+  const std::string args = renderArgs(options + " -o " + quote((dir / "got" / "seg.zarr").string()) + " --json");
+  // Rank 1 SIGKILLs itself after its first unit: the job stops, the store stays partial.
+  const RunResult killed = runMpi(2, args, "UNFURL_MPI_TEST_DIE_AFTER=1 ");
+  EXPECT_NE(killed.code, 0);
+  EXPECT_NE(killed.err.find("rank 1: unit "), std::string::npos) << killed.err;
+  EXPECT_FALSE(fs::exists(dir / "got" / "seg.zarr"));
+  ASSERT_TRUE(fs::exists(dir / "got" / "seg.zarr.partial-mpi"));
+  ASSERT_TRUE(fs::exists(dir / "got" / "seg.zarr.partial-mpi" / ".unfurl-mpi"));
+  const RunResult resumed = runMpi(2, args + " --resume");
+  ASSERT_EQ(resumed.code, 0) << resumed.err;
+  EXPECT_EQ(resumed.out.find("\"units_skipped\": 0,"), std::string::npos) << resumed.out;  // something was kept
+  EXPECT_FALSE(fs::exists(dir / "got" / "seg.zarr.partial-mpi"));
+  const auto want = filesUnder(dir / "want" / "seg.zarr");
+  const auto got = filesUnder(dir / "got" / "seg.zarr");
+  ASSERT_EQ(got.size(), want.size());
+  for (const auto& [name, bytes] : want) EXPECT_TRUE(got.count(name) && got.at(name) == bytes) << name;
+}
+
+TEST_F(MpiRender, ResumeChecksTheChunksAgainstTheirRecords) {
+  test::TempDir dir;
+  fs::create_directories(dir / "want");
+  fs::create_directories(dir / "got");
+  const std::string options = " --scale 8 --bit-depth uint8";
+  const RunResult single = runCli(renderArgs(options + " -o " + quote((dir / "want" / "seg.zarr").string())));
+  ASSERT_EQ(single.code, 0) << single.err;
+  const std::string args = renderArgs(options + " -o " + quote((dir / "got" / "seg.zarr").string()) + " --json");
+  ASSERT_NE(runMpi(2, args, "UNFURL_MPI_TEST_DIE_AFTER=1 ").code, 0);
+  const fs::path partial = dir / "got" / "seg.zarr.partial-mpi";
+  ASSERT_TRUE(fs::exists(partial / ".unfurl-mpi"));
+  // Damage every chunk that is there: the records no longer match, every unit is rendered again.
+  int damaged = 0;
+  for (const auto& e : fs::recursive_directory_iterator(partial / "0")) {
+    if (e.is_regular_file() && e.path().filename().string()[0] != '.') {
+      test::writeFile(e.path(), "x");
+      ++damaged;
+    }
+  }
+  ASSERT_GT(damaged, 0);
+  const RunResult resumed = runMpi(2, args + " --resume");
+  ASSERT_EQ(resumed.code, 0) << resumed.err;
+  EXPECT_NE(resumed.out.find("\"units_skipped\": 0,"), std::string::npos) << resumed.out;
+  const auto want = filesUnder(dir / "want" / "seg.zarr");
+  const auto got = filesUnder(dir / "got" / "seg.zarr");
+  ASSERT_EQ(got.size(), want.size());
+  for (const auto& [name, bytes] : want) EXPECT_TRUE(got.count(name) && got.at(name) == bytes) << name;
+}
+
+TEST_F(MpiRender, ResumeIsRefusedForOutputsThatCannotResume) {
+  test::TempDir dir;
+  const RunResult r = runMpi(2, renderArgs("-o " + quote((dir / "x.tif").string()) + " --resume"));
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+}
+
+}  // namespace
