@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <filesystem>
 #include <map>
 #include <utility>
 #include <vector>
@@ -12,6 +13,8 @@
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/texture/render.hpp"
+#include "unfurl/texture/render_output.hpp"
+#include "unfurl/volume/zarr_write.hpp"
 
 namespace unfurl::texture {
 namespace {
@@ -114,6 +117,79 @@ TEST(RenderBand, RefusesBandsOutsideTheGridAndBandsForImageOutputs) {
   const test::TempDir dir;
   EXPECT_THROW(renderToImage(v, p.mesh, p.map, o, dir.path() / "band.tif"), InvalidInputError);
   EXPECT_THROW(renderLayers(v, p.mesh, p.map, o, dir.path() / "band.exr"), InvalidInputError);
+}
+
+// Every regular file under `root`, by relative path, with its bytes.
+std::map<std::string, std::string> storeFiles(const std::filesystem::path& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
+    if (e.is_regular_file()) files[std::filesystem::relative(e.path(), root).string()] = test::readFile(e.path());
+  }
+  return files;
+}
+
+// Two writers sharing one partial store, each taking every other band of 128-px chunk rows, give
+// the bytes of renderToImage / renderLayers once published.
+void expectSharedStoreEqualsWholeRender(RenderOptions o, bool layers) {
+  const volume::Volume v = test::linearVolume();
+  const test::FlatSegment p = test::linearPlane();
+  o.scale = 10.0;  // 280 x 280 px: three rows of 128-px chunks
+  o.tileSize = 64;  // two tile rows per chunk row
+  const test::TempDir dir;
+  std::filesystem::create_directories(dir / "whole");
+  std::filesystem::create_directories(dir / "bands");
+  RenderOutput out;
+  out.sampleType = TileSampleType::UInt16;
+  out.lo = 0.0;
+  out.hi = 100.0;
+  const std::filesystem::path want = dir.path() / "whole" / "r.zarr", got = dir.path() / "bands" / "r.zarr";
+  const RenderResult whole = layers ? renderLayers(v, p.mesh, p.map, o, want, out)
+                                    : renderToImage(v, p.mesh, p.map, o, want, out);
+  ASSERT_EQ(whole.grid.tilesY(), 5);
+  if (layers) o.method = RenderMethod::Layers;
+  const std::filesystem::path partial = dir.path() / "bands" / "r.zarr.partial-shared";
+  ZarrBandWriter first(v, whole.grid, o, got, out, partial, true);
+  ZarrBandWriter second(v, whole.grid, o, got, out, partial, false);
+  for (int band = 0; band < 3; ++band) {
+    ZarrBandWriter& w = band % 2 ? second : first;
+    RenderOptions b = o;
+    b.tileRow0 = 2 * band;
+    b.tileRow1 = std::min(5, 2 * band + 2);
+    renderTiles(v, p.mesh, p.map, b, [&](const RenderedTile& t) { w.add(t); });
+    w.finishBand();
+  }
+  EXPECT_FALSE(std::filesystem::exists(got));
+  volume::publishZarrStore(partial, got, false);
+  EXPECT_FALSE(std::filesystem::exists(partial));
+  EXPECT_EQ(storeFiles(got), storeFiles(want));
+}
+
+TEST(RenderBand, BandsWrittenIntoASharedZarrStoreGiveTheWholeRendersBytes) {
+  RenderOptions o;
+  o.filter = Filter::Mean;
+  o.radius = 2.0;
+  expectSharedStoreEqualsWholeRender(o, false);
+}
+
+TEST(RenderBand, LayerBandsWrittenIntoASharedZarrStoreGiveTheWholeRendersBytes) {
+  RenderOptions o;
+  o.layers = 3;
+  expectSharedStoreEqualsWholeRender(o, true);
+}
+
+TEST(RenderBand, ABandNotAlignedToTheChunkRowsIsAnError) {
+  const volume::Volume v = test::linearVolume();
+  const test::FlatSegment p = test::linearPlane();
+  RenderOptions o;
+  o.scale = 10.0;
+  o.tileSize = 64;
+  const test::TempDir dir;
+  const RasterGrid grid = makeRasterGrid(p.map, o.scale, o.tileSize);
+  ZarrBandWriter w(v, grid, o, dir.path() / "r.zarr", {}, dir.path() / "r.zarr.partial", true);
+  o.tileRow0 = 0;
+  o.tileRow1 = 1;  // half of the first chunk row
+  renderTiles(v, p.mesh, p.map, o, [&](const RenderedTile& t) { w.add(t); });
+  EXPECT_THROW(w.finishBand(), InvalidInputError);
 }
 
 }  // namespace
