@@ -44,6 +44,10 @@ int run(const std::string& command, const std::vector<std::string>& arguments) {
       if (g_rank == 0) std::fprintf(stderr, "unfurl-mpi: error: unknown command '%s'\n%s", command.c_str(), kUsage);
       return kExitUsage;
     }
+    // --help: rank 0 prints it, once.
+    for (const std::string& a : arguments) {
+      if ((a == "--help" || a == "-h") && g_rank != 0) return kExitOk;
+    }
     mpi::MpiRenderOptions options;
     if (const char* die = std::getenv("UNFURL_MPI_TEST_DIE_AFTER")) options.dieAfter = std::atoi(die);
     mpi::MpiRenderStats stats;
