@@ -114,6 +114,10 @@ UnitCounts renderUnit(const MeshRenderJob& job, const texture::RenderOptions& ba
 }
 
 void maybeDie(const MpiRenderOptions& options, int rank, int unitsDone) {
+  if (rank == 1 && options.failAfter >= 0 && unitsDone >= options.failAfter) {
+    throw IoError("test hook UNFURL_MPI_TEST_FAIL_AFTER: rank 1 fails after " + std::to_string(unitsDone) +
+                  " finished units");
+  }
   if (rank == 1 && options.dieAfter >= 0 && unitsDone >= options.dieAfter) {
     std::fprintf(stderr, "unfurl-mpi: test hook UNFURL_MPI_TEST_DIE_AFTER: rank 1 kills itself after %d finished units\n",
                  unitsDone);
@@ -251,8 +255,9 @@ private:
         {
           std::unique_lock<std::mutex> lock(m_mutex);
           // Test hook: rank 1 must get the unit it dies holding, so rank 0 leaves it the first ones.
-          if (m_mpi.dieAfter >= 0 && m_ranks > 1) {
-            m_cv.wait(lock, [&] { return m_abort || m_stats.unitsPerRank[1] > m_mpi.dieAfter; });
+          const int hook = std::max(m_mpi.dieAfter, m_mpi.failAfter);
+          if (hook >= 0 && m_ranks > 1) {
+            m_cv.wait(lock, [&] { return m_abort || m_stats.unitsPerRank[1] > hook; });
           }
           m_cv.wait(lock, [&] { return m_abort || (unit = takeLocked(0)) != -2; });
           if (m_abort || unit < 0) return;

@@ -35,6 +35,8 @@ struct MpiRenderOptions {
   /// Test hook: rank 1 kills itself (SIGKILL) on receiving a unit after finishing this many (from the environment
   /// variable UNFURL_MPI_TEST_DIE_AFTER; < 0: never).
   int dieAfter = -1;
+  /// Test hook: the same, but rank 1 throws an IoError instead (UNFURL_MPI_TEST_FAIL_AFTER).
+  int failAfter = -1;
   /// Zarr output: keep the units a killed run finished (their records and chunks checked) and
   /// render only the rest.
   bool resume = false;

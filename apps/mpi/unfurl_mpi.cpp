@@ -50,6 +50,7 @@ int run(const std::string& command, const std::vector<std::string>& arguments) {
     }
     mpi::MpiRenderOptions options;
     if (const char* die = std::getenv("UNFURL_MPI_TEST_DIE_AFTER")) options.dieAfter = std::atoi(die);
+    if (const char* fail = std::getenv("UNFURL_MPI_TEST_FAIL_AFTER")) options.failAfter = std::atoi(fail);
     mpi::MpiRenderStats stats;
     std::vector<std::string> args = arguments;
     // Workers render only: no progress bar, summary or sidecar (and no --help text).

@@ -175,6 +175,16 @@ TEST_F(MpiRender, ARankThatDiesStopsTheJobNamingItsUnit) {
   EXPECT_FALSE(fs::exists(dir / "x.tif"));
 }
 
+TEST_F(MpiRender, ARankThatFailsStopsTheJobWithItsMessageRankAndUnit) {
+  test::TempDir dir;
+  const RunResult r =
+      runMpi(2, renderArgs("--scale 8 -o " + quote((dir / "x.tif").string())), "UNFURL_MPI_TEST_FAIL_AFTER=1 ");
+  EXPECT_EQ(r.code, 4) << r.err;  // the I/O error's exit code
+  EXPECT_NE(r.err.find("unfurl-mpi: error: rank 1, unit "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("rank 1 fails after 1 finished units"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "x.tif"));
+}
+
 TEST_F(MpiRender, AZarrRunKilledMidwayThenResumedGivesTheUninterruptedBytes) {
   test::TempDir dir;
   fs::create_directories(dir / "want");
