@@ -65,6 +65,19 @@ std::vector<std::string> commaList(const std::string& text) {
   return items;
 }
 
+flatten::Method flattenMethodArg(const Args& args) {
+  const std::string method = args.value("method", "abfpp");
+  try {
+    return flatten::methodFromName(method);
+  } catch (const InvalidInputError& e) {
+    if (method == "intersection" || method == "composite") {
+      throw UsageError("--method picks the flattening (abf, abfpp, lscm, mm, isometric); the sampling is --sampling " +
+                       method + " now");
+    }
+    throw UsageError(e.what());
+  }
+}
+
 FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshPath, const Output& out,
                             const Progress& progress) {
   FlattenedMesh f;
@@ -104,16 +117,7 @@ FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshP
     return f;
   }
   flatten::FlattenOptions fo;
-  const std::string method = args.value("method", "abfpp");
-  try {
-    fo.method = flatten::methodFromName(method);
-  } catch (const InvalidInputError& e) {
-    if (method == "intersection" || method == "composite") {
-      throw UsageError("--method picks the flattening (abf, abfpp, lscm, mm, isometric); the sampling is --sampling " +
-                       method + " now");
-    }
-    throw UsageError(e.what());
-  }
+  fo.method = flattenMethodArg(args);
   fo.progress = progress;
   flatten::FlattenResult r = flatten::flatten(f.read.mesh, fo);
   if (!r.orientedFaces.empty()) f.read.mesh.faces = r.orientedFaces;
@@ -276,6 +280,7 @@ const std::vector<OptionSpec> kRenderOptions = {
 };
 
 RenderSettings parseRenderSettings(const Args& args) {
+  if (args.has("method")) flattenMethodArg(args);  // a bad --method before any file is opened
   RenderSettings s;
   texture::RenderOptions& options = s.options;
   options.method = texture::parseRenderMethod(args.value("sampling", "composite"));

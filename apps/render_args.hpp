@@ -12,6 +12,7 @@
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/texture/render.hpp"
+#include "unfurl/volume/volume.hpp"
 
 namespace unfurl::cli {
 
@@ -32,6 +33,9 @@ struct FlattenedMesh {
   /// each naming the file: the --json summaries list them.
   std::vector<std::string> warnings;
 };
+/// --method (default abfpp). \throw UsageError naming the accepted methods (and --sampling when the
+/// value is a sampling, the option's former meaning in render, ppm import and merge).
+flatten::Method flattenMethodArg(const Args& args);
 FlattenedMesh loadFlattened(const Args& args, const std::filesystem::path& meshPath, const Output& out,
                             const Progress& progress);
 /// The options loadFlattened reads.
@@ -77,5 +81,23 @@ texture::RenderResult runRenderSettings(
 void reportRender(const Args& args, const Output& out, const RenderSettings& s, const volume::Volume& vol,
                   const texture::RenderResult& r, const std::pair<std::string, std::string>& input,
                   const Json& sidecarExtras, const Json& summaryExtras, double start);
+
+/// What `unfurl render` hands its renderer once the volume is open and the segment flattened.
+struct MeshRenderJob {
+  const volume::Volume& volume;
+  const segment::Mesh& mesh;
+  const flatten::UvMap& map;
+  const RenderSettings& settings;         ///< outputs: settings.stack ? settings.layers : settings.target
+  const texture::RenderOptions& options;  ///< settings.options with the render command's own options
+  const Args& args;                       ///< the command line (for options a backend adds)
+  Json& summary;                          ///< keys the backend adds to the --json summary
+};
+/// Renders the job into its outputs (unfurl: renderToImage / renderLayers; unfurl-mpi: distributed).
+using MeshRenderBackend = std::function<texture::RenderResult(const MeshRenderJob&)>;
+/// `unfurl render ARGS` with the rendering done by `backend`. report = false: no progress bar, no
+/// sidecar and no summary (an MPI worker rank, whose backend writes nothing itself).
+/// `extraOptions`: options of the backend's own, accepted after render's.
+int runRenderWith(const std::vector<std::string>& arguments, const MeshRenderBackend& backend, bool report,
+                  const std::vector<OptionSpec>& extraOptions = {});
 
 }  // namespace unfurl::cli
