@@ -13,6 +13,9 @@
 // - Colour map: viridis, linear interpolation between 9 control points (sRGB). Values below/above
 //   the range clamp to the end colours; +inf paints diagonal stripes of the top colour and magenta
 //   (255, 0, 255); −inf paints as the bottom colour. Background: neutral grey (128, 128, 128), RGB.
+//   The range taken from the data is robust: [p1, p99] of the face values (the L2 stretch at least
+//   from 1); the L2 stretch is coloured by log(L2) (heavy-tailed: on a linear scale a few extreme
+//   triangles flatten the rest into one colour). The legend says which ("P1-P99 LOG").
 // - Legend (options.legend): a white strip below the map with the colour bar, the range's min (left)
 //   and max (right) in a built-in 5×7 pixel font, and, if some value is +inf, an "inf" swatch.
 
@@ -86,9 +89,13 @@ Rgb colourAt(double t) {
 }
 
 /// Colour of pixel (x, y) of a face with this value.
-Rgb valueColour(double value, double rangeMin, double rangeMax, int x, int y) {
+Rgb valueColour(double value, double rangeMin, double rangeMax, int x, int y, bool logScale = false) {
   if (value == std::numeric_limits<double>::infinity()) {
     return (x + y) % kStripePeriod < kStripeWidth ? kInfMarker : kViridis.back();
+  }
+  if (logScale) {
+    if (!(value > 0.0)) return colourAt(0.0);
+    return colourAt((std::log(value) - std::log(rangeMin)) / (std::log(rangeMax) - std::log(rangeMin)));
   }
   return colourAt((value - rangeMin) / (rangeMax - rangeMin));
 }
@@ -245,7 +252,7 @@ bool ownsEdge(FixedPoint a, FixedPoint b) {
 std::int64_t floorDiv(std::int64_t a, std::int64_t b) { return a / b - ((a % b != 0) && ((a < 0) != (b < 0))); }
 
 void paintMap(Image8& image, const segment::Mesh& mesh, const std::vector<Vec2d>& uv, const Layout& layout,
-              const std::vector<double>& values, double rangeMin, double rangeMax) {
+              const std::vector<double>& values, double rangeMin, double rangeMax, bool logScale) {
   const auto toFixed = [&](Vec2d p) {
     const double x = (p.x * layout.scale - layout.uMin) * layout.pixelsPerUnit;
     const double y = (layout.vMax - p.y * layout.scale) * layout.pixelsPerUnit;
@@ -274,7 +281,7 @@ void paintMap(Image8& image, const segment::Mesh& mesh, const std::vector<Vec2d>
         const FixedPoint p{std::int64_t(x) * kSubpixel + half, std::int64_t(y) * kSubpixel + half};
         if (edgeFunction(t[0], t[1], p) + bias[0] > 0 && edgeFunction(t[1], t[2], p) + bias[1] > 0 &&
             edgeFunction(t[2], t[0], p) + bias[2] > 0) {
-          setPixel(image, x, y, valueColour(value, rangeMin, rangeMax, x, y));
+          setPixel(image, x, y, valueColour(value, rangeMin, rangeMax, x, y, logScale));
         }
       }
     }
@@ -294,17 +301,19 @@ std::pair<std::string, std::string> rangeLabels(double rangeMin, double rangeMax
 struct LegendLayout {
   int textScale = 1, height = 0, minWidth = 0;
   bool infSwatch = false;
-  std::string minLabel, maxLabel;
+  std::string minLabel, maxLabel, note;
 };
 
-LegendLayout legendLayout(int mapWidth, double rangeMin, double rangeMax, bool infSwatch) {
+LegendLayout legendLayout(int mapWidth, double rangeMin, double rangeMax, bool infSwatch, const std::string& note) {
   LegendLayout legend;
+  legend.note = note;
   legend.textScale = std::clamp(mapWidth / kTextScaleWidth, 1, kMaxTextScale);
   const int s = legend.textScale;
   legend.infSwatch = infSwatch;
   std::tie(legend.minLabel, legend.maxLabel) = rangeLabels(rangeMin, rangeMax);
   legend.height = (kLegendPad * 3 + kBarHeight + kGlyphHeight + kLegendPad) * s;
-  const int labels = textWidth(legend.minLabel, s) + kLabelGap * s + textWidth(legend.maxLabel, s);
+  const int labels = textWidth(legend.minLabel, s) + kLabelGap * s + textWidth(legend.maxLabel, s) +
+                     (note.empty() ? 0 : textWidth(note, s) + kLabelGap * s);
   const int swatch = infSwatch ? kLegendPad * s + std::max(kBarHeight * s, textWidth("inf", s)) : 0;
   legend.minWidth = 2 * kLegendPad * s + std::max(labels, kMinBarWidth * s) + swatch;
   return legend;
@@ -326,6 +335,9 @@ void drawLegend(Image8& image, int top, const LegendLayout& legend) {
   const int textTop = barBottom + pad;
   drawText(image, legend.minLabel, barLeft, textTop, s, kTextColour);
   drawText(image, legend.maxLabel, barRight - textWidth(legend.maxLabel, s), textTop, s, kTextColour);
+  if (!legend.note.empty()) {
+    drawText(image, legend.note, barLeft + (barWidth - textWidth(legend.note, s)) / 2, textTop, s, kTextColour);
+  }
   if (legend.infSwatch) {
     const int swatchLeft = barRight + pad;
     for (int y = barTop; y < barBottom; ++y) {
@@ -357,13 +369,18 @@ Image8 paintWithLayout(const segment::Mesh& mesh, const std::vector<Vec2d>& uv, 
   int width = layout.width, height = layout.height;
   LegendLayout legend;
   if (options.legend) {
-    legend = legendLayout(layout.width, rangeMin, rangeMax, hasInf);
+    legend = legendLayout(layout.width, rangeMin, rangeMax, hasInf, options.legendNote);
     width = std::max(width, legend.minWidth);
     height += legend.height;
   }
   Image8 image(width, height, 3, 0);
   fillRect(image, 0, 0, width, layout.height, kBackground);
-  paintMap(image, mesh, uv, layout, faceValues, rangeMin, rangeMax);
+  const bool logScale = options.scale == ErrorImageOptions::Scale::Log;
+  if (logScale && !(rangeMin > 0.0)) {
+    throw InvalidInputError("error image: a log colour scale needs a positive range, got [" + shortest(rangeMin) +
+                            ", " + shortest(rangeMax) + "]");
+  }
+  paintMap(image, mesh, uv, layout, faceValues, rangeMin, rangeMax, logScale);
   if (options.legend) drawLegend(image, layout.height, legend);
   return image;
 }
@@ -383,11 +400,13 @@ std::vector<ErrorImageInfo> writeErrorImages(const std::filesystem::path& folder
     const char* file;
     const char* name;
     const std::vector<double>* values;
-    double lowerEnd;  ///< of the range taken from the data: [lowerEnd, max(p99, lowerEnd + ε)]
+    double lowerEnd;  ///< of the range taken from the data: [max(lowerEnd, p1), max(p99, lower + ε)]
+    bool logScale;    ///< colours follow log(value)
   };
-  const std::array<Quantity, 3> quantities{{{"l2_stretch.png", "l2_stretch", &metrics.faceL2, 1.0},
-                                            {"area_error.png", "area_error", &metrics.faceAreaError, 0.0},
-                                            {"angle_error.png", "angle_error_deg", &metrics.faceAngleErrorDeg, 0.0}}};
+  const std::array<Quantity, 3> quantities{
+      {{"l2_stretch.png", "l2_stretch", &metrics.faceL2, 1.0, true},
+       {"area_error.png", "area_error", &metrics.faceAreaError, 0.0, false},
+       {"angle_error.png", "angle_error_deg", &metrics.faceAngleErrorDeg, 0.0, false}}};
   for (const Quantity& q : quantities) {
     if (q.values->size() != nf) {
       throw InvalidInputError(fileMessage(folder, std::string("metrics hold ") + std::to_string(q.values->size()) +
@@ -406,15 +425,24 @@ std::vector<ErrorImageInfo> writeErrorImages(const std::filesystem::path& folder
   std::vector<ErrorImageInfo> infos;
   nlohmann::json images = nlohmann::json::array();
   for (const Quantity& q : quantities) {
-    const auto [lo, hi] = validRange(options.rangeMin, options.rangeMax)
+    const bool given = validRange(options.rangeMin, options.rangeMax);
+    const auto [lo, hi] = given
                               ? std::pair<double, double>{options.rangeMin, options.rangeMax}
-                              : rangeFrom(q.lowerEnd, *q.values);
-    const Image8 image = paintWithLayout(mesh, uv, layout, *q.values, lo, hi, options);
+                              : rangeFrom(std::max(q.lowerEnd, finitePercentile(*q.values, 1, q.lowerEnd)), *q.values);
+    ErrorImageOptions o = options;
+    // The stretch is heavy-tailed: its colours follow log L2 so the bulk of the map is not one colour.
+    o.scale = q.logScale && lo > 0.0 ? ErrorImageOptions::Scale::Log : ErrorImageOptions::Scale::Linear;
+    if (o.legendNote.empty()) {
+      o.legendNote = std::string(given ? "" : "P1-P99") +
+                     (o.scale == ErrorImageOptions::Scale::Log ? (given ? "LOG" : " LOG") : "");
+    }
+    const Image8 image = paintWithLayout(mesh, uv, layout, *q.values, lo, hi, o);
     ErrorImageInfo info;
     info.path = folder / q.file;
     info.quantity = q.name;
     info.rangeMin = lo;
     info.rangeMax = hi;
+    info.scale = o.scale;
     info.width = image.width();
     info.height = image.height();
     writePng(info.path, image,
@@ -424,6 +452,8 @@ std::vector<ErrorImageInfo> writeErrorImages(const std::filesystem::path& folder
     images.push_back({{"file", q.file},
                       {"quantity", q.name},
                       {"range", {lo, hi}},
+                      {"range_rule", given ? "given" : "p1-p99 of the face values (L2 at least 1)"},
+                      {"scale", o.scale == ErrorImageOptions::Scale::Log ? "log" : "linear"},
                       {"size", {info.width, info.height}},
                       {"mapSize", {layout.width, layout.height}},
                       {"legend", options.legend}});

@@ -105,6 +105,47 @@ TEST(PaintFaceValues, MidRangeValueInterpolatesTheColourMap) {
   EXPECT_EQ(pixel(image, 6, 6), (Rgb{38, 130, 142}));  // viridis(0.5), a control point
 }
 
+TEST(PaintFaceValues, LogScaleColoursTheGeometricMidpointMidRange) {
+  const segment::Mesh mesh = twoFaces();
+  ErrorImageOptions options = noLegend();
+  options.scale = ErrorImageOptions::Scale::Log;
+  // 100 is half-way between 1 and 10⁴ on a log scale (a linear scale would give viridis(0.0099)).
+  const Image8 image = paintFaceValues(mesh, uvOf(mesh), {100.0, 100.0}, 1.0, 1e4, options);
+  EXPECT_EQ(pixel(image, 6, 6), (Rgb{38, 130, 142}));  // viridis(0.5)
+  EXPECT_THROW(paintFaceValues(mesh, uvOf(mesh), {1.0, 1.0}, 0.0, 1.0, options), InvalidInputError);
+}
+
+TEST(WriteErrorImages, StretchIsOnALogScaleOverARobustRangeAndTheLegendSaysSo) {
+  test::TempDir dir;
+  const segment::Mesh mesh = twoFaces();
+  std::vector<Vec2d> uv = uvOf(mesh);
+  uv[3] = {2, 8};
+  const DistortionMetrics metrics = computeMetrics(mesh, uv);
+  const std::vector<ErrorImageInfo> infos = writeErrorImages(dir / "images", mesh, uv, metrics);
+  ASSERT_EQ(infos.size(), 3u);
+  EXPECT_EQ(infos[0].scale, ErrorImageOptions::Scale::Log);
+  EXPECT_EQ(infos[1].scale, ErrorImageOptions::Scale::Linear);
+  const nlohmann::json json = nlohmann::json::parse(test::readFile(dir / "images" / "error_images.json"));
+  EXPECT_EQ(json["images"][0]["scale"], "log");
+  EXPECT_EQ(json["images"][1]["scale"], "linear");
+  EXPECT_NE(json["images"][0]["range_rule"].get<std::string>().find("p1-p99"), std::string::npos);
+  // The legend strip holds the note: more dark text pixels than the two labels alone draw.
+  ErrorImageOptions plain;
+  plain.rangeMin = infos[0].rangeMin;
+  plain.rangeMax = infos[0].rangeMax;
+  plain.scale = ErrorImageOptions::Scale::Log;
+  const Image8 withoutNote = paintFaceValues(mesh, uv, metrics.faceL2, plain.rangeMin, plain.rangeMax, plain);
+  plain.legendNote = "P1-P99 LOG";
+  const Image8 withNote = paintFaceValues(mesh, uv, metrics.faceL2, plain.rangeMin, plain.rangeMax, plain);
+  const auto dark = [](const Image8& image) {
+    int n = 0;
+    for (int y = 0; y < image.height(); ++y)
+      for (int x = 0; x < image.width(); ++x) n += image.at(x, y, 0) < 40 && image.at(x, y, 1) < 40 ? 1 : 0;
+    return n;
+  };
+  EXPECT_GT(dark(withNote), dark(withoutNote));
+}
+
 TEST(PaintFaceValues, InfinityPaintsTheMarkerStripes) {
   const segment::Mesh mesh = twoFaces();
   const Image8 image =
@@ -189,11 +230,14 @@ TEST(WriteErrorImages, WritesThreePngsAndAJsonWithTheRanges) {
 
   const std::array<std::string, 3> files{"l2_stretch.png", "area_error.png", "angle_error.png"};
   const std::array<std::string, 3> quantities{"l2_stretch", "area_error", "angle_error_deg"};
-  // Two faces: the nearest-rank p99 is the larger value.
+  // Two faces: the nearest-rank p1 is the smaller value, p99 the larger (L2 from at least 1).
+  const double l2Low = std::max(1.0, std::min(metrics.faceL2[0], metrics.faceL2[1]));
   const std::array<std::pair<double, double>, 3> ranges{
-      {{1.0, std::max({metrics.faceL2[0], metrics.faceL2[1], 1.0 + 1e-6})},
-       {0.0, std::max(metrics.faceAreaError[0], metrics.faceAreaError[1])},
-       {0.0, std::max(metrics.faceAngleErrorDeg[0], metrics.faceAngleErrorDeg[1])}}};
+      {{l2Low, std::max({metrics.faceL2[0], metrics.faceL2[1], l2Low + std::max(1e-6, l2Low * 1e-6)})},
+       {std::min(metrics.faceAreaError[0], metrics.faceAreaError[1]),
+        std::max(metrics.faceAreaError[0], metrics.faceAreaError[1])},
+       {std::min(metrics.faceAngleErrorDeg[0], metrics.faceAngleErrorDeg[1]),
+        std::max(metrics.faceAngleErrorDeg[0], metrics.faceAngleErrorDeg[1])}}};
   ASSERT_GT(ranges[1].second, 0.0);
 
   const nlohmann::json json = nlohmann::json::parse(test::readFile(folder / "error_images.json"));

@@ -23,12 +23,20 @@ struct ErrorImageOptions {
   /// Colour range; when min ≥ max it is taken from the data (robust: p1..p99 of the face values,
   /// for L2 at least [1, ...]).
   double rangeMin = 0.0, rangeMax = 0.0;
+  /// How values map to colours in [rangeMin, rangeMax]: linearly, or by their logarithm (range > 0).
+  /// writeErrorImages uses Log for the L2 stretch (heavy-tailed: a few extreme triangles would
+  /// otherwise flatten the rest into one colour) and Linear for the area and angle errors.
+  enum class Scale { Linear, Log } scale = Scale::Linear;
+  /// Drawn in the legend between the min and max labels (upper case, the pixel font's characters),
+  /// e.g. "P1-P99 LOG": how the range was chosen and the scale. Empty: nothing drawn.
+  std::string legendNote;
 };
 
 struct ErrorImageInfo {
   std::filesystem::path path;
   std::string quantity;  ///< "l2_stretch", "area_error", "angle_error_deg"
   double rangeMin = 0.0, rangeMax = 0.0;
+  ErrorImageOptions::Scale scale = ErrorImageOptions::Scale::Linear;
   int width = 0, height = 0;
 };
 
