@@ -65,7 +65,7 @@ class ClientTest(unittest.TestCase):
         region = (5, 4, 20, 10)
         values, mask, rinfo = volume.render_region(uv, region, **options)
         self.assertEqual(len(values), 200)
-        self.assertEqual(mask, bytes([1]) * 200)
+        self.assertEqual(bytes(mask), bytes([1]) * 200)
         self.assertEqual(rinfo["covered_pixels"], 200)
         for y in range(10):
             row = values[20 * y:20 * y + 20]
@@ -78,6 +78,38 @@ class ClientTest(unittest.TestCase):
         for y in range(10):
             start = width * (y + 4) + 5
             self.assertEqual(list(values[20 * y:20 * y + 20]), list(whole[start:start + 20]))
+
+    def test_array_fields_are_plain_lists_and_numpy_arrays_go_both_ways_without_copies(self):
+        ctx = unfurl.Context(threads=1)
+        uv = ctx.create_mesh(*plane()).flatten(method=unfurl.FLATTEN_LSCM)
+        info = uv.info()
+        self.assertIsInstance(info["uv_min"], list)  # not a ctypes array
+        self.assertIsInstance(info["uv_max"], list)
+        volume = field_volume(ctx)
+        values, mask, rinfo = volume.render_region(uv, (0, 0, 8, 4), method=unfurl.RENDER_INTERSECTION)
+        self.assertFalse(any(type(v).__module__ == "ctypes" for v in rinfo.values()))
+        try:
+            import numpy
+        except ImportError:
+            self.assertIsInstance(values, list)
+            self.assertIsInstance(mask, bytes)
+            print("numpy is not importable: the NumPy paths were not exercised")
+            return
+        self.assertIsInstance(values, numpy.ndarray)
+        self.assertEqual(values.dtype, numpy.float32)
+        self.assertEqual(values.shape, (32,))
+        self.assertEqual(mask.dtype, numpy.uint8)
+        # A NumPy volume and mesh go in without a copy and give the same render as lists.
+        dims = (40, 30, 12)
+        grid = numpy.fromfunction(lambda z, y, x: 100.0 + x + 0.5 * y + 0.25 * z, dims[::-1], dtype=numpy.float32)
+        from_numpy = ctx.create_volume(dims, grid)
+        from_list = ctx.create_volume(dims, grid.ravel().tolist())
+        positions, faces = plane()
+        mesh = ctx.create_mesh(numpy.asarray(positions, dtype=numpy.float64), numpy.asarray(faces, dtype=numpy.uint32))
+        flat = mesh.flatten(method=unfurl.FLATTEN_LSCM)
+        a, _, _ = from_numpy.render_region(flat, (0, 0, 8, 4), method=unfurl.RENDER_INTERSECTION)
+        b, _, _ = from_list.render_region(flat, (0, 0, 8, 4), method=unfurl.RENDER_INTERSECTION)
+        self.assertEqual(a.tolist(), b.tolist())
 
     def test_failures_raise_with_the_status_and_the_libraries_message(self):
         ctx = unfurl.Context(threads=1)

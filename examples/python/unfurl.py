@@ -1,6 +1,9 @@
 """unfurl: a small ctypes client of the unfurl C API (libunfurl.so, unfurl/unfurl.h).
 
-No third-party packages: arrays go in and out as Python sequences (or anything ctypes accepts).
+No third-party packages needed: arrays go in as Python sequences (or anything ctypes accepts) and
+come out as plain Python lists; when NumPy is importable, NumPy arrays are accepted without copies
+(float64 / float32 / uint32, C-contiguous) and render_region returns NumPy arrays viewing its
+buffers (no copy).
 The library is found through $UNFURL_LIBRARY (a path), else ctypes.util.find_library("unfurl"),
 else "libunfurl.so.0" on the loader's path.
 
@@ -10,7 +13,7 @@ else "libunfurl.so.0" on the loader's path.
     uv = mesh.flatten(method=unfurl.FLATTEN_ABFPP, up=(0, 0, 1))
     print(uv.metrics()["l2"])
     volume = ctx.open_volume("volume.vdb")
-    values, mask = volume.render_region(uv, (0, 0, 256, 256), radius=4.0)
+    values, mask, info = volume.render_region(uv, (0, 0, 256, 256), radius=4.0)
 
 Every failing call raises UnfurlError with the C status code and the library's message. Handles are
 released when their Python objects are collected (or on close()).
@@ -19,6 +22,11 @@ released when their Python objects are collected (or on close()).
 import ctypes
 import ctypes.util
 import os
+
+try:  # optional: zero-copy arrays in and out
+    import numpy as _np
+except ImportError:  # pragma: no cover - NumPy is optional
+    _np = None
 
 # Status codes (unfurl_status_t; append-only).
 STATUS_OK = 0
@@ -203,8 +211,24 @@ def version():
     return _lib.unfurl_version(None, None, None).decode()
 
 
+def _plain(value):
+    """ctypes arrays (fixed-size struct fields such as uv_min) as plain lists."""
+    return list(value) if isinstance(value, ctypes.Array) else value
+
+
 def _struct_dict(s):
-    return {name: getattr(s, name) for name, _ in s._fields_ if name not in ("struct_size", "reserved_")}
+    return {name: _plain(getattr(s, name)) for name, _ in s._fields_ if name not in ("struct_size", "reserved_")}
+
+
+def _as_c_array(values, ctype, numpy_dtype):
+    """A ctypes array over `values`: a NumPy array of the right dtype and layout is used in place (no
+    copy), anything else is copied into a new ctypes array."""
+    if _np is not None and isinstance(values, _np.ndarray):
+        a = values if values.dtype == numpy_dtype and values.flags["C_CONTIGUOUS"] else \
+            _np.ascontiguousarray(values, dtype=numpy_dtype)
+        return (ctype * a.size).from_buffer(a) if a.flags["WRITEABLE"] else (ctype * a.size)(*a.ravel())
+    flat = list(values)
+    return (ctype * len(flat))(*flat)
 
 
 def _options(cls, init, **fields):
@@ -298,9 +322,10 @@ class Context(_Handle):
     def create_volume(self, dims, values, voxel_size_um=1.0):
         """A volume from dense values, x fastest: values[x + nx * (y + ny * z)]."""
         nx, ny, nz = dims
-        if len(values) != nx * ny * nz:
-            raise ValueError("%d values for %d x %d x %d voxels" % (len(values), nx, ny, nz))
-        data = (ctypes.c_float * len(values))(*values)
+        count = values.size if _np is not None and isinstance(values, _np.ndarray) else len(values)
+        if count != nx * ny * nz:
+            raise ValueError("%d values for %d x %d x %d voxels" % (count, nx, ny, nz))
+        data = _as_c_array(values, ctypes.c_float, _np.float32 if _np is not None else None)
         d = (_i32 * 3)(nx, ny, nz)
         o = _options(_VolumeCreateOptions, _lib.unfurl_volume_create_options_init, voxel_size_um=voxel_size_um)
         raw = _ptr()
@@ -314,10 +339,12 @@ class Context(_Handle):
 
     def create_mesh(self, positions, faces, uvs=None):
         """positions: (x, y, z) per vertex; faces: (a, b, c) per triangle; uvs: None or (u, v) per vertex."""
-        flat_p = [c for p in positions for c in p]
-        flat_f = [i for f in faces for i in f]
-        p = (_dbl * len(flat_p))(*flat_p)
-        f = (ctypes.c_uint32 * len(flat_f))(*flat_f)
+        numpy_in = _np is not None and isinstance(positions, _np.ndarray)
+        p = _as_c_array(positions if numpy_in else [c for q in positions for c in q], _dbl,
+                        _np.float64 if _np is not None else None)
+        numpy_in = _np is not None and isinstance(faces, _np.ndarray)
+        f = _as_c_array(faces if numpy_in else [i for t in faces for i in t], ctypes.c_uint32,
+                        _np.uint32 if _np is not None else None)
         uv = None
         if uvs is not None:
             flat_uv = [c for t in uvs for c in t]
@@ -357,8 +384,9 @@ class Volume(_Handle):
     def render_region(self, uvmap, region=None, **options):
         """Renders a region (x0, y0, width, height) of the output grid (None: all of it) into memory.
 
-        Returns (values, mask, info): values a ctypes float array of width * height (* layers)
-        row-major, mask a bytes object (1 = covered), info a dict."""
+        Returns (values, mask, info): values width * height (* layers) floats, row-major, and mask
+        width * height bytes (1 = covered) — NumPy arrays (float32, uint8; no copy) when NumPy is
+        importable, else a list and a bytes object; info a dict of plain values."""
         grid = self.render_grid(uvmap, **options)
         if region is None:
             region = (0, 0, grid["width"], grid["height"])
@@ -370,7 +398,9 @@ class Volume(_Handle):
         info = _result(_RenderInfo)
         self._check(_lib.unfurl_render_region(self._raw, uvmap._raw, ctypes.byref(o), ctypes.byref(r), values,
                                               len(values), mask, ctypes.byref(info)))
-        return values, bytes(mask), _struct_dict(info)
+        if _np is not None:
+            return (_np.ctypeslib.as_array(values), _np.ctypeslib.as_array(mask), _struct_dict(info))
+        return list(values), bytes(mask), _struct_dict(info)
 
 
 class Mesh(_Handle):
