@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/texture/render.hpp"
