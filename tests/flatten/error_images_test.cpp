@@ -252,7 +252,7 @@ TEST(WriteErrorImages, WritesThreePngsAndAJsonWithTheRanges) {
     const Image8 png = readPng8(folder / files[i]);
     EXPECT_EQ(png.width(), infos[i].width);
     EXPECT_EQ(png.height(), infos[i].height);
-    EXPECT_GT(png.height(), png.width() / 2);  // map + legend strip
+    EXPECT_GT(png.height(), json["images"][i]["mapSize"][1].get<int>());  // map + legend strip
 
     const nlohmann::json& entry = json["images"][i];
     EXPECT_EQ(entry["file"], files[i]);

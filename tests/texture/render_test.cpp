@@ -616,7 +616,7 @@ TEST(Render, ThePhantomsTextAppearsWhereItsGroundTruthSays) {
         const std::size_t i = std::size_t(y) * t.rect.width + x;
         if (!t.mask[i]) continue;
         const Vec2d sh = grid.pixelCentre(t.rect.x0 + x, t.rect.y0 + y);
-        const int gx = int(std::floor(sh.x)), gy = int(params.sheet.height - std::floor(sh.y) - 1);
+        const int gx = int(std::floor(sh.x)), gy = int(std::floor(sh.y));  // phantom::inkSheetPoint's inverse
         correlation.add(t.values[i], phantom.inkImage.at(gx, gy) > 0 ? 1.0 : 0.0);
       }
     }
