@@ -77,14 +77,19 @@ std::size_t entries(const fs::path& dir) {
   return std::size_t(std::distance(fs::directory_iterator(dir), fs::directory_iterator()));
 }
 
-/// One line "unfurl: error: ..." naming the path and every fragment; nothing on stdout.
+/// One line "unfurl: error: ..." naming the path and every fragment, after any warning lines (what
+/// the command noticed before it failed); nothing on stdout.
 void expectCleanFailure(const RunResult& r, int code, const std::string& path, const std::vector<std::string>& parts) {
   EXPECT_EQ(r.code, code) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  EXPECT_EQ(r.err.rfind("unfurl: error: ", 0), 0u) << r.err;
-  EXPECT_NE(r.err.find(path), std::string::npos) << "the message does not name " << path << ": " << r.err;
+  std::string error = r.err;
+  while (error.rfind("unfurl: warning: ", 0) == 0 && error.find('\n') != std::string::npos) {
+    error.erase(0, error.find('\n') + 1);
+  }
+  EXPECT_EQ(std::count(error.begin(), error.end(), '\n'), 1) << r.err;
+  EXPECT_EQ(error.rfind("unfurl: error: ", 0), 0u) << r.err;
+  EXPECT_NE(error.find(path), std::string::npos) << "the message does not name " << path << ": " << r.err;
   // The problem is checked in the message without the path (a file name must not satisfy it).
-  std::string message = r.err;
+  std::string message = error;
   for (std::size_t at; !path.empty() && (at = message.find(path)) != std::string::npos;) message.erase(at, path.size());
   for (const std::string& part : parts)
     EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' not in: " << r.err;
