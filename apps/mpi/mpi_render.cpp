@@ -3,30 +3,29 @@
 
 #include "mpi_render.hpp"
 
-#include "unit_records.hpp"
-
 #include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
 #include <cstring>
 #include <deque>
 #include <exception>
-#include <optional>
 #include <limits>
 #include <map>
 #include <mutex>
 #include <numeric>
+#include <optional>
 #include <thread>
 #include <vector>
 
 #include "unfurl/core/error.hpp"
 #include "unfurl/texture/render_output.hpp"
+#include "unit_records.hpp"
 
 namespace unfurl::cli::mpi {
 namespace {
@@ -40,8 +39,8 @@ struct TileHeader {
 
 std::vector<char> packTile(const texture::RenderedTile& t) {
   const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
-  const TileHeader h{t.tileX, t.tileY, t.rect.x0, t.rect.y0, t.rect.width, t.rect.height, t.layerCount,
-                     t.spacing != nullptr};
+  const TileHeader h{t.tileX,      t.tileY,       t.rect.x0,    t.rect.y0,
+                     t.rect.width, t.rect.height, t.layerCount, t.spacing != nullptr};
   const std::size_t valueBytes = n * std::size_t(t.layerCount) * sizeof(float);
   std::vector<char> bytes(sizeof h + valueBytes + n + (h.hasSpacing ? 2 * n * sizeof(float) : 0));
   char* p = bytes.data();
@@ -87,8 +86,8 @@ texture::RenderedTile viewTile(const std::vector<char>& bytes) {
 texture::RenderOptions unitOptions(const MeshRenderJob& job) {
   texture::RenderOptions o = job.options;
   if (job.settings.stack) o.method = texture::RenderMethod::Layers;
-  o.traceSpacing = o.traceSpacing || !job.settings.output.spacingPath.empty() ||
-                   !job.settings.output.spacingBackPath.empty();
+  o.traceSpacing =
+      o.traceSpacing || !job.settings.output.spacingPath.empty() || !job.settings.output.spacingBackPath.empty();
   return o;
 }
 
@@ -119,7 +118,8 @@ void maybeDie(const MpiRenderOptions& options, int rank, int unitsDone) {
                   " finished units");
   }
   if (rank == 1 && options.dieAfter >= 0 && unitsDone >= options.dieAfter) {
-    std::fprintf(stderr, "unfurl-mpi: test hook UNFURL_MPI_TEST_DIE_AFTER: rank 1 kills itself after %d finished units\n",
+    std::fprintf(stderr,
+                 "unfurl-mpi: test hook UNFURL_MPI_TEST_DIE_AFTER: rank 1 kills itself after %d finished units\n",
                  unitsDone);
     std::fflush(stderr);
     ::kill(::getpid(), SIGKILL);
@@ -181,9 +181,7 @@ void publishHeld(const std::vector<int>& held, const UnitPlan& plan) {
   g_heldIndex.store(next);
 }
 
-[[noreturn]] void throwWithStatus(int status, const std::string& message) {
-  throw Error(Status(status), message);
-}
+[[noreturn]] void throwWithStatus(int status, const std::string& message) { throw Error(Status(status), message); }
 
 // --- rank 0 ------------------------------------------------------------------------------------
 
@@ -194,8 +192,15 @@ public:
   Coordinator(MPI_Comm comm, int ranks, const MeshRenderJob& job, const texture::RenderOptions& options,
               const UnitPlan& plan, const MpiRenderOptions& mpiOptions, MpiRenderStats& stats, ZarrTarget* zarr,
               const std::vector<UnitCounts>& finished)
-      : m_comm(comm), m_ranks(ranks), m_job(job), m_options(options), m_plan(plan), m_mpi(mpiOptions),
-        m_stats(stats), m_zarr(zarr), m_held(std::size_t(ranks), -1) {
+      : m_comm(comm),
+        m_ranks(ranks),
+        m_job(job),
+        m_options(options),
+        m_plan(plan),
+        m_mpi(mpiOptions),
+        m_stats(stats),
+        m_zarr(zarr),
+        m_held(std::size_t(ranks), -1) {
     m_window = zarr ? plan.units : mpiOptions.window > 0 ? mpiOptions.window : 2 * ranks;
     m_stats.unitsPerRank.assign(std::size_t(ranks), 0);
     m_skip.assign(std::size_t(plan.units), 0);
@@ -262,13 +267,12 @@ private:
           m_cv.wait(lock, [&] { return m_abort || (unit = takeLocked(0)) != -2; });
           if (m_abort || unit < 0) return;
         }
-        const UnitCounts c =
-            m_zarr ? renderUnitToZarr(m_job, m_options, m_plan, *m_zarr, unit)
-                   : renderUnit(m_job, m_options, m_plan, unit, [&](const texture::RenderedTile& t) {
-                       std::vector<char> bytes = packTile(t);
-                       std::lock_guard<std::mutex> lock(m_mutex);
-                       m_localTiles.push_back(std::move(bytes));
-                     });
+        const UnitCounts c = m_zarr ? renderUnitToZarr(m_job, m_options, m_plan, *m_zarr, unit)
+                                    : renderUnit(m_job, m_options, m_plan, unit, [&](const texture::RenderedTile& t) {
+                                        std::vector<char> bytes = packTile(t);
+                                        std::lock_guard<std::mutex> lock(m_mutex);
+                                        m_localTiles.push_back(std::move(bytes));
+                                      });
         std::lock_guard<std::mutex> lock(m_mutex);
         m_localDone.push_back(c);
         if (m_abort) return;
@@ -527,8 +531,9 @@ texture::RenderResult renderDistributed(MPI_Comm comm, const MeshRenderJob& job,
   publishHeld(std::vector<int>(std::size_t(ranks), -1), plan);
   if (!zarrDirect) {
     if (mpiOptions.resume) {
-      throw InvalidInputError(fileMessage(target, "unfurl-mpi: --resume needs a .zarr output without --mask, "
-                                                  "--preview or spacing maps (the units' chunks are what resumes)"));
+      throw InvalidInputError(fileMessage(target,
+                                          "unfurl-mpi: --resume needs a .zarr output without --mask, "
+                                          "--preview or spacing maps (the units' chunks are what resumes)"));
     }
     Coordinator coordinator(comm, ranks, job, options, plan, mpiOptions, stats, nullptr, {});
     const texture::TileRenderer render = [&](const texture::TileSink& sink) {
@@ -537,9 +542,8 @@ texture::RenderResult renderDistributed(MPI_Comm comm, const MeshRenderJob& job,
       return r;
     };
     texture::RenderResult result =
-        job.settings.stack
-            ? texture::renderGridLayers(job.volume, grid, options, job.settings.layers, out, render)
-            : texture::renderGridToImage(job.volume, grid, options, job.settings.target, out, render);
+        job.settings.stack ? texture::renderGridLayers(job.volume, grid, options, job.settings.layers, out, render)
+                           : texture::renderGridToImage(job.volume, grid, options, job.settings.target, out, render);
     result.grid = grid;
     return result;
   }

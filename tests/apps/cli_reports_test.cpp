@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "cli_runner.hpp"
 #include "test_support.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/segment/tifxyz.hpp"
@@ -17,29 +18,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string q(const std::string& s) {
-  std::string r = "'";
-  for (char c : s) r += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return r + "'";
-}
+using test::RunResult;
+std::string q(const std::string& s) { return test::shellQuote(s); }
 std::string q(const fs::path& p) { return q(p.string()); }
 
-RunResult runCli(const std::string& arguments) {
-  test::TempDir io;
-  const std::string command =
-      q(std::string(UNFURL_CLI)) + " " + arguments + " >" + q(io / "out") + " 2>" + q(io / "err") + " </dev/null";
-  const int status = std::system(command.c_str());
-  RunResult r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = test::readFile(io / "out");
-  r.err = test::readFile(io / "err");
-  return r;
-}
+RunResult runCli(const std::string& arguments) { return test::runCommand(q(std::string(UNFURL_CLI)), arguments); }
 
 bool has(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "cli_runner.hpp"
 #include "test_support.hpp"
 
 using namespace unfurl;
@@ -15,28 +16,9 @@ using Json = nlohmann::json;
 
 namespace {
 
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string shellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-RunResult run(const std::string& command) {
-  test::TempDir io;
-  const std::string full =
-      command + " >" + shellQuote((io / "out").string()) + " 2>" + shellQuote((io / "err").string()) + " </dev/null";
-  const int status = std::system(full.c_str());
-  RunResult r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = test::readFile(io / "out");
-  r.err = test::readFile(io / "err");
-  return r;
-}
+using test::RunResult;
+using test::shellQuote;
+RunResult run(const std::string& command) { return test::runCommand(command, ""); }
 
 RunResult runCli(const std::string& arguments) { return run(shellQuote(UNFURL_CLI) + " " + arguments); }
 

@@ -12,6 +12,7 @@
 #include <memory>
 #include <string>
 
+#include "cli_runner.hpp"
 #include "test_support.hpp"
 
 using namespace unfurl;
@@ -19,36 +20,19 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct RunResult {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-RunResult runShell(const std::string& command) {
-  test::TempDir io;
-  const std::string full =
-      command + " >" + quote((io / "out").string()) + " 2>" + quote((io / "err").string()) + " </dev/null";
-  const int status = std::system(full.c_str());
-  RunResult r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = test::readFile(io / "out");
-  r.err = test::readFile(io / "err");
-  return r;
-}
+using test::RunResult;
+std::string quote(const std::string& s) { return test::shellQuote(s); }
+RunResult runShell(const std::string& command) { return test::runCommand(command, ""); }
 
 RunResult runCli(const std::string& arguments) { return runShell(quote(UNFURL_CLI) + " " + arguments); }
 
 // mpirun as root needs --allow-run-as-root; --oversubscribe lets 4 ranks share 2 cores.
 RunResult runMpi(int ranks, const std::string& arguments, const std::string& env = "") {
   const std::string root = ::geteuid() == 0 ? " --allow-run-as-root" : "";
-  return runShell(env + quote(UNFURL_MPIEXEC) + root + " --oversubscribe -np " + std::to_string(ranks) + " " +
-                  quote(UNFURL_MPI_CLI) + " " + arguments);
+  // env ("NAME=value ..."): exported for mpirun and the ranks it starts.
+  return test::runCommand(quote(UNFURL_MPIEXEC) + root + " --oversubscribe -np " + std::to_string(ranks) + " " +
+                              quote(UNFURL_MPI_CLI) + " " + arguments,
+                          "", env.empty() ? "" : "export " + env);
 }
 
 // Every regular file under `root` (or `root` itself), by relative path, with its bytes; not a layer
@@ -60,7 +44,8 @@ std::map<std::string, std::string> filesUnder(const fs::path& root) {
     return files;
   }
   for (const auto& e : fs::recursive_directory_iterator(root)) {
-    if (e.is_regular_file() && e.path().filename() != "layers.json") files[fs::relative(e.path(), root).string()] = test::readFile(e.path());
+    if (e.is_regular_file() && e.path().filename() != "layers.json")
+      files[fs::relative(e.path(), root).string()] = test::readFile(e.path());
   }
   return files;
 }
@@ -70,7 +55,8 @@ class MpiRender : public ::testing::Test {
 protected:
   static void SetUpTestSuite() {
     s_dir = std::make_unique<test::TempDir>();
-    const RunResult r = runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -q -o " + quote(s_dir->path().string()));
+    const RunResult r =
+        runCli("phantom --turns 1.5 --outer-radius 100 --height 80 -q -o " + quote(s_dir->path().string()));
     ASSERT_EQ(r.code, 0) << r.err;
   }
   static void TearDownTestSuite() { s_dir.reset(); }
@@ -90,7 +76,8 @@ protected:
     test::TempDir dir;
     const auto args = [&](const fs::path& where) {
       std::string a = options;
-      for (std::size_t k = 0; k < outputs.size(); ++k) a += " " + outputOptions[k] + " " + quote((where / outputs[k]).string());
+      for (std::size_t k = 0; k < outputs.size(); ++k)
+        a += " " + outputOptions[k] + " " + quote((where / outputs[k]).string());
       return renderArgs(a);
     };
     fs::create_directories(dir / "single");

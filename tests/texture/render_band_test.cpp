@@ -133,7 +133,7 @@ std::map<std::string, std::string> storeFiles(const std::filesystem::path& root)
 void expectSharedStoreEqualsWholeRender(RenderOptions o, bool layers) {
   const volume::Volume v = test::linearVolume();
   const test::FlatSegment p = test::linearPlane();
-  o.scale = 10.0;  // 280 x 280 px: three rows of 128-px chunks
+  o.scale = 10.0;   // 280 x 280 px: three rows of 128-px chunks
   o.tileSize = 64;  // two tile rows per chunk row
   const test::TempDir dir;
   std::filesystem::create_directories(dir / "whole");
@@ -143,8 +143,8 @@ void expectSharedStoreEqualsWholeRender(RenderOptions o, bool layers) {
   out.lo = 0.0;
   out.hi = 100.0;
   const std::filesystem::path want = dir.path() / "whole" / "r.zarr", got = dir.path() / "bands" / "r.zarr";
-  const RenderResult whole = layers ? renderLayers(v, p.mesh, p.map, o, want, out)
-                                    : renderToImage(v, p.mesh, p.map, o, want, out);
+  const RenderResult whole =
+      layers ? renderLayers(v, p.mesh, p.map, o, want, out) : renderToImage(v, p.mesh, p.map, o, want, out);
   ASSERT_EQ(whole.grid.tilesY(), 5);
   if (layers) o.method = RenderMethod::Layers;
   const std::filesystem::path partial = dir.path() / "bands" / "r.zarr.partial-shared";

@@ -279,8 +279,8 @@ RenderResult runPipeline(const volume::Volume& volume, TileGeometrySource& sourc
   // The band of tile rows (the whole grid by default).
   const int row1 = options.tileRow1 < 0 ? tilesY : options.tileRow1;
   if (row1 > tilesY || options.tileRow0 > row1) {
-    throw InvalidInputError("render: the tile rows [" + std::to_string(options.tileRow0) + ", " +
-                            std::to_string(row1) + ") are outside the grid's " + std::to_string(tilesY) + " rows");
+    throw InvalidInputError("render: the tile rows [" + std::to_string(options.tileRow0) + ", " + std::to_string(row1) +
+                            ") are outside the grid's " + std::to_string(tilesY) + " rows");
   }
   const long long firstTile = (long long)options.tileRow0 * tilesX;
   const long long tileCount = (long long)(row1 - options.tileRow0) * tilesX;

@@ -567,8 +567,7 @@ struct ZarrBandWriter::Impl {
 };
 
 ZarrBandWriter::ZarrBandWriter(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
-                               const fs::path& target, const RenderOutput& output, const fs::path& partial,
-                               bool create)
+                               const fs::path& target, const RenderOutput& output, const fs::path& partial, bool create)
     : m_impl(std::make_unique<Impl>()) {
   validateRenderOptions(options);
   if (imageFormatOf(target) != ImageFormat::Zarr) {

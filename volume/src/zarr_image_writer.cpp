@@ -148,7 +148,8 @@ ZarrImageWriter::~ZarrImageWriter() {
 
 void ZarrImageWriter::writeBlock(int x0, int y0, int w, int h, int layer0, int layerCount, const float* data) {
   Impl& m = *m_impl;
-  if (m.finished && m.options.sharedPartial.empty()) throw InternalError("zarr image writer: writeBlock() after finish()");
+  if (m.finished && m.options.sharedPartial.empty())
+    throw InternalError("zarr image writer: writeBlock() after finish()");
   if (x0 < 0 || y0 < 0 || layer0 < 0 || w < 1 || h < 1 || layerCount < 1 || x0 + w > m.width || y0 + h > m.height ||
       layer0 + layerCount > m.depth())
     throw InvalidInputError(fileMessage(m.output, "zarr image: block " + std::to_string(w) + " x " + std::to_string(h) +

@@ -66,7 +66,7 @@ struct RenderOptions {
   /// \throw InvalidInputError for a band outside the grid's rows (both named).
   int tileRow0 = 0;
   int tileRow1 = -1;
-  Progress progress;                  ///< stage "render", per finished tile
+  Progress progress;  ///< stage "render", per finished tile
 };
 
 /// One finished tile: `values` and `mask` (1 = covered) are rect.width × rect.height, row-major

@@ -45,8 +45,8 @@ public:
   /// keeping chunks already there (a resumed run). \throw InvalidInputError (not .zarr, bad
   /// options, a sample type Zarr does not take); IoError (target exists, partial missing).
   ZarrBandWriter(const volume::Volume& volume, const RasterGrid& grid, const RenderOptions& options,
-                 const std::filesystem::path& target, const RenderOutput& output,
-                 const std::filesystem::path& partial, bool create);
+                 const std::filesystem::path& target, const RenderOutput& output, const std::filesystem::path& partial,
+                 bool create);
   ~ZarrBandWriter();
   ZarrBandWriter(const ZarrBandWriter&) = delete;
   ZarrBandWriter& operator=(const ZarrBandWriter&) = delete;
