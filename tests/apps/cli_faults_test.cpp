@@ -219,16 +219,22 @@ TEST(CliFaults, SigintAtRandomPointsOfRenderFlattenAndMergeLeavesNothing) {
   for (const std::string name : {"render", "flatten", "merge"}) {
     const fs::path reference = dir / (name + "_reference");
     fs::create_directory(reference);
-    const auto t0 = std::chrono::steady_clock::now();
-    ASSERT_EQ(runInterrupted(command(name, reference), std::chrono::milliseconds(0), nullptr), 0) << name;
-    const double full = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    // The shorter of two uninterrupted runs: a load spike during one must not push every delay past
+    // the end of the work.
+    double full = 0.0;
+    for (int run = 0; run < 2; ++run) {
+      const auto t0 = std::chrono::steady_clock::now();
+      ASSERT_EQ(runInterrupted(command(name, reference), std::chrono::milliseconds(0), nullptr), 0) << name;
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      full = run == 0 ? ms : std::min(full, ms);
+    }
     const fs::path result = name == "flatten" ? "f.obj" : "r.tif";
     int cancelled = 0;
     for (int trial = 0; trial < 4; ++trial) {
       const fs::path out = dir / (name + std::to_string(trial));
       fs::create_directory(out);
       const auto delay =
-          std::chrono::milliseconds(int(std::uniform_real_distribution<double>(0.2, 0.9)(random) * full));
+          std::chrono::milliseconds(int(std::uniform_real_distribution<double>(0.15, 0.75)(random) * full));
       std::string err;
       const int code = runInterrupted(command(name, out), delay, &err);
       SCOPED_TRACE(name + " interrupted after " + std::to_string(delay.count()) + " of " + std::to_string(int(full)) +
