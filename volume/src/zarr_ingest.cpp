@@ -33,7 +33,7 @@ public:
   void readSlice(int z, float* out) override {
     Sampler s = m_volume.sampler(Interpolation::Nearest);
     for (int y = 0; y < m_info.height; ++y)
-      s.sampleLine(Vec3d(m_min[0], m_min[1] + y, m_min[2] + z), Vec3d(1, 0, 0), m_info.width,
+      s.sampleLine(Vec3d{double(m_min[0]), double(m_min[1] + y), double(m_min[2] + z)}, Vec3d{1, 0, 0}, m_info.width,
                    out + std::size_t(y) * m_info.width);
   }
 
