@@ -336,25 +336,8 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
   Eigen::MatrixXd rhs(Eigen::Index(m), 2);
   const int maxIterations = options.maxIterations;
 
-  // The largest t with every signed area positive along base + t dir (+inf if none vanishes).
-  const std::size_t chunks = (faceCount + kChunk - 1) / kChunk;
-  std::vector<double> chunkBound(chunks);
-  const auto flipBound = [&](const std::vector<Vec2d>& base, const std::vector<Vec2d>& dir) {
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-      for (std::size_t c = r.begin(); c != r.end(); ++c) {
-        double bound = std::numeric_limits<double>::infinity();
-        const std::size_t end = std::min(faceCount, (c + 1) * kChunk);
-        for (std::size_t f = c * kChunk; f < end; ++f) {
-          const Face& face = mesh.faces[f];
-          const Vec2d e1 = base[face[1]] - base[face[0]], e2 = base[face[2]] - base[face[0]];
-          const Vec2d d1 = dir[face[1]] - dir[face[0]], d2 = dir[face[2]] - dir[face[0]];
-          bound = std::min(bound,
-                           detail::smallestPositiveRoot(cross(d1, d2), cross(e1, d2) + cross(d1, e2), cross(e1, e2)));
-        }
-        chunkBound[c] = bound;
-      }
-    });
-    return *std::min_element(chunkBound.begin(), chunkBound.end());
+  const auto flipBound = [&](const std::vector<Vec2d>& x, const std::vector<Vec2d>& dir) {
+    return detail::flipFreeStepBound(mesh.faces, x, dir, kChunk);
   };
 
   enum class Step { Accepted, Stationary, Stalled };

@@ -12,6 +12,9 @@
 #include <limits>
 #include <vector>
 
+#include "unfurl/core/math.hpp"
+#include "unfurl/segment/mesh.hpp"
+
 namespace unfurl::flatten::detail {
 
 /// A face's Jacobian (uv over its 3D frame).
@@ -72,6 +75,29 @@ inline double smallestPositiveRoot(double a, double b, double c) {
     if (t2 > 0.0) best = std::min(best, t2);
   }
   return best;
+}
+
+/// The largest t with every face's signed area positive along x + t dir (+inf if none vanishes):
+/// the flip-free step bound, the minimum over faces of smallestPositiveRoot, taken over chunks of
+/// `chunk` faces in parallel (a minimum: the same on any thread count).
+inline double flipFreeStepBound(const std::vector<segment::Face>& faces, const std::vector<Vec2d>& x,
+                                const std::vector<Vec2d>& dir, std::size_t chunk) {
+  const std::size_t faceCount = faces.size(), chunks = (faceCount + chunk - 1) / chunk;
+  std::vector<double> chunkBound(chunks, std::numeric_limits<double>::infinity());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, chunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t c = r.begin(); c != r.end(); ++c) {
+      double bound = std::numeric_limits<double>::infinity();
+      const std::size_t end = std::min(faceCount, (c + 1) * chunk);
+      for (std::size_t f = c * chunk; f < end; ++f) {
+        const segment::Face& face = faces[f];
+        const Vec2d e1 = x[face[1]] - x[face[0]], e2 = x[face[2]] - x[face[0]];
+        const Vec2d d1 = dir[face[1]] - dir[face[0]], d2 = dir[face[2]] - dir[face[0]];
+        bound = std::min(bound, smallestPositiveRoot(cross(d1, d2), cross(e1, d2) + cross(d1, e2), cross(e1, e2)));
+      }
+      chunkBound[c] = bound;
+    }
+  });
+  return chunks ? *std::min_element(chunkBound.begin(), chunkBound.end()) : std::numeric_limits<double>::infinity();
 }
 
 }  // namespace unfurl::flatten::detail
