@@ -66,6 +66,25 @@ std::array<int, 6> parseCrop(const std::string& text) {
 
 }  // namespace
 
+/// "SRC (format, dtype, W x H x D) -> OUT": what an ingest read and wrote, for both outputs.
+std::string describeIngest(const volume::SourceInfo& source, const std::string& output) {
+  return source.path.string() + " (" + source.format + ", " + source.dtype + ", " + std::to_string(source.dims[0]) +
+         " x " + std::to_string(source.dims[1]) + " x " + std::to_string(source.dims[2]) + ") -> " + output;
+}
+
+/// The source's fields of ingest --json (both outputs).
+void addIngestSourceJson(Json& j, const volume::SourceInfo& source, int slicesRead, double seconds,
+                         const std::vector<std::string>& warnings) {
+  j["source_path"] = source.path.string();
+  j["source_format"] = source.format;
+  j["source_dtype"] = source.dtype;
+  j["source_dims"] = source.dims;
+  j["slices_read"] = slicesRead;
+  j["seconds"] = seconds;
+  j["peak_rss_mb"] = peakRssMb();
+  j["warnings"] = warnings;
+}
+
 bool isZarrOutput(const std::string& output);                               // command_ingest_zarr.cpp
 int runIngestZarr(const Args& args, const volume::IngestOptions& options);  // command_ingest_zarr.cpp
 
@@ -106,18 +125,10 @@ int runIngest(const std::vector<std::string>& arguments) {
   for (const auto& w : r.warnings) out.warn(w);
   if (args.json()) {
     Json j = volumeInfoJson(r.volume);
-    j["source_path"] = r.source.path.string();
-    j["source_format"] = r.source.format;
-    j["source_dims"] = r.source.dims;
-    j["slices_read"] = r.slicesRead;
-    j["seconds"] = r.seconds;
-    j["peak_rss_mb"] = peakRssMb();
-    j["warnings"] = r.warnings;
+    addIngestSourceJson(j, r.source, r.slicesRead, r.seconds, r.warnings);
     printJson(j);
   } else {
-    out.say(r.source.path.string() + " (" + r.source.format + ", " + r.source.dtype + ", " +
-            std::to_string(r.source.dims[0]) + " x " + std::to_string(r.source.dims[1]) + " x " +
-            std::to_string(r.source.dims[2]) + ") -> " + r.volume.path.string());
+    out.say(describeIngest(r.source, r.volume.path.string()));
     out.say(describeVolume(r.volume));
     char line[128];
     std::snprintf(line, sizeof line, "%d slices in %.2f s, peak RSS %.0f MB", r.slicesRead, r.seconds, peakRssMb());

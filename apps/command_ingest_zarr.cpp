@@ -7,6 +7,10 @@
 
 namespace unfurl::cli {
 
+std::string describeIngest(const volume::SourceInfo& source, const std::string& output);  // command_ingest.cpp
+void addIngestSourceJson(Json& j, const volume::SourceInfo& source, int slicesRead, double seconds,
+                         const std::vector<std::string>& warnings);  // command_ingest.cpp
+
 namespace {
 
 // "--chunks N" or "--chunks z,y,x".
@@ -46,10 +50,7 @@ int runIngestZarr(const Args& args, const volume::IngestOptions& ingest) {
     Json j;
     j["kind"] = "zarr";
     j["path"] = z.path.string();
-    j["source_path"] = r.source.path.string();
-    j["source_format"] = r.source.format;
-    j["source_dtype"] = r.source.dtype;
-    j["source_dims"] = r.source.dims;
+    addIngestSourceJson(j, r.source, r.slicesRead, r.seconds, r.warnings);
     j["level_dims"] = z.levelDims;
     j["chunks"] = options.chunks;
     j["compressor"] = options.compression.codec == "none" ? Json(nullptr)
@@ -59,16 +60,10 @@ int runIngestZarr(const Args& args, const volume::IngestOptions& ingest) {
     j["chunks_written"] = z.chunksWritten;
     j["bytes_written"] = z.bytesWritten;
     j["bytes_raw"] = z.bytesRaw;
-    j["slices_read"] = r.slicesRead;
-    j["seconds"] = r.seconds;
-    j["peak_rss_mb"] = peakRssMb();
-    j["warnings"] = r.warnings;
     printJson(j);
   } else {
-    out.say(r.source.path.string() + " (" + r.source.format + ", " + r.source.dtype + ", " +
-            std::to_string(r.source.dims[0]) + " x " + std::to_string(r.source.dims[1]) + " x " +
-            std::to_string(r.source.dims[2]) + ") -> " + z.path.string() + " (OME-Zarr, " +
-            std::to_string(z.levelDims.size()) + " levels)");
+    out.say(describeIngest(r.source, z.path.string()) + " (OME-Zarr, " + std::to_string(z.levelDims.size()) +
+            " levels)");
     char line[160];
     std::snprintf(line, sizeof line,
                   "%llu chunks, %.1f MB on disk (%.1f MB raw), %d slices in %.2f s, peak RSS %.0f MB",
