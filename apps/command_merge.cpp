@@ -119,21 +119,7 @@ int runMerge(const std::vector<std::string>& arguments) {
   for (std::size_t i = 0; i < n; ++i) inputs.push_back({names[i], &flat[i].read.mesh, flat[i].map.uv});
   options.progress = progress.sub(0.3, render ? 0.6 : 1.0);
   merge::MergeResult merged = merge::mergeSegments(inputs, options);
-  std::vector<std::string> mergeWarnings;
-  const auto warn = [&](const std::string& w) {
-    mergeWarnings.push_back(w);
-    out.warn(w);
-  };
-  if (!merged.alignment.converged) {
-    warn("merge: the alignment did not converge after " + std::to_string(merged.alignment.iterations) +
-         " iterations (rms " + std::to_string(merged.alignment.rms) + " voxels): the placement is the last iterate");
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    if (options.seamAware && merged.segments[i].placed && !merged.segments[i].converged) {
-      warn("merge: the seam-aware re-flattening of " + inputs[i].name + " did not converge after " +
-           std::to_string(merged.segments[i].iterations) + " iterations");
-    }
-  }
+  for (const std::string& w : merged.warnings) out.warn(w);
 
   std::string written;
   std::error_code ec;
@@ -190,7 +176,7 @@ int runMerge(const std::vector<std::string>& arguments) {
     summary["report"] = report.string();
     std::vector<std::string> warnings;
     for (const FlattenedMesh& f : flat) warnings.insert(warnings.end(), f.warnings.begin(), f.warnings.end());
-    warnings.insert(warnings.end(), mergeWarnings.begin(), mergeWarnings.end());
+    warnings.insert(warnings.end(), merged.warnings.begin(), merged.warnings.end());
     summary["warnings"] = warnings;
     summary["seconds"] = nowSeconds() - start;
     summary["peak_rss_mb"] = peakRssMb();

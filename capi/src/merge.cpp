@@ -97,6 +97,7 @@ unfurl_status_t unfurl_merge_segments(unfurl_context_t* ctx, size_t count, const
       h->inputs.push_back(std::move(input));
     }
     c.run([&] { h->result = merge::mergeSegments(h->inputs, m); });
+    for (const std::string& w : h->result.warnings) logMessage(c, UNFURL_LOG_WARNING, w);
     h->options = m;
     h->options.progress = {};  // the report reads the options only
     h->json = reportJson(h->inputs, h->result, h->options);

@@ -360,6 +360,19 @@ MergeResult mergeSegments(const std::vector<MergeInput>& segments, const MergeOp
     }
   }
   progress.report(1.0, "merge");
+  // What a report must not hide: an iterate that stopped at its cap.
+  if (!result.alignment.converged) {
+    result.warnings.push_back("merge: the alignment did not converge after " +
+                              std::to_string(result.alignment.iterations) + " iterations (rms " +
+                              std::to_string(result.alignment.rms) + " voxels): the placement is the last iterate");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (options.seamAware && result.segments[i].placed && !result.segments[i].converged) {
+      result.warnings.push_back("merge: the seam-aware re-flattening of " + segments[i].name +
+                                " did not converge after " + std::to_string(result.segments[i].iterations) +
+                                " iterations");
+    }
+  }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

@@ -86,6 +86,7 @@ std::string seamReportJson(const std::vector<MergeInput>& inputs, const MergeRes
                     {"rms", nullableNumber(r.alignment.rms)},
                     {"rms_without_warp", nullableNumber(r.alignment.rmsWithoutWarp)},
                     {"unplaced", r.alignment.unplaced}};
+  j["warnings"] = r.warnings;
   j["units"] = "canvas units = voxels (x render scale for pixels)";
   j["output"] = context.output;
   j["seconds"] = r.seconds;

@@ -17,6 +17,7 @@
 
 #include "test_support.hpp"
 #include "unfurl/flatten/lscm.hpp"
+#include "unfurl/merge/seam_report.hpp"
 #include "unfurl/phantom/sheet.hpp"
 
 namespace unfurl::merge {
@@ -178,6 +179,36 @@ TEST(Merge, SeamAwareFlatteningLowersTheSeamOnACurvedPair) {
   EXPECT_EQ(aware.segments[0].canvasUv, p.inputs[0].uv);
   EXPECT_LT(aware.segments[1].l2, 1.05 * aware.segments[1].independentL2);
   EXPECT_GT(aware.segments[1].iterations, 0);
+}
+
+// An iterate kept at its cap is a warning in the result (printed by the CLI and the C API, and in
+// the seam report), never only a flag.
+TEST(Merge, WarnsWhenTheAlignmentOrASeamAwareReflatteningStopsAtItsCap) {
+  // The curved pair's overlap does not fit one rigid motion: the robust alignment reweights.
+  const CurvedPair curved = curvedPair();
+  MergeOptions capped;
+  capped.overlap.tolerance = 0.5;
+  EXPECT_TRUE(mergeSegments(curved.inputs, capped).warnings.empty());
+  capped.alignment.maxIterations = 1;
+  const MergeResult r = mergeSegments(curved.inputs, capped);
+  ASSERT_FALSE(r.alignment.converged);
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("the alignment did not converge after " + std::to_string(r.alignment.iterations) +
+                               " iterations"),
+            std::string::npos)
+      << r.warnings[0];
+  const std::string report = seamReportJson(curved.inputs, r, capped, {});
+  EXPECT_NE(report.find("the alignment did not converge"), std::string::npos);
+
+  MergeOptions aware;
+  aware.overlap.tolerance = 0.5;
+  aware.seamAware = true;
+  aware.isometric.maxIterations = 1;
+  const MergeResult a = mergeSegments(curved.inputs, aware);
+  ASSERT_FALSE(a.segments[1].converged);
+  ASSERT_EQ(a.warnings.size(), 1u);
+  EXPECT_NE(a.warnings[0].find("seam-aware re-flattening of b did not converge after 1 iterations"), std::string::npos)
+      << a.warnings[0];
 }
 
 TEST(Merge, ReportsNonOverlappingSegmentsAndRefusesOppositeOrientation) {

@@ -98,6 +98,9 @@ struct MergeResult {
   AlignmentResult alignment;
   double seamRms = 0.0;        ///< RMS |d| over every overlapping pair's correspondences (area-weighted)
   Vec2d canvasMin, canvasMax;  ///< bounding box of every placed canvas uv
+  /// One line per iterate kept at its cap: the alignment (alignment.converged false) and each
+  /// placed segment's seam-aware re-flattening (MergedSegment::converged false). Callers print them.
+  std::vector<std::string> warnings;
   double seconds = 0.0;
 };
 

@@ -22,8 +22,8 @@ struct SeamReportContext {
 /// and seam-aware: iterations, converged, constraint_rms), pairs (a, b, overlaps, overlap areas and
 /// fractions, correspondences; overlapping: seam (in-sample), seam_line, seam_held_out (offset
 /// lattice, points the placement was not fit on), seam_before, ncc_before, ncc_after,
-/// heatmap), seam_rms, alignment (converged, iterations, rms, rms_without_warp, unplaced), units,
-/// output, seconds. NCCs not measured are null.
+/// heatmap), seam_rms, alignment (converged, iterations, rms, rms_without_warp, unplaced), warnings,
+/// units, output, seconds. NCCs not measured are null.
 std::string seamReportJson(const std::vector<MergeInput>& inputs, const MergeResult& result,
                            const MergeOptions& options, const SeamReportContext& context);
 
