@@ -42,6 +42,9 @@ struct FlattenRecord {
   std::size_t components = 0, reorientedFaces = 0;
   double gradientNorm = 0.0, energy = 0.0, seconds = 0.0;
   std::string fallbackReason;
+  unfurl::flatten::OrientOptions orient;  ///< what was asked (recorded in the sidecar)
+  unfurl::flatten::OrientResult orientation;
+  bool oriented = false;  ///< unfurl_flatten ran orientUvMap (false for unfurl_uvmap_create)
 };
 
 struct unfurl_uvmap : unfurl::capi::Object {

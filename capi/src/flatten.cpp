@@ -76,6 +76,11 @@ unfurl_status_t unfurl_flatten_options_init(unfurl_flatten_options_t* options, s
   d.isometric_max_iterations = core.isometric.maxIterations;
   d.isometric_exponent = core.isometric.exponent;
   d.component_gap = core.componentGap;
+  const flatten::OrientOptions orient;
+  d.up_axis = int32_t(orient.up);  // UNFURL_UP_* are flatten::UpAxis in order
+  d.flip = int32_t(orient.flip);   // UNFURL_FLIP_* are flatten::ImageFlip in order
+  d.flip_normals = orient.flipNormals ? 1 : 0;
+  d.look_along_normals = orient.lookAlongNormal ? 1 : 0;
   return initOptions(options, struct_size, d, "unfurl_flatten_options_init");
 }
 
@@ -101,15 +106,26 @@ unfurl_status_t unfurl_flatten(const unfurl_mesh_t* mesh, const unfurl_flatten_o
     f.isometric.maxIterations = o.isometric_max_iterations;
     f.isometric.exponent = o.isometric_exponent;
     f.componentGap = o.component_gap;
+    flatten::OrientOptions orient;
+    if (o.up_axis < UNFURL_UP_NONE || o.up_axis > UNFURL_UP_NEG_Z) {
+      throw ArgumentError(std::string(fn) + ": up_axis " + std::to_string(o.up_axis) + " is not one of UNFURL_UP_*");
+    }
+    if (o.flip < UNFURL_FLIP_NONE || o.flip > UNFURL_FLIP_VERTICAL) {
+      throw ArgumentError(std::string(fn) + ": flip " + std::to_string(o.flip) + " is not one of UNFURL_FLIP_*");
+    }
+    orient.up = flatten::UpAxis(o.up_axis);
+    orient.flip = flatten::ImageFlip(o.flip);
+    orient.flipNormals = flag(o.flip_normals, fn, "flip_normals");
+    orient.lookAlongNormal = flag(o.look_along_normals, fn, "look_along_normals");
     f.progress = progressOf(m.ctx->callbacks());
     flatten::FlattenResult r;
     m.ctx->run([&] { r = flatten::flatten(*m.mesh, f); });
-    MeshPtr flattened = m.mesh;
-    if (!r.orientedFaces.empty()) {
-      auto oriented = std::make_shared<segment::Mesh>(*m.mesh);
-      oriented->faces = r.orientedFaces;
-      flattened = std::move(oriented);
-    }
+    // The oriented map needs its own mesh: orientUvMap reverses the faces of a mirrored map and
+    // gives a mesh without normals the ones it is sampled along.
+    auto flattened = std::make_shared<segment::Mesh>(*m.mesh);
+    if (!r.orientedFaces.empty()) flattened->faces = r.orientedFaces;
+    flatten::OrientResult orientation;
+    m.ctx->run([&] { orientation = flatten::orientUvMap(*flattened, r.map, orient); });
     auto h = std::make_unique<unfurl_uvmap>(m.ctx, std::move(flattened));
     h->map = std::move(r.map);
     FlattenRecord& rec = h->record;
@@ -124,6 +140,9 @@ unfurl_status_t unfurl_flatten(const unfurl_mesh_t* mesh, const unfurl_flatten_o
     rec.energy = r.energy;
     rec.seconds = r.seconds;
     rec.fallbackReason = r.fallbackReason;
+    rec.orient = orient;
+    rec.orientation = orientation;
+    rec.oriented = true;
     for (const std::string& note : r.notes) logMessage(*m.ctx, UNFURL_LOG_INFO, std::string(fn) + ": " + note);
     if (r.fellBack)
       logMessage(*m.ctx, UNFURL_LOG_WARNING,
@@ -188,6 +207,9 @@ unfurl_status_t unfurl_uvmap_get_info(const unfurl_uvmap_t* uvmap, unfurl_flatte
     r.uv_min[0] = u.map.min.x, r.uv_min[1] = u.map.min.y;
     r.uv_max[0] = u.map.max.x, r.uv_max[1] = u.map.max.y;
     r.fallback_reason = rec.fallbackReason.c_str();
+    r.up_applied = rec.orientation.upApplied ? 1 : 0;
+    r.mirrored = rec.orientation.mirrored ? 1 : 0;
+    r.orientation_rotation = rec.orientation.rotation;
     writeResult(info, r, fn, "info");
   });
 }
@@ -228,6 +250,12 @@ unfurl_status_t unfurl_uvmap_save(const unfurl_uvmap_t* uvmap, const char* path)
       j["fallback_reason"] =
           rec.fallbackReason.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(rec.fallbackReason);
       j["seconds"] = rec.seconds;
+    }
+    if (rec.oriented) {  // the keys of the CLI's sidecar "orientation" block
+      j["orientation"] = {{"up", flatten::upAxisName(rec.orient.up)}, {"flip", flatten::imageFlipName(rec.orient.flip)},
+                          {"flip_normals", rec.orient.flipNormals},   {"look_along_normal", rec.orient.lookAlongNormal},
+                          {"up_applied", rec.orientation.upApplied},  {"rotation", rec.orientation.rotation},
+                          {"mirrored", rec.orientation.mirrored}};
     }
     j["written_by"] = "unfurl C API";
     flatten::writeUvObj(std::filesystem::u8path(path), *u.mesh, u.map, {}, j.dump());

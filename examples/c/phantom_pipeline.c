@@ -105,8 +105,9 @@ int main(int argc, char** argv) {
     unfurl_metrics_t m;
     unfurl_flatten_options_init(&options, sizeof options);
     options.method = UNFURL_FLATTEN_ABFPP;
-    options.up[2] = 1.0; /* +z up; seen from the normals' side the phantom's text is mirrored top-to-bottom
-                            (the CLI's default orientation is not in the C API yet: README, "Orientation") */
+    /* The defaults orient the image as the CLI does (README, "Orientation"): slice 0 at the top,
+       seen looking along the normals, so the phantom's text reads upright and unmirrored. */
+    options.up_axis = UNFURL_UP_NEG_Z;
     CHECK(unfurl_flatten(mesh, &options, &uvmap));
     info.struct_size = sizeof info;
     CHECK(unfurl_uvmap_get_info(uvmap, &info));

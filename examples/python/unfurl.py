@@ -10,7 +10,7 @@ else "libunfurl.so.0" on the loader's path.
     import unfurl
     ctx = unfurl.Context(threads=2)
     mesh = ctx.load_mesh("segment.obj")
-    uv = mesh.flatten(method=unfurl.FLATTEN_ABFPP, up=(0, 0, 1))
+    uv = mesh.flatten(method=unfurl.FLATTEN_ABFPP)  # oriented as the CLI: slice 0 at the top
     print(uv.metrics()["l2"])
     volume = ctx.open_volume("volume.vdb")
     values, mask, info = volume.render_region(uv, (0, 0, 256, 256), radius=4.0)
@@ -45,6 +45,8 @@ LOG_DEBUG, LOG_INFO, LOG_WARNING, LOG_ERROR, LOG_OFF = range(5)
 INTERPOLATION_NEAREST, INTERPOLATION_TRILINEAR, INTERPOLATION_TRICUBIC = range(3)
 SPACE_INDEX, SPACE_WORLD = range(2)
 FLATTEN_ABF, FLATTEN_ABFPP, FLATTEN_LSCM, FLATTEN_MM, FLATTEN_ISOMETRIC = range(5)
+UP_NONE, UP_POS_X, UP_NEG_X, UP_POS_Y, UP_NEG_Y, UP_POS_Z, UP_NEG_Z = range(7)  # flatten(up_axis=...)
+FLIP_NONE, FLIP_HORIZONTAL, FLIP_VERTICAL = range(3)  # flatten(flip=...)
 FACE_L2, FACE_LINF, FACE_AREA_ERROR, FACE_ANGLE_ERROR_DEG, FACE_AREA_RATIO = range(5)
 RENDER_INTERSECTION, RENDER_COMPOSITE, RENDER_LAYERS = range(3)
 FILTER_MAX, FILTER_MIN, FILTER_MEAN, FILTER_MEDIAN, FILTER_TRIMMED_MEAN, FILTER_INTEGRAL = range(6)
@@ -91,7 +93,8 @@ class _FlattenOptions(ctypes.Structure):
                 ("orient_consistently", _i32), ("fill_holes", _i32), ("up", _dbl * 3),
                 ("align_main_axis", _i32), ("abf_max_iterations", _i32), ("abf_gradient_tolerance", _dbl),
                 ("isometric_max_iterations", _i32), ("reserved_", _i32), ("isometric_exponent", _dbl),
-                ("component_gap", _dbl)]
+                ("component_gap", _dbl), ("up_axis", _i32), ("flip", _i32), ("flip_normals", _i32),
+                ("look_along_normals", _i32)]
 
 
 class _FlattenInfo(ctypes.Structure):
@@ -99,7 +102,8 @@ class _FlattenInfo(ctypes.Structure):
                 ("converged", _i32), ("iterations", _i32), ("reserved_", _i32), ("components", _u64),
                 ("reoriented_faces", _u64), ("gradient_norm", _dbl), ("energy", _dbl), ("seconds", _dbl),
                 ("scale", _dbl), ("rotation", _dbl), ("uv_min", _dbl * 2), ("uv_max", _dbl * 2),
-                ("fallback_reason", _str)]
+                ("fallback_reason", _str), ("up_applied", _i32), ("mirrored", _i32),
+                ("orientation_rotation", _dbl)]
 
 
 class _Metrics(ctypes.Structure):

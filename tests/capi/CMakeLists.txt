@@ -7,7 +7,7 @@ endfunction()
 unfurl_capi_test(capi_context_test context_test.cpp)
 unfurl_capi_test(capi_volume_test volume_test.cpp)
 unfurl_capi_test(capi_mesh_test mesh_test.cpp)
-unfurl_capi_test(capi_flatten_test flatten_test.cpp)
+unfurl_capi_test(capi_flatten_test flatten_test.cpp unfurl_flatten)  # the library path, to compare
 unfurl_capi_test(capi_render_test render_test.cpp unfurl_core)
 unfurl_capi_test(capi_merge_test merge_test.cpp nlohmann_json::nlohmann_json)
 unfurl_capi_test(capi_phantom_test phantom_test.cpp)

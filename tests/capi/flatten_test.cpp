@@ -1,5 +1,8 @@
 // C API flattening: every method on a plane (an isometry: known answers), the flattening info,
-// metrics and per-face arrays through a size query, uv maps from given uvs, saving, topology errors.
+// metrics and per-face arrays through a size query, uv maps from given uvs, saving, topology errors;
+// the orientation options give the uvs and faces the library's orientUvMap gives (the CLI's path).
+
+#include "unfurl/flatten/flatten.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,6 +11,7 @@
 #include <vector>
 
 #include "capi_test_support.hpp"
+#include "unfurl/flatten/uv_map.hpp"
 
 namespace unfurl::capi_test {
 namespace {
@@ -149,6 +153,96 @@ TEST(CApiFlatten, SavesTheFlattenedMeshWithItsSidecarAndLendsTheMesh) {
   const double* vt = nullptr;
   ASSERT_EQ(unfurl_mesh_get_uvs(back.get(), &vt), UNFURL_STATUS_OK);
   EXPECT_NE(vt, nullptr);  // the OBJ has vt
+}
+
+// unfurl_flatten orients as `unfurl flatten` does: for each option the uvs and the faces are those
+// of flatten() then orientUvMap() (the library path the CLI takes), and the info says what ran.
+TEST(CApiFlatten, OrientsTheMapAsTheCliDoesWithTheSameDefaults) {
+  const Context ctx = makeContext(1);
+  // A cylinder patch standing along z, tilted so that every axis changes over it.
+  segment::Mesh patch = test::makeCylinderPatch(12, 6, 10.0, 1.5, 8.0);
+  for (Vec3d& p : patch.positions) p = {p.x + 0.3 * p.z, p.y, p.z + 0.2 * p.x};
+  const Mesh mesh = apiMesh(ctx.get(), patch);
+  struct Case {
+    int32_t up, flip, flipNormals, lookAlong;
+  };
+  const Case defaults{UNFURL_UP_NEG_Z, UNFURL_FLIP_NONE, 0, 1};
+  std::vector<Case> cases;
+  for (int32_t up = UNFURL_UP_NONE; up <= UNFURL_UP_NEG_Z; ++up) cases.push_back({up, UNFURL_FLIP_NONE, 0, 1});
+  cases.push_back({UNFURL_UP_NEG_Z, UNFURL_FLIP_HORIZONTAL, 0, 1});
+  cases.push_back({UNFURL_UP_NEG_Z, UNFURL_FLIP_VERTICAL, 0, 1});
+  cases.push_back({UNFURL_UP_NEG_Z, UNFURL_FLIP_NONE, 1, 1});
+  cases.push_back({UNFURL_UP_POS_Z, UNFURL_FLIP_HORIZONTAL, 1, 0});
+  for (const Case& c : cases) {
+    SCOPED_TRACE("up " + std::to_string(c.up) + " flip " + std::to_string(c.flip) + " flip_normals " +
+                 std::to_string(c.flipNormals) + " look_along " + std::to_string(c.lookAlong));
+    unfurl_flatten_options_t o;
+    unfurl_flatten_options_init(&o, sizeof o);
+    EXPECT_EQ(o.up_axis, defaults.up);
+    EXPECT_EQ(o.flip, defaults.flip);
+    EXPECT_EQ(o.flip_normals, defaults.flipNormals);
+    EXPECT_EQ(o.look_along_normals, defaults.lookAlong);
+    o.up_axis = c.up, o.flip = c.flip, o.flip_normals = c.flipNormals, o.look_along_normals = c.lookAlong;
+    unfurl_uvmap_t* raw = nullptr;
+    ASSERT_EQ(unfurl_flatten(mesh.get(), &o, &raw), UNFURL_STATUS_OK) << unfurl_last_error(ctx.get());
+    const UvMap uv(raw);
+
+    segment::Mesh expectedMesh = patch;
+    flatten::UvMap expected = flatten::flatten(patch).map;
+    flatten::OrientOptions orient;
+    orient.up = flatten::UpAxis(c.up);
+    orient.flip = flatten::ImageFlip(c.flip);
+    orient.flipNormals = c.flipNormals != 0;
+    orient.lookAlongNormal = c.lookAlong != 0;
+    const flatten::OrientResult r = flatten::orientUvMap(expectedMesh, expected, orient);
+
+    const double* uvs = nullptr;
+    size_t count = 0;
+    ASSERT_EQ(unfurl_uvmap_get_uvs(uv.get(), &uvs, &count), UNFURL_STATUS_OK);
+    ASSERT_EQ(count, expected.uv.size());
+    for (size_t i = 0; i < count; ++i) {
+      ASSERT_NEAR(uvs[2 * i], expected.uv[i].x, 1e-9) << i;
+      ASSERT_NEAR(uvs[2 * i + 1], expected.uv[i].y, 1e-9) << i;
+    }
+    unfurl_mesh_t* m = nullptr;
+    ASSERT_EQ(unfurl_uvmap_get_mesh(uv.get(), &m), UNFURL_STATUS_OK);
+    const Mesh flattened(m);
+    const uint32_t* faces = nullptr;
+    ASSERT_EQ(unfurl_mesh_get_faces(flattened.get(), &faces), UNFURL_STATUS_OK);
+    for (size_t f = 0; f < expectedMesh.faceCount(); ++f) {
+      for (int k = 0; k < 3; ++k) ASSERT_EQ(faces[3 * f + k], expectedMesh.faces[f][k]) << f;
+    }
+    unfurl_flatten_info_t info;
+    info.struct_size = sizeof info;
+    ASSERT_EQ(unfurl_uvmap_get_info(uv.get(), &info), UNFURL_STATUS_OK);
+    EXPECT_EQ(info.up_applied, r.upApplied ? 1 : 0);
+    EXPECT_EQ(info.up_applied, c.up == UNFURL_UP_NONE ? 0 : 1);
+    EXPECT_EQ(info.mirrored, r.mirrored ? 1 : 0);
+    EXPECT_DOUBLE_EQ(info.orientation_rotation, r.rotation);
+    unfurl_metrics_t metrics;
+    metrics.struct_size = sizeof metrics;
+    ASSERT_EQ(unfurl_uvmap_compute_metrics(uv.get(), &metrics), UNFURL_STATUS_OK);
+    EXPECT_EQ(metrics.flips, 0u);  // a mirror reverses the faces: still counter-clockwise
+  }
+  // The sidecar records the orientation under the CLI's keys; bad values are refused by name.
+  test::TempDir dir;
+  const UvMap uv = flattenWith(mesh.get(), UNFURL_FLATTEN_ABFPP, ctx.get());
+  const std::string path = (dir / "flat.obj").string();
+  ASSERT_EQ(unfurl_uvmap_save(uv.get(), path.c_str()), UNFURL_STATUS_OK) << unfurl_last_error(ctx.get());
+  const std::string sidecar = test::readFile(path + ".json");
+  for (const char* key : {"\"orientation\"", "\"up\": \"-z\"", "\"flip\": \"none\"", "\"mirrored\""}) {
+    EXPECT_NE(sidecar.find(key), std::string::npos) << key << " not in " << sidecar;
+  }
+  unfurl_flatten_options_t bad;
+  unfurl_flatten_options_init(&bad, sizeof bad);
+  bad.up_axis = 7;
+  unfurl_uvmap_t* raw = nullptr;
+  expectFailure(outcome(ctx.get(), [&] { return unfurl_flatten(mesh.get(), &bad, &raw); }),
+                UNFURL_STATUS_INVALID_ARGUMENT, {"up_axis 7"});
+  unfurl_flatten_options_init(&bad, sizeof bad);
+  bad.flip = -1;
+  expectFailure(outcome(ctx.get(), [&] { return unfurl_flatten(mesh.get(), &bad, &raw); }),
+                UNFURL_STATUS_INVALID_ARGUMENT, {"flip -1"});
 }
 
 }  // namespace

@@ -453,17 +453,28 @@ enum {
 /* "abf", "abfpp", "lscm", "mm", "isometric"; "unknown" otherwise. Static string. Any thread. */
 UNFURL_API const char* unfurl_flatten_method_string(int32_t method);
 
+/* The volume axis the top of the image points to (the CLI's --up). */
+enum {
+  UNFURL_UP_NONE = 0, /* the flattening's own frame: main axis horizontal (or the `up` vector below) */
+  UNFURL_UP_POS_X = 1,
+  UNFURL_UP_NEG_X = 2,
+  UNFURL_UP_POS_Y = 3,
+  UNFURL_UP_NEG_Y = 4,
+  UNFURL_UP_POS_Z = 5,
+  UNFURL_UP_NEG_Z = 6 /* the default: slice 0 at the top, as one pages through a TIFF stack */
+};
+/* A mirror of the image, applied last (the CLI's --flip): HORIZONTAL turns left and right, VERTICAL
+ * top and bottom. */
+enum { UNFURL_FLIP_NONE = 0, UNFURL_FLIP_HORIZONTAL = 1, UNFURL_FLIP_VERTICAL = 2 };
+
 typedef struct unfurl_flatten_options {
   size_t struct_size;
   int32_t method;                   /* UNFURL_FLATTEN_*, default ABFPP */
   int32_t fallback_to_lscm;         /* default 1: an ABF/ABF++ that does not converge falls back to LSCM */
   int32_t orient_consistently;      /* default 1: inconsistently oriented faces are reoriented on a copy */
   int32_t fill_holes;               /* default 1 */
-  double up[3];                     /* non-zero: turn this 3D direction to +v (the top of the image); default
-                                       (0, 0, 0): main axis horizontal. The map is seen from the side the
-                                       normals point to; the CLI's default orientation (README,
-                                       "Orientation": -z up, seen looking along the normals) is not in the
-                                       C API yet, so the phantom's text comes out mirrored here */
+  double up[3];                     /* with up_axis = UNFURL_UP_NONE: non-zero turns this 3D direction to +v;
+                                       default (0, 0, 0): main axis horizontal */
   int32_t align_main_axis;          /* default 1 */
   int32_t abf_max_iterations;       /* default 30 */
   double abf_gradient_tolerance;    /* default 1e-10 */
@@ -471,6 +482,16 @@ typedef struct unfurl_flatten_options {
   int32_t reserved_;
   double isometric_exponent; /* default 3 */
   double component_gap;      /* voxels between packed components; default 10 */
+  /* The image's orientation (README, "Orientation"), applied after the flattening exactly as
+   * `unfurl flatten` and `unfurl render` apply it; the defaults are the CLI's, so a scan's slice 0
+   * reads at the top, upright and unmirrored. A caller whose struct_size ends before these fields
+   * gets the defaults (its images turn upright: before 0.16 the map was seen from the side the
+   * normals point to, with `up` only). */
+  int32_t up_axis;            /* UNFURL_UP_*, default UNFURL_UP_NEG_Z */
+  int32_t flip;               /* UNFURL_FLIP_*, default UNFURL_FLIP_NONE */
+  int32_t flip_normals;       /* default 0; 1: view and sample from the other side of the sheet */
+  int32_t look_along_normals; /* default 1: the sheet seen looking along its normals (as Volume
+                                 Cartographer shows a segment); 0: seen from the side they point to */
 } unfurl_flatten_options_t;
 /* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
  * Thread safety: any thread. */
@@ -511,6 +532,10 @@ typedef struct unfurl_flatten_info {
   double uv_min[2]; /* bounding box of the uvs */
   double uv_max[2];
   const char* fallback_reason; /* "" without fallback; borrowed from the uv map */
+  /* The orientation applied (unfurl_flatten_options_t's up_axis ... look_along_normals). */
+  int32_t up_applied;          /* 1: turned for up_axis; 0: none asked, or the sheet hardly changes along it */
+  int32_t mirrored;            /* 1: the map was mirrored (its mesh's faces reversed to stay counter-clockwise) */
+  double orientation_rotation; /* radians, counter-clockwise, turned for up_axis */
 } unfurl_flatten_info_t;
 /* For a map from unfurl_uvmap_create: method = used_method = -1, converged = 1, the rest 0 but the
  * box. Thread safety: any thread. */
