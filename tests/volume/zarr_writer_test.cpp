@@ -255,8 +255,10 @@ TEST(ZarrWriter, IngestFromNrrdStoresTheSourceValuesAndCrop) {
   if (!checkWithZarrPython(dir / "spec.json")) GTEST_SKIP() << "zarr-python not available";
 }
 
-// A .vdb as the source: its stored values (uint8 source dtype → uint8 store), its extent.
-TEST(ZarrWriter, IngestFromVdbStoresItsVoxels) {
+// A .vdb as the source: its stored values (uint8 source dtype → uint8 store) in its own index
+// space — the store's array indices are the .vdb's voxel indices (zeros before its extent), but for
+// an axis whose extent starts below 0, which starts there with a warning.
+TEST(ZarrWriter, IngestFromVdbStoresItsVoxelsAtTheirIndices) {
   test::TempDir dir;
   const int W = 19, H = 11, D = 9;
   BuildOptions b;
@@ -264,27 +266,39 @@ TEST(ZarrWriter, IngestFromVdbStoresItsVoxels) {
   b.voxelSizeUm = 3.5;
   b.indexMin = {4, -2, 7};
   VolumeBuilder builder(W, H, b);
-  Level level0{W, H, D, {}};
+  const auto value = [](int x, int y, int z) { return float((x * 5 + y * 11 + z * 23) % 256); };
   std::vector<float> slice(std::size_t(W) * H);
   for (int z = 0; z < D; ++z) {
     for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) slice[std::size_t(y) * W + x] = float((x * 5 + y * 11 + z * 23) % 256);
-    level0.v.insert(level0.v.end(), slice.begin(), slice.end());
+      for (int x = 0; x < W; ++x) slice[std::size_t(y) * W + x] = value(x, y, z);
     builder.addSlice(z, slice.data());
   }
   writeVolume(dir / "v.vdb", builder.finish());
+  // The store: x from index 0 (4 columns of air), y from −2, z from 0 (7 slices of air).
+  const int SW = 4 + W, SH = H, SD = 7 + D;
+  Level level0{SW, SH, SD, {}};
+  for (int z = 0; z < SD; ++z)
+    for (int y = 0; y < SH; ++y)
+      for (int x = 0; x < SW; ++x) level0.v.push_back(x >= 4 && z >= 7 ? value(x - 4, y, z - 7) : 0.0f);
   ZarrVolumeOptions o;
   o.chunks = {4, 8, 16};
   const ZarrIngestResult r = ingestToZarr(dir / "v.vdb", dir / "v.zarr", {}, o);
   EXPECT_EQ(r.source.format, "vdb");
-  EXPECT_EQ(r.zarr.levelDims[0], (std::array<int, 3>{W, H, D}));
+  EXPECT_EQ(r.zarr.levelDims[0], (std::array<int, 3>{SW, SH, SD}));
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("starts at index (4, -2, 7), below 0"), std::string::npos) << r.warnings[0];
+  // Sampled through the reader: the .vdb's voxel (x, y, z) is the store's (x, y + 2, z).
+  const Volume vdb = openVolume(dir / "v.vdb"), zarr = openZarrVolume((dir / "v.zarr").string());
+  Sampler sv = vdb.sampler(Interpolation::Nearest), sz = zarr.sampler(Interpolation::Nearest);
+  for (const Vec3d p : {Vec3d{4, -2, 7}, Vec3d{10, 3, 12}, Vec3d{22, 8, 15}})
+    EXPECT_EQ(sz.sampleIndex(p + Vec3d{0, 2, 0}), sv.sampleIndex(p)) << p.x << " " << p.y << " " << p.z;
   writeRaw(dir / "l0.raw", level0, ZarrDtype::UInt8);
   const Json spec = {{"store", (dir / "v.zarr").string()},
                      {"dtype", "uint8"},
                      {"chunks", {4, 8, 16}},
                      {"voxel_size", 3.5},
                      {"compressor", {{"id", "blosc"}, {"cname", "zstd"}}},
-                     {"levels", {{{"path", "0"}, {"shape", {D, H, W}}, {"raw", (dir / "l0.raw").string()}}}}};
+                     {"levels", {{{"path", "0"}, {"shape", {SD, SH, SW}}, {"raw", (dir / "l0.raw").string()}}}}};
   std::ofstream(dir / "spec.json") << spec.dump();
   if (!checkWithZarrPython(dir / "spec.json")) GTEST_SKIP() << "zarr-python not available";
 }

@@ -18,7 +18,10 @@ bool isVdb(const std::filesystem::path& p) {
   return ext == ".vdb";
 }
 
-// A .vdb as slices (x fastest), over its extent.
+// A .vdb as slices (x fastest) in its own index space: slice z, row y, column x are its voxel
+// (x, y, z), from index 0 to the end of its extent (air before the extent is stored as 0), so the
+// store's array indices are the coordinates its segments use. An extent that starts below 0 starts
+// the store there instead, with a warning (a zarr array has no negative indices).
 class VdbSlices final : public detail::SliceSource {
 public:
   explicit VdbSlices(const std::filesystem::path& path) : m_volume(openVolume(path)) {
@@ -26,9 +29,18 @@ public:
     m_info.path = path;
     m_info.format = "vdb";
     m_info.dtype = v.sourceDtype.empty() ? "float32" : v.sourceDtype;
-    m_info.width = v.dims[0], m_info.height = v.dims[1], m_info.depth = v.dims[2];
+    for (int a = 0; a < 3; ++a) m_min[std::size_t(a)] = std::min(0, v.indexMin[std::size_t(a)]);
+    m_info.width = v.indexMin[0] + v.dims[0] - m_min[0];
+    m_info.height = v.indexMin[1] + v.dims[1] - m_min[1];
+    m_info.depth = v.indexMin[2] + v.dims[2] - m_min[2];
     m_info.voxelSizeUm = v.voxelSizeUm;
-    m_min = v.indexMin;
+    if (m_min != std::array<int, 3>{0, 0, 0}) {
+      m_info.warnings.push_back("the volume's extent starts at index (" + std::to_string(v.indexMin[0]) + ", " +
+                                std::to_string(v.indexMin[1]) + ", " + std::to_string(v.indexMin[2]) +
+                                "), below 0: the store's voxel (0, 0, 0) is its voxel (" + std::to_string(m_min[0]) +
+                                ", " + std::to_string(m_min[1]) + ", " + std::to_string(m_min[2]) +
+                                "); shift segments by the opposite to render them from it");
+    }
   }
   void readSlice(int z, float* out) override {
     Sampler s = m_volume.sampler(Interpolation::Nearest);
