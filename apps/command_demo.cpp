@@ -41,6 +41,20 @@ int runDemo(const std::vector<std::string>& arguments) {
   const std::optional<phantom::DemoMerge>& merge = demo.merge;
   if (args.json()) {
     Json j = phantomJson(dir, run, flat, seconds);
+    if (demo.zarr) {
+      const phantom::DemoZarr& z = *demo.zarr;
+      j["zarr"] = {{"store", z.store.string()},
+                   {"chunks_written", z.chunksWritten},
+                   {"bytes_written", z.bytesWritten},
+                   {"bytes_raw", z.bytesRaw},
+                   {"segment", z.segment},
+                   {"pixels", z.pixels},
+                   {"differing", z.differing},
+                   {"max_difference", z.maxDifference},
+                   {"write_seconds", z.writeSeconds},
+                   {"render_seconds_vdb", z.vdbSeconds},
+                   {"render_seconds_zarr", z.zarrSeconds}};
+    }
     if (merge) {
       const auto rmsOf = [](const merge::MergeResult& r) { return r.seamRms; };
       Json pairs = Json::array();
@@ -89,6 +103,20 @@ int runDemo(const std::vector<std::string>& arguments) {
       out.say(line);
     }
   }
+  if (demo.zarr) {
+    const phantom::DemoZarr& z = *demo.zarr;
+    out.say("");
+    std::snprintf(line, sizeof line, "wrote the volume as OME-Zarr: %s (%llu chunks, %.1f MB, %.1f MB raw) in %.2f s",
+                  z.store.c_str(), (unsigned long long)z.chunksWritten, double(z.bytesWritten) / 1e6,
+                  double(z.bytesRaw) / 1e6, z.writeSeconds);
+    out.say(line);
+    std::snprintf(line, sizeof line, "%s's ink band rendered from it (%.2f s) and from the .vdb (%.2f s): %s",
+                  z.segment.c_str(), z.zarrSeconds, z.vdbSeconds, z.differing == 0 ? "identical" : "DIFFERENT");
+    std::string text = line;
+    std::snprintf(line, sizeof line, " (%llu of %llu pixels differ, max %.3g)", (unsigned long long)z.differing,
+                  (unsigned long long)z.pixels, z.maxDifference);
+    out.say(text + line);
+  }
   out.say("");
   if (merge) {
     const phantom::DemoMerge& m = *merge;
@@ -115,7 +143,8 @@ int runDemo(const std::vector<std::string>& arguments) {
   }
   out.say("");
   out.say("The demo ran the whole pipeline: phantom geometry (written as OBJ, read back and diagnosed), CT");
-  out.say("volume with ground-truth ink, ABF++ flattening, rendering, and merging with the seam measured.");
+  out.say("volume with ground-truth ink, ABF++ flattening, rendering (from the .vdb and from OME-Zarr), and");
+  out.say("merging with the seam measured.");
 
   std::snprintf(line, sizeof line, "done in %.2f s, wrote %s", seconds, (dir / "phantom.json").c_str());
   out.say(line);

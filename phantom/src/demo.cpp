@@ -1,5 +1,5 @@
 // The demo's stages over a written phantom (unfurl/phantom/demo.hpp): flattening, rendering with
-// the ground-truth checks, merging.
+// the ground-truth checks, the volume as OME-Zarr rendered like the .vdb, merging.
 #include "unfurl/phantom/demo.hpp"
 
 #include <algorithm>
@@ -11,6 +11,7 @@
 #include "unfurl/core/image.hpp"
 #include "unfurl/flatten/uv_map.hpp"
 #include "unfurl/merge/seam_report.hpp"
+#include "unfurl/volume/zarr_write.hpp"
 
 namespace unfurl::phantom {
 
@@ -230,6 +231,62 @@ DemoMerge mergeDemoSegments(const std::filesystem::path& dir, const PhantomRun& 
 }
 
 // Per segment of a merge: the largest relative change of its L2 stretch against its own flattening.
+DemoZarr zarrDemoCheck(const std::filesystem::path& dir, const PhantomRun& run,
+                       const std::vector<FlattenedSegment>& flat, const Progress& progress) {
+  DemoZarr z;
+  if (flat.empty()) return z;
+  const auto seconds = [](std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  auto t0 = std::chrono::steady_clock::now();
+  volume::ZarrVolumeOptions options;
+  options.dtype = volume::ZarrDtype::Float32;
+  options.voxelSizeUm = run.volume ? run.volume->voxelSizeUm : 1.0;
+  options.overwrite = true;  // a second demo into the same folder
+  const volume::ZarrIngestResult written =
+      volume::ingestToZarr(dir / "volume.vdb", dir / "volume.zarr", {}, options, progress.sub(0.0, 0.5));
+  z.writeSeconds = seconds(t0);
+  z.store = written.zarr.path;
+  z.chunksWritten = written.zarr.chunksWritten;
+  z.bytesWritten = written.zarr.bytesWritten;
+  z.bytesRaw = written.zarr.bytesRaw;
+
+  const FlattenedSegment& f = flat.front();
+  z.segment = f.name;
+  segment::Mesh mesh = run.segments.front().mesh;
+  if (!f.result.orientedFaces.empty()) mesh.faces = f.result.orientedFaces;
+  if (!f.normals.empty()) mesh.normals = f.normals;
+  // Covered pixels in tile order (the sink sees tiles in row-major order on either volume).
+  const auto render = [&](const std::filesystem::path& path, const Progress& part, double& took) {
+    std::vector<float> values;
+    texture::RenderOptions band = inkBand(run);
+    band.progress = part;
+    t0 = std::chrono::steady_clock::now();
+    texture::renderTiles(volume::openAnyVolume(path.string()), mesh, f.result.map, band,
+                         [&](const texture::RenderedTile& t) {
+                           const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
+                           for (std::size_t i = 0; i < n; ++i) {
+                             if (t.mask[i]) values.push_back(t.values[i]);
+                           }
+                         });
+    took = seconds(t0);
+    return values;
+  };
+  const std::vector<float> fromVdb = render(dir / "volume.vdb", progress.sub(0.5, 0.75), z.vdbSeconds);
+  const std::vector<float> fromZarr = render(z.store, progress.sub(0.75, 1.0), z.zarrSeconds);
+  z.pixels = fromVdb.size();
+  if (fromZarr.size() != fromVdb.size()) {
+    z.differing = std::max(fromVdb.size(), fromZarr.size());  // not even the same coverage
+    return z;
+  }
+  for (std::size_t i = 0; i < fromVdb.size(); ++i) {
+    const double d = std::abs(double(fromZarr[i]) - double(fromVdb[i]));
+    if (fromZarr[i] != fromVdb[i]) ++z.differing;
+    z.maxDifference = std::max(z.maxDifference, d);
+  }
+  return z;
+}
+
 double largestL2Change(const merge::MergeResult& r) {
   double worst = 0.0;
   for (const auto& s : r.segments) worst = std::max(worst, std::abs(s.l2 / s.independentL2 - 1.0));
@@ -241,8 +298,9 @@ DemoResult runDemo(const std::filesystem::path& dir, const PhantomSetup& setup, 
   r.flattened = flattenDemoSegments(r.phantom, progress.sub(0.2, r.phantom.volume ? 0.5 : 1.0));
   if (r.phantom.volume) {
     renderDemoSegments(dir, r.phantom, r.flattened, progress.sub(0.5, 0.7));
+    r.zarr = zarrDemoCheck(dir, r.phantom, r.flattened, progress.sub(0.7, 0.75));
     if (r.flattened.size() >= 2)
-      r.merge = mergeDemoSegments(dir, r.phantom, r.flattened, setup, progress.sub(0.7, 1.0));
+      r.merge = mergeDemoSegments(dir, r.phantom, r.flattened, setup, progress.sub(0.75, 1.0));
   }
   return r;
 }

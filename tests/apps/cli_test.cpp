@@ -196,6 +196,12 @@ TEST(CliDemo, WritesTheDiagnosedPhantomSegments) {
     EXPECT_TRUE(fs::exists(fs::path(s["render"]["layers"].get<std::string>()) / "12.tif")) << s["name"];
   }
   // The segments merged into one canvas, and the bumped sheet's seam closed by seam-aware flattening.
+  // The volume as OME-Zarr renders the first segment exactly as the .vdb does.
+  ASSERT_TRUE(j.contains("zarr"));
+  EXPECT_TRUE(fs::exists(fs::path(j["zarr"]["store"].get<std::string>()) / ".zattrs"));
+  EXPECT_GT(j["zarr"]["pixels"].get<int>(), 1000);
+  EXPECT_EQ(j["zarr"]["differing"].get<int>(), 0);
+  EXPECT_EQ(j["zarr"]["segment"], j["segments"][0]["name"]);
   ASSERT_TRUE(j.contains("merge"));
   const auto& m = j["merge"];
   EXPECT_TRUE(fs::exists(m["texture"].get<std::string>()));

@@ -117,6 +117,20 @@ std::vector<FlattenedSegment> flattenDemoSegments(const PhantomRun& run, const P
 void renderDemoSegments(const std::filesystem::path& dir, const PhantomRun& run, std::vector<FlattenedSegment>& flat,
                         const Progress& progress = {});
 
+/// The demo's zarr stage: the phantom volume written as OME-Zarr (dir/volume.zarr: the .vdb's
+/// voxels as float32, one level, Blosc zstd bitshuffle) and the first segment's ink band rendered
+/// from the store and from the .vdb, compared sample for sample.
+struct DemoZarr {
+  std::filesystem::path store;
+  std::uint64_t chunksWritten = 0, bytesWritten = 0, bytesRaw = 0;
+  std::string segment;                      ///< the segment rendered both ways
+  std::uint64_t pixels = 0, differing = 0;  ///< covered pixels compared; those whose values differ
+  double maxDifference = 0.0;               ///< largest |zarr − vdb| over them
+  double vdbSeconds = 0.0, zarrSeconds = 0.0, writeSeconds = 0.0;
+};
+DemoZarr zarrDemoCheck(const std::filesystem::path& dir, const PhantomRun& run,
+                       const std::vector<FlattenedSegment>& flat, const Progress& progress = {});
+
 /// The demo's merge stages: its own segments merged and rendered as one canvas (merged.tif,
 /// merged.png, merged_sources.tif, merge/seams.json with a heatmap per pair), and 4 segments of the
 /// same spiral with bumps merged with independent and with seam-aware flattenings.
@@ -131,6 +145,7 @@ double largestL2Change(const merge::MergeResult& result);
 struct DemoResult {
   PhantomRun phantom;
   std::vector<FlattenedSegment> flattened;
+  std::optional<DemoZarr> zarr;    ///< with the volume
   std::optional<DemoMerge> merge;  ///< with the volume and at least two segments
 };
 DemoResult runDemo(const std::filesystem::path& dir, const PhantomSetup& setup, const Progress& progress = {});
