@@ -1,5 +1,6 @@
 // The CLI on a zarr store written by zarr-python: `info`, and `render --volume X.zarr` giving the
-// same pixels as the same data ingested to .vdb, for every interpolation; --level and a bad level.
+// same pixels as the same data ingested to .vdb, for every interpolation; --level and a bad level;
+// the same store over HTTP (a loopback server) with --cache-dir, whose second run fetches nothing.
 
 #include <gtest/gtest.h>
 
@@ -9,6 +10,7 @@
 
 #include "test_support.hpp"
 #include "unfurl/core/tiled_image.hpp"
+#include "zarr_http_server.hpp"
 
 namespace unfurl {
 namespace {
@@ -21,14 +23,23 @@ int run(const std::string& args, const fs::path& log) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
+// Writes scan.zarr (OME-Zarr, 2 levels), scan.nrrd (the same voxels) and plane.obj into d; false
+// when /usr/bin/python3 lacks zarr-python.
+bool writeZarrData(const fs::path& d) {
+  if (std::system("/usr/bin/python3 -c 'import zarr, numcodecs' >/dev/null 2>&1") != 0) return false;
+  EXPECT_EQ(
+      std::system(("/usr/bin/python3 '" UNFURL_TEST_SOURCE_DIR "/cli_zarr_data.py' '" + d.string() + "'").c_str()), 0);
+  return true;
+}
+
+#define UNFURL_REQUIRE_ZARR_DATA(d) \
+  if (!writeZarrData(d))            \
+  GTEST_SKIP() << "/usr/bin/python3 lacks zarr / numcodecs (install python3-zarr python3-numcodecs)"
+
 TEST(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
-  if (std::system("/usr/bin/python3 -c 'import zarr, numcodecs' >/dev/null 2>&1") != 0) {
-    GTEST_SKIP() << "/usr/bin/python3 lacks zarr / numcodecs (install python3-zarr python3-numcodecs)";
-  }
   test::TempDir tmp;
   const fs::path d = tmp.path();
-  ASSERT_EQ(
-      std::system(("/usr/bin/python3 '" UNFURL_TEST_SOURCE_DIR "/cli_zarr_data.py' '" + d.string() + "'").c_str()), 0);
+  UNFURL_REQUIRE_ZARR_DATA(d);
   const std::string zarr = "'" + (d / "scan.zarr").string() + "'", vdb = "'" + (d / "scan.vdb").string() + "'";
   const std::string mesh = "'" + (d / "plane.obj").string() + "'";
   ASSERT_EQ(run("ingest '" + (d / "scan.nrrd").string() + "' -o " + vdb + " --quiet", d / "log"), 0)
@@ -70,6 +81,48 @@ TEST(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
       3);
   EXPECT_NE(test::readFile(d / "log").find("2 levels"), std::string::npos) << test::readFile(d / "log");
   EXPECT_FALSE(fs::exists(d / "bad.tif"));
+}
+
+TEST(CliZarr, RemoteRenderEqualsTheLocalOneAndItsCacheDirServesTheSecondRun) {
+  test::TempDir tmp;
+  const fs::path d = tmp.path();
+  UNFURL_REQUIRE_ZARR_DATA(d);
+  const std::string mesh = " --mesh '" + (d / "plane.obj").string() + "' --quiet -o ";
+  ASSERT_EQ(run("render --volume '" + (d / "scan.zarr").string() + "'" + mesh + "'" + (d / "local.tif").string() + "'",
+                d / "log"),
+            0)
+      << test::readFile(d / "log");
+  test::ZarrHttpServer server(d);
+  const std::string remote = "render --volume '" + server.url("scan.zarr") + "' --cache-dir '" +
+                             (d / "cache").string() + "' --transfers 4" + mesh;
+  for (const char* name : {"first.tif", "second.tif"}) {
+    SCOPED_TRACE(name);
+    server.configure({{"fault", "none"}});  // resets the counters
+    ASSERT_EQ(run(remote + "'" + (d / name).string() + "'", d / "log"), 0) << test::readFile(d / "log");
+    // The same pixels (the TIFF's metadata names the volume, here its URL).
+    const ImageF remote = readTiffAsFloat(d / name), local = readTiffAsFloat(d / "local.tif");
+    ASSERT_EQ(remote.width(), local.width());
+    ASSERT_EQ(remote.height(), local.height());
+    std::size_t differ = 0;
+    for (int y = 0; y < local.height(); ++y) {
+      for (int x = 0; x < local.width(); ++x) differ += remote.at(x, y) != local.at(x, y);
+    }
+    EXPECT_EQ(differ, 0u);
+    if (std::string(name) == "first.tif") {
+      EXPECT_GT(server.stats()["files"].get<int>(), 0);
+    } else {
+      EXPECT_EQ(server.stats()["files"].get<int>(), 0) << server.stats().dump();  // all from the cache
+    }
+  }
+  EXPECT_FALSE(fs::is_empty(d / "cache"));
+  // Without the cache a stopped server is an error naming the URL, and no image is left.
+  server.stop();
+  EXPECT_EQ(run("render --volume '" + server.url("scan.zarr") + "'" + mesh + "'" + (d / "offline.tif").string() + "'",
+                d / "log"),
+            4)  // an I/O error
+      << test::readFile(d / "log");
+  EXPECT_NE(test::readFile(d / "log").find("127.0.0.1"), std::string::npos) << test::readFile(d / "log");
+  EXPECT_FALSE(fs::exists(d / "offline.tif"));
 }
 
 }  // namespace

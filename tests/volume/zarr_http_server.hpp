@@ -64,6 +64,16 @@ public:
   /// {"requests", "files", "faults", "by_path"}.
   nlohmann::json stats() { return nlohmann::json::parse(request("/__stats", "")); }
 
+  /// Ends the server (the destructor does too): its URLs refuse connections from then on.
+  void stop() {
+    if (m_stdin >= 0) close(m_stdin), m_stdin = -1;
+    if (m_pid > 0) {
+      kill(m_pid, SIGTERM);
+      waitpid(m_pid, nullptr, 0);
+      m_pid = -1;
+    }
+  }
+
 private:
   static size_t collect(char* data, size_t size, size_t n, void* user) {
     static_cast<std::string*>(user)->append(data, size * n);
@@ -82,15 +92,6 @@ private:
     curl_easy_cleanup(e);
     if (code != CURLE_OK) throw std::runtime_error("control request " + path + " failed");
     return out;
-  }
-
-  void stop() {
-    if (m_stdin >= 0) close(m_stdin), m_stdin = -1;
-    if (m_pid > 0) {
-      kill(m_pid, SIGTERM);
-      waitpid(m_pid, nullptr, 0);
-      m_pid = -1;
-    }
   }
 
   pid_t m_pid = -1;
