@@ -26,3 +26,29 @@ target_compile_definitions(bench_zarr PRIVATE
 # .vdb vs local zarr (blosc zstd) sampler throughput, cold and warm; writes its zarr store with c-blosc.
 add_executable(bench_zarr_sampler zarr_sampler_bench.cpp)
 target_link_libraries(bench_zarr_sampler PRIVATE unfurl_volume unfurl_blosc)
+
+# The phantom rendered from OME-Zarr (local, cold and warm, peak RSS per output size; loopback
+# HTTP with 1 and 16 transfers) beside the same render from .vdb.
+add_executable(bench_zarr_render zarr_render_bench.cpp)
+target_link_libraries(bench_zarr_render PRIVATE unfurl_texture unfurl_phantom)
+target_compile_definitions(bench_zarr_render PRIVATE
+  UNFURL_ZARR_HTTP_SERVER="${PROJECT_SOURCE_DIR}/tests/volume/zarr_http_server.py")
+
+# Short runs of the benchmarks whose reports must show what they compare (label bench): the cold
+# sampler beside the warm one, the iostream baseline with the same repeats as unfurl's reader,
+# other tools' figures marked as quoted. They check the report's shape, never a time.
+if(UNFURL_BUILD_TESTS)
+  add_test(NAME bench_volume_sampler_reports_cold_beside_warm COMMAND bench_volume_sampler 1 lines)
+  set_tests_properties(bench_volume_sampler_reports_cold_beside_warm PROPERTIES LABELS bench
+    PASS_REGULAR_EXPRESSION "unfurl warm +unfurl cold.*cold: a new sampler per pass.*\nlines +[0-9]+ +[0-9.]+ +[0-9.]+"
+    FAIL_REGULAR_EXPRESSION "MISMATCH")
+  add_test(NAME bench_mesh_io_gives_the_baseline_the_same_repeats
+    COMMAND bench_mesh_io 2000 ${CMAKE_CURRENT_BINARY_DIR}/mesh_io_smoke)
+  set_tests_properties(bench_mesh_io_gives_the_baseline_the_same_repeats PROPERTIES LABELS bench
+    PASS_REGULAR_EXPRESSION "read  sheet.obj \\(unfurl, best of 3\\).*read  sheet.obj \\(iostream baseline, best of 3\\)"
+    FAIL_REGULAR_EXPRESSION "!! read")
+  add_test(NAME bench_flatten_labels_other_tools_figures_as_quoted
+    COMMAND bench_flatten --max-faces 2000 --methods lscm --shared ${CMAKE_CURRENT_BINARY_DIR}/no-shared-data)
+  set_tests_properties(bench_flatten_labels_other_tools_figures_as_quoted PROPERTIES LABELS bench
+    PASS_REGULAR_EXPRESSION "Baselines QUOTED, not measured by this benchmark.*\\[quoted\\] 1 M-face sheet, ABF\\+\\+: OpenABF")
+endif()

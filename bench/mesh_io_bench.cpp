@@ -94,13 +94,13 @@ int main(int argc, char** argv) {
     row(label.c_str(), w, mbOf(path));
     std::size_t faces = 0;
     const double r = timeBest([&] { faces = readMesh(path).mesh.faceCount(); });
-    label = std::string("read  ") + name + " (unfurl)";
+    label = std::string("read  ") + name + " (unfurl, best of 3)";
     row(label.c_str(), r, 0);
     if (faces != mesh.faceCount()) std::printf("  !! read %zu faces\n", faces);
     if (std::string(name) == "sheet.obj") {
       // The same repeats as unfurl's read (best of 3): the baseline gets the same warm cache.
       const double b = timeBest([&] { faces = baselineIostreamObj(path); });
-      row("read  sheet.obj (iostream baseline)", b, 0);
+      row("read  sheet.obj (iostream baseline, best of 3)", b, 0);
     }
   }
   std::printf("\n");
