@@ -29,7 +29,7 @@ int runRender(const std::vector<std::string>& arguments) {
 }
 
 int runRenderWith(const std::vector<std::string>& arguments, const MeshRenderBackend& backend, bool report,
-                  const std::vector<OptionSpec>& extraOptions) {
+                  const std::vector<OptionSpec>& extraOptions, Json* summaryOut) {
   std::vector<OptionSpec> specs = kUvOptions;
   const std::vector<OptionSpec> own = {
       {"volume", 'v', "V.vdb", "the volume (index space = the mesh's coordinates)"},
@@ -95,13 +95,14 @@ int runRenderWith(const std::vector<std::string>& arguments, const MeshRenderBac
                   {"tifxyz_scale", flat.tifxyzScaleJson},
                   {"warnings", flat.warnings}};
   for (const auto& [key, value] : backendSummary.items()) summary[key] = value;
-  reportRender(args, out, s, vol, r, {"mesh", meshPath.string()},
-               {{"clamp_to_neighbours", options.clampToNeighbours},
-                {"neighbours", neighbourPaths},
-                {"flatten", flat.flattenJson},
-                {"orientation", flat.orientationJson},
-                {"tifxyz_scale", flat.tifxyzScaleJson}},
-               summary, start);
+  const Json reported = reportRender(args, out, s, vol, r, {"mesh", meshPath.string()},
+                                     {{"clamp_to_neighbours", options.clampToNeighbours},
+                                      {"neighbours", neighbourPaths},
+                                      {"flatten", flat.flattenJson},
+                                      {"orientation", flat.orientationJson},
+                                      {"tifxyz_scale", flat.tifxyzScaleJson}},
+                                     summary, start);
+  if (summaryOut != nullptr) *summaryOut = reported;
   return kExitOk;
 }
 

@@ -333,7 +333,7 @@ texture::RenderResult runRenderSettings(
 // The end both commands share: the JSON sidecar beside the texture (inputs, options, sizes, version)
 // and the summary (--json or a human line). `input` is the geometry's key and path ("mesh" or "ppm");
 // the extras go after the sampling options in the sidecar and after "filter" in the summary.
-void reportRender(const Args& args, const Output& out, const RenderSettings& s, const volume::Volume& vol,
+Json reportRender(const Args& args, const Output& out, const RenderSettings& s, const volume::Volume& vol,
                   const texture::RenderResult& r, const std::pair<std::string, std::string>& input,
                   const Json& sidecarExtras, const Json& summaryExtras, double start) {
   const texture::RenderOptions& options = s.options;
@@ -371,36 +371,36 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
   }
   writeTextFile(s.sidecar.string(), sidecar.dump(2) + "\n");
   const double megapixels = double(r.grid.width) * double(r.grid.height) / 1e6;
+  Json j;
+  j["output"] = s.target.string();
+  j["width"] = r.grid.width;
+  j["height"] = r.grid.height;
+  j["tiles"] = r.grid.tilesX() * r.grid.tilesY();
+  j["covered_pixels"] = r.coveredPixels;
+  j["pixels_valid"] = r.coveredPixels;  // FORMATS.md's name for the covered pixels
+  j["threads"] = tbb::this_task_arena::max_concurrency();
+  j["samples"] = r.samples;
+  j["min"] = r.minValue;
+  j["max"] = r.maxValue;
+  j["method"] = texture::renderMethodName(options.method);
+  j["filter"] = texture::filterName(options.filter);
+  for (const auto& [key, value] : summaryExtras.items())
+    if (key != "warnings") j[key] = value;
+  j["warnings"] = warnings;
+  j["render_seconds"] = r.seconds;
+  j["megapixels_per_second"] = r.seconds > 0 ? megapixels / r.seconds : 0.0;
+  j["seconds"] = seconds;
+  j["peak_rss_mb"] = peakRssMb();
+  if (!s.output.previewPath.empty()) j["preview"] = s.output.previewPath.string();
+  if (!s.output.spacingPath.empty()) {
+    j["spacing"] = s.output.spacingPath.string();
+    j["spacing_hits"] = r.spacingHits;
+  }
+  if (!s.output.spacingBackPath.empty()) {
+    j["spacing_back"] = s.output.spacingBackPath.string();
+    j["spacing_back_hits"] = r.spacingBackHits;
+  }
   if (args.json()) {
-    Json j;
-    j["output"] = s.target.string();
-    j["width"] = r.grid.width;
-    j["height"] = r.grid.height;
-    j["tiles"] = r.grid.tilesX() * r.grid.tilesY();
-    j["covered_pixels"] = r.coveredPixels;
-    j["pixels_valid"] = r.coveredPixels;  // FORMATS.md's name for the covered pixels
-    j["threads"] = tbb::this_task_arena::max_concurrency();
-    j["samples"] = r.samples;
-    j["min"] = r.minValue;
-    j["max"] = r.maxValue;
-    j["method"] = texture::renderMethodName(options.method);
-    j["filter"] = texture::filterName(options.filter);
-    for (const auto& [key, value] : summaryExtras.items())
-      if (key != "warnings") j[key] = value;
-    j["warnings"] = warnings;
-    j["render_seconds"] = r.seconds;
-    j["megapixels_per_second"] = r.seconds > 0 ? megapixels / r.seconds : 0.0;
-    j["seconds"] = seconds;
-    j["peak_rss_mb"] = peakRssMb();
-    if (!s.output.previewPath.empty()) j["preview"] = s.output.previewPath.string();
-    if (!s.output.spacingPath.empty()) {
-      j["spacing"] = s.output.spacingPath.string();
-      j["spacing_hits"] = r.spacingHits;
-    }
-    if (!s.output.spacingBackPath.empty()) {
-      j["spacing_back"] = s.output.spacingBackPath.string();
-      j["spacing_back_hits"] = r.spacingBackHits;
-    }
     printJson(j);
   } else {
     char line[300];
@@ -410,6 +410,7 @@ void reportRender(const Args& args, const Output& out, const RenderSettings& s, 
                   r.seconds > 0 ? megapixels / r.seconds : 0.0, seconds);
     out.say(line);
   }
+  return j;
 }
 
 }  // namespace unfurl::cli

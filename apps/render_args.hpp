@@ -78,8 +78,8 @@ texture::RenderResult runRenderSettings(
 /// The end `render` and `ppm import` share: the JSON sidecar beside the texture (inputs, options,
 /// sizes, version) and the summary (--json or a human line). `input` is the geometry's key and path
 /// ("mesh" or "ppm"); the extras go after the sampling options in the sidecar and after "filter" in
-/// the summary.
-void reportRender(const Args& args, const Output& out, const RenderSettings& s, const volume::Volume& vol,
+/// the summary. Returns the summary (what --json prints).
+Json reportRender(const Args& args, const Output& out, const RenderSettings& s, const volume::Volume& vol,
                   const texture::RenderResult& r, const std::pair<std::string, std::string>& input,
                   const Json& sidecarExtras, const Json& summaryExtras, double start);
 
@@ -98,7 +98,8 @@ using MeshRenderBackend = std::function<texture::RenderResult(const MeshRenderJo
 /// `unfurl render ARGS` with the rendering done by `backend`. report = false: no progress bar, no
 /// sidecar and no summary (an MPI worker rank, whose backend writes nothing itself).
 /// `extraOptions`: options of the backend's own, accepted after render's.
+/// `summary`: receives the --json summary (with report; e.g. unfurl-mpi batch's per-job record).
 int runRenderWith(const std::vector<std::string>& arguments, const MeshRenderBackend& backend, bool report,
-                  const std::vector<OptionSpec>& extraOptions = {});
+                  const std::vector<OptionSpec>& extraOptions = {}, Json* summary = nullptr);
 
 }  // namespace unfurl::cli

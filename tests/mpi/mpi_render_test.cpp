@@ -1,6 +1,7 @@
 // unfurl-mpi render under mpirun: every output file byte-identical to `unfurl render`'s on 1, 2 and
 // 4 ranks (TIFF with mask and preview, layer stacks as zarr and TIFF folders, zarr images); a rank
-// that dies stops the job with a message naming it and its unit.
+// that dies stops the job with a message naming it and its unit; `batch` of a manifest equals its
+// jobs run one by one.
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -10,6 +11,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "cli_runner.hpp"
@@ -231,6 +233,79 @@ TEST_F(MpiRender, ResumeIsRefusedForOutputsThatCannotResume) {
   const RunResult r = runMpi(2, renderArgs("-o " + quote((dir / "x.tif").string()) + " --resume"));
   EXPECT_EQ(r.code, 3) << r.err;
   EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+}
+
+// A manifest of the phantom's segments (TIFF, zarr image, zarr layer stack): the batch on 2 ranks
+// writes what `unfurl render` writes for each job, and one summary with a record per job.
+TEST_F(MpiRender, BatchOfAManifestEqualsTheJobsRunOneByOne) {
+  test::TempDir dir;
+  const std::string volume = (s_dir->path() / "volume.vdb").string();
+  const auto segment = [&](int i) {
+    return (s_dir->path() / "segments" / ("segment_0" + std::to_string(i) + ".obj")).string();
+  };
+  struct Job {
+    std::string name, segment, outputKey, output, options;
+  };
+  const std::vector<Job> jobs = {{"a", segment(0), "output", "a.tif", "--scale 2 --tile 64 -r 3"},
+                                 {"b", segment(1), "output", "b.zarr", "--scale 2 --tile 64 --direction 1"},
+                                 {"c", segment(0), "layers", "c.zarr", "--layer-count 3 --tile 64"}};
+  std::string manifest = "{\"jobs\": [";
+  fs::create_directories(dir / "single");
+  for (std::size_t k = 0; k < jobs.size(); ++k) {
+    const Job& j = jobs[k];
+    const std::string flag = j.outputKey == "output" ? "-o" : "--layers";
+    const RunResult single = runCli("render --volume " + quote(volume) + " --mesh " + quote(j.segment) + " " + flag +
+                                    " " + quote((dir / "single" / j.output).string()) + " " + j.options + " -q");
+    ASSERT_EQ(single.code, 0) << single.err;
+    std::string options = "[";
+    std::istringstream words(j.options);
+    for (std::string w; words >> w;) options += (options.size() > 1 ? ", \"" : "\"") + w + "\"";
+    manifest += std::string(k ? ", " : "") + "{\"name\": \"" + j.name + "\", \"volume\": \"" + volume +
+                "\", \"segment\": \"" + j.segment + "\", \"" + j.outputKey + "\": \"" +
+                (dir / "batch" / j.output).string() + "\", \"options\": " + options + "]}";
+  }
+  manifest += "]}";
+  test::writeFile(dir / "manifest.json", manifest);
+  fs::create_directories(dir / "batch");
+  const RunResult r = runMpi(2, "batch " + quote((dir / "manifest.json").string()) + " -o " +
+                                    quote((dir / "summary.json").string()) + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const Job& j : jobs) {
+    const auto want = filesUnder(dir / "single" / j.output);
+    const auto got = filesUnder(dir / "batch" / j.output);
+    ASSERT_FALSE(want.empty()) << j.output;
+    ASSERT_EQ(got.size(), want.size()) << j.output;
+    for (const auto& [name, bytes] : want)
+      EXPECT_TRUE(got.count(name) && got.at(name) == bytes) << j.output << "/" << name;
+  }
+  const std::string summary = test::readFile(dir / "summary.json");
+  for (const std::string key : {"\"kind\": \"batch\"", "\"ranks\": 2", "\"name\": \"a\"", "\"name\": \"c\"",
+                                "\"covered_pixels\"", "\"bytes_read\"", "\"units\"", "\"warnings\""}) {
+    EXPECT_NE(summary.find(key), std::string::npos) << key << " not in " << summary;
+  }
+  EXPECT_NE(r.out.find("\"kind\": \"batch\""), std::string::npos) << r.out;  // --json: the same summary
+  // --resume: every output is there, so every job is skipped and nothing is rewritten.
+  const RunResult again = runMpi(2, "batch " + quote((dir / "manifest.json").string()) + " --resume --json");
+  ASSERT_EQ(again.code, 0) << again.err;
+  int skipped = 0;
+  for (std::size_t at = again.out.find("\"skipped\": true"); at != std::string::npos;
+       at = again.out.find("\"skipped\": true", at + 1))
+    ++skipped;
+  EXPECT_EQ(skipped, 3) << again.out;
+}
+
+TEST_F(MpiRender, BatchRefusesABadManifestNamingTheJobAndTheField) {
+  test::TempDir dir;
+  test::writeFile(dir / "m.json",
+                  "{\"jobs\": [{\"volume\": \"v.vdb\", \"segment\": \"s.obj\", \"output\": \"o.tif\"}, "
+                  "{\"volume\": \"v.vdb\", \"output\": \"o.tif\"}]}");
+  const RunResult r = runMpi(2, "batch " + quote((dir / "m.json").string()));
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("jobs[1]: \"segment\""), std::string::npos) << r.err;
+  test::writeFile(dir / "n.json", "{\"jobs\": []}");
+  const RunResult empty = runMpi(1, "batch " + quote((dir / "n.json").string()));
+  EXPECT_EQ(empty.code, 3) << empty.err;
+  EXPECT_NE(empty.err.find("no jobs"), std::string::npos) << empty.err;
 }
 
 }  // namespace

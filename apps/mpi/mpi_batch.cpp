@@ -1,0 +1,126 @@
+// unfurl-mpi batch MANIFEST.json: the manifest's render jobs one after another, each spread over
+// every rank as `unfurl-mpi render` spreads one (a large segment's tile rows over all ranks; a
+// small one is a single unit, rendered by whichever rank asks first), with one summary at the end.
+
+#include "mpi_batch.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "unfurl/core/atomic_file.hpp"
+#include "unfurl/core/error.hpp"
+
+namespace unfurl::cli::mpi {
+
+namespace {
+
+std::string jobName(const Json& job, std::size_t index) {
+  return job.contains("name") && job["name"].is_string() ? job["name"].get<std::string>()
+                                                         : "job " + std::to_string(index);
+}
+
+}  // namespace
+
+std::vector<BatchJob> readManifest(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError(path.string() + ": cannot read the manifest");
+  Json manifest;
+  try {
+    manifest = Json::parse(in);
+  } catch (const Json::parse_error& e) {
+    throw InvalidInputError(path.string() + ": not JSON: " + e.what());
+  }
+  if (!manifest.is_object() || !manifest.contains("jobs") || !manifest["jobs"].is_array()) {
+    throw InvalidInputError(path.string() + ": a manifest is an object with a \"jobs\" array");
+  }
+  std::vector<BatchJob> jobs;
+  for (std::size_t i = 0; i < manifest["jobs"].size(); ++i) {
+    const Json& job = manifest["jobs"][i];
+    const std::string where = path.string() + ": jobs[" + std::to_string(i) + "]";
+    if (!job.is_object()) throw InvalidInputError(where + ": not an object");
+    BatchJob b;
+    b.name = jobName(job, i);
+    for (const char* key : {"volume", "segment"}) {
+      if (!job.contains(key) || !job[key].is_string()) {
+        throw InvalidInputError(where + ": \"" + key + "\" (a path) is missing or not a string");
+      }
+    }
+    if (!(job.contains("output") && job["output"].is_string()) &&
+        !(job.contains("layers") && job["layers"].is_string())) {
+      throw InvalidInputError(where + ": \"output\" or \"layers\" (a path) is missing or not a string");
+    }
+    b.arguments = {"--volume", job["volume"].get<std::string>(), "--mesh", job["segment"].get<std::string>()};
+    if (job.contains("layers")) {
+      b.output = job["layers"].get<std::string>();
+      b.arguments.insert(b.arguments.end(), {"--layers", job["layers"].get<std::string>()});
+    }
+    if (job.contains("output")) {
+      b.output = job["output"].get<std::string>();
+      b.arguments.insert(b.arguments.end(), {"-o", job["output"].get<std::string>()});
+    }
+    // "options": render's options, as {"scale": 2, "clamp-to-neighbours": true} or as arguments.
+    if (job.contains("options")) {
+      const Json& o = job["options"];
+      if (o.is_object()) {
+        for (const auto& [key, value] : o.items()) {
+          if (value.is_boolean()) {
+            if (value.get<bool>()) b.arguments.push_back("--" + key);
+          } else if (value.is_string()) {
+            b.arguments.insert(b.arguments.end(), {"--" + key, value.get<std::string>()});
+          } else if (value.is_number()) {
+            b.arguments.insert(b.arguments.end(), {"--" + key, value.dump()});
+          } else {
+            throw InvalidInputError(where + ": options." + key + " must be a string, a number or a boolean");
+          }
+        }
+      } else if (o.is_array()) {
+        for (const Json& a : o) {
+          if (!a.is_string()) throw InvalidInputError(where + ": options as a list must be strings");
+          b.arguments.push_back(a.get<std::string>());
+        }
+      } else {
+        throw InvalidInputError(where + ": \"options\" must be an object or a list of arguments");
+      }
+    }
+    for (const std::string& a : b.arguments) {
+      if (a == "--json" || a == "--quiet" || a == "-q" || a == "--help" || a == "-h") {
+        throw InvalidInputError(where + ": " + a + " is the batch's own option, not a job's");
+      }
+    }
+    jobs.push_back(std::move(b));
+  }
+  if (jobs.empty()) throw InvalidInputError(path.string() + ": the manifest has no jobs");
+  return jobs;
+}
+
+Json batchJobRecord(const BatchJob& job, const Json& summary) {
+  Json r;
+  r["name"] = job.name;
+  r["skipped"] = false;
+  r["arguments"] = job.arguments;
+  for (const char* key : {"output", "width", "height", "covered_pixels", "samples", "bytes_read", "units",
+                          "units_per_rank", "render_seconds", "seconds", "warnings"}) {
+    if (summary.contains(key)) r[key] = summary[key];
+  }
+  return r;
+}
+
+std::string batchTable(const Json& records) {
+  std::ostringstream out;
+  char line[400];
+  std::snprintf(line, sizeof line, "%-20s %10s %12s %12s %8s %10s  %s\n", "job", "seconds", "pixels", "MB read",
+                "units", "warnings", "output");
+  out << line;
+  for (const Json& r : records) {
+    std::snprintf(
+        line, sizeof line, "%-20s %10.2f %12llu %12.1f %8d %10zu  %s\n", r["name"].get<std::string>().c_str(),
+        r.value("seconds", 0.0), r.value("covered_pixels", 0ull), double(r.value("bytes_read", 0ull)) / 1e6,
+        r.value("units", 0), r.contains("warnings") ? r["warnings"].size() : std::size_t(0),
+        (r.value("output", std::string()) + (r.value("skipped", false) ? " (skipped: it exists)" : "")).c_str());
+    out << line;
+  }
+  return out.str();
+}
+
+}  // namespace unfurl::cli::mpi
