@@ -27,27 +27,20 @@
 #include <string>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "unfurl/phantom/phantom_volume.hpp"
 #include "unfurl/phantom/sheet.hpp"
 #include "unfurl/texture/render.hpp"
 
 using namespace unfurl;
+using unfurl::bench::now;
+using unfurl::bench::peakRssMb;
 
 namespace {
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
-}
-
-double peakRssMb() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  }
-  return 0.0;
 }
 
 struct Setup {

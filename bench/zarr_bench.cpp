@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "unfurl/volume/ingest.hpp"
 #include "unfurl/volume/zarr_write.hpp"
 #include "zarr_store.hpp"
@@ -26,10 +27,9 @@
 namespace fs = std::filesystem;
 using namespace unfurl;
 using namespace unfurl::volume;
+using unfurl::bench::now;
 
 namespace {
-
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 struct Run {
   double seconds = 0;
@@ -85,41 +85,6 @@ std::uint64_t folderBytes(const fs::path& p) {
   return n;
 }
 
-// The loopback server (the test tree's), started on `root`.
-struct Server {
-  pid_t pid = -1;
-  int in = -1;
-  int port = 0;
-  Server(const std::string& script, const fs::path& root, const std::string& option = "") {
-    int a[2], b[2];
-    if (pipe(a) != 0 || pipe(b) != 0) return;
-    pid = fork();
-    if (pid == 0) {
-      dup2(a[0], 0);
-      dup2(b[1], 1);
-      close(a[1]);
-      close(b[0]);
-      if (option.empty())
-        execl("/usr/bin/python3", "python3", script.c_str(), root.c_str(), (char*)nullptr);
-      else
-        execl("/usr/bin/python3", "python3", script.c_str(), root.c_str(), option.c_str(), (char*)nullptr);
-      _exit(127);
-    }
-    close(a[0]);
-    close(b[1]);
-    in = a[1];
-    std::string line;
-    char c;
-    while (read(b[0], &c, 1) == 1 && c != '\n') line += c;
-    close(b[0]);
-    if (line.rfind("PORT ", 0) == 0) port = std::stoi(line.substr(5));
-  }
-  ~Server() {
-    if (in >= 0) close(in);
-    if (pid > 0) kill(pid, SIGTERM), waitpid(pid, nullptr, 0);
-  }
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -165,7 +130,7 @@ int main(int argc, char** argv) {
   std::printf("\nHTTP loopback (Python server), %zu chunks of level 0      seconds   MB/s  chunks/s\n",
               requests.size());
   for (const char* latency : {"", "--latency=0.01"}) {
-    Server server(script, dir, latency);
+    bench::LoopbackServer server(script, dir, latency);
     if (server.port == 0) {
       std::printf("  the test server (%s) did not start; skipped\n", script.c_str());
       break;

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "unfurl/phantom/phantom_volume.hpp"
 #include "unfurl/phantom/sheet.hpp"
 #include "unfurl/texture/render.hpp"
@@ -27,19 +28,10 @@
 
 namespace fs = std::filesystem;
 using namespace unfurl;
+using unfurl::bench::now;
+using unfurl::bench::peakRssMb;
 
 namespace {
-
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
-
-double peakRssMb() {
-  std::ifstream status("/proc/self/status");
-  std::string line;
-  while (std::getline(status, line)) {
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  }
-  return 0.0;
-}
 
 phantom::PhantomVolumeParams phantomParams() {
   phantom::PhantomVolumeParams params;
@@ -108,37 +100,6 @@ Run runChild(const char* self, const std::string& where, double scale, double ca
   return r;
 }
 
-// The loopback server (tests/volume/zarr_http_server.py) on `root`; port 0 if it did not start.
-struct Server {
-  pid_t pid = -1;
-  int in = -1, port = 0;
-  Server(const std::string& script, const fs::path& root) {
-    int a[2], b[2];
-    if (pipe(a) != 0 || pipe(b) != 0) return;
-    pid = fork();
-    if (pid == 0) {
-      dup2(a[0], 0);
-      dup2(b[1], 1);
-      close(a[1]);
-      close(b[0]);
-      execl("/usr/bin/python3", "python3", script.c_str(), root.c_str(), (char*)nullptr);
-      _exit(127);
-    }
-    close(a[0]);
-    close(b[1]);
-    in = a[1];
-    std::string line;
-    char c;
-    while (read(b[0], &c, 1) == 1 && c != '\n') line += c;
-    close(b[0]);
-    if (line.rfind("PORT ", 0) == 0) port = std::stoi(line.substr(5));
-  }
-  ~Server() {
-    if (in >= 0) close(in);
-    if (pid > 0) kill(pid, SIGTERM), waitpid(pid, nullptr, 0);
-  }
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -164,8 +125,8 @@ int main(int argc, char** argv) {
   }
   volume::ZarrVolumeOptions zo;  // Blosc zstd:3 bitshuffle, 64³ chunks, one level
   const volume::ZarrIngestResult z = volume::ingestToZarr(dir / "phantom.vdb", dir / "phantom.zarr", {}, zo);
-  std::printf("phantom.zarr: %d x %d x %d %s, %llu chunks of 64^3, %.1f MB (%.1f MB raw)\n",
-              z.zarr.levelDims[0][0], z.zarr.levelDims[0][1], z.zarr.levelDims[0][2],
+  std::printf("phantom.zarr: %d x %d x %d %s, %llu chunks of 64^3, %.1f MB (%.1f MB raw)\n", z.zarr.levelDims[0][0],
+              z.zarr.levelDims[0][1], z.zarr.levelDims[0][2],
               z.source.dtype == "uint8" || z.source.dtype == "uint16" ? z.source.dtype.c_str() : "float32",
               (unsigned long long)z.zarr.chunksWritten, double(z.zarr.bytesWritten) / 1e6,
               double(z.zarr.bytesRaw) / 1e6);
@@ -194,7 +155,7 @@ int main(int argc, char** argv) {
   }
 
   const std::string script = UNFURL_ZARR_HTTP_SERVER;
-  Server server(script, dir);
+  bench::LoopbackServer server(script, dir);
   if (server.port == 0) {
     std::printf("\nthe loopback server (%s) did not start: HTTP rows skipped\n", script.c_str());
   } else {
