@@ -1,4 +1,6 @@
-// unfurl ingest SRC -o OUT.vdb: scanner data (TIFF stack, NRRD, MetaImage) into an OpenVDB volume.
+// unfurl ingest SRC -o OUT.vdb|OUT.zarr: scanner data (TIFF stack, NRRD, MetaImage) or a volume
+// (.vdb, zarr folder or URL: e.g. --crop of a remote scan) into a .vdb (or, in
+// command_ingest_zarr.cpp, an OME-Zarr store).
 
 #include <cstdio>
 
@@ -90,8 +92,8 @@ int runIngestZarr(const Args& args, const volume::IngestOptions& options);  // c
 
 int runIngest(const std::vector<std::string>& arguments) {
   Args args("ingest",
-            "SRC -o OUT.vdb|OUT.zarr [options]   (SRC: TIFF folder or multi-page TIFF, .nrrd/.nhdr, .mhd/.mha; "
-            ".vdb for a .zarr output)",
+            "SRC -o OUT.vdb|OUT.zarr [options]   (SRC: TIFF folder or multi-page TIFF, .nrrd/.nhdr, .mhd/.mha, "
+            "or a volume: .vdb, zarr folder or URL)",
             {
                 {"threshold", 0, "T", "leave voxels below T inactive (air)"},
                 {"crop", 0, "x0,y0,z0,x1,y1,z1", "keep only this box of source voxels (max exclusive)"},

@@ -11,6 +11,7 @@ unfurl_module(NAME unfurl_volume
     src/volume_builder.cpp
     src/vdb_layout.cpp
     src/volume_file.cpp
+    src/volume_slices.cpp
     src/ome_zarr.cpp
     src/zarr_array.cpp
     src/zarr_codecs.cpp

@@ -6,6 +6,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "test_support.hpp"
@@ -123,6 +124,39 @@ TEST(CliZarr, RemoteRenderEqualsTheLocalOneAndItsCacheDirServesTheSecondRun) {
       << test::readFile(d / "log");
   EXPECT_NE(test::readFile(d / "log").find("127.0.0.1"), std::string::npos) << test::readFile(d / "log");
   EXPECT_FALSE(fs::exists(d / "offline.tif"));
+}
+
+// `unfurl ingest URL.zarr --crop ... -o sub.vdb`: the crop of a remote store fetches only the chunks
+// it needs and holds the same voxels as the crop of the local source.
+TEST(CliZarr, IngestOfARemoteStoresCropFetchesOnlyItsChunks) {
+  test::TempDir tmp;
+  const fs::path d = tmp.path();
+  UNFURL_REQUIRE_ZARR_DATA(d);
+  const std::string crop = " --crop 0,0,0,16,16,16 --quiet -o ";
+  ASSERT_EQ(
+      run("ingest '" + (d / "scan.nrrd").string() + "'" + crop + "'" + (d / "local.vdb").string() + "'", d / "log"), 0)
+      << test::readFile(d / "log");
+  test::ZarrHttpServer server(d);
+  server.configure({{"fault", "none"}});
+  ASSERT_EQ(run("ingest '" + server.url("scan.zarr") + "'" + crop + "'" + (d / "remote.vdb").string() + "'", d / "log"),
+            0)
+      << test::readFile(d / "log");
+  const nlohmann::json fetched = server.stats();
+  int chunks = 0;  // level 0's chunks ("scan.zarr/0/z.y.x"), not its metadata
+  for (const auto& [path, count] : fetched["by_path"].items())
+    chunks += path.rfind("scan.zarr/0/", 0) == 0 && path.find("/.") == std::string::npos;
+  EXPECT_GT(chunks, 0) << fetched.dump();
+  EXPECT_LT(chunks, 36 / 2) << fetched.dump();  // level 0 has 4 x 3 x 3 chunks of 16³
+  for (const char* name : {"local.vdb", "remote.vdb"}) {
+    ASSERT_EQ(run(std::string("info '") + (d / name).string() + "' --json", d / (std::string(name) + ".json")), 0);
+  }
+  const auto info = [&](const char* name) {
+    return nlohmann::json::parse(test::readFile(d / (std::string(name) + ".json")));
+  };
+  const nlohmann::json local = info("local.vdb"), remote = info("remote.vdb");
+  for (const char* key : {"dims", "index_min", "min", "max", "mean", "active_voxels", "percentiles", "source_dtype"})
+    EXPECT_EQ(remote[key], local[key]) << key;
+  EXPECT_EQ(remote["dims"], nlohmann::json::array({16, 16, 16}));
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/volume/ingest.hpp"
 #include "unfurl/volume/zarr_write.hpp"
 
 namespace unfurl::volume {
@@ -301,6 +302,40 @@ TEST(ZarrWriter, IngestFromVdbStoresItsVoxelsAtTheirIndices) {
                      {"levels", {{{"path", "0"}, {"shape", {SD, SH, SW}}, {"raw", (dir / "l0.raw").string()}}}}};
   std::ofstream(dir / "spec.json") << spec.dump();
   if (!checkWithZarrPython(dir / "spec.json")) GTEST_SKIP() << "zarr-python not available";
+}
+
+// A zarr store as an ingest source: cropped into a .vdb (index space kept: the crop's voxels at their
+// own indices) and into another store, value for value.
+TEST(ZarrWriter, AZarrStoreIngestsCroppedIntoAVdbAndAnotherStore) {
+  test::TempDir dir;
+  const int W = 40, H = 30, D = 20;
+  VolumeBuilder builder(W, H, BuildOptions{});
+  const auto value = [](int x, int y, int z) { return float((x * 7 + y * 13 + z * 29) % 1000); };
+  std::vector<float> slice(std::size_t(W) * H);
+  for (int z = 0; z < D; ++z) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) slice[std::size_t(y) * W + x] = value(x, y, z);
+    builder.addSlice(z, slice.data());
+  }
+  writeVolume(dir / "v.vdb", builder.finish());
+  ZarrVolumeOptions o;
+  o.chunks = {8, 8, 8};
+  ingestToZarr(dir / "v.vdb", dir / "v.zarr", {}, o);
+  IngestOptions crop;
+  crop.crop = std::array<int, 6>{5, 6, 7, 25, 21, 19};
+  const IngestResult r = ingest(dir / "v.zarr", dir / "sub.vdb", crop);
+  EXPECT_EQ(r.source.format, "zarr");
+  EXPECT_EQ(r.volume.indexMin, (std::array<int, 3>{5, 6, 7}));
+  EXPECT_EQ(r.volume.dims, (std::array<int, 3>{20, 15, 12}));
+  const Volume sub = openVolume(dir / "sub.vdb");
+  Sampler s = sub.sampler(Interpolation::Nearest);
+  for (const Vec3d p : {Vec3d{5, 6, 7}, Vec3d{12, 13, 14}, Vec3d{24, 20, 18}})
+    EXPECT_EQ(s.sampleIndex(p), value(int(p.x), int(p.y), int(p.z))) << p.x << " " << p.y << " " << p.z;
+  ingestToZarr(dir / "v.zarr", dir / "copy.zarr", {}, o);
+  const Volume copy = openZarrVolume((dir / "copy.zarr").string());
+  Sampler c = copy.sampler(Interpolation::Nearest);
+  for (const Vec3d p : {Vec3d{0, 0, 0}, Vec3d{39, 29, 19}, Vec3d{17, 3, 11}})
+    EXPECT_EQ(c.sampleIndex(p), value(int(p.x), int(p.y), int(p.z)));
 }
 
 TEST(ZarrWriter, CancelledIngestLeavesNoStore) {

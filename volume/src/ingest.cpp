@@ -82,6 +82,7 @@ Volume build(detail::SliceSource& source, const IngestOptions& options, const Pr
   if (d > 1) build.source += " downsampled x" + std::to_string(d);
   build.threshold = options.threshold;
 
+  source.restrictTo(plan.lo[0], plan.lo[1], plan.hi[0], plan.hi[1]);
   const int outW = plan.outDims[0], outH = plan.outDims[1];
   VolumeBuilder builder(outW, outH, build);
   std::vector<float> slice(std::size_t(s.width) * std::size_t(s.height));

@@ -14,7 +14,7 @@ namespace unfurl::volume::detail {
 
 struct SliceSourceInfo {
   std::filesystem::path path;  ///< what was opened (folder or file)
-  std::string format;          ///< "tiff-stack", "tiff-multipage", "nrrd", "metaimage", "phantom"
+  std::string format;          ///< "tiff-stack", "tiff-multipage", "nrrd", "metaimage", "vdb", "zarr", "phantom"
   std::string dtype;           ///< "uint8", "int8", "uint16", "int16", "uint32", "int32", "float32", "float64"
   int width = 0, height = 0, depth = 0;
   std::optional<double> voxelSizeUm;  ///< from the header / meta.json when it says
@@ -30,6 +30,9 @@ public:
   /// \throw IoError / InvalidInputError naming the file and the problem (truncated data, a slice
   /// whose size or type differs from the first...).
   virtual void readSlice(int z, float* out) = 0;
+  /// Only [x0, x1) × [y0, y1) of each slice will be used (an ingest's crop): a source that can read
+  /// part of a slice (a volume, a remote store) may leave the rest of `out` 0. Default: read all.
+  virtual void restrictTo(int x0, int y0, int x1, int y1) { (void)x0, (void)y0, (void)x1, (void)y1; }
 
 protected:
   SliceSourceInfo m_info;
@@ -42,8 +45,13 @@ std::unique_ptr<SliceSource> openTiffSource(const std::filesystem::path& path);
 std::unique_ptr<SliceSource> openNrrdSource(const std::filesystem::path& path);
 /// .mhd + data file (or ElementDataFile = LOCAL), optionally zlib-compressed (CompressedData).
 std::unique_ptr<SliceSource> openMetaImageSource(const std::filesystem::path& path);
-/// Dispatches on the path: a directory or .tif/.tiff → TIFF; .nrrd/.nhdr → NRRD; .mhd/.mha →
-/// MetaImage. \throw InvalidInputError for anything else (naming the accepted kinds).
+/// A volume unfurl reads (a .vdb, a zarr folder or an http(s)/s3 URL of one) as slices in its own
+/// index space from 0: slice z, row y, column x are its voxel (x, y, z) sampled at the voxel (its
+/// stored value), 0 before its extent; an extent below 0 starts there, with a warning.
+std::unique_ptr<SliceSource> openVolumeSlices(const std::string& pathOrUrl);
+/// Dispatches on the path: an http(s):// or s3:// URL, a zarr folder or a .vdb → openVolumeSlices;
+/// another directory or .tif/.tiff → TIFF; .nrrd/.nhdr → NRRD; .mhd/.mha → MetaImage.
+/// \throw InvalidInputError for anything else (naming the accepted kinds).
 std::unique_ptr<SliceSource> openSliceSource(const std::filesystem::path& path);
 
 }  // namespace unfurl::volume::detail
