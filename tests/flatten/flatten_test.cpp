@@ -50,6 +50,23 @@ segment::Mesh makeConePatch(int nu, int nv) {
   return mesh;
 }
 
+// A torus of n × m vertices (genus 1).
+segment::Mesh makeTorus(int n, int m) {
+  segment::Mesh torus;
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < n; ++i) {
+      const double u = 2 * kPi * i / n, v = 2 * kPi * j / m;
+      torus.positions.push_back({(3 + std::cos(v)) * std::cos(u), (3 + std::cos(v)) * std::sin(u), std::sin(v)});
+    }
+  for (int j = 0; j < m; ++j)
+    for (int i = 0; i < n; ++i) {
+      const auto id = [&](int a, int b) { return std::uint32_t(((b + m) % m) * n + (a + n) % n); };
+      torus.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
+      torus.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
+    }
+  return torus;
+}
+
 }  // namespace
 
 TEST(Flatten, PlanarGridFlattensToItselfUpToARigidMotion) {
@@ -180,21 +197,7 @@ TEST(Flatten, RefusesClosedNonManifoldAndHigherGenusMeshes) {
   fan.positions.push_back({0.5, 0.5, 1.0});
   fan.faces.push_back({0, 3, 4});  // a third face on the diagonal edge (0, 3)
   EXPECT_THROW(run(fan, Method::Lscm), TopologyError);
-  // A torus grid: genus 1.
-  segment::Mesh torus;
-  const int n = 8, m = 6;
-  for (int j = 0; j < m; ++j)
-    for (int i = 0; i < n; ++i) {
-      const double u = 2 * kPi * i / n, v = 2 * kPi * j / m;
-      torus.positions.push_back({(3 + std::cos(v)) * std::cos(u), (3 + std::cos(v)) * std::sin(u), std::sin(v)});
-    }
-  for (int j = 0; j < m; ++j)
-    for (int i = 0; i < n; ++i) {
-      const auto id = [&](int a, int b) { return std::uint32_t(((b + m) % m) * n + (a + n) % n); };
-      torus.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      torus.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-    }
-  EXPECT_THROW(run(torus, Method::AbfPlusPlus), TopologyError);
+  EXPECT_THROW(run(makeTorus(8, 6), Method::AbfPlusPlus), TopologyError);  // genus 1
   EXPECT_THROW(run(segment::Mesh{}, Method::Lscm), InvalidInputError);
 }
 
@@ -382,22 +385,6 @@ DistortionMetrics repairedMetrics(const FlattenResult& r) {
   if (!r.orientedFaces.empty()) measured.faces = r.orientedFaces;
   EXPECT_EQ(r.map.uv.size(), measured.positions.size());
   return computeMetrics(measured, r.map.uv);
-}
-
-segment::Mesh makeTorus(int n, int m) {
-  segment::Mesh torus;
-  for (int j = 0; j < m; ++j)
-    for (int i = 0; i < n; ++i) {
-      const double u = 2 * kPi * i / n, v = 2 * kPi * j / m;
-      torus.positions.push_back({(3 + std::cos(v)) * std::cos(u), (3 + std::cos(v)) * std::sin(u), std::sin(v)});
-    }
-  for (int j = 0; j < m; ++j)
-    for (int i = 0; i < n; ++i) {
-      const auto id = [&](int a, int b) { return std::uint32_t(((b + m) % m) * n + (a + n) % n); };
-      torus.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      torus.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-    }
-  return torus;
 }
 
 bool hasNote(const FlattenResult& r, const std::string& words) {
