@@ -234,6 +234,8 @@ TEST(ZarrWriter, IngestFromNrrdStoresTheSourceValuesAndCrop) {
   o.chunks = {8, 8, 8};
   const ZarrIngestResult r = ingestToZarr(dir / "scan.nrrd", dir / "scan.zarr", ingest, o);
   EXPECT_EQ(r.slicesRead, D - 1);
+  ASSERT_EQ(r.warnings.size(), 1u);  // the store starts at the crop: its indices moved
+  EXPECT_NE(r.warnings[0].find("the crop starts at (3, 2, 1)"), std::string::npos) << r.warnings[0];
   ASSERT_EQ(r.zarr.levelDims.size(), 2u);
   EXPECT_EQ(r.zarr.levelDims[0], (std::array<int, 3>{W - 3, H - 2, D - 1}));
   const Level level1 = downsampleRef(level0, ZarrDtype::UInt16);
@@ -256,6 +258,19 @@ TEST(ZarrWriter, IngestFromNrrdStoresTheSourceValuesAndCrop) {
   if (!checkWithZarrPython(dir / "spec.json")) GTEST_SKIP() << "zarr-python not available";
 }
 
+// Writes a W × H × D .vdb whose voxel (x, y, z) of its extent holds value(x, y, z).
+template <typename Value>
+void writeVdbOf(const fs::path& path, int W, int H, int D, const Value& value, const BuildOptions& options) {
+  VolumeBuilder builder(W, H, options);
+  std::vector<float> slice(std::size_t(W) * H);
+  for (int z = 0; z < D; ++z) {
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) slice[std::size_t(y) * W + x] = value(x, y, z);
+    builder.addSlice(z, slice.data());
+  }
+  writeVolume(path, builder.finish());
+}
+
 // A .vdb as the source: its stored values (uint8 source dtype → uint8 store) in its own index
 // space — the store's array indices are the .vdb's voxel indices (zeros before its extent), but for
 // an axis whose extent starts below 0, which starts there with a warning.
@@ -266,15 +281,8 @@ TEST(ZarrWriter, IngestFromVdbStoresItsVoxelsAtTheirIndices) {
   b.sourceDtype = "uint8";
   b.voxelSizeUm = 3.5;
   b.indexMin = {4, -2, 7};
-  VolumeBuilder builder(W, H, b);
   const auto value = [](int x, int y, int z) { return float((x * 5 + y * 11 + z * 23) % 256); };
-  std::vector<float> slice(std::size_t(W) * H);
-  for (int z = 0; z < D; ++z) {
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) slice[std::size_t(y) * W + x] = value(x, y, z);
-    builder.addSlice(z, slice.data());
-  }
-  writeVolume(dir / "v.vdb", builder.finish());
+  writeVdbOf(dir / "v.vdb", W, H, D, value, b);
   // The store: x from index 0 (4 columns of air), y from −2, z from 0 (7 slices of air).
   const int SW = 4 + W, SH = H, SD = 7 + D;
   Level level0{SW, SH, SD, {}};
@@ -309,15 +317,8 @@ TEST(ZarrWriter, IngestFromVdbStoresItsVoxelsAtTheirIndices) {
 TEST(ZarrWriter, AZarrStoreIngestsCroppedIntoAVdbAndAnotherStore) {
   test::TempDir dir;
   const int W = 40, H = 30, D = 20;
-  VolumeBuilder builder(W, H, BuildOptions{});
   const auto value = [](int x, int y, int z) { return float((x * 7 + y * 13 + z * 29) % 1000); };
-  std::vector<float> slice(std::size_t(W) * H);
-  for (int z = 0; z < D; ++z) {
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) slice[std::size_t(y) * W + x] = value(x, y, z);
-    builder.addSlice(z, slice.data());
-  }
-  writeVolume(dir / "v.vdb", builder.finish());
+  writeVdbOf(dir / "v.vdb", W, H, D, value, {});
   ZarrVolumeOptions o;
   o.chunks = {8, 8, 8};
   ingestToZarr(dir / "v.vdb", dir / "v.zarr", {}, o);
