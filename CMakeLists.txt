@@ -30,8 +30,10 @@ option(UNFURL_CCACHE "Compile through ccache when it is installed" ON)
 find_program(UNFURL_CCACHE_PROGRAM ccache)
 if(UNFURL_CCACHE AND UNFURL_CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   # CCACHE_BASEDIR=/: paths are hashed relative to the build folder, so clones share entries.
-  set(CMAKE_C_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=/ ${UNFURL_CCACHE_PROGRAM})
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=/ ${UNFURL_CCACHE_PROGRAM})
+  # CCACHE_SLOPPINESS: what ccache needs to cache the tests' precompiled-header users (tests/).
+  set(_ccache_env CCACHE_BASEDIR=/ CCACHE_SLOPPINESS=pch_defines,time_macros)
+  set(CMAKE_C_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env ${_ccache_env} ${UNFURL_CCACHE_PROGRAM})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env ${_ccache_env} ${UNFURL_CCACHE_PROGRAM})
 endif()
 
 add_compile_options(-Wall -Wextra)

@@ -552,7 +552,9 @@ TEST(Lscm, BestPinsAreWithinOnePercentOfLibiglOnTheIssueMeshes) {
     const bool anyFlipFree =
         std::any_of(r.candidates.begin(), r.candidates.end(), [](const auto& c) { return c.flips == 0; });
     for (const auto& c : r.candidates) {
-      if (!anyFlipFree || c.flips == 0) EXPECT_GE(c.l2, l2 * (1.0 - 1e-9));
+      if (!anyFlipFree || c.flips == 0) {
+        EXPECT_GE(c.l2, l2 * (1.0 - 1e-9));
+      }
     }
   }
 }

@@ -79,8 +79,9 @@ TEST(PixelFont, EveryCharacterOfThePassageHasAGlyphWithInk) {
   // The passage exercises every upper-case letter, digit and mark of the font (the lower-case
   // letters and '+' are the error images' number labels).
   for (char c : fontCharacters()) {
-    if (std::string_view("+aefin").find(c) == std::string_view::npos)
+    if (std::string_view("+aefin").find(c) == std::string_view::npos) {
       EXPECT_TRUE(used.count(c)) << "'" << c << "' unused";
+    }
   }
 }
 

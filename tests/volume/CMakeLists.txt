@@ -2,7 +2,7 @@ unfurl_test(volume_dependency_info_test LABEL volume SOURCES dependency_info_tes
 unfurl_test(volume_sampler_test LABEL volume SOURCES sampler_test.cpp LIBS unfurl_volume)
 unfurl_test(volume_builder_test LABEL volume SOURCES volume_builder_test.cpp LIBS unfurl_volume)
 # Writes files with OpenVDB directly (foreign grids): links it.
-unfurl_test(volume_file_test LABEL volume SOURCES volume_file_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
+unfurl_test(volume_file_test LABEL volume NO_PCH SOURCES volume_file_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
 set_target_properties(volume_file_test PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)
 
 # Slice sources (internal header volume/src/slice_source.hpp); the tests write their files with
@@ -14,7 +14,7 @@ foreach(_source IN ITEMS tiff_source nrrd_source metaimage_source raw_reader sli
 endforeach()
 unfurl_test(volume_ingest_test LABEL volume SOURCES ingest_test.cpp LIBS unfurl_volume)
 # The .vdb layout check (internal header volume/src/vdb_layout.hpp) on files OpenVDB writes.
-unfurl_test(volume_vdb_layout_test LABEL volume SOURCES vdb_layout_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
+unfurl_test(volume_vdb_layout_test LABEL volume NO_PCH SOURCES vdb_layout_test.cpp LIBS unfurl_volume OpenVDB::openvdb)
 target_include_directories(volume_vdb_layout_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 set_target_properties(volume_vdb_layout_test PROPERTIES CXX_VISIBILITY_PRESET default VISIBILITY_INLINES_HIDDEN OFF)
 
