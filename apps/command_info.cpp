@@ -61,7 +61,8 @@ int volumeInfo(const std::filesystem::path& path, const Args& args, const Output
 
 // A zarr store (folder or URL): the level's array, the pyramid, the voxel size.
 int zarrInfo(const std::string& pathOrUrl, const Args& args, const Output& out) {
-  const volume::Volume v = openVolumeArg(pathOrUrl, args);
+  std::vector<std::string> warnings;
+  const volume::Volume v = openVolumeArg(pathOrUrl, args, out, &warnings);
   const volume::VolumeInfo& info = v.info();
   if (args.json()) {
     Json j = volumeInfoJson(info);
@@ -69,6 +70,7 @@ int zarrInfo(const std::string& pathOrUrl, const Args& args, const Output& out) 
     j["level"] = info.level;
     j["levels"] = info.levelCount;
     for (const auto& [key, value] : info.metadata) j["metadata"][key] = value;
+    j["warnings"] = warnings;
     printJson(j);
   } else {
     const auto meta = [&](const char* key) {
@@ -79,7 +81,6 @@ int zarrInfo(const std::string& pathOrUrl, const Args& args, const Output& out) 
             std::to_string(info.level) + " of " + std::to_string(info.levelCount) + ", shape " + meta("zarr:shape") +
             ", chunks " + meta("zarr:chunks") + ")");
     out.say(describeVolume(info) + (info.voxelSizeFromMetadata ? " (voxel size from OME metadata)" : ""));
-    if (!meta("zarr:warning").empty()) out.warn(meta("zarr:warning"));
   }
   return kExitOk;
 }
@@ -119,12 +120,9 @@ bool isVolumeSource(const std::filesystem::path& path) {
 }  // namespace
 
 int runInfo(const std::vector<std::string>& arguments) {
-  Args args("info", "FILE [--json]   (a mesh, a tifxyz folder, a .vdb volume, a zarr store, or scanner data)",
-            {{"grid", 0, "NAME", "grid of a .vdb file (default: the first scalar grid)"},
-             kVolumeOpenOptions[0],
-             kVolumeOpenOptions[1],
-             kVolumeOpenOptions[2],
-             kVolumeOpenOptions[3]});
+  std::vector<OptionSpec> specs = {{"grid", 0, "NAME", "grid of a .vdb file (default: the first scalar grid)"}};
+  specs.insert(specs.end(), kVolumeOpenOptions.begin(), kVolumeOpenOptions.end());
+  Args args("info", "FILE [--json]   (a mesh, a tifxyz folder, a .vdb volume, a zarr store, or scanner data)", specs);
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   const Output out{args.json(), args.quiet()};
   const std::filesystem::path path = args.positional()[0];

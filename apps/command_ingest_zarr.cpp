@@ -52,6 +52,7 @@ int runIngestZarr(const Args& args, const volume::IngestOptions& ingest) {
     j["path"] = z.path.string();
     addIngestSourceJson(j, r.source, r.slicesRead, r.seconds, r.warnings);
     j["level_dims"] = z.levelDims;
+    j["index_min"] = z.indexOrigin;  // level-0 translation ÷ voxel size: where the store's first voxel sits
     j["chunks"] = options.chunks;
     j["compressor"] = options.compression.codec == "none" ? Json(nullptr)
                                                           : Json{{"codec", options.compression.codec},
@@ -62,8 +63,13 @@ int runIngestZarr(const Args& args, const volume::IngestOptions& ingest) {
     j["bytes_raw"] = z.bytesRaw;
     printJson(j);
   } else {
+    const auto& o = z.indexOrigin;
     out.say(describeIngest(r.source, z.path.string()) + " (OME-Zarr, " + std::to_string(z.levelDims.size()) +
-            " levels)");
+            " levels" +
+            (o == std::array<int, 3>{0, 0, 0} ? std::string()
+                                              : ", first voxel at index (" + std::to_string(o[0]) + ", " +
+                                                    std::to_string(o[1]) + ", " + std::to_string(o[2]) + ")") +
+            ")");
     char line[160];
     std::snprintf(line, sizeof line,
                   "%llu chunks, %.1f MB on disk (%.1f MB raw), %d slices in %.2f s, peak RSS %.0f MB",

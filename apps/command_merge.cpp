@@ -103,7 +103,8 @@ int runMerge(const std::vector<std::string>& arguments) {
   ProgressBar bar(!args.quiet());
   const Progress progress = bar.progress();
   std::optional<volume::Volume> vol;
-  if (render) vol = openVolumeArg(args.value("volume"), args);
+  std::vector<std::string> volumeWarnings;
+  if (render) vol = openVolumeArg(args.value("volume"), args, out, &volumeWarnings);
   // Every segment with its own flattening.
   std::vector<fs::path> paths;
   for (const std::string& p : args.positional()) paths.emplace_back(p);
@@ -174,7 +175,7 @@ int runMerge(const std::vector<std::string>& arguments) {
   if (args.json()) {
     Json summary = Json::parse(reportText);
     summary["report"] = report.string();
-    std::vector<std::string> warnings;
+    std::vector<std::string> warnings = volumeWarnings;
     for (const FlattenedMesh& f : flat) warnings.insert(warnings.end(), f.warnings.begin(), f.warnings.end());
     warnings.insert(warnings.end(), merged.warnings.begin(), merged.warnings.end());
     summary["warnings"] = warnings;

@@ -34,13 +34,14 @@ int runPpmImport(const std::vector<std::string>& arguments) {
   ProgressBar bar(!args.quiet());
   s.options.progress = bar.progress();
   const std::filesystem::path ppmPath = args.positional()[0];
-  const volume::Volume vol = openVolumeArg(args.value("volume"), args);
+  std::vector<std::string> warnings;
+  const volume::Volume vol = openVolumeArg(args.value("volume"), args, out, &warnings);
   const texture::RenderResult r = runRenderSettings(
       s, [&](const auto& path) { return texture::renderPpmToImage(vol, ppmPath, s.options, path, s.output); },
       [&](const auto& path) { return texture::renderPpmLayers(vol, ppmPath, s.options, path, s.output); });
   bar.finish();
   reportRender(args, out, s, vol, r, {"ppm", ppmPath.string()}, {{"normalized_normals", r.normalizedNormals}},
-               {{"normalized_normals", r.normalizedNormals}}, start);
+               {{"normalized_normals", r.normalizedNormals}, {"warnings", warnings}}, start);
   return kExitOk;
 }
 

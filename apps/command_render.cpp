@@ -69,8 +69,10 @@ int runRenderWith(const std::vector<std::string>& arguments, const MeshRenderBac
   ProgressBar bar(report && !args.quiet());
   const Progress progress = bar.progress();
   const std::filesystem::path meshPath = args.value("mesh");
-  const volume::Volume vol = openVolumeArg(args.value("volume"), args);
+  std::vector<std::string> volumeWarnings;
+  const volume::Volume vol = openVolumeArg(args.value("volume"), args, out, &volumeWarnings);
   FlattenedMesh flat = loadFlattened(args, meshPath, out, progress.sub(0.0, 0.3));
+  flat.warnings.insert(flat.warnings.begin(), volumeWarnings.begin(), volumeWarnings.end());
   // The other surfaces the rays see (read after the segment: its errors come first).
   const std::vector<std::string> neighbourPaths = commaList(args.value("neighbours", ""));
   std::vector<segment::Mesh> neighbours;

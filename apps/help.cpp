@@ -158,6 +158,7 @@ std::string_view optionGroup(std::string_view option) {
       {"transfers", "performance"},
       {"insecure", "inputs"},
       {"zarr-array", "inputs"},
+      {"zarr-origin", "inputs"},
   };
   const auto it = groups.find(option);
   return it == groups.end() ? "other" : it->second;

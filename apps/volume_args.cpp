@@ -7,12 +7,16 @@ const std::vector<OptionSpec> kVolumeOpenOptions = {
     {"voxel-size", 0, "UM", "zarr: voxel size in um (default: the OME scale, else 1)"},
     {"cache-mb", 0, "MB", "zarr: decoded-chunk cache bound in MiB (default 512)"},
     {"zarr-array", 0, "PATH", "zarr: the array inside a group without OME multiscales (e.g. 'volume/0')"},
+    {"zarr-origin", 0, "translation|array",
+     "zarr: where index 0 is: 'translation' (default) places the array at its level-0 OME translation (a "
+     "cropped store keeps the scan's coordinates); 'array': index 0 is the array's first voxel"},
     {"cache-dir", 0, "DIR", "remote zarr: keep fetched chunks in DIR across runs (checked when read back)"},
     {"transfers", 0, "N", "remote zarr: HTTP transfers in flight at most (default 16)"},
     {"insecure", 0, "", "remote zarr: do not verify HTTPS certificates (never the default)"},
 };
 
-volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args) {
+volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args, const Output& out,
+                             std::vector<std::string>* warnings) {
   volume::VolumeOpenOptions options;
   if (args.has("level")) {
     const long long level = args.integer("level", 0);
@@ -39,7 +43,19 @@ volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args) {
     options.zarr.transfersInFlight = int(n);
   }
   options.zarr.insecure = args.has("insecure");
-  return volume::openAnyVolume(pathOrUrl, options);
+  const std::string origin = args.value("zarr-origin", "translation");
+  if (origin != "translation" && origin != "array") {
+    throw UsageError("--zarr-origin must be 'translation' or 'array', got '" + origin + "'");
+  }
+  options.zarr.useTranslation = origin == "translation";
+  volume::Volume volume = volume::openAnyVolume(pathOrUrl, options);
+  // info().source names a zarr store without the credentials a URL may hold.
+  const std::string& name = volume.info().format == "zarr" ? volume.info().source : pathOrUrl;
+  for (const std::string& w : volume.info().warnings) {
+    out.warn(name + ": " + w);
+    if (warnings) warnings->push_back(name + ": " + w);
+  }
+  return volume;
 }
 
 }  // namespace unfurl::cli

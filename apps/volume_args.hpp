@@ -13,8 +13,11 @@ namespace unfurl::cli {
 /// --level N, --voxel-size UM, --cache-mb MB, --zarr-array PATH.
 extern const std::vector<OptionSpec> kVolumeOpenOptions;
 
-/// Opens pathOrUrl with volume::openAnyVolume and the options above.
+/// Opens pathOrUrl with volume::openAnyVolume and the options above. The volume's warnings
+/// (VolumeInfo::warnings) are printed through `out`, named by pathOrUrl, and appended to
+/// `warnings` when given (the command's --json "warnings").
 /// \throw UsageError for a malformed option value.
-volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args);
+volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args, const Output& out,
+                             std::vector<std::string>* warnings = nullptr);
 
 }  // namespace unfurl::cli

@@ -78,6 +78,7 @@ unfurl_status_t unfurl_volume_open(unfurl_context_t* ctx, const char* path, cons
     }
     if (o.zarr_voxel_size_um > 0.0) any.zarr.voxelSizeUm = o.zarr_voxel_size_um;
     if (o.zarr_cache_bytes > 0) any.zarr.cacheBytes = std::size_t(o.zarr_cache_bytes);
+    any.zarr.useTranslation = !flag(o.zarr_origin_array, fn, "zarr_origin_array");
     giveOut(out, newVolume(ctx, volume::openAnyVolume(path, any)));
   });
 }

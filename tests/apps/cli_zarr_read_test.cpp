@@ -126,6 +126,47 @@ TEST(CliZarr, RemoteRenderEqualsTheLocalOneAndItsCacheDirServesTheSecondRun) {
   EXPECT_FALSE(fs::exists(d / "offline.tif"));
 }
 
+// `unfurl ingest SCAN.zarr --crop ... -o CROP.zarr`: the cropped store keeps the scan's coordinates
+// (its level-0 OME translation), so a segment of the scan renders from it pixel for pixel as from the
+// whole store, with no warning; `--zarr-origin array` reads it from its first voxel instead.
+TEST(CliZarr, ACroppedStoreKeepsTheScansCoordinates) {
+  test::TempDir tmp;
+  const fs::path d = tmp.path();
+  UNFURL_REQUIRE_ZARR_DATA(d);
+  const std::string whole = "'" + (d / "scan.zarr").string() + "'", crop = "'" + (d / "crop.zarr").string() + "'";
+  ASSERT_EQ(run("ingest " + whole + " --crop 2,2,8,54,46,34 -o " + crop, d / "log"), 0) << test::readFile(d / "log");
+  EXPECT_EQ(test::readFile(d / "log").find("warning"), std::string::npos) << test::readFile(d / "log");
+  EXPECT_NE(test::readFile(d / "log").find("first voxel at index (2, 2, 8)"), std::string::npos)
+      << test::readFile(d / "log");
+  ASSERT_EQ(run("info " + crop + " --json", d / "info.json"), 0) << test::readFile(d / "info.json");
+  const nlohmann::json info = nlohmann::json::parse(test::readFile(d / "info.json"));
+  EXPECT_EQ(info["index_min"], nlohmann::json::array({2, 2, 8})) << info.dump();
+  EXPECT_EQ(info["dims"], nlohmann::json::array({52, 44, 26})) << info.dump();
+  EXPECT_TRUE(info["warnings"].empty()) << info.dump();
+  const std::string mesh = " --mesh '" + (d / "plane.obj").string() + "' --interpolation tricubic --quiet -o ";
+  ASSERT_EQ(run("render --volume " + whole + mesh + "'" + (d / "a.tif").string() + "'", d / "log"), 0)
+      << test::readFile(d / "log");
+  ASSERT_EQ(run("render --volume " + crop + mesh + "'" + (d / "b.tif").string() + "'", d / "log"), 0)
+      << test::readFile(d / "log");
+  ASSERT_EQ(
+      run("render --volume " + crop + " --zarr-origin array" + mesh + "'" + (d / "c.tif").string() + "'", d / "log"), 0)
+      << test::readFile(d / "log");
+  const ImageF a = readTiffAsFloat(d / "a.tif"), b = readTiffAsFloat(d / "b.tif"), c = readTiffAsFloat(d / "c.tif");
+  ASSERT_EQ(a.width(), b.width());
+  ASSERT_EQ(a.height(), b.height());
+  std::size_t differ = 0, differShifted = 0;
+  for (int y = 0; y < a.height(); ++y) {
+    for (int x = 0; x < a.width(); ++x) {
+      differ += a.at(x, y) != b.at(x, y);
+      differShifted += a.at(x, y) != c.at(x, y);
+    }
+  }
+  EXPECT_EQ(differ, 0u);
+  EXPECT_GT(differShifted, std::size_t(a.width() * a.height() / 2));  // read from the crop's first voxel
+  EXPECT_EQ(run("info " + crop + " --zarr-origin middle", d / "log"), 2);
+  EXPECT_NE(test::readFile(d / "log").find("--zarr-origin"), std::string::npos) << test::readFile(d / "log");
+}
+
 // `unfurl ingest URL.zarr --crop ... -o sub.vdb`: the crop of a remote store fetches only the chunks
 // it needs and holds the same voxels as the crop of the local source.
 TEST(CliZarr, IngestOfARemoteStoresCropFetchesOnlyItsChunks) {

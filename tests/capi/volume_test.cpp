@@ -199,11 +199,46 @@ TEST(CApiVolume, OpensAZarrStore) {
   expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), &o, &opened); }),
                 UNFURL_STATUS_INVALID_INPUT, {"cache"});
   o.zarr_cache_bytes = 0;
+  // An OME level-0 translation of (1, 2, 3) voxels (z, y, x) places the array at x 3, y 2, z 1
+  // (index_min); zarr_origin_array starts it at 0 again.
+  test::writeFile(store / ".zgroup", R"({"zarr_format":2})");
+  std::filesystem::create_directories(store / "0");
+  for (const auto& e : std::filesystem::directory_iterator(store)) {
+    if (e.is_regular_file() && e.path().filename() != ".zgroup") {
+      std::filesystem::rename(e.path(), store / "0" / e.path().filename());
+    }
+  }
+  test::writeFile(store / ".zattrs",
+                  R"({"multiscales":[{"version":"0.4","axes":[{"name":"z"},{"name":"y"},{"name":"x"}],)"
+                  R"("datasets":[{"path":"0","coordinateTransformations":[{"type":"scale","scale":[2,2,2]},)"
+                  R"({"type":"translation","translation":[2,4,6]}]}]}]})");
+  ASSERT_EQ(unfurl_volume_open(ctx.get(), store.string().c_str(), nullptr, &opened), UNFURL_STATUS_OK)
+      << unfurl_last_error(ctx.get());
+  const Volume placed(opened);
+  ASSERT_EQ(unfurl_volume_get_info(placed.get(), &info), UNFURL_STATUS_OK);
+  EXPECT_EQ(info.index_min[0], 3);
+  EXPECT_EQ(info.index_min[1], 2);
+  EXPECT_EQ(info.index_min[2], 1);
+  EXPECT_EQ(sample(placed.get(), UNFURL_SPACE_INDEX, UNFURL_INTERPOLATION_NEAREST, {6, 3, 3})[0],
+            float(value(3, 1, 2)));
+  o.zarr_voxel_size_um = 0.0;
+  o.zarr_origin_array = 1;
+  ASSERT_EQ(unfurl_volume_open(ctx.get(), store.string().c_str(), &o, &opened), UNFURL_STATUS_OK)
+      << unfurl_last_error(ctx.get());
+  const Volume fromZero(opened);
+  ASSERT_EQ(unfurl_volume_get_info(fromZero.get(), &info), UNFURL_STATUS_OK);
+  EXPECT_EQ(info.index_min[0], 0);
+  EXPECT_EQ(sample(fromZero.get(), UNFURL_SPACE_INDEX, UNFURL_INTERPOLATION_NEAREST, {3, 1, 2})[0],
+            float(value(3, 1, 2)));
+  o.zarr_origin_array = 2;
+  expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), &o, &opened); }),
+                UNFURL_STATUS_INVALID_ARGUMENT, {"zarr_origin_array"});
+  o.zarr_origin_array = 0;
   o.zarr_level = 1;
   expectFailure(outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), &o, &opened); }),
                 UNFURL_STATUS_INVALID_INPUT, {"level 1", "1 level"});
   // Bad metadata: INVALID_INPUT naming the document.
-  test::writeFile(store / ".zarray", R"({"zarr_format":2})");
+  test::writeFile(store / "0" / ".zarray", R"({"zarr_format":2})");
   expectFailure(
       outcome(ctx.get(), [&] { return unfurl_volume_open(ctx.get(), store.string().c_str(), nullptr, &opened); }),
       UNFURL_STATUS_INVALID_INPUT, {".zarray", "shape"});

@@ -32,6 +32,7 @@ target_compile_definitions(volume_zarr_writer_test PRIVATE
   UNFURL_ZARR_CHECK_STORE="${CMAKE_CURRENT_SOURCE_DIR}/zarr_check_store.py")
 # The Zarr reader (internal headers volume/src/zarr_*.hpp) on stores written by zarr-python and by
 # tests/volume/zarr_v3_writer.py (run by the test through /usr/bin/python3; skipped without zarr).
-unfurl_test(volume_zarr_reader_test LABEL volume SOURCES zarr_reader_test.cpp LIBS unfurl_volume unfurl_zstd)
+unfurl_test(volume_zarr_reader_test LABEL volume SOURCES zarr_reader_test.cpp
+            LIBS unfurl_volume unfurl_zstd nlohmann_json::nlohmann_json)
 target_include_directories(volume_zarr_reader_test PRIVATE ${PROJECT_SOURCE_DIR}/volume/src)
 target_compile_definitions(volume_zarr_reader_test PRIVATE UNFURL_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

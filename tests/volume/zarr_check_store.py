@@ -4,7 +4,8 @@
 Usage: zarr_check_store.py SPEC.json
 SPEC: {"store": path, "axes": ["z", "y", "x"] (default), "attributes": {key: value} (optional; dicts: these keys at least), "dtype": "uint8"|"uint16"|"float32", "chunks": [z, y, x],
        "compressor": {...} or null, "voxel_size": um,
-       "levels": [{"path": "0", "shape": [z, y, x], "scale": [...] (optional), "raw": path of the expected values (C order, LE)}]}
+       "levels": [{"path": "0", "shape": [z, y, x], "scale": [...] (optional), "raw": path of the expected values (C order, LE),
+                  "translation": [...] (optional)}]}
 Exit 0: every level equals its expected values, value for value; 1: a mismatch (printed);
 77: zarr or numpy is not installed (the test then skips).
 """
@@ -54,6 +55,10 @@ for k, (ds, level) in enumerate(zip(ms["datasets"], spec["levels"])):
     want = level.get("scale", [spec.get("voxel_size", 1.0) * 2 ** k] * len(names))
     if scale["type"] != "scale" or not np.allclose(scale["scale"], want):
         fail("level %d scale %r, expected %r" % (k, scale, want))
+    if "translation" in level:
+        t = ds["coordinateTransformations"][1:]
+        if len(t) != 1 or t[0]["type"] != "translation" or not np.allclose(t[0]["translation"], level["translation"]):
+            fail("level %d translation %r, expected %r" % (k, t, level["translation"]))
     arr = group[level["path"]]
     if list(arr.shape) != level["shape"]:
         fail("level %d shape %r, expected %r" % (k, arr.shape, level["shape"]))

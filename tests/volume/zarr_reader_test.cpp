@@ -12,6 +12,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <sstream>
 #include <thread>
@@ -278,6 +279,54 @@ std::string readAllError(const fs::path& store, const ZarrOpenOptions& o = {}) {
 
 void expectError(const std::string& message, std::initializer_list<const char*> parts) {
   for (const char* p : parts) EXPECT_NE(message.find(p), std::string::npos) << "'" << p << "' not in: " << message;
+}
+
+// A level-0 translation of whole voxels places the array there in index space (a store cropped from
+// a scan keeps the scan's coordinates), at every level; one of a fraction of a voxel is ignored
+// with a warning naming it; useTranslation off starts the index space at the array's first voxel.
+TEST(OmeZarr, Level0TranslationPlacesTheArrayInIndexSpace) {
+  REQUIRE_STORES();
+  TempDir tmp;
+  const fs::path s = copyStore("ome04", tmp);
+  const auto translate = [&](double zv, double yv, double xv) {  // level-0 voxels, axes z, y, x
+    nlohmann::json attrs = nlohmann::json::parse(readFile(stores().dir / "ome04.zarr" / ".zattrs"));
+    for (auto& d : attrs["multiscales"][0]["datasets"]) {
+      auto& t = d["coordinateTransformations"];
+      const double half = t.size() > 1 ? 3.955 : 0.0;
+      if (t.size() == 1) t.push_back({{"type", "translation"}, {"translation", {0.0, 0.0, 0.0}}});
+      t[1]["translation"] = {zv * 7.91 + half, yv * 7.91 + half, xv * 7.91 + half};
+    }
+    writeFile(s / ".zattrs", attrs.dump());
+  };
+  const Volume original = openZarrVolume((stores().dir / "ome04.zarr").string());
+  ZarrOpenOptions one;
+  one.level = 1;
+  const Volume original1 = openZarrVolume((stores().dir / "ome04.zarr").string(), one);
+  translate(2, 3, 5);
+  const Volume moved = openZarrVolume(s.string());
+  EXPECT_EQ(moved.info().indexMin, (std::array<int, 3>{5, 3, 2}));
+  EXPECT_EQ(moved.info().dims, original.info().dims);
+  EXPECT_TRUE(moved.info().warnings.empty());
+  Sampler a = moved.sampler(Interpolation::Trilinear), b = original.sampler(Interpolation::Trilinear);
+  for (const Vec3d p : {Vec3d{0, 0, 0}, Vec3d{4.25, 6.5, 8.75}, Vec3d{19, 11, 15}}) {
+    EXPECT_EQ(a.sampleIndex(p + Vec3d{5, 3, 2}), b.sampleIndex(p)) << p.x << " " << p.y << " " << p.z;
+  }
+  const Volume moved1 = openZarrVolume(s.string(), one);
+  EXPECT_EQ(moved1.info().indexMin, (std::array<int, 3>{5, 3, 2}));
+  EXPECT_EQ(moved1.sampleIndex({9.6, 9.6, 10.6}, Interpolation::Nearest),
+            original1.sampleIndex({4.6, 6.6, 8.6}, Interpolation::Nearest));
+  ZarrOpenOptions arrayOrigin;
+  arrayOrigin.useTranslation = false;
+  const Volume fromZero = openZarrVolume(s.string(), arrayOrigin);
+  EXPECT_EQ(fromZero.info().indexMin, (std::array<int, 3>{0, 0, 0}));
+  EXPECT_EQ(fromZero.voxel(4, 6, 8), original.voxel(4, 6, 8));
+  translate(0, 0, 0.5);
+  const Volume half = openZarrVolume(s.string());
+  EXPECT_EQ(half.info().indexMin, (std::array<int, 3>{0, 0, 0}));
+  ASSERT_EQ(half.info().warnings.size(), 1u);
+  EXPECT_NE(half.info().warnings[0].find("(0.500000, 0.000000, 0.000000) voxels, not whole voxels"), std::string::npos)
+      << half.info().warnings[0];
+  EXPECT_EQ(half.voxel(4, 6, 8), original.voxel(4, 6, 8));
 }
 
 TEST(ZarrBadInput, MetadataFieldsMissingOrMistyped) {

@@ -234,8 +234,7 @@ TEST(ZarrWriter, IngestFromNrrdStoresTheSourceValuesAndCrop) {
   o.chunks = {8, 8, 8};
   const ZarrIngestResult r = ingestToZarr(dir / "scan.nrrd", dir / "scan.zarr", ingest, o);
   EXPECT_EQ(r.slicesRead, D - 1);
-  ASSERT_EQ(r.warnings.size(), 1u);  // the store starts at the crop: its indices moved
-  EXPECT_NE(r.warnings[0].find("the crop starts at (3, 2, 1)"), std::string::npos) << r.warnings[0];
+  EXPECT_TRUE(r.warnings.empty()) << r.warnings[0];
   ASSERT_EQ(r.zarr.levelDims.size(), 2u);
   EXPECT_EQ(r.zarr.levelDims[0], (std::array<int, 3>{W - 3, H - 2, D - 1}));
   const Level level1 = downsampleRef(level0, ZarrDtype::UInt16);
@@ -246,11 +245,43 @@ TEST(ZarrWriter, IngestFromNrrdStoresTheSourceValuesAndCrop) {
                {"compressor", {{"id", "blosc"}, {"cname", "zstd"}, {"clevel", 3}, {"shuffle", 2}}}};
   writeRaw(dir / "l0.raw", level0, ZarrDtype::UInt16);
   writeRaw(dir / "l1.raw", level1, ZarrDtype::UInt16);
-  spec["levels"] = {{{"path", "0"}, {"shape", {level0.d, level0.h, level0.w}}, {"raw", (dir / "l0.raw").string()}},
-                    {{"path", "1"}, {"shape", {level1.d, level1.h, level1.w}}, {"raw", (dir / "l1.raw").string()}}};
+  // The crop's first voxel keeps its place: the level-0 translation (z, y, x) is (1, 2, 3) voxels,
+  // level 1's adds half a level-0 voxel (its voxels are 2³ means).
+  const double v = 7.91;
+  spec["levels"] = {{{"path", "0"},
+                     {"shape", {level0.d, level0.h, level0.w}},
+                     {"raw", (dir / "l0.raw").string()},
+                     {"translation", {1 * v, 2 * v, 3 * v}}},
+                    {{"path", "1"},
+                     {"shape", {level1.d, level1.h, level1.w}},
+                     {"raw", (dir / "l1.raw").string()},
+                     {"translation", {1.5 * v, 2.5 * v, 3.5 * v}}}};
   std::ofstream(dir / "spec.json") << spec.dump();
   test::expectError([&] { ingestToZarr(dir / "scan.nrrd", dir / "scan.zarr", ingest, o); }, Status::Io,
                     {"already exists"});
+  // Read back, the crop sits where it was in the scan: the scan's voxel (x, y, z) is the store's
+  // voxel (x, y, z); level 1's voxel i is sampled at the centre of its 2³ block; with
+  // useTranslation off, index 0 is the store's first voxel.
+  const Volume cropped = openZarrVolume((dir / "scan.zarr").string());
+  EXPECT_EQ(cropped.info().indexMin, (std::array<int, 3>{3, 2, 1}));
+  EXPECT_EQ(cropped.info().dims, (std::array<int, 3>{W - 3, H - 2, D - 1}));
+  EXPECT_TRUE(cropped.info().warnings.empty());
+  const auto scan = [&](int x, int y, int z) { return level0.at(x - 3, y - 2, z - 1); };
+  for (const std::array<int, 3> p : {std::array<int, 3>{3, 2, 1}, {10, 9, 5}, {W - 1, H - 1, D - 1}})
+    EXPECT_EQ(cropped.voxel(p[0], p[1], p[2]), scan(p[0], p[1], p[2])) << p[0] << " " << p[1] << " " << p[2];
+  ZarrOpenOptions l1;
+  l1.level = 1;
+  const Volume coarse = openZarrVolume((dir / "scan.zarr").string(), l1);
+  Sampler sc = coarse.sampler(Interpolation::Nearest);
+  for (const std::array<int, 3> i : {std::array<int, 3>{0, 0, 0}, {4, 3, 2}}) {
+    const Vec3d p{3 + 2 * i[0] + 0.5, 2 + 2 * i[1] + 0.5, 1 + 2 * i[2] + 0.5};
+    EXPECT_EQ(sc.sampleIndex(p), level1.at(i[0], i[1], i[2]));
+  }
+  ZarrOpenOptions arrayOrigin;
+  arrayOrigin.useTranslation = false;
+  const Volume fromZero = openZarrVolume((dir / "scan.zarr").string(), arrayOrigin);
+  EXPECT_EQ(fromZero.info().indexMin, (std::array<int, 3>{0, 0, 0}));
+  EXPECT_EQ(fromZero.voxel(7, 7, 4), scan(10, 9, 5));
   IngestOptions downsample;
   downsample.downsample = 2;
   test::expectError([&] { ingestToZarr(dir / "scan.nrrd", dir / "d.zarr", downsample, o); }, Status::InvalidInput,
@@ -273,7 +304,7 @@ void writeVdbOf(const fs::path& path, int W, int H, int D, const Value& value, c
 
 // A .vdb as the source: its stored values (uint8 source dtype → uint8 store) in its own index
 // space — the store's array indices are the .vdb's voxel indices (zeros before its extent), but for
-// an axis whose extent starts below 0, which starts there with a warning.
+// an axis whose extent starts below 0, which starts there (the level-0 translation says where).
 TEST(ZarrWriter, IngestFromVdbStoresItsVoxelsAtTheirIndices) {
   test::TempDir dir;
   const int W = 19, H = 11, D = 9;
@@ -294,13 +325,18 @@ TEST(ZarrWriter, IngestFromVdbStoresItsVoxelsAtTheirIndices) {
   const ZarrIngestResult r = ingestToZarr(dir / "v.vdb", dir / "v.zarr", {}, o);
   EXPECT_EQ(r.source.format, "vdb");
   EXPECT_EQ(r.zarr.levelDims[0], (std::array<int, 3>{SW, SH, SD}));
-  ASSERT_EQ(r.warnings.size(), 1u);
-  EXPECT_NE(r.warnings[0].find("starts at index (4, -2, 7), below 0"), std::string::npos) << r.warnings[0];
-  // Sampled through the reader: the .vdb's voxel (x, y, z) is the store's (x, y + 2, z).
+  EXPECT_TRUE(r.warnings.empty()) << r.warnings[0];
+  // Sampled through the reader at the same indices: the same values, also between voxels; with
+  // useTranslation off the .vdb's voxel (x, y, z) is the store's (x, y + 2, z).
   const Volume vdb = openVolume(dir / "v.vdb"), zarr = openZarrVolume((dir / "v.zarr").string());
-  Sampler sv = vdb.sampler(Interpolation::Nearest), sz = zarr.sampler(Interpolation::Nearest);
-  for (const Vec3d p : {Vec3d{4, -2, 7}, Vec3d{10, 3, 12}, Vec3d{22, 8, 15}})
-    EXPECT_EQ(sz.sampleIndex(p + Vec3d{0, 2, 0}), sv.sampleIndex(p)) << p.x << " " << p.y << " " << p.z;
+  EXPECT_EQ(zarr.info().indexMin, (std::array<int, 3>{0, -2, 0}));
+  Sampler sv = vdb.sampler(Interpolation::Trilinear), sz = zarr.sampler(Interpolation::Trilinear);
+  for (const Vec3d p : {Vec3d{4, -2, 7}, Vec3d{10, 3, 12}, Vec3d{22, 8, 15}, Vec3d{9.25, 0.5, 11.75}})
+    EXPECT_EQ(sz.sampleIndex(p), sv.sampleIndex(p)) << p.x << " " << p.y << " " << p.z;
+  ZarrOpenOptions arrayOrigin;
+  arrayOrigin.useTranslation = false;
+  Sampler s0 = openZarrVolume((dir / "v.zarr").string(), arrayOrigin).sampler(Interpolation::Nearest);
+  EXPECT_EQ(s0.sampleIndex(Vec3d{10, 5, 12}), vdb.voxel(10, 3, 12));
   writeRaw(dir / "l0.raw", level0, ZarrDtype::UInt8);
   const Json spec = {{"store", (dir / "v.zarr").string()},
                      {"dtype", "uint8"},

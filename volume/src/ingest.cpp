@@ -70,7 +70,11 @@ Volume build(detail::SliceSource& source, const IngestOptions& options, const Pr
     warnings.push_back(s.path.string() + ": the source gives no voxel size; 1 µm assumed (set it with --voxel-size)");
   }
   build.voxelSizeUm = voxelSize * d;
-  build.indexMin = {plan.lo[0] / d, plan.lo[1] / d, plan.lo[2] / d};
+  // The grid keeps the source's indices (downsampled: index ⌊(origin + lo) / d⌋).
+  for (int a = 0; a < 3; ++a) {
+    const int first = s.indexOrigin[std::size_t(a)] + plan.lo[a];
+    build.indexMin[std::size_t(a)] = first >= 0 ? first / d : -((-first + d - 1) / d);
+  }
   build.gridName = options.gridName.empty() ? "intensity" : options.gridName;
   build.sourceDtype = d == 1 ? s.dtype : "float32";
   build.source = s.format + " " + s.path.string();

@@ -3,6 +3,7 @@
 // NRRD, MetaImage, the procedural phantom) implement SliceSource; ingest pulls slices from one and
 // feeds a VolumeBuilder, so memory stays at one slice plus the growing grid. No OpenVDB here.
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -18,6 +19,10 @@ struct SliceSourceInfo {
   std::string dtype;           ///< "uint8", "int8", "uint16", "int16", "uint32", "int32", "float32", "float64"
   int width = 0, height = 0, depth = 0;
   std::optional<double> voxelSizeUm;  ///< from the header / meta.json when it says
+  /// The index (x, y, z) of slice 0's first voxel in the source's own index space: 0 for scanner
+  /// data; a volume whose extent starts below 0 starts there. Outputs keep it (.vdb index,
+  /// zarr level-0 translation), so segments of the source render from them unchanged.
+  std::array<int, 3> indexOrigin{0, 0, 0};
   std::vector<std::string> warnings;  ///< non-fatal findings (e.g. 32-bit integers stored as float)
 };
 

@@ -1,5 +1,6 @@
 // A volume unfurl reads (a .vdb, a zarr folder or URL) as a SliceSource, so ingest can crop,
-// downsample or convert it like scanner data: its index space from 0, sampled at the voxels.
+// downsample or convert it like scanner data: its index space from 0 (or from below, where its
+// extent starts there: SliceSourceInfo::indexOrigin), sampled at the voxels.
 
 #include <algorithm>
 
@@ -18,21 +19,17 @@ public:
     m_info.path = pathOrUrl;
     m_info.format = vdb ? "vdb" : "zarr";
     m_info.dtype = v.sourceDtype.empty() ? "float32" : v.sourceDtype;
-    // Slice z, row y, column x are voxel (x, y, z) of the volume's index space: the store or grid
-    // an ingest writes keeps the coordinates the volume's segments use (air before the extent).
+    // Slice z, row y, column x are voxel (x, y, z) + indexOrigin of the volume's index space: the
+    // store or grid an ingest writes keeps the coordinates the volume's segments use (air between
+    // 0 and the extent, so tools that ignore a zarr's translation see the same indices).
     for (int a = 0; a < 3; ++a) m_min[std::size_t(a)] = std::min(0, v.indexMin[std::size_t(a)]);
     m_info.width = v.indexMin[0] + v.dims[0] - m_min[0];
     m_info.height = v.indexMin[1] + v.dims[1] - m_min[1];
     m_info.depth = v.indexMin[2] + v.dims[2] - m_min[2];
     m_info.voxelSizeUm = v.voxelSizeUm;
+    m_info.indexOrigin = m_min;
+    m_info.warnings = v.warnings;
     m_x1 = m_info.width, m_y1 = m_info.height;
-    if (m_min != std::array<int, 3>{0, 0, 0}) {
-      m_info.warnings.push_back("the volume's extent starts at index (" + std::to_string(v.indexMin[0]) + ", " +
-                                std::to_string(v.indexMin[1]) + ", " + std::to_string(v.indexMin[2]) +
-                                "), below 0: voxel (0, 0, 0) of the result is its voxel (" + std::to_string(m_min[0]) +
-                                ", " + std::to_string(m_min[1]) + ", " + std::to_string(m_min[2]) +
-                                "); shift segments by the opposite to render them from it");
-    }
   }
 
   void restrictTo(int x0, int y0, int x1, int y1) override {

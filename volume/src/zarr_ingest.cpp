@@ -55,14 +55,9 @@ ZarrIngestResult ingestToZarr(const std::filesystem::path& sourcePath, const std
     result.warnings.push_back(s.path.string() +
                               ": the source gives no voxel size; 1 µm assumed (set it with --voxel-size)");
   }
-  if (lo != std::array<int, 3>{0, 0, 0}) {
-    // Our zarr reader's index space starts at the array's first voxel (OME's level-0 translation
-    // is not an index offset), so a cropped store moves its voxels; a .vdb keeps them in place.
-    result.warnings.push_back(s.path.string() + ": the crop starts at (" + std::to_string(lo[0]) + ", " +
-                              std::to_string(lo[1]) + ", " + std::to_string(lo[2]) +
-                              "): the store's voxel (0, 0, 0) is the source's voxel there, so segments of the source " +
-                              "render from it shifted by the opposite (a .vdb output keeps the source's indices)");
-  }
+  // The store's first voxel keeps its index (the level-0 translation), so a crop's voxels stay
+  // where the source's segments expect them (openZarrVolume places the array there).
+  for (int a = 0; a < 3; ++a) o.indexOrigin[std::size_t(a)] = s.indexOrigin[std::size_t(a)] + lo[a];
   source->restrictTo(lo[0], lo[1], hi[0], hi[1]);
   const std::array<int, 3> dims{hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
   ZarrVolumeWriter writer(output, dims, o);

@@ -5,6 +5,7 @@
 
 #include "zarr_volume.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <map>
@@ -213,16 +214,32 @@ Volume openZarrVolume(const std::string& pathOrUrl, const ZarrOpenOptions& optio
       if (auto f = zarr::micrometresPerUnit(unit)) {
         unitToUm = *f;
       } else if (!unit.empty()) {
-        info.metadata["zarr:warning"] = "unknown axis unit '" + unit + "': scale taken as micrometres";
+        info.warnings.push_back("unknown axis unit '" + unit + "': scale taken as micrometres");
       }
     }
     info.metadata["ome:version"] = ome->version;
   }
+  // Where the array starts in index space: its level-0 translation in whole voxels.
+  std::array<double, 3> origin{0, 0, 0};
+  for (int k = 0; k < 3; ++k) origin[k] = t0[k] / s0[k];
+  const bool whole = std::all_of(origin.begin(), origin.end(),
+                                 [](double o) { return std::fabs(o - std::round(o)) <= 1e-6 && std::fabs(o) < 1e9; });
+  const bool shifted = origin != std::array<double, 3>{0, 0, 0};
+  const std::string originText = "(" + std::to_string(origin[0]) + ", " + std::to_string(origin[1]) + ", " +
+                                 std::to_string(origin[2]) + ") voxels";
+  if (shifted && options.useTranslation && !whole) {
+    info.warnings.push_back("the level-0 translation is " + originText +
+                            ", not whole voxels: ignored (index 0 is the array's first voxel)");
+  }
   for (int k = 0; k < 3; ++k) {
+    const int o = shifted && options.useTranslation && whole ? int(std::llround(origin[k])) : 0;
+    info.indexMin[k] = o;
     data->levelScale[k] = s0[k] / sN[k];
-    data->levelOffset[k] = (t0[k] - tN[k]) / sN[k];
+    // Level 0: exactly −o (p − o is exact, so a crop samples bit for bit like its source).
+    data->levelOffset[k] = (t0[k] - tN[k]) / sN[k] - double(o) * data->levelScale[k];
     data->identity = data->identity && data->levelScale[k] == 1.0 && data->levelOffset[k] == 0.0;
   }
+  if (shifted) info.metadata["zarr:translation_voxels"] = originText;
   if (options.voxelSizeUm) {
     if (!(*options.voxelSizeUm > 0.0)) throw InvalidInputError("voxel size must be positive");
     info.voxelSizeUm = *options.voxelSizeUm;
@@ -231,8 +248,8 @@ Volume openZarrVolume(const std::string& pathOrUrl, const ZarrOpenOptions& optio
     info.voxelSizeUm = s0[0] * unitToUm;
     info.voxelSizeFromMetadata = true;
     if (std::fabs(s0[1] - s0[0]) > 1e-9 * s0[0] || std::fabs(s0[2] - s0[0]) > 1e-9 * s0[0]) {
-      info.metadata["zarr:warning"] = "anisotropic voxels (x, y, z scale " + std::to_string(s0[0]) + ", " +
-                                      std::to_string(s0[1]) + ", " + std::to_string(s0[2]) + "): x's is used";
+      info.warnings.push_back("anisotropic voxels (x, y, z scale " + std::to_string(s0[0]) + ", " +
+                              std::to_string(s0[1]) + ", " + std::to_string(s0[2]) + "): x's is used");
     }
   }
 

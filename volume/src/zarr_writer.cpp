@@ -102,9 +102,13 @@ struct ZarrVolumeWriter::Impl {
       const double s = options.voxelSizeUm * f;
       // A level-k voxel is the mean of 2^k level-0 voxels per axis: its centre sits at
       // (2^k − 1) / 2 level-0 voxels from theirs.
+      // The store's first voxel sits at indexOrigin (axes z, y, x).
       const double t = options.voxelSizeUm * (f - 1.0) / 2.0;
+      const auto& o = options.indexOrigin;
+      const double v = options.voxelSizeUm;
       Json transforms = Json::array({{{"type", "scale"}, {"scale", {s, s, s}}}});
-      if (k > 0) transforms.push_back({{"type", "translation"}, {"translation", {t, t, t}}});
+      if (k > 0 || o != std::array<int, 3>{0, 0, 0})
+        transforms.push_back({{"type", "translation"}, {"translation", {o[2] * v + t, o[1] * v + t, o[0] * v + t}}});
       datasets.push_back({{"path", std::to_string(k)}, {"coordinateTransformations", transforms}});
       const auto& d = levels[k].dims;
       fs::create_directories(partial / std::to_string(k));
@@ -268,6 +272,7 @@ ZarrWriteResult ZarrVolumeWriter::finish() {
   publishFolder(m.partial, m.output, m.options.overwrite);
   m.finished = true;
   m.result.path = m.output;
+  m.result.indexOrigin = m.options.indexOrigin;
   m.result.bytesWritten = m.bytesWritten.load();
   return m.result;
 }

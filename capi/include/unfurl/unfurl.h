@@ -188,6 +188,11 @@ typedef struct unfurl_volume_open_options {
   int32_t reserved2_;
   double zarr_voxel_size_um; /* 0 (default): from the OME scale, else 1 */
   uint64_t zarr_cache_bytes; /* 0 (default): 512 MiB decoded-chunk cache */
+  /* 0 (default): the array sits at its level-0 OME translation (a store cropped from a scan keeps
+   * the scan's coordinates; see index_min in unfurl_volume_info_t); 1: index 0 is the array's
+   * first voxel whatever the metadata says (the CLI's --zarr-origin array). */
+  int32_t zarr_origin_array;
+  int32_t reserved3_;
 } unfurl_volume_open_options_t;
 /* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
  * Thread safety: any thread. */

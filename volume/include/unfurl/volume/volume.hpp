@@ -63,6 +63,9 @@ struct VolumeInfo {
   std::optional<IntensityStats> stats;          ///< from metadata, when the writer stored them
   std::string source;                           ///< where the data came from (metadata "unfurl:source")
   std::map<std::string, std::string> metadata;  ///< every grid metadata entry, as text
+  /// Non-fatal findings on opening (zarr: an unknown axis unit, anisotropic voxels, a level-0
+  /// translation that could not be used); the CLI prints them and lists them in --json.
+  std::vector<std::string> warnings;
 };
 
 /// Per-thread sampling state: a cache of dense bricks (16³ voxels plus the apron the interpolation
@@ -180,6 +183,12 @@ struct ZarrOpenOptions {
   std::size_t cacheBytes = std::size_t(512) << 20;  ///< decoded-chunk cache bound (bytes)
   /// The array inside the store when the root is a group without OME multiscales ("" otherwise).
   std::string arrayPath;
+  /// Where the array sits in the index space segments use (level-0 voxels). true: at its level-0
+  /// OME translation ÷ scale (VolumeInfo::indexMin), as the spec places it — a store cropped from a
+  /// scan (ingest --crop) keeps the scan's coordinates; a translation that is not a whole number of
+  /// voxels is ignored with a warning. false: index 0 is the array's first voxel whatever the
+  /// metadata says (for stores whose translation is a stage position, not a crop offset).
+  bool useTranslation = true;
   /// Remote stores (http://, https://, s3://): fetched values are kept in this folder across runs
   /// (written atomically, checked when read back; "" = no persistent cache).
   std::filesystem::path cacheDir;
@@ -190,8 +199,9 @@ struct ZarrOpenOptions {
 };
 
 /// Opens a local zarr folder (or an http(s)/s3 URL when unfurl was built with the HTTP store).
-/// Level N ≠ 0: a level-0 index coordinate p maps to level-N array index
-///   q = p · s₀/s_N + (t₀ − t_N)/s_N   per axis (s, t: the levels' OME scale and translation),
+/// An index coordinate p (level-0 voxels) maps to level-N array index
+///   q = p · s₀/s_N + (t₀ − t_N)/s_N − o · s₀/s_N   per axis (s, t: the levels' OME scale and
+/// translation; o = t₀/s₀, the array's first voxel, or 0 without ZarrOpenOptions::useTranslation),
 /// so segments (level-0 voxels) sample a coarser level without rescaling.
 /// \throw InvalidInputError naming the store and key on bad metadata; IoError if unreadable.
 Volume openZarrVolume(const std::string& pathOrUrl, const ZarrOpenOptions& options = {});

@@ -40,7 +40,12 @@ struct ZarrVolumeOptions {
   std::array<int, 3> chunks{64, 64, 64};  ///< z, y, x chunk shape (each 1–4096)
   ZarrCompression compression;
   ZarrDtype dtype = ZarrDtype::UInt8;
-  double voxelSizeUm = 1.0;    ///< level 0; level k has 2^k times it
+  double voxelSizeUm = 1.0;  ///< level 0; level k has 2^k times it
+  /// x, y, z: the index (in the source's index space) of the store's first voxel, written as the
+  /// level-0 OME translation (origin × voxel size), so that openZarrVolume places the voxels where
+  /// the source had them (a crop keeps the scan's coordinates). Tools that ignore the translation
+  /// see the store from its first voxel.
+  std::array<int, 3> indexOrigin{0, 0, 0};
   bool overwrite = false;      ///< replace an existing OUT (only once the new one is complete)
   std::string name;            ///< multiscales "name" (default: the output's stem)
   int compressionThreads = 1;  ///< Blosc's internal threads
@@ -49,6 +54,7 @@ struct ZarrVolumeOptions {
 struct ZarrWriteResult {
   std::filesystem::path path;
   std::vector<std::array<int, 3>> levelDims;  ///< x, y, z per level
+  std::array<int, 3> indexOrigin{0, 0, 0};    ///< ZarrVolumeOptions::indexOrigin as written
   std::uint64_t chunksWritten = 0;
   std::uint64_t bytesWritten = 0;  ///< chunk payloads on disk
   std::uint64_t bytesRaw = 0;      ///< the same uncompressed
