@@ -99,8 +99,9 @@ Json batchJobRecord(const BatchJob& job, const Json& summary) {
   r["name"] = job.name;
   r["skipped"] = false;
   r["arguments"] = job.arguments;
+  // "flatten": the method that ran and how it ended (converged, iterations), as in `render --json`.
   for (const char* key : {"output", "width", "height", "covered_pixels", "samples", "bytes_read", "units",
-                          "units_per_rank", "render_seconds", "seconds", "warnings"}) {
+                          "units_per_rank", "render_seconds", "seconds", "warnings", "flatten", "orientation"}) {
     if (summary.contains(key)) r[key] = summary[key];
   }
   return r;

@@ -279,8 +279,9 @@ TEST_F(MpiRender, BatchOfAManifestEqualsTheJobsRunOneByOne) {
       EXPECT_TRUE(got.count(name) && got.at(name) == bytes) << j.output << "/" << name;
   }
   const std::string summary = test::readFile(dir / "summary.json");
-  for (const std::string key : {"\"kind\": \"batch\"", "\"ranks\": 2", "\"name\": \"a\"", "\"name\": \"c\"",
-                                "\"covered_pixels\"", "\"bytes_read\"", "\"units\"", "\"warnings\""}) {
+  for (const std::string key :
+       {"\"kind\": \"batch\"", "\"ranks\": 2", "\"name\": \"a\"", "\"name\": \"c\"", "\"covered_pixels\"",
+        "\"bytes_read\"", "\"units\"", "\"warnings\"", "\"flatten\"", "\"converged\"", "\"orientation\""}) {
     EXPECT_NE(summary.find(key), std::string::npos) << key << " not in " << summary;
   }
   EXPECT_NE(r.out.find("\"kind\": \"batch\""), std::string::npos) << r.out;  // --json: the same summary
