@@ -216,6 +216,15 @@ TEST(CliFaults, SigintAtRandomPointsOfRenderFlattenAndMergeLeavesNothing) {
     return c;
   };
   std::mt19937 random(20240917);
+  // The process's start-up (loading its libraries, before the SIGINT handler is installed): the
+  // delays fall after it, inside the work.
+  double startup = 1e9;
+  for (int run = 0; run < 2; ++run) {
+    const auto t0 = std::chrono::steady_clock::now();
+    ASSERT_EQ(runInterrupted({"--version"}, std::chrono::milliseconds(0), nullptr), 0);
+    startup =
+        std::min(startup, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
   for (const std::string name : {"render", "flatten", "merge"}) {
     const fs::path reference = dir / (name + "_reference");
     fs::create_directory(reference);
@@ -229,12 +238,15 @@ TEST(CliFaults, SigintAtRandomPointsOfRenderFlattenAndMergeLeavesNothing) {
       full = run == 0 ? ms : std::min(full, ms);
     }
     const fs::path result = name == "flatten" ? "f.obj" : "r.tif";
+    // At least 4 interruptions, and more (up to 12) until one lands in the work: on a loaded machine
+    // a run can end before its delay or be stopped in its start-up.
     int cancelled = 0;
-    for (int trial = 0; trial < 4; ++trial) {
+    for (int trial = 0; trial < 4 || (cancelled == 0 && trial < 12); ++trial) {
       const fs::path out = dir / (name + std::to_string(trial));
       fs::create_directory(out);
-      const auto delay =
-          std::chrono::milliseconds(int(std::uniform_real_distribution<double>(0.15, 0.75)(random) * full));
+      const double work = std::max(full - startup, 0.2 * full);
+      const auto delay = std::chrono::milliseconds(
+          int(full - work + std::uniform_real_distribution<double>(0.1, 0.75)(random) * work));
       std::string err;
       const int code = runInterrupted(command(name, out), delay, &err);
       SCOPED_TRACE(name + " interrupted after " + std::to_string(delay.count()) + " of " + std::to_string(int(full)) +

@@ -324,7 +324,8 @@ TEST(OmeZarr, Level0TranslationPlacesTheArrayInIndexSpace) {
   const Volume half = openZarrVolume(s.string());
   EXPECT_EQ(half.info().indexMin, (std::array<int, 3>{0, 0, 0}));
   ASSERT_EQ(half.info().warnings.size(), 1u);
-  EXPECT_NE(half.info().warnings[0].find("(0.500000, 0.000000, 0.000000) voxels, not whole voxels"), std::string::npos)
+  EXPECT_NE(half.info().warnings[0].find("(0.500000, 0.000000, 0.000000) voxels, not whole voxels (or beyond"),
+            std::string::npos)
       << half.info().warnings[0];
   EXPECT_EQ(half.voxel(4, 6, 8), original.voxel(4, 6, 8));
 }

@@ -219,17 +219,19 @@ Volume openZarrVolume(const std::string& pathOrUrl, const ZarrOpenOptions& optio
     }
     info.metadata["ome:version"] = ome->version;
   }
-  // Where the array starts in index space: its level-0 translation in whole voxels.
+  // Where the array starts in index space: its level-0 translation in whole voxels (within ±2^28,
+  // so that index_min + dims stays an int).
   std::array<double, 3> origin{0, 0, 0};
   for (int k = 0; k < 3; ++k) origin[k] = t0[k] / s0[k];
-  const bool whole = std::all_of(origin.begin(), origin.end(),
-                                 [](double o) { return std::fabs(o - std::round(o)) <= 1e-6 && std::fabs(o) < 1e9; });
+  const bool whole = std::all_of(origin.begin(), origin.end(), [](double o) {
+    return std::fabs(o - std::round(o)) <= 1e-6 && std::fabs(o) <= double(1 << 28);
+  });
   const bool shifted = origin != std::array<double, 3>{0, 0, 0};
   const std::string originText = "(" + std::to_string(origin[0]) + ", " + std::to_string(origin[1]) + ", " +
                                  std::to_string(origin[2]) + ") voxels";
   if (shifted && options.useTranslation && !whole) {
     info.warnings.push_back("the level-0 translation is " + originText +
-                            ", not whole voxels: ignored (index 0 is the array's first voxel)");
+                            ", not whole voxels (or beyond ±2^28): ignored (index 0 is the array's first voxel)");
   }
   for (int k = 0; k < 3; ++k) {
     const int o = shifted && options.useTranslation && whole ? int(std::llround(origin[k])) : 0;
