@@ -28,20 +28,27 @@ unfurl_phantom_options_t smallPhantom(int withVolume) {
   return o;
 }
 
-Phantom makePhantom(unfurl_context_t* ctx, int withVolume) {
-  const unfurl_phantom_options_t o = smallPhantom(withVolume);
-  unfurl_phantom_t* p = nullptr;
-  EXPECT_EQ(unfurl_phantom_create(ctx, &o, &p), UNFURL_STATUS_OK) << unfurl_last_error(ctx);
-  return Phantom(p);
-}
+/// A test with a small phantom (smallPhantom) made in a context of 2 threads.
+class CApiPhantom : public testing::Test {
+protected:
+  /// Makes the phantom, with a volume or without, and reads its info, which must say which.
+  void make(int withVolume) {
+    const unfurl_phantom_options_t o = smallPhantom(withVolume);
+    unfurl_phantom_t* p = nullptr;
+    ASSERT_EQ(unfurl_phantom_create(ctx.get(), &o, &p), UNFURL_STATUS_OK) << unfurl_last_error(ctx.get());
+    phantom.reset(p);
+    info.struct_size = sizeof info;
+    ASSERT_EQ(unfurl_phantom_get_info(phantom.get(), &info), UNFURL_STATUS_OK);
+    EXPECT_EQ(info.has_volume, withVolume);
+  }
 
-TEST(CApiPhantom, SegmentsCarryTheirSheetCoordinatesAndFlattenOntoThem) {
   const Context ctx = makeContext(2);
-  const Phantom phantom = makePhantom(ctx.get(), 0);
+  Phantom phantom;
   unfurl_phantom_info_t info;
-  info.struct_size = sizeof info;
-  ASSERT_EQ(unfurl_phantom_get_info(phantom.get(), &info), UNFURL_STATUS_OK);
-  EXPECT_EQ(info.has_volume, 0);
+};
+
+TEST_F(CApiPhantom, SegmentsCarryTheirSheetCoordinatesAndFlattenOntoThem) {
+  ASSERT_NO_FATAL_FAILURE(make(0));
   EXPECT_EQ(info.sheet_height, 50.0);
   EXPECT_NEAR(info.wrap_spacing, 30.0 / 1.5, 1e-9);  // (outer − inner) / turns
   // Segments of 150 voxels overlapping by 30 along the sheet.
@@ -72,13 +79,8 @@ TEST(CApiPhantom, SegmentsCarryTheirSheetCoordinatesAndFlattenOntoThem) {
                 UNFURL_STATUS_INVALID_ARGUMENT, {"index 99"});
 }
 
-TEST(CApiPhantom, TheVolumeHasPapyrusOnTheSheetAirInsideAndAGroundTruthInkImage) {
-  const Context ctx = makeContext(2);
-  const Phantom phantom = makePhantom(ctx.get(), 1);
-  unfurl_phantom_info_t info;
-  info.struct_size = sizeof info;
-  ASSERT_EQ(unfurl_phantom_get_info(phantom.get(), &info), UNFURL_STATUS_OK);
-  EXPECT_EQ(info.has_volume, 1);
+TEST_F(CApiPhantom, TheVolumeHasPapyrusOnTheSheetAirInsideAndAGroundTruthInkImage) {
+  ASSERT_NO_FATAL_FAILURE(make(1));
   EXPECT_EQ(info.ink_width, int(std::ceil(info.sheet_length)));
   EXPECT_EQ(info.ink_height, 50);
   EXPECT_DOUBLE_EQ(info.ink_offset, 6.0 / 2 + 1.5 / 2);

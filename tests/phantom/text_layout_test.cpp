@@ -33,18 +33,16 @@ std::string glyphBits(char c) {
 
 // A layout with 1-voxel dots, so that the image shows the glyphs dot for dot.
 PhantomTextOptions unitDots(const std::string& text) {
-  PhantomTextOptions o;
-  o.text = text;
-  o.dotSize = 1.0;
-  o.letterSpacing = 1.0;
-  o.lineSpacing = 2.0;
-  o.columnWidth = 40.0;
-  o.columnGap = 10.0;
-  o.marginStart = 5.0;
-  o.marginEnd = 5.0;
-  o.marginTop = 3.0;
-  o.marginBottom = 3.0;
-  return o;
+  return {.text = text,
+          .dotSize = 1.0,
+          .letterSpacing = 1.0,
+          .lineSpacing = 2.0,
+          .columnWidth = 40.0,
+          .columnGap = 10.0,
+          .marginStart = 5.0,
+          .marginEnd = 5.0,
+          .marginTop = 3.0,
+          .marginBottom = 3.0};
 }
 
 }  // namespace
