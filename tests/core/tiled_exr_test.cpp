@@ -211,9 +211,7 @@ TEST(MultiPartExr, PartsComeBackInOrderWithTheirNamesAttributesAndValues) {
   for (int p = 0; p < 3; ++p) {
     SCOPED_TRACE(p);
     ExrInfo info;
-    const ImageF image = readExr(dir / "stack.exr", &info, p);
-    EXPECT_EQ(info.parts, 3);
-    EXPECT_EQ(info.name, "layer_0" + std::to_string(p));
+    const ImageF image = test::readLayerPart(dir / "stack.exr", p, 3, info);
     EXPECT_EQ(info.width, width);
     EXPECT_EQ(info.height, height);
     EXPECT_EQ(info.tileWidth, tile);

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "test_support.hpp"
+#include "unfurl/core/tiled_image.hpp"
 
 namespace unfurl::test {
 
@@ -95,6 +96,15 @@ void expectDestructionWithoutCommitLeavesNoFile(const TempDir& dir, Start start)
     EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
   }
   EXPECT_TRUE(fs::is_empty(dir.path()));
+}
+
+/// Reads part `part` of the multi-part EXR at `path` (its info into `info`) and expects `parts`
+/// parts, this one named as a layer stack names it: layer_00, layer_01, ...
+inline ImageF readLayerPart(const std::filesystem::path& path, int part, int parts, ExrInfo& info) {
+  ImageF image = readExr(path, &info, part);
+  EXPECT_EQ(info.parts, parts);
+  EXPECT_EQ(info.name, "layer_0" + std::to_string(part));
+  return image;
 }
 
 }  // namespace unfurl::test

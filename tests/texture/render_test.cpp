@@ -18,6 +18,7 @@
 #include "phantom_fixtures.hpp"
 #include "render_fixtures.hpp"
 #include "test_support.hpp"
+#include "tiled_image_fixtures.hpp"
 #include "unfurl/phantom/phantom_volume.hpp"
 #include "unfurl/phantom/sheet.hpp"
 
@@ -50,6 +51,15 @@ std::vector<float> renderAll(const volume::Volume& v, const Plane& p, const Rend
 class RenderPlane : public testing::Test {
 protected:
   RenderPlane() { o.tileSize = 16; }
+
+  /// Renders the plane by intersection to dir / file with `out` and expects every pixel covered.
+  RenderResult renderIntersection(const std::string& file) {
+    o.method = RenderMethod::Intersection;
+    const RenderResult r = renderToImage(v, p.mesh, p.map, o, dir / file, out);
+    EXPECT_EQ(r.coveredPixels, 28u * 28u);
+    return r;
+  }
+
   const volume::Volume v = linearVolume();
   const Plane p = plane();
   test::TempDir dir;
@@ -224,11 +234,9 @@ TEST_F(RenderPlane, TakesItsGeometryFromAnyTileSource) {
 }
 
 TEST_F(RenderPlane, WritesATiledTiffAndLeavesNothingWhenCancelled) {
-  o.method = RenderMethod::Intersection;
   out.sampleType = TileSampleType::Float32;
   out.maskPath = dir / "mask.tif";
-  const RenderResult r = renderToImage(v, p.mesh, p.map, o, dir / "plane.tif", out);
-  EXPECT_EQ(r.coveredPixels, 28u * 28u);
+  renderIntersection("plane.tif");
   const ImageF mask = readTiffAsFloat(dir / "mask.tif");
   for (int y = 0; y < 28; ++y) {
     for (int x = 0; x < 28; ++x) ASSERT_EQ(mask.at(x, y), 255.0f);
@@ -302,12 +310,10 @@ bool sameBits(const ImageF& a, const ImageF& b) {
 }
 
 TEST_F(RenderPlane, WritesATiledExrHoldingTheRawValuesAsHalfOrFloat) {
-  o.method = RenderMethod::Intersection;
   // out: the default, EXR half
   out.exrCompression = ExrCompression::Piz;
   out.previewPath = dir / "plane.png";
-  const RenderResult r = renderToImage(v, p.mesh, p.map, o, dir / "plane.exr", out);
-  EXPECT_EQ(r.coveredPixels, 28u * 28u);
+  const RenderResult r = renderIntersection("plane.exr");
   EXPECT_TRUE(std::filesystem::exists(dir / "plane.png"));
   ExrInfo info;
   const ImageF half = readExr(dir / "plane.exr", &info);
@@ -403,9 +409,7 @@ TEST_F(RenderPlane, WritesALayerStackAsOneMultiPartExrInLayerOrder) {
   for (int k = 0; k < 5; ++k) {
     SCOPED_TRACE(k);
     ExrInfo info;
-    const ImageF layer = readExr(dir / "stack.exr", &info, k);
-    EXPECT_EQ(info.parts, 5);
-    EXPECT_EQ(info.name, "layer_0" + std::to_string(k));
+    const ImageF layer = test::readLayerPart(dir / "stack.exr", k, 5, info);
     EXPECT_EQ(info.sampleType, TileSampleType::Float32);
     EXPECT_EQ(info.metadata.values.at("unfurl:method"), "layers");
     EXPECT_EQ(std::stod(info.metadata.values.at("unfurl:layer_offset")), 2.0 * (k - 2));

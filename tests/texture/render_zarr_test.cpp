@@ -39,12 +39,18 @@ void appendRaw(const fs::path& path, const ImageF& image) {
     }
 }
 
-TEST(RenderZarr, ImageAndLayerStackEqualTheTiffRender) {
+/// The linear test volume and plane, rendered in 16-pixel tiles into a fresh folder.
+class RenderZarr : public testing::Test {
+protected:
+  RenderZarr() { o.tileSize = 16; }
+
   const volume::Volume v = test::linearVolume();
-  const auto p = test::linearPlane();
+  const test::FlatSegment p = test::linearPlane();
   test::TempDir dir;
   RenderOptions o;
-  o.tileSize = 16;
+};
+
+TEST_F(RenderZarr, ImageAndLayerStackEqualTheTiffRender) {
   o.method = RenderMethod::Intersection;
   std::vector<fs::path> specs;
   for (const TileSampleType type : {TileSampleType::Float32, TileSampleType::UInt16}) {
@@ -107,12 +113,7 @@ TEST(RenderZarr, ImageAndLayerStackEqualTheTiffRender) {
   }
 }
 
-TEST(RenderZarr, HalfIsRefusedAndACancelledRenderLeavesNoStore) {
-  const volume::Volume v = test::linearVolume();
-  const auto p = test::linearPlane();
-  test::TempDir dir;
-  RenderOptions o;
-  o.tileSize = 16;
+TEST_F(RenderZarr, HalfIsRefusedAndACancelledRenderLeavesNoStore) {
   RenderOutput out;
   out.sampleType = TileSampleType::Float16;
   test::expectError([&] { renderToImage(v, p.mesh, p.map, o, dir / "h.zarr", out); }, Status::InvalidInput,
