@@ -53,8 +53,16 @@ struct FlatPair {
     a = cutByX(grid, 0.0, 24.0);
     b = cutByX(grid, 16.0, 40.0);
   }
+  /// B moved by dz along the normal (+z).
+  Mesh bRaisedBy(double dz) const { return translated(b, {0, 0, dz}); }
 };
 constexpr double kStripArea = 160.0;
+
+/// Expects the overlap on either side to be the whole shared strip.
+void expectTheSharedStrip(const OverlapResult& r) {
+  EXPECT_NEAR(r.areaA, kStripArea, 1e-9);
+  EXPECT_NEAR(r.areaB, kStripArea, 1e-9);
+}
 
 /// A patch of the cylinder of radius r around the axis x = 0, z = r (along y), rotated about
 /// that axis by `rotation` (radians): it covers θ ∈ [rotation, rotation + angle].
@@ -103,8 +111,7 @@ TEST(Overlap, FlatPairCutFromOneGridOverlapsInExactlyTheSharedStrip) {
     sum += c.area;
   }
   EXPECT_NEAR(sum, kStripArea, 1e-9);
-  EXPECT_NEAR(r.areaA, kStripArea, 1e-9);
-  EXPECT_NEAR(r.areaB, kStripArea, 1e-9);
+  expectTheSharedStrip(r);
   EXPECT_NEAR(r.totalAreaA, 480.0, 1e-9);
   EXPECT_NEAR(r.fractionA, 1.0 / 3.0, 1e-12);
   EXPECT_NEAR(r.fractionB, 1.0 / 3.0, 1e-12);
@@ -122,26 +129,24 @@ TEST(Overlap, FinerSpacingGivesALatticeOfEqualSamplesPerFace) {
     for (double w : c.baryA) EXPECT_GT(w, 0.0);
     EXPECT_NEAR(c.baryA[0] + c.baryA[1] + c.baryA[2], 1.0, 1e-15);
   }
-  EXPECT_NEAR(r.areaA, kStripArea, 1e-9);
-  EXPECT_NEAR(r.areaB, kStripArea, 1e-9);
+  expectTheSharedStrip(r);
 }
 
 TEST(Overlap, PairOneVoxelApartAlongTheNormalStillOverlapsAtDistanceOne) {
   const FlatPair pair;
-  const OverlapResult r = findOverlap(pair.a, translated(pair.b, {0, 0, 1}));
+  const OverlapResult r = findOverlap(pair.a, pair.bRaisedBy(1));
   ASSERT_TRUE(r.overlaps);
   for (const Correspondence& c : r.correspondences) {
     EXPECT_NEAR(c.distance, 1.0, 1e-12);
     EXPECT_NEAR(c.pointB.x - c.pointA.x, 0.0, 1e-12);
     EXPECT_NEAR(c.pointB.z - c.pointA.z, 1.0, 1e-12);
   }
-  EXPECT_NEAR(r.areaA, kStripArea, 1e-9);
-  EXPECT_NEAR(r.areaB, kStripArea, 1e-9);
+  expectTheSharedStrip(r);
 }
 
 TEST(Overlap, PairThreeVoxelsApartIsReportedAsNotOverlapping) {
   const FlatPair pair;
-  const OverlapResult r = findOverlap(pair.a, translated(pair.b, {0, 0, 3}));
+  const OverlapResult r = findOverlap(pair.a, pair.bRaisedBy(3));
   EXPECT_FALSE(r.overlaps);
   EXPECT_TRUE(r.correspondences.empty());
   EXPECT_EQ(r.areaA, 0.0);
@@ -152,7 +157,7 @@ TEST(Overlap, PairThreeVoxelsApartIsReportedAsNotOverlapping) {
   // A wider tolerance takes them in again.
   OverlapOptions wide;
   wide.tolerance = 3.5;
-  EXPECT_NEAR(findOverlap(pair.a, translated(pair.b, {0, 0, 3}), wide).areaA, kStripArea, 1e-9);
+  EXPECT_NEAR(findOverlap(pair.a, pair.bRaisedBy(3), wide).areaA, kStripArea, 1e-9);
 }
 
 TEST(Overlap, CrossedPerpendicularPlanesHaveNoOverlapBecauseNormalsDisagree) {
@@ -207,7 +212,7 @@ TEST(Overlap, InterpolatedUvsOfTheFlatPairDifferByTheKnownOffset) {
   std::vector<Vec2d> uvA, uvB;
   for (const Vec3d& p : pair.a.positions) uvA.push_back({p.x, p.y});
   for (const Vec3d& p : pair.b.positions) uvB.push_back({p.x - 16.0, p.y});  // B's own frame
-  const OverlapResult r = findOverlap(pair.a, translated(pair.b, {0, 0, 0.5}));
+  const OverlapResult r = findOverlap(pair.a, pair.bRaisedBy(0.5));
   ASSERT_EQ(r.correspondences.size(), std::size_t(320));
   for (const Correspondence& c : r.correspondences) {
     const Vec2d d = interpolateUv(pair.a, uvA, c.faceA, c.baryA) - interpolateUv(pair.b, uvB, c.faceB, c.baryB);
