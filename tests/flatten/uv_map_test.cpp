@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -44,6 +45,21 @@ double maxDifference(const std::vector<Vec2d>& a, const std::vector<Vec2d>& b) {
   double d = 0.0;
   for (std::size_t i = 0; i < a.size(); ++i) d = std::max(d, unfurl::norm(a[i] - b[i]));
   return d;
+}
+
+/// An OBJ of one triangle written to dir / name, and the mesh read back from it.
+struct TriangleObj {
+  std::filesystem::path path;
+  Mesh mesh;
+};
+
+/// Writes `header` (comment lines), the triangle's `v` lines (by default the unit triangle), the
+/// `vt` lines and the face "f 1/1 2/2 3/3" to dir / name and reads it.
+TriangleObj writeTriangleObj(const unfurl::test::TempDir& dir, const std::string& name, const std::string& header,
+                             const std::string& vt, const std::string& v = "v 0 0 0\nv 1 0 0\nv 0 1 0\n") {
+  const auto path = dir / name;
+  unfurl::test::writeFile(path, header + v + vt + "f 1/1 2/2 3/3\n");
+  return {path, unfurl::segment::readObj(path).mesh};
 }
 
 TEST(UvMap, SignedUvAreaIsPositiveForCounterClockwiseFaces) {
@@ -210,13 +226,9 @@ TEST(UvMap, BadExtraJsonFailsBeforeWritingAnything) {
 // equals the 3D area, with a warning, never a 1 x 1 voxel map.
 TEST(UvMap, PhysicalUvsOfNormalizedVtWithoutHeaderTakeTheSurfaceArea) {
   unfurl::test::TempDir dir;
-  const auto path = dir / "vc.obj";
-  unfurl::test::writeFile(path,
-                          "# made by hand\n"
-                          "v 0 0 0\nv 40 0 0\nv 0 40 0\n"          // 800 voxels²
-                          "vt 0.25 0.5\nvt 0.75 0.5\nvt 0.25 1\n"  // 0.125 uv units²
-                          "f 1/1 2/2 3/3\n");
-  const Mesh mesh = unfurl::segment::readObj(path).mesh;
+  const auto [path, mesh] = writeTriangleObj(dir, "vc.obj", "# made by hand\n",
+                                             "vt 0.25 0.5\nvt 0.75 0.5\nvt 0.25 1\n",  // 0.125 uv units²
+                                             "v 0 0 0\nv 40 0 0\nv 0 40 0\n");         // 800 voxels²
   std::vector<std::string> warnings;
   const std::vector<Vec2d> uv = physicalUvs(path, mesh, &warnings);
   ASSERT_EQ(uv.size(), 3u);
@@ -229,13 +241,8 @@ TEST(UvMap, PhysicalUvsOfNormalizedVtWithoutHeaderTakeTheSurfaceArea) {
 
 TEST(UvMap, PhysicalUvsOfAnOrdinaryObjAreItsVt) {
   unfurl::test::TempDir dir;
-  const auto path = dir / "plain.obj";
-  unfurl::test::writeFile(path,
-                          "# made by hand\n"
-                          "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
-                          "vt 0.25 0.5\nvt 1.75 0.5\nvt 0.25 2\n"
-                          "f 1/1 2/2 3/3\n");
-  const Mesh mesh = unfurl::segment::readObj(path).mesh;
+  const auto [path, mesh] =
+      writeTriangleObj(dir, "plain.obj", "# made by hand\n", "vt 0.25 0.5\nvt 1.75 0.5\nvt 0.25 2\n");
   ASSERT_TRUE(mesh.hasUvs());
   const std::vector<Vec2d> uv = physicalUvs(path, mesh);
   EXPECT_EQ(uv, mesh.uvs);  // beyond [0, 1]: already in voxels
@@ -271,14 +278,8 @@ TEST(UvMap, PhysicalUvsOfATifxyzFolderAreItsGridUvs) {
 
 TEST(UvMap, MalformedNormalizationCommentNamesTheFileAndLine) {
   unfurl::test::TempDir dir;
-  const auto path = dir / "bad.obj";
-  unfurl::test::writeFile(path,
-                          "# unfurl uv map\n"
-                          "# uv normalization: origin 0 zero extent 5\n"
-                          "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
-                          "vt 0 0\nvt 1 0\nvt 0 1\n"
-                          "f 1/1 2/2 3/3\n");
-  const Mesh mesh = unfurl::segment::readObj(path).mesh;
+  const auto [path, mesh] = writeTriangleObj(
+      dir, "bad.obj", "# unfurl uv map\n# uv normalization: origin 0 zero extent 5\n", "vt 0 0\nvt 1 0\nvt 0 1\n");
   try {
     physicalUvs(path, mesh);
     FAIL() << "expected InvalidInputError";
