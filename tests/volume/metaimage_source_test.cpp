@@ -93,20 +93,22 @@ TEST(MetaImageSource, ReadsAsciiData) {
 
 TEST(MetaImageSource, WarnsThatDoublesAnd32BitIntegersLosePrecision) {
   TempDir dir;
-  const auto doubles = makeVolume<double>(4, 4, 2, [](int x, int y, int z) { return 0.5 * x - y + 1e6 * z; });
-  writeFile(dir / "d.mha", mhd("MET_DOUBLE", "4 4 2", "", "LOCAL") + bytesOf(doubles, false));
-  const auto d = openMetaImageSource(dir / "d.mha");
-  EXPECT_EQ(d->info().dtype, "float64");
-  ASSERT_EQ(d->info().warnings.size(), 1u);
-  EXPECT_TRUE(contains(d->info().warnings[0], "float64")) << d->info().warnings[0];
-  expectVoxelForVoxel(*d, doubles);
-  const auto ints = makeVolume<std::int32_t>(4, 4, 2, [](int x, int y, int z) { return -70000 * x + y + z; });
-  writeFile(dir / "i.mha", mhd("MET_INT", "4 4 2", "", "LOCAL") + bytesOf(ints, false));
-  const auto i = openMetaImageSource(dir / "i.mha");
-  EXPECT_EQ(i->info().dtype, "int32");
-  ASSERT_EQ(i->info().warnings.size(), 1u);
-  EXPECT_TRUE(contains(i->info().warnings[0], "2^24")) << i->info().warnings[0];
-  expectVoxelForVoxel(*i, ints);
+  // Writes the 4 × 4 × 2 `volume` of MetaImage type `met` to `name`, which must read as `dtype` with
+  // one warning saying `warning`, voxel for voxel.
+  const auto expectOneWarning = [&](const std::string& name, const auto& volume, const std::string& met,
+                                    const std::string& dtype, const std::string& warning) {
+    SCOPED_TRACE(name);
+    writeFile(dir / name, mhd(met, "4 4 2", "", "LOCAL") + bytesOf(volume, false));
+    const auto source = openMetaImageSource(dir / name);
+    EXPECT_EQ(source->info().dtype, dtype);
+    ASSERT_EQ(source->info().warnings.size(), 1u);
+    EXPECT_TRUE(contains(source->info().warnings[0], warning)) << source->info().warnings[0];
+    expectVoxelForVoxel(*source, volume);
+  };
+  expectOneWarning("d.mha", makeVolume<double>(4, 4, 2, [](int x, int y, int z) { return 0.5 * x - y + 1e6 * z; }),
+                   "MET_DOUBLE", "float64", "float64");
+  expectOneWarning("i.mha", makeVolume<std::int32_t>(4, 4, 2, [](int x, int y, int z) { return -70000 * x + y + z; }),
+                   "MET_INT", "int32", "2^24");
 }
 
 // --- malformed files ---------------------------------------------------------------------------------
@@ -132,13 +134,7 @@ TEST(MetaImageSource, ReportsTruncatedCompressedData) {
   std::string z = zlibBytes(bytesOf(volume, false));
   z.resize(z.size() / 3);
   writeFile(dir / "scan.mha", mhd("MET_USHORT", "64 64 32", "CompressedData = True\n", "LOCAL") + z);
-  const auto source = openMetaImageSource(dir / "scan.mha");
-  std::vector<float> out(std::size_t(kW) * kH);
-  const std::string message = errorOf(
-      [&] {
-        for (int k = 0; k < kD; ++k) source->readSlice(k, out.data());
-      },
-      Status::Io);
+  const std::string message = errorReadingEverySlice(*openMetaImageSource(dir / "scan.mha"), Status::Io);
   EXPECT_TRUE(contains(message, "scan.mha")) << message;
   EXPECT_TRUE(contains(message, "truncated zlib stream")) << message;
   // CompressedDataSize larger than the file.

@@ -22,6 +22,17 @@ std::string header(const std::string& type, const std::string& sizes, const std:
          type + "\ndimension: 3\nsizes: " + sizes + "\n" + more;
 }
 
+/// Writes `data` to `dataFile` and the header `nhdr` to scan.nhdr beside it, in a fresh folder, and
+/// expects scan.nhdr to read as `volume`, voxel for voxel.
+template <typename T>
+void expectDetachedReads(const std::vector<T>& volume, const std::string& dataFile, const std::string& data,
+                         const std::string& nhdr) {
+  TempDir dir;
+  writeFile(dir / dataFile, data);
+  writeFile(dir / "scan.nhdr", nhdr);
+  expectVoxelForVoxel(*openNrrdSource(dir / "scan.nhdr"), volume);
+}
+
 TEST(NrrdSource, ReadsRawAttachedLittleEndianVoxelForVoxel) {
   TempDir dir;
   const auto volume = makeVolume<std::uint16_t>(kW, kH, kD, pattern16);
@@ -75,31 +86,25 @@ TEST(NrrdSource, ReadsDetachedHeaderWithRawData) {
 }
 
 TEST(NrrdSource, ReadsDetachedHeaderWithGzipDataAndByteSkip) {
-  TempDir dir;
   const auto volume = makeVolume<std::uint16_t>(kW, kH, kD, pattern16);
   // Byte skip with gzip skips decoded bytes: 100 bytes of junk before the samples.
-  writeFile(dir / "scan.raw.gz", gzipBytes(std::string(100, 'j') + bytesOf(volume, true)));
-  writeFile(dir / "scan.nhdr",
-            header("ushort", "64 64 32", "endian: big\nencoding: gzip\nbyte skip: 100\ndatafile: scan.raw.gz\n"));
-  expectVoxelForVoxel(*openNrrdSource(dir / "scan.nhdr"), volume);
+  expectDetachedReads(
+      volume, "scan.raw.gz", gzipBytes(std::string(100, 'j') + bytesOf(volume, true)),
+      header("ushort", "64 64 32", "endian: big\nencoding: gzip\nbyte skip: 100\ndatafile: scan.raw.gz\n"));
 }
 
 TEST(NrrdSource, AppliesLineSkipThenByteSkipToRawData) {
-  TempDir dir;
   const auto volume = makeVolume<std::uint8_t>(16, 8, 4, pattern8);
-  writeFile(dir / "scan.raw", "first line\nsecond line\n" + std::string(17, '\xee') + bytesOf(volume, false) + "tail");
-  writeFile(dir / "scan.nhdr",
-            header("uchar", "16 8 4", "encoding: raw\nline skip: 2\nbyte skip: 17\ndata file: scan.raw\n"));
-  expectVoxelForVoxel(*openNrrdSource(dir / "scan.nhdr"), volume);
+  expectDetachedReads(volume, "scan.raw",
+                      "first line\nsecond line\n" + std::string(17, '\xee') + bytesOf(volume, false) + "tail",
+                      header("uchar", "16 8 4", "encoding: raw\nline skip: 2\nbyte skip: 17\ndata file: scan.raw\n"));
 }
 
 TEST(NrrdSource, ByteSkipMinusOneReadsTheLastBytesOfTheFile) {
-  TempDir dir;
   const auto volume = makeVolume<std::uint16_t>(16, 8, 4, pattern16);
-  writeFile(dir / "scan.raw", std::string(333, 'h') + bytesOf(volume, false));
-  writeFile(dir / "scan.nhdr",
-            header("uint16_t", "16 8 4", "endian: little\nencoding: raw\nbyte skip: -1\ndata file: scan.raw\n"));
-  expectVoxelForVoxel(*openNrrdSource(dir / "scan.nhdr"), volume);
+  expectDetachedReads(
+      volume, "scan.raw", std::string(333, 'h') + bytesOf(volume, false),
+      header("uint16_t", "16 8 4", "endian: little\nencoding: raw\nbyte skip: -1\ndata file: scan.raw\n"));
 }
 
 TEST(NrrdSource, ReadsAsciiEncoding) {
@@ -259,13 +264,7 @@ TEST(NrrdSource, ReportsATruncatedGzipStreamWhenItEnds) {
   std::string gz = gzipBytes(bytesOf(volume, false));
   gz.resize(gz.size() / 2);
   writeFile(dir / "v.nrrd", header("ushort", "64 64 32", "endian: little\nencoding: gzip\n\n") + gz);
-  const auto source = openNrrdSource(dir / "v.nrrd");
-  std::vector<float> out(std::size_t(kW) * kH);
-  const std::string message = errorOf(
-      [&] {
-        for (int z = 0; z < kD; ++z) source->readSlice(z, out.data());
-      },
-      Status::Io);
+  const std::string message = errorReadingEverySlice(*openNrrdSource(dir / "v.nrrd"), Status::Io);
   EXPECT_TRUE(contains(message, (dir / "v.nrrd").string())) << message;
   EXPECT_TRUE(contains(message, "truncated gzip stream")) << message;
   EXPECT_TRUE(contains(message, "262144")) << message;

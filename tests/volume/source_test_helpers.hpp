@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "slice_source.hpp"
+#include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 
 namespace unfurl::test {
@@ -205,6 +206,17 @@ void expectVoxelForVoxel(volume::detail::SliceSource& source, const std::vector<
     }
   }
   EXPECT_EQ(mismatches, 0u);
+}
+
+/// Reads every slice in order and returns the message of the Error with `status` that must stop it
+/// ("" and a failure when none does).
+inline std::string errorReadingEverySlice(volume::detail::SliceSource& source, Status status) {
+  std::vector<float> out(std::size_t(source.info().width) * std::size_t(source.info().height));
+  return errorOf(
+      [&] {
+        for (int z = 0; z < source.info().depth; ++z) source.readSlice(z, out.data());
+      },
+      status);
 }
 
 /// True when `text` contains `part`.
