@@ -67,6 +67,20 @@ segment::Mesh makeTorus(int n, int m) {
   return torus;
 }
 
+/// The shared data's cgal_oblong-shuffled.off: a closed surface slit open, on which ABF++ does not
+/// converge and its map folds.
+segment::Mesh readOblong(const fs::path& data) {
+  return segment::readMesh(data / "meshes" / "negative" / "cgal_oblong-shuffled.off").mesh;
+}
+
+/// Isometric flattening started from ABF++.
+FlattenOptions isometricFromAbfPlusPlus() {
+  FlattenOptions options;
+  options.method = Method::Isometric;
+  options.isometricStart = IsometricStart::AbfPlusPlus;
+  return options;
+}
+
 }  // namespace
 
 TEST(Flatten, PlanarGridFlattensToItselfUpToARigidMotion) {
@@ -144,7 +158,7 @@ TEST(Flatten, NonConvergenceFallsBackToLscmAndSaysWhy) {
   EXPECT_NE(kept.notes[0].find("did not converge"), std::string::npos) << kept.notes[0];
   // The oblong (a closed surface slit open) does not converge and its map folds: LSCM takes over.
   UNFURL_REQUIRE_SHARED_DATA(data);
-  const auto oblong = segment::readMesh(data / "meshes" / "negative" / "cgal_oblong-shuffled.off").mesh;
+  const segment::Mesh oblong = readOblong(data);
   const FlattenResult r = unfurl::flatten::flatten(oblong);
   EXPECT_TRUE(r.fellBack);
   EXPECT_FALSE(r.converged);
@@ -157,10 +171,8 @@ TEST(Flatten, NonConvergenceFallsBackToLscmAndSaysWhy) {
 // the LSCM fallback) folds is skipped: the map is ABF++'s, and the result says so.
 TEST(Flatten, SkippedIsometricReportsTheStartsMethodAsTheOneThatRan) {
   UNFURL_REQUIRE_SHARED_DATA(data);
-  const auto oblong = segment::readMesh(data / "meshes" / "negative" / "cgal_oblong-shuffled.off").mesh;
-  FlattenOptions options;
-  options.method = Method::Isometric;
-  options.isometricStart = IsometricStart::AbfPlusPlus;  // the ABF++ start, whose map may fold
+  const segment::Mesh oblong = readOblong(data);
+  FlattenOptions options = isometricFromAbfPlusPlus();  // the ABF++ start, whose map may fold
   options.fallbackToLscm = false;
   options.abf.maxIterations = 1;
   const FlattenResult r = unfurl::flatten::flatten(oblong, options);
@@ -173,11 +185,9 @@ TEST(Flatten, SkippedIsometricReportsTheStartsMethodAsTheOneThatRan) {
 // Isometric from a start that fell back to LSCM: isometric ran (usedMethod), from LSCM (startMethod).
 TEST(Flatten, IsometricStartedFromLscmSaysSo) {
   UNFURL_REQUIRE_SHARED_DATA(data);
-  const auto oblong = segment::readMesh(data / "meshes" / "negative" / "cgal_oblong-shuffled.off").mesh;
-  FlattenOptions options;
-  options.method = Method::Isometric;
-  options.isometricStart = IsometricStart::AbfPlusPlus;  // ABF++ does not converge here: LSCM starts it
-  const FlattenResult r = unfurl::flatten::flatten(oblong, options);
+  const segment::Mesh oblong = readOblong(data);
+  // ABF++ does not converge here: LSCM starts it
+  const FlattenResult r = unfurl::flatten::flatten(oblong, isometricFromAbfPlusPlus());
   EXPECT_EQ(r.startMethod, Method::Lscm);
   EXPECT_NE(r.startReason.find("did not converge"), std::string::npos) << r.startReason;
   if (r.fellBack) {  // LSCM's start folded too: skipped, and the map is LSCM's
@@ -340,21 +350,12 @@ TEST(Flatten, StopsWithCancelledAtAnyProgressReport) {
     SCOPED_TRACE(methodName(method));
     FlattenOptions options;
     options.method = method;
-    std::atomic<int> reports{0};
-    options.progress = Progress([&](double, std::string_view) {
-      ++reports;
-      return true;
-    });
-    unfurl::flatten::flatten(mesh, options);
-    const int total = reports.load();
-    ASSERT_GE(total, 2);
-    for (int trial = 0; trial < 4; ++trial) {
-      const int stopAt = std::uniform_int_distribution<int>(1, total)(random);
-      std::atomic<int> seen{0};
-      options.progress = Progress([&](double, std::string_view) { return ++seen < stopAt; });
-      test::expectError([&] { unfurl::flatten::flatten(mesh, options); }, Status::Cancelled, {});
-      EXPECT_EQ(seen.load(), stopAt) << "went on reporting after the cancel";
-    }
+    test::expectCancelledAtAnyReport(
+        [&](const Progress& progress) {
+          options.progress = progress;
+          unfurl::flatten::flatten(mesh, options);
+        },
+        random, 2);
   }
 }
 

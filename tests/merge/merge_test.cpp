@@ -251,21 +251,12 @@ TEST(Merge, StopsWithCancelledAtAnyProgressReport) {
     MergeOptions options;
     options.overlap.tolerance = 0.5;
     options.seamAware = seamAware;
-    std::atomic<int> reports{0};
-    options.progress = Progress([&](double, std::string_view) {
-      ++reports;
-      return true;
-    });
-    mergeSegments(p.inputs, options);
-    const int total = reports.load();
-    ASSERT_GE(total, 3);
-    for (int trial = 0; trial < 4; ++trial) {
-      const int stopAt = std::uniform_int_distribution<int>(1, total)(random);
-      std::atomic<int> seen{0};
-      options.progress = Progress([&](double, std::string_view) { return ++seen < stopAt; });
-      test::expectError([&] { mergeSegments(p.inputs, options); }, Status::Cancelled, {});
-      EXPECT_EQ(seen.load(), stopAt) << "went on reporting after the cancel";
-    }
+    test::expectCancelledAtAnyReport(
+        [&](const Progress& progress) {
+          options.progress = progress;
+          mergeSegments(p.inputs, options);
+        },
+        random, 3);
   }
 }
 

@@ -3,14 +3,17 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
 #include <functional>
 #include <initializer_list>
 #include <optional>
+#include <random>
 #include <string>
 #include <string_view>
 
 #include "unfurl/core/error.hpp"
+#include "unfurl/core/progress.hpp"
 #include "unfurl/segment/mesh.hpp"
 
 namespace unfurl::test {
@@ -52,6 +55,27 @@ std::string errorOf(Fn&& fn, Status status = Status::InvalidInput) {
   }
   ADD_FAILURE() << "no exception thrown";
   return "";
+}
+
+/// Runs run(progress) once with a progress that counts its reports (at least `minReports`), then 4
+/// times with one that stops at a report chosen at random among them: each of those runs must end
+/// with Cancelled and report nothing after the one that stopped it.
+template <typename Run>
+void expectCancelledAtAnyReport(Run&& run, std::mt19937& random, int minReports) {
+  std::atomic<int> reports{0};
+  run(Progress([&](double, std::string_view) {
+    ++reports;
+    return true;
+  }));
+  const int total = reports.load();
+  ASSERT_GE(total, minReports);
+  for (int trial = 0; trial < 4; ++trial) {
+    const int stopAt = std::uniform_int_distribution<int>(1, total)(random);
+    std::atomic<int> seen{0};
+    const Progress stop([&](double, std::string_view) { return ++seen < stopAt; });
+    expectError([&] { run(stop); }, Status::Cancelled, {});
+    EXPECT_EQ(seen.load(), stopAt) << "went on reporting after the cancel";
+  }
 }
 
 /// A fresh temporary folder, removed with everything in it on destruction.
