@@ -277,18 +277,22 @@ TEST(CApiContext, ThreadsAreTheRequestedCount) {
                 {"threads is -1"});
 }
 
+/// Sends the context's messages at `level` and above to `messages` (level, text).
+unfurl_status_t collectLog(const Context& ctx, std::vector<std::pair<int, std::string>>& messages, int32_t level) {
+  return unfurl_context_set_log_callback(
+      ctx.get(),
+      [](void* user, int32_t level, const char* message) {
+        static_cast<std::vector<std::pair<int, std::string>>*>(user)->push_back({level, message});
+      },
+      &messages, level);
+}
+
 TEST(CApiContext, WarningsOfACallGoToTheLogCallbackAtItsLevel) {
   test::TempDir dir;
   test::writeFile(dir / "odd.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nfrobnicate 1 2\nf 1 2 3\n");
   std::vector<std::pair<int, std::string>> messages;
   const Context ctx = makeContext(1);
-  ASSERT_EQ(unfurl_context_set_log_callback(
-                ctx.get(),
-                [](void* user, int32_t level, const char* message) {
-                  static_cast<std::vector<std::pair<int, std::string>>*>(user)->push_back({level, message});
-                },
-                &messages, UNFURL_LOG_WARNING),
-            UNFURL_STATUS_OK);
+  ASSERT_EQ(collectLog(ctx, messages, UNFURL_LOG_WARNING), UNFURL_STATUS_OK);
   unfurl_mesh_t* mesh = nullptr;
   ASSERT_EQ(unfurl_mesh_load(ctx.get(), (dir / "odd.obj").c_str(), nullptr, &mesh), UNFURL_STATUS_OK);
   unfurl_mesh_release(mesh);
@@ -297,13 +301,7 @@ TEST(CApiContext, WarningsOfACallGoToTheLogCallbackAtItsLevel) {
   EXPECT_NE(messages[0].second.find("odd.obj"), std::string::npos) << messages[0].second;
   EXPECT_NE(messages[0].second.find("frobnicate"), std::string::npos) << messages[0].second;
   // Above the warning's level nothing arrives.
-  ASSERT_EQ(unfurl_context_set_log_callback(
-                ctx.get(),
-                [](void* user, int32_t level, const char* message) {
-                  static_cast<std::vector<std::pair<int, std::string>>*>(user)->push_back({level, message});
-                },
-                &messages, UNFURL_LOG_ERROR),
-            UNFURL_STATUS_OK);
+  ASSERT_EQ(collectLog(ctx, messages, UNFURL_LOG_ERROR), UNFURL_STATUS_OK);
   ASSERT_EQ(unfurl_mesh_load(ctx.get(), (dir / "odd.obj").c_str(), nullptr, &mesh), UNFURL_STATUS_OK);
   unfurl_mesh_release(mesh);
   EXPECT_EQ(messages.size(), 1u);
