@@ -102,6 +102,16 @@ Mesh makeAwkwardGrid() {
   return mesh;
 }
 
+/// Expects `r`, read from an STL file written from `mesh`, to have its vertex and face counts and
+/// every face corner at its position rounded to float32.
+void expectFloat32CornersOf(const Mesh& mesh, const ReadResult& r) {
+  EXPECT_EQ(r.mesh.vertexCount(), mesh.vertexCount());
+  ASSERT_EQ(r.mesh.faceCount(), mesh.faceCount());
+  const std::vector<Vec3d> expected = cornerPositions(mesh);
+  const std::vector<Vec3d> actual = cornerPositions(r.mesh);
+  for (std::size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(actual[i], toFloat(expected[i])) << "corner " << i;
+}
+
 }  // namespace
 
 TEST(StlReader, ReadsBinaryAndWeldsBitIdenticalCornersInFirstOccurrenceOrder) {
@@ -347,11 +357,7 @@ TEST(StlWriter, BinaryRoundTripKeepsFloat32PositionsAndFaces) {
   ASSERT_EQ(bytes.size(), 84u + 50u * mesh.faceCount());
   EXPECT_NE(bytes.rfind("solid", 0), 0u);  // the header must not look like ascii
   const ReadResult r = readStl(dir / "m.stl");
-  EXPECT_EQ(r.mesh.vertexCount(), mesh.vertexCount());
-  ASSERT_EQ(r.mesh.faceCount(), mesh.faceCount());
-  const std::vector<Vec3d> expected = cornerPositions(mesh);
-  const std::vector<Vec3d> actual = cornerPositions(r.mesh);
-  for (std::size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(actual[i], toFloat(expected[i])) << "corner " << i;
+  ASSERT_NO_FATAL_FAILURE(expectFloat32CornersOf(mesh, r));
   // A float32-exact mesh whose vertices are numbered in first-occurrence order comes back identical.
   writeStl(dir / "m2.stl", r.mesh);
   const ReadResult second = readStl(dir / "m2.stl");
@@ -375,12 +381,7 @@ TEST(StlWriter, AsciiRoundTripKeepsFloat32PositionsAndFaces) {
   writeStl(dir / "a.stl", mesh, false);
   const std::string text = test::readFile(dir / "a.stl");
   EXPECT_EQ(text.rfind("solid ", 0), 0u);
-  const ReadResult r = readStl(dir / "a.stl");
-  EXPECT_EQ(r.mesh.vertexCount(), mesh.vertexCount());
-  ASSERT_EQ(r.mesh.faceCount(), mesh.faceCount());
-  const std::vector<Vec3d> expected = cornerPositions(mesh);
-  const std::vector<Vec3d> actual = cornerPositions(r.mesh);
-  for (std::size_t i = 0; i < expected.size(); ++i) EXPECT_EQ(actual[i], toFloat(expected[i])) << "corner " << i;
+  expectFloat32CornersOf(mesh, readStl(dir / "a.stl"));
 }
 
 TEST(StlWriter, RejectsPositionsThatDoNotFitFloat32) {
