@@ -84,17 +84,15 @@ TEST(PhantomSlices, GroundTruthImageIsTheLayoutsInk) {
   EXPECT_EQ(image.width(), int(std::ceil(source.sheet().length())));
   EXPECT_EQ(image.height(), 64);
   std::size_t ink = 0;
-  for (int y = 0; y < image.height(); ++y) {
-    for (int x = 0; x < image.width(); ++x) {
-      const Vec2d c = inkPixelCentre(x, y, height);
-      ASSERT_EQ(image.at(x, y), source.inkAt(c.x, c.y) ? 255 : 0);
-      // At pixel centres the volume's in-plane ink fill is the pixel itself, placed with row 0 at
-      // the lowest slices (inkSheetPoint: unfurl's default orientation reads it upright).
-      const Vec2d v = inkSheetPoint(x, y);
-      ASSERT_DOUBLE_EQ(source.inkCoverage(v.x, v.y), image.at(x, y) / 255.0);
-      ink += image.at(x, y) != 0;
-    }
-  }
+  ASSERT_NO_FATAL_FAILURE(test::expectInkImage(
+      image, height, [&](double s, double h) { return source.inkAt(s, h); },
+      [&](int x, int y) {
+        // At pixel centres the volume's in-plane ink fill is the pixel itself, placed with row 0 at
+        // the lowest slices (inkSheetPoint: unfurl's default orientation reads it upright).
+        const Vec2d v = inkSheetPoint(x, y);
+        ASSERT_DOUBLE_EQ(source.inkCoverage(v.x, v.y), image.at(x, y) / 255.0);
+      },
+      ink));
   EXPECT_GT(ink, 2000u);
   EXPECT_FALSE(source.text().lines().empty());
 }

@@ -6,6 +6,7 @@
 #include <set>
 #include <string>
 
+#include "phantom_fixtures.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 
@@ -144,13 +145,8 @@ TEST(TextLayout, ImageHasInkExactlyWhereInkAtSays) {
   ASSERT_EQ(image.width(), 2074);
   ASSERT_EQ(image.height(), 200);
   std::size_t ink = 0;
-  for (int y = 0; y < image.height(); ++y) {
-    for (int x = 0; x < image.width(); ++x) {
-      const Vec2d c = inkPixelCentre(x, y, height);
-      ASSERT_EQ(image.at(x, y), layout.inkAt(c.x, c.y) ? 255 : 0);
-      ink += image.at(x, y) != 0;
-    }
-  }
+  ASSERT_NO_FATAL_FAILURE(test::expectInkImage(
+      image, height, [&](double s, double h) { return layout.inkAt(s, h); }, [](int, int) {}, ink));
   EXPECT_GT(ink, 10000u);
   // The defaults: 9 columns of 5 lines of 10 characters on this sheet.
   EXPECT_EQ(layout.columns(), 9);
