@@ -111,6 +111,34 @@ protected:
     }
   }
 
+  // Runs `command` with " -o <a fresh folder>/x.tif" on 2 ranks, with `env` before it, and expects
+  // it to fail without leaving x.tif.
+  static RunResult failsWritingNothing(const std::string& command, const std::string& env = "") {
+    test::TempDir dir;
+    const RunResult r = runMpi(2, command + " -o " + quote((dir / "x.tif").string()), env);
+    EXPECT_NE(r.code, 0);
+    EXPECT_FALSE(fs::exists(dir / "x.tif"));
+    return r;
+  }
+
+  // Renders `options` into dir/want/seg.zarr in one process and sets `args` to the arguments that
+  // render the same into dir/got/seg.zarr (with --json).
+  static void renderWantedZarr(const test::TempDir& dir, const std::string& options, std::string& args) {
+    fs::create_directories(dir / "want");
+    fs::create_directories(dir / "got");
+    const RunResult single = runCli(renderArgs(options + " -o " + quote((dir / "want" / "seg.zarr").string())));
+    ASSERT_EQ(single.code, 0) << single.err;
+    args = renderArgs(options + " -o " + quote((dir / "got" / "seg.zarr").string()) + " --json");
+  }
+
+  // Expects dir/got/seg.zarr to hold the files of dir/want/seg.zarr, byte for byte.
+  static void expectTheWantedZarr(const test::TempDir& dir) {
+    const auto want = filesUnder(dir / "want" / "seg.zarr");
+    const auto got = filesUnder(dir / "got" / "seg.zarr");
+    ASSERT_EQ(got.size(), want.size());
+    for (const auto& [name, bytes] : want) EXPECT_TRUE(got.count(name) && got.at(name) == bytes) << name;
+  }
+
   static std::unique_ptr<test::TempDir> s_dir;
 };
 std::unique_ptr<test::TempDir> MpiRender::s_dir;
@@ -145,43 +173,28 @@ TEST_F(MpiRender, TheJsonSummaryCountsTheWholeRender) {
 }
 
 TEST_F(MpiRender, BadInputFailsOnEveryRankWithOneMessageAndTheExitCode) {
-  test::TempDir dir;
-  const RunResult r = runMpi(2, "render --volume " + quote((dir / "none.vdb").string()) + " --mesh " +
-                                    quote((s_dir->path() / "segments" / "segment_00.obj").string()) + " -o " +
-                                    quote((dir / "x.tif").string()));
-  EXPECT_NE(r.code, 0);
+  const RunResult r = failsWritingNothing("render --volume " + quote((s_dir->path() / "none.vdb").string()) +
+                                          " --mesh " + quote((s_dir->path() / "segments" / "segment_00.obj").string()));
   EXPECT_NE(r.err.find("none.vdb"), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(dir / "x.tif"));
 }
 
 TEST_F(MpiRender, ARankThatDiesStopsTheJobNamingItsUnit) {
-  test::TempDir dir;
-  const RunResult r =
-      runMpi(2, renderArgs("--scale 8 -o " + quote((dir / "x.tif").string())), "UNFURL_MPI_TEST_DIE_AFTER=1 ");
-  EXPECT_NE(r.code, 0);
+  const RunResult r = failsWritingNothing(renderArgs("--scale 8"), "UNFURL_MPI_TEST_DIE_AFTER=1 ");
   // Rank 0 names the unit the dead rank held (mpirun names the rank and the signal).
   EXPECT_NE(r.err.find("rank 1: unit "), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(dir / "x.tif"));
 }
 
 TEST_F(MpiRender, ARankThatFailsStopsTheJobWithItsMessageRankAndUnit) {
-  test::TempDir dir;
-  const RunResult r =
-      runMpi(2, renderArgs("--scale 8 -o " + quote((dir / "x.tif").string())), "UNFURL_MPI_TEST_FAIL_AFTER=1 ");
+  const RunResult r = failsWritingNothing(renderArgs("--scale 8"), "UNFURL_MPI_TEST_FAIL_AFTER=1 ");
   EXPECT_EQ(r.code, 4) << r.err;  // the I/O error's exit code
   EXPECT_NE(r.err.find("unfurl-mpi: error: rank 1, unit "), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("rank 1 fails after 1 finished units"), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(dir / "x.tif"));
 }
 
 TEST_F(MpiRender, AZarrRunKilledMidwayThenResumedGivesTheUninterruptedBytes) {
   test::TempDir dir;
-  fs::create_directories(dir / "want");
-  fs::create_directories(dir / "got");
-  const std::string options = " --scale 8 --filter mean --bit-depth uint8";
-  const RunResult single = runCli(renderArgs(options + " -o " + quote((dir / "want" / "seg.zarr").string())));
-  ASSERT_EQ(single.code, 0) << single.err;
-  const std::string args = renderArgs(options + " -o " + quote((dir / "got" / "seg.zarr").string()) + " --json");
+  std::string args;
+  ASSERT_NO_FATAL_FAILURE(renderWantedZarr(dir, " --scale 8 --filter mean --bit-depth uint8", args));
   // Rank 1 SIGKILLs itself after its first unit: the job stops, the store stays partial.
   const RunResult killed = runMpi(2, args, "UNFURL_MPI_TEST_DIE_AFTER=1 ");
   EXPECT_NE(killed.code, 0);
@@ -193,20 +206,13 @@ TEST_F(MpiRender, AZarrRunKilledMidwayThenResumedGivesTheUninterruptedBytes) {
   ASSERT_EQ(resumed.code, 0) << resumed.err;
   EXPECT_EQ(resumed.out.find("\"units_skipped\": 0,"), std::string::npos) << resumed.out;  // something was kept
   EXPECT_FALSE(fs::exists(dir / "got" / "seg.zarr.partial-mpi"));
-  const auto want = filesUnder(dir / "want" / "seg.zarr");
-  const auto got = filesUnder(dir / "got" / "seg.zarr");
-  ASSERT_EQ(got.size(), want.size());
-  for (const auto& [name, bytes] : want) EXPECT_TRUE(got.count(name) && got.at(name) == bytes) << name;
+  expectTheWantedZarr(dir);
 }
 
 TEST_F(MpiRender, ResumeChecksTheChunksAgainstTheirRecords) {
   test::TempDir dir;
-  fs::create_directories(dir / "want");
-  fs::create_directories(dir / "got");
-  const std::string options = " --scale 8 --bit-depth uint8";
-  const RunResult single = runCli(renderArgs(options + " -o " + quote((dir / "want" / "seg.zarr").string())));
-  ASSERT_EQ(single.code, 0) << single.err;
-  const std::string args = renderArgs(options + " -o " + quote((dir / "got" / "seg.zarr").string()) + " --json");
+  std::string args;
+  ASSERT_NO_FATAL_FAILURE(renderWantedZarr(dir, " --scale 8 --bit-depth uint8", args));
   ASSERT_NE(runMpi(2, args, "UNFURL_MPI_TEST_DIE_AFTER=1 ").code, 0);
   const fs::path partial = dir / "got" / "seg.zarr.partial-mpi";
   ASSERT_TRUE(fs::exists(partial / ".unfurl-mpi"));
@@ -222,10 +228,7 @@ TEST_F(MpiRender, ResumeChecksTheChunksAgainstTheirRecords) {
   const RunResult resumed = runMpi(2, args + " --resume");
   ASSERT_EQ(resumed.code, 0) << resumed.err;
   EXPECT_NE(resumed.out.find("\"units_skipped\": 0,"), std::string::npos) << resumed.out;
-  const auto want = filesUnder(dir / "want" / "seg.zarr");
-  const auto got = filesUnder(dir / "got" / "seg.zarr");
-  ASSERT_EQ(got.size(), want.size());
-  for (const auto& [name, bytes] : want) EXPECT_TRUE(got.count(name) && got.at(name) == bytes) << name;
+  expectTheWantedZarr(dir);
 }
 
 TEST_F(MpiRender, ResumeIsRefusedForOutputsThatCannotResume) {
