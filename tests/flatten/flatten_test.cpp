@@ -81,6 +81,17 @@ FlattenOptions isometricFromAbfPlusPlus() {
   return options;
 }
 
+/// Flattens `mesh` with `options` on 1 and on 2 threads: the maps must be the same to the bit.
+void expectBitIdenticalOnOneAndTwoThreads(const segment::Mesh& mesh, const FlattenOptions& options) {
+  std::vector<Vec2d> maps[2];
+  for (int threads : {1, 2}) {
+    tbb::global_control control(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
+    maps[threads - 1] = unfurl::flatten::flatten(mesh, options).map.uv;
+  }
+  ASSERT_EQ(maps[0].size(), maps[1].size());
+  EXPECT_EQ(std::memcmp(maps[0].data(), maps[1].data(), maps[0].size() * sizeof(Vec2d)), 0);
+}
+
 }  // namespace
 
 TEST(Flatten, PlanarGridFlattensToItselfUpToARigidMotion) {
@@ -367,13 +378,7 @@ TEST(Flatten, GivesBitIdenticalMapsOnOneAndTwoThreads) {
     SCOPED_TRACE(methodName(method));
     FlattenOptions options;
     options.method = method;
-    std::vector<Vec2d> maps[2];
-    for (int threads : {1, 2}) {
-      tbb::global_control control(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
-      maps[threads - 1] = unfurl::flatten::flatten(mesh, options).map.uv;
-    }
-    ASSERT_EQ(maps[0].size(), maps[1].size());
-    EXPECT_EQ(std::memcmp(maps[0].data(), maps[1].data(), maps[0].size() * sizeof(Vec2d)), 0);
+    expectBitIdenticalOnOneAndTwoThreads(mesh, options);
   }
 }
 
@@ -484,11 +489,5 @@ TEST(Flatten, RepairGivesBitIdenticalMapsOnOneAndTwoThreads) {
   const segment::Mesh torus = makeTorus(40, 16);
   FlattenOptions options;
   options.repair = true;
-  std::vector<Vec2d> maps[2];
-  for (int threads : {1, 2}) {
-    tbb::global_control control(tbb::global_control::max_allowed_parallelism, std::size_t(threads));
-    maps[threads - 1] = unfurl::flatten::flatten(torus, options).map.uv;
-  }
-  ASSERT_EQ(maps[0].size(), maps[1].size());
-  EXPECT_EQ(std::memcmp(maps[0].data(), maps[1].data(), maps[0].size() * sizeof(Vec2d)), 0);
+  expectBitIdenticalOnOneAndTwoThreads(torus, options);
 }
