@@ -85,6 +85,16 @@ std::vector<float> renderRegion(const Scene& s, const unfurl_render_options_t& o
   return values;
 }
 
+/// What rendering `region` (nullptr: the whole grid) of `uv` (nullptr: the scene's map) with `o` into
+/// the first `count` floats of `values` gives.
+Outcome regionOutcome(const Scene& s, const unfurl_render_options_t& o, const unfurl_region_t* region,
+                      std::vector<float>& values, std::size_t count, const unfurl_uvmap_t* uv = nullptr) {
+  return outcome(s.ctx.get(), [&] {
+    return unfurl_render_region(s.volume.get(), uv ? uv : s.uv.get(), &o, region, values.data(), count, nullptr,
+                                nullptr);
+  });
+}
+
 TEST(CApiRender, EveryPixelIsTheVolumeAtItsSurfacePoint) {
   const Scene s = makeScene(makeContext(2));
   unfurl_render_options_t o = options();
@@ -230,12 +240,7 @@ TEST(CApiRender, CancelReturnsCancelledAndLeavesNoFile) {
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));  // no image, no mask, no temporary
   calls = 0;
   std::vector<float> values(20 * 15);
-  expectFailure(outcome(s.ctx.get(),
-                        [&] {
-                          return unfurl_render_region(s.volume.get(), s.uv.get(), &o, nullptr, values.data(),
-                                                      values.size(), nullptr, nullptr);
-                        }),
-                UNFURL_STATUS_CANCELLED, {"cancelled"});
+  expectFailure(regionOutcome(s, o, nullptr, values, values.size()), UNFURL_STATUS_CANCELLED, {"cancelled"});
 }
 
 TEST(CApiRender, BadRegionsBuffersAndMeshesAreRefusedWithAMessage) {
@@ -243,32 +248,20 @@ TEST(CApiRender, BadRegionsBuffersAndMeshesAreRefusedWithAMessage) {
   const unfurl_render_options_t o = options();
   std::vector<float> values(20 * 15);
   const unfurl_region_t outside{15, 0, 6, 4};
-  expectFailure(outcome(s.ctx.get(),
-                        [&] {
-                          return unfurl_render_region(s.volume.get(), s.uv.get(), &o, &outside, values.data(),
-                                                      values.size(), nullptr, nullptr);
-                        }),
-                UNFURL_STATUS_INVALID_ARGUMENT, {"region (15, 0) + 6 x 4", "20 x 15"});
+  expectFailure(regionOutcome(s, o, &outside, values, values.size()), UNFURL_STATUS_INVALID_ARGUMENT,
+                {"region (15, 0) + 6 x 4", "20 x 15"});
   const unfurl_region_t empty{0, 0, 0, 4};
   EXPECT_EQ(
       unfurl_render_region(s.volume.get(), s.uv.get(), &o, &empty, values.data(), values.size(), nullptr, nullptr),
       UNFURL_STATUS_INVALID_ARGUMENT);
-  expectFailure(outcome(s.ctx.get(),
-                        [&] {
-                          return unfurl_render_region(s.volume.get(), s.uv.get(), &o, nullptr, values.data(),
-                                                      values.size() - 1, nullptr, nullptr);
-                        }),
-                UNFURL_STATUS_BUFFER_TOO_SMALL, {"299 floats", "needs 300"});
+  expectFailure(regionOutcome(s, o, nullptr, values, values.size() - 1), UNFURL_STATUS_BUFFER_TOO_SMALL,
+                {"299 floats", "needs 300"});
   // A mesh far outside the volume: the core's message, for files and regions alike.
   segment::Mesh plane;
   const Mesh far = planeMesh(s.ctx.get(), 500.0, &plane);
   const UvMap farUv = planeUv(far.get(), plane);
-  expectFailure(outcome(s.ctx.get(),
-                        [&] {
-                          return unfurl_render_region(s.volume.get(), farUv.get(), &o, nullptr, values.data(),
-                                                      values.size(), nullptr, nullptr);
-                        }),
-                UNFURL_STATUS_INVALID_INPUT, {"lies outside the volume's index bounds"});
+  expectFailure(regionOutcome(s, o, nullptr, values, values.size(), farUv.get()), UNFURL_STATUS_INVALID_INPUT,
+                {"lies outside the volume's index bounds"});
   test::TempDir dir;
   expectFailure(
       outcome(s.ctx.get(),
@@ -280,12 +273,8 @@ TEST(CApiRender, BadRegionsBuffersAndMeshesAreRefusedWithAMessage) {
       UNFURL_STATUS_INVALID_INPUT, {"x.png"});
   unfurl_render_options_t negative = options(UNFURL_RENDER_COMPOSITE);
   negative.radius = -1.0;
-  expectFailure(outcome(s.ctx.get(),
-                        [&] {
-                          return unfurl_render_region(s.volume.get(), s.uv.get(), &negative, nullptr, values.data(),
-                                                      values.size(), nullptr, nullptr);
-                        }),
-                UNFURL_STATUS_INVALID_INPUT, {"radius must be finite and >= 0"});
+  expectFailure(regionOutcome(s, negative, nullptr, values, values.size()), UNFURL_STATUS_INVALID_INPUT,
+                {"radius must be finite and >= 0"});
 }
 
 TEST(CApiRender, AnOlderSmallerOptionsStructGetsTheDefaultsForTheRest) {
