@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -33,14 +34,29 @@ bool writeZarrData(const fs::path& d) {
   return true;
 }
 
-#define UNFURL_REQUIRE_ZARR_DATA(d) \
-  if (!writeZarrData(d))            \
-  GTEST_SKIP() << "/usr/bin/python3 lacks zarr / numcodecs (install python3-zarr python3-numcodecs)"
+/// Counts into `differ` the pixels in which `a` and `b` differ; they must have the same size.
+void countDiffering(const ImageF& a, const ImageF& b, std::size_t& differ) {
+  ASSERT_EQ(a.width(), b.width());
+  ASSERT_EQ(a.height(), b.height());
+  differ = 0;
+  for (int y = 0; y < a.height(); ++y) {
+    for (int x = 0; x < a.width(); ++x) differ += a.at(x, y) != b.at(x, y);
+  }
+}
 
-TEST(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
+/// A test on the zarr data written into a fresh folder d (skipped when zarr-python is missing).
+class CliZarr : public testing::Test {
+protected:
+  void SetUp() override {
+    if (!writeZarrData(d))
+      GTEST_SKIP() << "/usr/bin/python3 lacks zarr / numcodecs (install python3-zarr python3-numcodecs)";
+  }
+
   test::TempDir tmp;
   const fs::path d = tmp.path();
-  UNFURL_REQUIRE_ZARR_DATA(d);
+};
+
+TEST_F(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
   const std::string zarr = "'" + (d / "scan.zarr").string() + "'", vdb = "'" + (d / "scan.vdb").string() + "'";
   const std::string mesh = "'" + (d / "plane.obj").string() + "'";
   ASSERT_EQ(run("ingest '" + (d / "scan.nrrd").string() + "' -o " + vdb + " --quiet", d / "log"), 0)
@@ -59,16 +75,11 @@ TEST(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
     ASSERT_EQ(run("render --volume " + zarr + " --cache-mb 1" + common + "'" + b.string() + "'", d / "log"), 0)
         << test::readFile(d / "log");
     const ImageF ia = readTiffAsFloat(a), ib = readTiffAsFloat(b);
-    ASSERT_EQ(ia.width(), ib.width());
-    ASSERT_EQ(ia.height(), ib.height());
-    std::size_t differ = 0, nonzero = 0;
-    for (int y = 0; y < ia.height(); ++y) {
-      for (int x = 0; x < ia.width(); ++x) {
-        differ += ia.at(x, y) != ib.at(x, y);
-        nonzero += ia.at(x, y) != 0.0f;
-      }
-    }
+    std::size_t differ = 0;
+    ASSERT_NO_FATAL_FAILURE(countDiffering(ia, ib, differ));
     EXPECT_EQ(differ, 0u);
+    const auto nonzero =
+        std::size_t(std::count_if(ia.data(), ia.data() + ia.size(), [](float v) { return v != 0.0f; }));
     EXPECT_GT(nonzero, std::size_t(ia.width() * ia.height() / 2));
   }
   EXPECT_EQ(
@@ -84,10 +95,7 @@ TEST(CliZarr, RenderFromZarrEqualsRenderFromVdbAndInfoReadsOme) {
   EXPECT_FALSE(fs::exists(d / "bad.tif"));
 }
 
-TEST(CliZarr, RemoteRenderEqualsTheLocalOneAndItsCacheDirServesTheSecondRun) {
-  test::TempDir tmp;
-  const fs::path d = tmp.path();
-  UNFURL_REQUIRE_ZARR_DATA(d);
+TEST_F(CliZarr, RemoteRenderEqualsTheLocalOneAndItsCacheDirServesTheSecondRun) {
   const std::string mesh = " --mesh '" + (d / "plane.obj").string() + "' --quiet -o ";
   ASSERT_EQ(run("render --volume '" + (d / "scan.zarr").string() + "'" + mesh + "'" + (d / "local.tif").string() + "'",
                 d / "log"),
@@ -102,12 +110,8 @@ TEST(CliZarr, RemoteRenderEqualsTheLocalOneAndItsCacheDirServesTheSecondRun) {
     ASSERT_EQ(run(remote + "'" + (d / name).string() + "'", d / "log"), 0) << test::readFile(d / "log");
     // The same pixels (the TIFF's metadata names the volume, here its URL).
     const ImageF remote = readTiffAsFloat(d / name), local = readTiffAsFloat(d / "local.tif");
-    ASSERT_EQ(remote.width(), local.width());
-    ASSERT_EQ(remote.height(), local.height());
     std::size_t differ = 0;
-    for (int y = 0; y < local.height(); ++y) {
-      for (int x = 0; x < local.width(); ++x) differ += remote.at(x, y) != local.at(x, y);
-    }
+    ASSERT_NO_FATAL_FAILURE(countDiffering(remote, local, differ));
     EXPECT_EQ(differ, 0u);
     if (std::string(name) == "first.tif") {
       EXPECT_GT(server.stats()["files"].get<int>(), 0);
@@ -129,10 +133,7 @@ TEST(CliZarr, RemoteRenderEqualsTheLocalOneAndItsCacheDirServesTheSecondRun) {
 // `unfurl ingest SCAN.zarr --crop ... -o CROP.zarr`: the cropped store keeps the scan's coordinates
 // (its level-0 OME translation), so a segment of the scan renders from it pixel for pixel as from the
 // whole store, with no warning; `--zarr-origin array` reads it from its first voxel instead.
-TEST(CliZarr, ACroppedStoreKeepsTheScansCoordinates) {
-  test::TempDir tmp;
-  const fs::path d = tmp.path();
-  UNFURL_REQUIRE_ZARR_DATA(d);
+TEST_F(CliZarr, ACroppedStoreKeepsTheScansCoordinates) {
   const std::string whole = "'" + (d / "scan.zarr").string() + "'", crop = "'" + (d / "crop.zarr").string() + "'";
   ASSERT_EQ(run("ingest " + whole + " --crop 2,2,8,54,46,34 -o " + crop, d / "log"), 0) << test::readFile(d / "log");
   EXPECT_EQ(test::readFile(d / "log").find("warning"), std::string::npos) << test::readFile(d / "log");
@@ -152,15 +153,9 @@ TEST(CliZarr, ACroppedStoreKeepsTheScansCoordinates) {
       run("render --volume " + crop + " --zarr-origin array" + mesh + "'" + (d / "c.tif").string() + "'", d / "log"), 0)
       << test::readFile(d / "log");
   const ImageF a = readTiffAsFloat(d / "a.tif"), b = readTiffAsFloat(d / "b.tif"), c = readTiffAsFloat(d / "c.tif");
-  ASSERT_EQ(a.width(), b.width());
-  ASSERT_EQ(a.height(), b.height());
   std::size_t differ = 0, differShifted = 0;
-  for (int y = 0; y < a.height(); ++y) {
-    for (int x = 0; x < a.width(); ++x) {
-      differ += a.at(x, y) != b.at(x, y);
-      differShifted += a.at(x, y) != c.at(x, y);
-    }
-  }
+  ASSERT_NO_FATAL_FAILURE(countDiffering(a, b, differ));
+  ASSERT_NO_FATAL_FAILURE(countDiffering(a, c, differShifted));
   EXPECT_EQ(differ, 0u);
   EXPECT_GT(differShifted, std::size_t(a.width() * a.height() / 2));  // read from the crop's first voxel
   EXPECT_EQ(run("info " + crop + " --zarr-origin middle", d / "log"), 2);
@@ -169,10 +164,7 @@ TEST(CliZarr, ACroppedStoreKeepsTheScansCoordinates) {
 
 // `unfurl ingest URL.zarr --crop ... -o sub.vdb`: the crop of a remote store fetches only the chunks
 // it needs and holds the same voxels as the crop of the local source.
-TEST(CliZarr, IngestOfARemoteStoresCropFetchesOnlyItsChunks) {
-  test::TempDir tmp;
-  const fs::path d = tmp.path();
-  UNFURL_REQUIRE_ZARR_DATA(d);
+TEST_F(CliZarr, IngestOfARemoteStoresCropFetchesOnlyItsChunks) {
   const std::string crop = " --crop 0,0,0,16,16,16 --quiet -o ";
   ASSERT_EQ(
       run("ingest '" + (d / "scan.nrrd").string() + "'" + crop + "'" + (d / "local.vdb").string() + "'", d / "log"), 0)
