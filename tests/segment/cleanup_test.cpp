@@ -267,11 +267,8 @@ TEST(Cleanup, CancelThroughProgressThrowsAndLeavesTheMeshAlone) {
 
 TEST(Cleanup, RejectsInvalidInput) {
   Mesh mesh = makeGrid(1, 1);
-  CleanupOptions options;
-  options.weldTolerance = -1.0;
-  EXPECT_THROW(cleanup(mesh, options), InvalidInputError);
-  mesh.faces.push_back({0, 1, 9});
-  test::expectError([&] { cleanup(mesh); }, Status::InvalidInput, {"face 2 references vertex 9"});
+  EXPECT_THROW(cleanup(mesh, CleanupOptions{.weldTolerance = -1.0}), InvalidInputError);
+  test::expectFaceIndexOutOfRangeRejected([](Mesh& m) { cleanup(m); }, 9);
 }
 
 TEST(Cleanup, IsDeterministic) {

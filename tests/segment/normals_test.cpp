@@ -223,11 +223,8 @@ TEST(Normals, CancelThroughProgressThrowsAndKeepsTheMesh) {
 
 TEST(Normals, RejectsBadInput) {
   Mesh mesh = makeGrid(1, 1);
-  NormalOptions options;
-  options.smoothingRadius = -1.0;
-  EXPECT_THROW(computeVertexNormals(mesh, options), InvalidInputError);
-  mesh.faces.push_back({0, 1, 4});
-  test::expectError([&] { computeVertexNormals(mesh); }, Status::InvalidInput, {"face 2 references vertex 4"});
+  EXPECT_THROW(computeVertexNormals(mesh, NormalOptions{.smoothingRadius = -1.0}), InvalidInputError);
+  test::expectFaceIndexOutOfRangeRejected([](Mesh& m) { computeVertexNormals(m); }, 4);
 }
 
 TEST(ScrollAxis, CylinderPatchGivesItsAxisAndWhichWayItsNormalsPoint) {

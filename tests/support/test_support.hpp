@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <initializer_list>
@@ -113,5 +114,14 @@ segment::Mesh makeTetrahedron();
 /// A Möbius strip of n quads (2n triangles) around the z axis (radius 2, width 1); the last quad
 /// closes the strip with a half twist.
 segment::Mesh makeMoebiusStrip(int n);
+
+/// Expects run(mesh) to refuse a 1 × 1 grid given a third face {0, 1, vertex} (past its 4 vertices)
+/// with InvalidInput naming face 2 and the vertex.
+template <typename Run>
+void expectFaceIndexOutOfRangeRejected(Run&& run, std::uint32_t vertex) {
+  segment::Mesh mesh = makeGrid(1, 1);
+  mesh.faces.push_back({0, 1, vertex});
+  expectError([&] { run(mesh); }, Status::InvalidInput, {"face 2 references vertex " + std::to_string(vertex)});
+}
 
 }  // namespace unfurl::test
