@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <utility>
 #include <vector>
 
 #include "test_support.hpp"
@@ -59,6 +60,17 @@ Mesh makeTorus(int n, int m) {
 /// Index of the two triangles of grid cell (i, j) in makeGrid's face order.
 std::size_t cellFace(int nx, int i, int j) { return 2 * std::size_t(j * nx + i); }
 
+/// Expects none of the defects diagnose() counts: non-manifold edges or vertices, inconsistently
+/// oriented edges, degenerate or duplicate faces, unreferenced or non-finite vertices.
+void expectNoDefects(const MeshDiagnostics& d) {
+  const std::pair<const char*, std::size_t> defects[] = {
+      {"nonManifoldEdges", d.nonManifoldEdges},   {"nonManifoldVertices", d.nonManifoldVertices},
+      {"inconsistentEdges", d.inconsistentEdges}, {"degenerateFaces", d.degenerateFaces},
+      {"duplicateFaces", d.duplicateFaces},       {"unreferencedVertices", d.unreferencedVertices},
+      {"nonfiniteVertices", d.nonfiniteVertices}};
+  for (const auto& [name, count] : defects) EXPECT_EQ(count, 0u) << name;
+}
+
 TEST(Diagnostics, GridIsADiskWithOneBoundaryLoop) {
   const int nx = 5, ny = 3;
   const MeshDiagnostics d = diagnose(makeGrid(nx, ny));
@@ -73,13 +85,7 @@ TEST(Diagnostics, GridIsADiskWithOneBoundaryLoop) {
   EXPECT_EQ(d.boundaryEdges, std::size_t(2 * (nx + ny)));
   EXPECT_EQ(d.genus, 0);
   EXPECT_TRUE(d.orientable);
-  EXPECT_EQ(d.nonManifoldEdges, 0u);
-  EXPECT_EQ(d.nonManifoldVertices, 0u);
-  EXPECT_EQ(d.inconsistentEdges, 0u);
-  EXPECT_EQ(d.degenerateFaces, 0u);
-  EXPECT_EQ(d.duplicateFaces, 0u);
-  EXPECT_EQ(d.unreferencedVertices, 0u);
-  EXPECT_EQ(d.nonfiniteVertices, 0u);
+  expectNoDefects(d);
   EXPECT_EQ(d.verdict, Verdict::Disk);
 }
 
