@@ -126,26 +126,26 @@ TEST(ZarrCrc32c, KnownAnswers) {
   EXPECT_EQ(zarr::crc32c(p + 4, 5, zarr::crc32c(p, 4)), 0xE3069283u);
 }
 
-TEST(ZarrV2, ZarrPythonStoresReadBackValueForValue) {
-  REQUIRE_STORES();
+// Opens every store whose name starts with `prefix` and expects it to read back value for value;
+// returns how many there were.
+int expectStoresValueForValue(const std::string& prefix) {
   int n = 0;
   for (const auto& [name, shape] : stores().cases) {
-    if (name.rfind("v2_", 0) != 0) continue;
+    if (name.rfind(prefix, 0) != 0) continue;
     expectValueForValue(openZarrVolume((stores().dir / (name + ".zarr")).string()), name);
     ++n;
   }
-  EXPECT_GE(n, 19);
+  return n;
+}
+
+TEST(ZarrV2, ZarrPythonStoresReadBackValueForValue) {
+  REQUIRE_STORES();
+  EXPECT_GE(expectStoresValueForValue("v2_"), 19);
 }
 
 TEST(ZarrV3, SpecWriterStoresIncludingShardsReadBackValueForValue) {
   REQUIRE_STORES();
-  int n = 0;
-  for (const auto& [name, shape] : stores().cases) {
-    if (name.rfind("v3_", 0) != 0) continue;
-    expectValueForValue(openZarrVolume((stores().dir / (name + ".zarr")).string()), name);
-    ++n;
-  }
-  EXPECT_GE(n, 8);
+  EXPECT_GE(expectStoresValueForValue("v3_"), 8);
 }
 
 TEST(ZarrV2, MissingAndAllFillChunksAreRememberedWithoutData) {
@@ -277,6 +277,12 @@ std::string readAllError(const fs::path& store, const ZarrOpenOptions& o = {}) {
   return "(no error)";
 }
 
+/// Writes `bytes` to `file` (in `store`) and returns readAllError(store).
+std::string readAllErrorAfterWriting(const fs::path& store, const fs::path& file, const std::string& bytes) {
+  writeFile(file, bytes);
+  return readAllError(store);
+}
+
 void expectError(const std::string& message, std::initializer_list<const char*> parts) {
   for (const char* p : parts) EXPECT_NE(message.find(p), std::string::npos) << "'" << p << "' not in: " << message;
 }
@@ -329,8 +335,16 @@ TEST(OmeZarr, Level0TranslationPlacesTheArrayInIndexSpace) {
   EXPECT_EQ(half.voxel(4, 6, 8), original.voxel(4, 6, 8));
 }
 
-TEST(ZarrBadInput, MetadataFieldsMissingOrMistyped) {
+/// A bad-input test, with a fresh folder `tmp` for the stores it spoils.
+class ZarrBadInput : public testing::Test {
+protected:
+  /// A copy of the test store `name` in tmp.
+  fs::path copy(const std::string& name) const { return copyStore(name, tmp); }
+
   TempDir tmp;
+};
+
+TEST_F(ZarrBadInput, MetadataFieldsMissingOrMistyped) {
   const fs::path s = tmp / "bad.zarr";
   fs::create_directories(s);
   const std::string good =
@@ -359,45 +373,39 @@ TEST(ZarrBadInput, MetadataFieldsMissingOrMistyped) {
   auto replaced = [](std::string t, const std::string& from, const std::string& to) {
     return t.replace(t.find(from), from.size(), to);
   };
-  writeFile(s / "zarr.json", replaced(v3, R"(,"codecs":[{"name":"bytes"}])", ""));
-  expectError(readAllError(s), {"zarr.json", "missing field 'codecs'"});
-  writeFile(s / "zarr.json", replaced(v3, R"("bytes")", R"("vlen-utf8")"));
-  expectError(readAllError(s), {"zarr.json", "vlen-utf8"});
+  expectError(readAllErrorAfterWriting(s, s / "zarr.json", replaced(v3, R"(,"codecs":[{"name":"bytes"}])", "")),
+              {"zarr.json", "missing field 'codecs'"});
+  expectError(readAllErrorAfterWriting(s, s / "zarr.json", replaced(v3, R"("bytes")", R"("vlen-utf8")")),
+              {"zarr.json", "vlen-utf8"});
 }
 
-TEST(ZarrBadInput, WrongSizeChunkNamesStoreAndKey) {
+TEST_F(ZarrBadInput, WrongSizeChunkNamesStoreAndKey) {
   REQUIRE_STORES();
-  TempDir tmp;
-  const fs::path s = copyStore("v2_none_u2", tmp);
-  writeFile(s / "1.0.1", std::string(100, 'x'));
-  expectError(readAllError(s), {(s / "1.0.1").string().c_str(), "100 bytes, expected 1024"});
+  const fs::path s = copy("v2_none_u2");
+  expectError(readAllErrorAfterWriting(s, s / "1.0.1", std::string(100, 'x')),
+              {(s / "1.0.1").string().c_str(), "100 bytes, expected 1024"});
 }
 
-TEST(ZarrBadInput, CorruptBloscFrameNamesStoreAndKey) {
+TEST_F(ZarrBadInput, CorruptBloscFrameNamesStoreAndKey) {
   REQUIRE_STORES();
-  TempDir tmp;
-  const fs::path s = copyStore("v2_blosc_zstd_s1", tmp);
+  const fs::path s = copy("v2_blosc_zstd_s1");
   std::string chunk = readFile(s / "0.1.0");
   for (std::size_t i = 0; i < 16 && i < chunk.size(); ++i) chunk[i] = char(0xA5 ^ i);
-  writeFile(s / "0.1.0", chunk);
-  expectError(readAllError(s), {(s / "0.1.0").string().c_str(), "blosc"});
+  expectError(readAllErrorAfterWriting(s, s / "0.1.0", chunk), {(s / "0.1.0").string().c_str(), "blosc"});
 }
 
-TEST(ZarrBadInput, Crc32cMismatchNamesStoreAndKey) {
+TEST_F(ZarrBadInput, Crc32cMismatchNamesStoreAndKey) {
   REQUIRE_STORES();
-  TempDir tmp;
-  const fs::path s = copyStore("v3_bytes_be_crc", tmp);
+  const fs::path s = copy("v3_bytes_be_crc");
   const fs::path chunk = s / "c" / "1" / "0" / "2";
   std::string bytes = readFile(chunk);
   bytes[10] = char(bytes[10] ^ 1);
-  writeFile(chunk, bytes);
-  expectError(readAllError(s), {chunk.string().c_str(), "crc32c mismatch"});
+  expectError(readAllErrorAfterWriting(s, chunk, bytes), {chunk.string().c_str(), "crc32c mismatch"});
 }
 
-TEST(ZarrBadInput, ShardIndexPastTheFileAndCorruptIndex) {
+TEST_F(ZarrBadInput, ShardIndexPastTheFileAndCorruptIndex) {
   REQUIRE_STORES();
-  TempDir tmp;
-  const fs::path s = copyStore("v3_shard_end", tmp);
+  const fs::path s = copy("v3_shard_end");
   const fs::path shard = s / "c" / "0" / "1" / "0";
   std::string bytes = readFile(shard);
   const std::size_t n = 4 * 2 * 2, indexBytes = 16 * n + 4;
@@ -407,21 +415,17 @@ TEST(ZarrBadInput, ShardIndexPastTheFileAndCorruptIndex) {
   std::memcpy(index, &far, 8);  // entry 0's offset (little-endian host)
   const std::uint32_t crc = zarr::crc32c(index, 16 * n);
   std::memcpy(index + 16 * n, &crc, 4);
-  writeFile(shard, bytes);
-  expectError(readAllError(s), {shard.string().c_str(), "past the end"});
+  expectError(readAllErrorAfterWriting(s, shard, bytes), {shard.string().c_str(), "past the end"});
   index[3] ^= 1;  // now the crc no longer matches
-  writeFile(shard, bytes);
-  expectError(readAllError(s), {shard.string().c_str(), "crc32c mismatch"});
+  expectError(readAllErrorAfterWriting(s, shard, bytes), {shard.string().c_str(), "crc32c mismatch"});
 }
 
-TEST(ZarrBadInput, ArrayPathsLeavingTheStoreAreRefused) {
+TEST_F(ZarrBadInput, ArrayPathsLeavingTheStoreAreRefused) {
   REQUIRE_STORES();
-  TempDir tmp;
-  const fs::path s = copyStore("ome04", tmp);
+  const fs::path s = copy("ome04");
   std::string attrs = readFile(s / ".zattrs");
   attrs.replace(attrs.find("\"path\": \"0\""), 11, "\"path\": \"../outside\"");
-  writeFile(s / ".zattrs", attrs);
-  expectError(readAllError(s), {"..", "refused"});
+  expectError(readAllErrorAfterWriting(s, s / ".zattrs", attrs), {"..", "refused"});
   for (const char* key : {"/etc/passwd", "a/../b", "a\\b", "a//b", "..", ""}) {
     EXPECT_THROW(zarr::checkKey(key), InvalidInputError) << key;
   }
