@@ -2,19 +2,20 @@
 
 #include <gtest/gtest.h>
 
+#include <cstddef>
+#include <iterator>
 #include <new>
 
 using namespace unfurl;
 
 TEST(Error, EveryStatusHasAStableName) {
-  EXPECT_EQ(statusName(Status::Ok), "ok");
-  EXPECT_EQ(statusName(Status::InvalidInput), "invalid_input");
-  EXPECT_EQ(statusName(Status::Topology), "topology");
-  EXPECT_EQ(statusName(Status::Solver), "solver");
-  EXPECT_EQ(statusName(Status::Io), "io");
-  EXPECT_EQ(statusName(Status::OutOfMemory), "out_of_memory");
-  EXPECT_EQ(statusName(Status::Cancelled), "cancelled");
-  EXPECT_EQ(statusName(Status::Internal), "internal");
+  // By code, Status::Ok = 0 to Status::Internal = 7 (the values are stable: the C API and the CLI's
+  // exit codes are derived from them).
+  const char* const names[] = {"ok", "invalid_input", "topology",  "solver",
+                               "io", "out_of_memory", "cancelled", "internal"};
+  static_assert(std::size(names) == std::size_t(Status::Internal) + 1);
+  for (std::size_t code = 0; code < std::size(names); ++code)
+    EXPECT_EQ(statusName(static_cast<Status>(code)), names[code]) << "code " << code;
   EXPECT_EQ(statusName(static_cast<Status>(99)), "unknown");
 }
 
