@@ -6,6 +6,7 @@
 #include <set>
 #include <string>
 
+#include "phantom_fixtures.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 
@@ -33,18 +34,16 @@ std::string glyphBits(char c) {
 
 // A layout with 1-voxel dots, so that the image shows the glyphs dot for dot.
 PhantomTextOptions unitDots(const std::string& text) {
-  PhantomTextOptions o;
-  o.text = text;
-  o.dotSize = 1.0;
-  o.letterSpacing = 1.0;
-  o.lineSpacing = 2.0;
-  o.columnWidth = 40.0;
-  o.columnGap = 10.0;
-  o.marginStart = 5.0;
-  o.marginEnd = 5.0;
-  o.marginTop = 3.0;
-  o.marginBottom = 3.0;
-  return o;
+  return {.text = text,
+          .dotSize = 1.0,
+          .letterSpacing = 1.0,
+          .lineSpacing = 2.0,
+          .columnWidth = 40.0,
+          .columnGap = 10.0,
+          .marginStart = 5.0,
+          .marginEnd = 5.0,
+          .marginTop = 3.0,
+          .marginBottom = 3.0};
 }
 
 }  // namespace
@@ -146,13 +145,8 @@ TEST(TextLayout, ImageHasInkExactlyWhereInkAtSays) {
   ASSERT_EQ(image.width(), 2074);
   ASSERT_EQ(image.height(), 200);
   std::size_t ink = 0;
-  for (int y = 0; y < image.height(); ++y) {
-    for (int x = 0; x < image.width(); ++x) {
-      const Vec2d c = inkPixelCentre(x, y, height);
-      ASSERT_EQ(image.at(x, y), layout.inkAt(c.x, c.y) ? 255 : 0);
-      ink += image.at(x, y) != 0;
-    }
-  }
+  ASSERT_NO_FATAL_FAILURE(test::expectInkImage(
+      image, height, [&](double s, double h) { return layout.inkAt(s, h); }, [](int, int) {}, ink));
   EXPECT_GT(ink, 10000u);
   // The defaults: 9 columns of 5 lines of 10 characters on this sheet.
   EXPECT_EQ(layout.columns(), 9);
