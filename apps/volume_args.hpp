@@ -14,8 +14,9 @@ namespace unfurl::cli {
 extern const std::vector<OptionSpec> kVolumeOpenOptions;
 
 /// Opens pathOrUrl with volume::openAnyVolume and the options above. The volume's warnings
-/// (VolumeInfo::warnings) are printed through `out`, named by pathOrUrl, and appended to
-/// `warnings` when given (the command's --json "warnings").
+/// (VolumeInfo::warnings) are printed through `out`, named by the volume (a zarr store by its
+/// name without the credentials a URL may hold), and appended to `warnings` when given (the
+/// command's --json "warnings").
 /// \throw UsageError for a malformed option value.
 volume::Volume openVolumeArg(const std::string& pathOrUrl, const Args& args, const Output& out,
                              std::vector<std::string>* warnings = nullptr);

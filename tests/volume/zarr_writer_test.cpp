@@ -337,6 +337,12 @@ TEST(ZarrWriter, IngestFromVdbStoresItsVoxelsAtTheirIndices) {
   arrayOrigin.useTranslation = false;
   Sampler s0 = openZarrVolume((dir / "v.zarr").string(), arrayOrigin).sampler(Interpolation::Nearest);
   EXPECT_EQ(s0.sampleIndex(Vec3d{10, 5, 12}), vdb.voxel(10, 3, 12));
+  // Into a .vdb again: the grid keeps the indices too (y from −2).
+  const IngestResult again = ingest(dir / "v.vdb", dir / "again.vdb", {});
+  EXPECT_EQ(again.volume.indexMin[1], -2);
+  const Volume copy = openVolume(dir / "again.vdb");
+  for (const std::array<int, 3> p : {std::array<int, 3>{4, -2, 7}, {10, 3, 12}, {22, 8, 15}})
+    EXPECT_EQ(copy.voxel(p[0], p[1], p[2]), vdb.voxel(p[0], p[1], p[2])) << p[0] << " " << p[1] << " " << p[2];
   writeRaw(dir / "l0.raw", level0, ZarrDtype::UInt8);
   const Json spec = {{"store", (dir / "v.zarr").string()},
                      {"dtype", "uint8"},
