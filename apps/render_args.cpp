@@ -346,6 +346,10 @@ Json reportRender(const Args& args, const Output& out, const RenderSettings& s, 
   sidecar["volume"] = args.value("volume");
   sidecar[input.first] = input.second;
   sidecar["voxel_size_um"] = vol.info().voxelSizeUm;
+  // Where the volume sat in index space (a zarr's level-0 translation, or --zarr-origin array)
+  // and, for a zarr, the pyramid level sampled: what a re-render needs to give the same pixels.
+  sidecar["volume_index_min"] = vol.info().indexMin;
+  if (vol.info().format == "zarr") sidecar["volume_level"] = vol.info().level;
   sidecar["width"] = r.grid.width;
   sidecar["height"] = r.grid.height;
   sidecar["scale"] = options.scale;

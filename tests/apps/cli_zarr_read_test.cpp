@@ -157,6 +157,11 @@ TEST_F(CliZarr, ACroppedStoreKeepsTheScansCoordinates) {
   ASSERT_NO_FATAL_FAILURE(countDiffering(a, b, differ));
   ASSERT_NO_FATAL_FAILURE(countDiffering(a, c, differShifted));
   EXPECT_EQ(differ, 0u);
+  // The sidecars say where the volume sat in index space.
+  const auto sidecar = [&](const char* name) { return nlohmann::json::parse(test::readFile(d / name)); };
+  EXPECT_EQ(sidecar("b.tif.json")["volume_index_min"], nlohmann::json::array({2, 2, 8}));
+  EXPECT_EQ(sidecar("c.tif.json")["volume_index_min"], nlohmann::json::array({0, 0, 0}));
+  EXPECT_EQ(sidecar("a.tif.json")["volume_level"], 0);
   EXPECT_GT(differShifted, std::size_t(a.width() * a.height() / 2));  // read from the crop's first voxel
   EXPECT_EQ(run("info " + crop + " --zarr-origin middle", d / "log"), 2);
   EXPECT_NE(test::readFile(d / "log").find("--zarr-origin"), std::string::npos) << test::readFile(d / "log");

@@ -28,7 +28,8 @@ public:
     m_info.depth = v.indexMin[2] + v.dims[2] - m_min[2];
     m_info.voxelSizeUm = v.voxelSizeUm;
     m_info.indexOrigin = m_min;
-    m_info.warnings = v.warnings;
+    // The volume's warnings, named by it (a zarr store by its name without a URL's credentials).
+    for (const std::string& w : v.warnings) m_info.warnings.push_back((vdb ? pathOrUrl : v.source) + ": " + w);
     m_x1 = m_info.width, m_y1 = m_info.height;
   }
 
