@@ -16,13 +16,14 @@
 #include "volume_args.hpp"
 
 namespace unfurl::cli {
-namespace {
 
 // unfurl ppm import MAP.ppm --volume V.vdb -o OUT.tif [render options]
-int runPpmImport(const std::vector<std::string>& arguments) {
+int runPpmImportWith(const std::vector<std::string>& arguments, const PpmRenderBackend& backend, bool report,
+                     const std::vector<OptionSpec>& extraOptions, Json* summaryOut) {
   std::vector<OptionSpec> specs = {{"volume", 'v', "V.vdb", "the volume (index space = the map's points)"}};
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
   specs.insert(specs.end(), kVolumeOpenOptions.begin(), kVolumeOpenOptions.end());
+  specs.insert(specs.end(), extraOptions.begin(), extraOptions.end());
   Args args("ppm import", "MAP.ppm --volume V.vdb -o OUT.tif|OUT.exr [options]", specs);
   if (!args.parse(arguments, 1, 1)) return kExitOk;
   if (!args.has("volume") || (!args.has("output") && !args.has("layers"))) {
@@ -31,25 +32,39 @@ int runPpmImport(const std::vector<std::string>& arguments) {
   const Output out{args.json(), args.quiet()};
   RenderSettings s = parseRenderSettings(args);
   const double start = nowSeconds();
-  ProgressBar bar(!args.quiet());
+  ProgressBar bar(report && !args.quiet());
   s.options.progress = bar.progress();
   const std::filesystem::path ppmPath = args.positional()[0];
   std::vector<std::string> warnings;
   const volume::Volume vol = openVolumeArg(args.value("volume"), args, out, &warnings);
-  const texture::RenderResult r = runRenderSettings(
-      s, [&](const auto& path) { return texture::renderPpmToImage(vol, ppmPath, s.options, path, s.output); },
-      [&](const auto& path) { return texture::renderPpmLayers(vol, ppmPath, s.options, path, s.output); });
+  Json backendSummary = Json::object();
+  const texture::RenderResult r = backend(PpmRenderJob{vol, ppmPath, s, args, backendSummary});
   bar.finish();
-  reportRender(args, out, s, vol, r, {"ppm", ppmPath.string()}, {{"normalized_normals", r.normalizedNormals}},
-               {{"normalized_normals", r.normalizedNormals}, {"warnings", warnings}}, start);
+  if (!report) return kExitOk;
+  Json summary = {{"normalized_normals", r.normalizedNormals}, {"warnings", warnings}};
+  for (const auto& [key, value] : backendSummary.items()) summary[key] = value;
+  const Json reported = reportRender(args, out, s, vol, r, {"ppm", ppmPath.string()},
+                                     {{"normalized_normals", r.normalizedNormals}}, summary, start);
+  if (summaryOut != nullptr) *summaryOut = reported;
   return kExitOk;
 }
 
-}  // namespace
-
 int runPpm(const std::vector<std::string>& arguments) {
   if (!arguments.empty() && arguments.front() == "import") {
-    return runPpmImport(std::vector<std::string>(arguments.begin() + 1, arguments.end()));
+    return runPpmImportWith(
+        std::vector<std::string>(arguments.begin() + 1, arguments.end()),
+        [](const PpmRenderJob& job) {
+          const RenderSettings& s = job.settings;
+          return runRenderSettings(
+              s,
+              [&](const auto& path) {
+                return texture::renderPpmToImage(job.volume, job.ppm, s.options, path, s.output);
+              },
+              [&](const auto& path) {
+                return texture::renderPpmLayers(job.volume, job.ppm, s.options, path, s.output);
+              });
+        },
+        true);
   }
   if (arguments.empty() || arguments.front() != "export") {
     Args args("ppm",

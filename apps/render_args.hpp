@@ -102,4 +102,19 @@ using MeshRenderBackend = std::function<texture::RenderResult(const MeshRenderJo
 int runRenderWith(const std::vector<std::string>& arguments, const MeshRenderBackend& backend, bool report,
                   const std::vector<OptionSpec>& extraOptions = {}, Json* summary = nullptr);
 
+/// What `unfurl ppm import` hands its renderer once the volume is open.
+struct PpmRenderJob {
+  const volume::Volume& volume;
+  const std::filesystem::path& ppm;
+  const RenderSettings& settings;  ///< outputs, and the render options (settings.options)
+  const Args& args;                ///< the command line (for options a backend adds)
+  Json& summary;                   ///< keys the backend adds to the --json summary
+};
+/// Renders the job into its outputs (unfurl: renderPpmToImage / renderPpmLayers; unfurl-mpi: distributed).
+using PpmRenderBackend = std::function<texture::RenderResult(const PpmRenderJob&)>;
+/// `unfurl ppm import ARGS` (ARGS without "import") with the rendering done by `backend`; report,
+/// extraOptions and summary as for runRenderWith.
+int runPpmImportWith(const std::vector<std::string>& arguments, const PpmRenderBackend& backend, bool report,
+                     const std::vector<OptionSpec>& extraOptions = {}, Json* summary = nullptr);
+
 }  // namespace unfurl::cli

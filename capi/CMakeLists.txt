@@ -9,6 +9,7 @@ add_library(unfurl_c SHARED
   src/mesh.cpp
   src/phantom.cpp
   src/render.cpp
+  src/render_units.cpp
   src/volume.cpp)
 add_library(unfurl::unfurl_c ALIAS unfurl_c)
 target_include_directories(unfurl_c

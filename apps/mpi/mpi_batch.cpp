@@ -1,15 +1,18 @@
-// unfurl-mpi batch MANIFEST.json: the manifest's render jobs one after another, each spread over
-// every rank as `unfurl-mpi render` spreads one (a large segment's tile rows over all ranks; a
-// small one is a single unit, rendered by whichever rank asks first), with one summary at the end.
+// unfurl-mpi batch MANIFEST.json: the manifest, the assignment of its jobs to ranks (small ones
+// whole on one rank, large ones split into units over every rank) and the summary's records.
 
 #include "mpi_batch.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <numeric>
 #include <sstream>
 
 #include "unfurl/core/atomic_file.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/segment/io.hpp"
+#include "unfurl/segment/mesh.hpp"
 
 namespace unfurl::cli::mpi {
 
@@ -51,6 +54,11 @@ std::vector<BatchJob> readManifest(const std::filesystem::path& path) {
       throw InvalidInputError(where + ": \"output\" or \"layers\" (a path) is missing or not a string");
     }
     b.arguments = {"--volume", job["volume"].get<std::string>(), "--mesh", job["segment"].get<std::string>()};
+    b.segment = job["segment"].get<std::string>();
+    if (job.contains("split")) {
+      if (!job["split"].is_boolean()) throw InvalidInputError(where + ": \"split\" must be true or false");
+      b.split = job["split"].get<bool>();
+    }
     if (job.contains("layers")) {
       b.output = job["layers"].get<std::string>();
       b.arguments.insert(b.arguments.end(), {"--layers", job["layers"].get<std::string>()});
@@ -83,6 +91,14 @@ std::vector<BatchJob> readManifest(const std::filesystem::path& path) {
         throw InvalidInputError(where + ": \"options\" must be an object or a list of arguments");
       }
     }
+    for (std::size_t k = 0; k + 1 < b.arguments.size(); ++k) {
+      if (b.arguments[k] != "--scale") continue;
+      try {
+        b.scale = std::stod(b.arguments[k + 1]);
+      } catch (const std::exception&) {
+        throw InvalidInputError(where + ": --scale '" + b.arguments[k + 1] + "' is not a number");
+      }
+    }
     for (const std::string& a : b.arguments) {
       if (a == "--json" || a == "--quiet" || a == "-q" || a == "--help" || a == "-h") {
         throw InvalidInputError(where + ": " + a + " is the batch's own option, not a job's");
@@ -92,6 +108,32 @@ std::vector<BatchJob> readManifest(const std::filesystem::path& path) {
   }
   if (jobs.empty()) throw InvalidInputError(path.string() + ": the manifest has no jobs");
   return jobs;
+}
+
+std::vector<int> assignBatchJobs(const std::vector<BatchJob>& jobs, int ranks, double splitPixels,
+                                 std::vector<double>& estimates) {
+  estimates.assign(jobs.size(), 0.0);
+  std::vector<int> owner(jobs.size(), -1);
+  std::vector<std::size_t> whole;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (jobs[i].split == true) continue;
+    try {
+      estimates[i] = segment::totalArea(segment::readMesh(jobs[i].segment).mesh) * jobs[i].scale * jobs[i].scale;
+    } catch (const Error& e) {
+      throw Error(e.status(), "job " + std::to_string(i) + " (" + jobs[i].name + "): " + e.what());
+    }
+    if (jobs[i].split == false || estimates[i] < splitPixels) whole.push_back(i);
+  }
+  // Largest first, each to the least loaded rank (ties: the lowest rank): deterministic.
+  std::stable_sort(whole.begin(), whole.end(),
+                   [&](std::size_t a, std::size_t b) { return estimates[a] > estimates[b]; });
+  std::vector<double> load(std::size_t(std::max(ranks, 1)), 0.0);
+  for (std::size_t i : whole) {
+    const auto least = std::min_element(load.begin(), load.end());
+    owner[i] = int(least - load.begin());
+    *least += estimates[i];
+  }
+  return owner;
 }
 
 Json batchJobRecord(const BatchJob& job, const Json& summary) {

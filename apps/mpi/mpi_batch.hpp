@@ -9,6 +9,7 @@
 // taken as given (relative to the working directory, like the command line's).
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,10 +21,24 @@ struct BatchJob {
   std::string name;                    ///< "name", else "job N"
   std::vector<std::string> arguments;  ///< render's arguments
   std::filesystem::path output;        ///< "output", else "layers": what --resume looks for
+  std::filesystem::path segment;       ///< "segment"
+  double scale = 1.0;                  ///< options.scale: output pixels per voxel
+  /// "split": true, every rank renders units of it; false, one rank renders it whole; absent
+  /// (nullopt): decided by its estimated size (assignBatchJobs).
+  std::optional<bool> split;
 };
 
 /// \throw IoError when unreadable; InvalidInputError naming the manifest, the job and the field.
 std::vector<BatchJob> readManifest(const std::filesystem::path& path);
+
+/// The rank that renders each job whole, or -1 for a job split into units over every rank. A job
+/// is split when the manifest says so or, without "split", when its estimated output (the
+/// segment's 3D area × scale², what a flattening that keeps area gives) is at least
+/// `splitPixels`. The whole jobs go to the ranks largest first, each to the rank with the least
+/// estimated work so far (longest processing time first). `estimates` receives each job's
+/// estimated pixels. \throw what reading a segment throws, naming the job.
+std::vector<int> assignBatchJobs(const std::vector<BatchJob>& jobs, int ranks, double splitPixels,
+                                 std::vector<double>& estimates);
 
 /// One job's record in the batch summary, from its render --json summary: name, arguments, output,
 /// sizes, covered pixels, bytes read, units, seconds, warnings.

@@ -25,7 +25,6 @@
 
 #include "unfurl/core/error.hpp"
 #include "unfurl/texture/render_output.hpp"
-#include "unit_records.hpp"
 
 namespace unfurl::cli::mpi {
 namespace {
@@ -82,36 +81,6 @@ texture::RenderedTile viewTile(const std::vector<char>& bytes) {
   return t;
 }
 
-// The options every rank renders its units with: what renderToImage / renderLayers would set.
-texture::RenderOptions unitOptions(const MeshRenderJob& job) {
-  texture::RenderOptions o = job.options;
-  if (job.settings.stack) o.method = texture::RenderMethod::Layers;
-  o.traceSpacing =
-      o.traceSpacing || !job.settings.output.spacingPath.empty() || !job.settings.output.spacingBackPath.empty();
-  return o;
-}
-
-// Renders `unit`, handing each tile to `sink`; its counts.
-UnitCounts renderUnit(const MeshRenderJob& job, const texture::RenderOptions& base, const UnitPlan& plan, int unit,
-                      const texture::TileSink& sink) {
-  texture::RenderOptions o = base;
-  o.progress = Progress();  // rank 0 reports per unit
-  o.tileRow0 = plan.row0(unit);
-  o.tileRow1 = plan.row1(unit);
-  const texture::RenderResult r = texture::renderTiles(job.volume, job.mesh, job.map, o, sink);
-  UnitCounts c;
-  c.unit = unit;
-  c.coveredPixels = r.coveredPixels;
-  c.samples = r.samples;
-  c.spacingHits = r.spacingHits;
-  c.spacingBackHits = r.spacingBackHits;
-  if (r.coveredPixels > 0) {
-    c.minValue = r.minValue;
-    c.maxValue = r.maxValue;
-  }
-  return c;
-}
-
 void maybeDie(const MpiRenderOptions& options, int rank, int unitsDone) {
   if (rank == 1 && options.failAfter >= 0 && unitsDone >= options.failAfter) {
     throw IoError("test hook UNFURL_MPI_TEST_FAIL_AFTER: rank 1 fails after " + std::to_string(unitsDone) +
@@ -126,29 +95,23 @@ void maybeDie(const MpiRenderOptions& options, int rank, int unitsDone) {
   }
 }
 
-// --- zarr output written by every rank, and the per-unit records of --resume -------------------
+// --- zarr output written by every rank ---------------------------------------------------------
 
 namespace fs = std::filesystem;
 
 // What a rank needs to render units into the shared store.
 struct ZarrTarget {
-  fs::path target, partial;
-  bool layers = false;
-  texture::RasterGrid grid;
-  std::unique_ptr<texture::ZarrBandWriter> writer;  // opened on the first unit (rank 0: at the start)
+  texture::UnitRender render;
+  std::unique_ptr<texture::ZarrBandWriter> writer;  // attached on the rank's first unit
 };
 
-// Renders a unit into the store, records it; its counts.
-UnitCounts renderUnitToZarr(const MeshRenderJob& job, const texture::RenderOptions& options, const UnitPlan& plan,
-                            ZarrTarget& z, int unit) {
-  if (!z.writer) {
-    z.writer = std::make_unique<texture::ZarrBandWriter>(job.volume, z.grid, options, z.target, job.settings.output,
-                                                         z.partial, false);
-  }
-  const UnitCounts c = renderUnit(job, options, plan, unit, [&](const texture::RenderedTile& t) { z.writer->add(t); });
-  z.writer->finishBand();
-  writeUnitRecord(z.partial, unitChunkKeys(plan, z.grid, z.layers, unit), c);
-  return c;
+texture::UnitCounts renderUnitToZarr(const DistributedJob& job, ZarrTarget& z, int unit) {
+  return texture::renderUnitInto(job.volume, job.renderBand, z.render, unit, false, &z.writer);
+}
+
+texture::UnitCounts renderUnitToSink(const DistributedJob& job, const texture::UnitPlan& plan, int unit,
+                                     const texture::TileSink& sink) {
+  return texture::renderUnit(job.volume, job.renderBand, job.options, plan, unit, sink);
 }
 
 // --- what rank 0 prints when mpirun stops it (SIGTERM after another rank died) ---------------
@@ -166,7 +129,7 @@ extern "C" void onTerm(int) {
   ::_exit(4);
 }
 
-void publishHeld(const std::vector<int>& held, const UnitPlan& plan) {
+void publishHeld(const std::vector<int>& held, const texture::UnitPlan& plan) {
   const int next = g_heldIndex.load() == 0 ? 1 : 0;
   std::string text;
   for (std::size_t r = 0; r < held.size(); ++r) {
@@ -185,17 +148,20 @@ void publishHeld(const std::vector<int>& held, const UnitPlan& plan) {
 
 // --- rank 0 ------------------------------------------------------------------------------------
 
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 class Coordinator {
 public:
   /// zarr: the units go into the shared store (no tiles reach rank 0); `finished` the units a
   /// resumed run found complete, with their counts.
-  Coordinator(MPI_Comm comm, int ranks, const MeshRenderJob& job, const texture::RenderOptions& options,
-              const UnitPlan& plan, const MpiRenderOptions& mpiOptions, MpiRenderStats& stats, ZarrTarget* zarr,
-              const std::vector<UnitCounts>& finished)
+  Coordinator(MPI_Comm comm, int ranks, const DistributedJob& job, const texture::UnitPlan& plan,
+              const MpiRenderOptions& mpiOptions, MpiRenderStats& stats, ZarrTarget* zarr,
+              const std::vector<texture::UnitCounts>& finished)
       : m_comm(comm),
         m_ranks(ranks),
         m_job(job),
-        m_options(options),
         m_plan(plan),
         m_mpi(mpiOptions),
         m_stats(stats),
@@ -204,16 +170,16 @@ public:
     m_window = zarr ? plan.units : mpiOptions.window > 0 ? mpiOptions.window : 2 * ranks;
     m_stats.unitsPerRank.assign(std::size_t(ranks), 0);
     m_skip.assign(std::size_t(plan.units), 0);
-    for (const UnitCounts& c : finished) {
+    for (const texture::UnitCounts& c : finished) {
       m_skip[std::size_t(c.unit)] = 1;
-      addCounts(c, -1);
+      texture::addUnitCounts(m_total, c);
+      ++m_unitsDone;
     }
   }
 
   texture::RenderResult run(const texture::TileSink& sink) {
     const auto t0 = std::chrono::steady_clock::now();
     std::thread local([this] { localWorker(); });
-    texture::RenderResult result;
     try {
       loop(sink, t0);
     } catch (...) {
@@ -226,15 +192,8 @@ public:
       throw;
     }
     local.join();
-    result.coveredPixels = m_total.coveredPixels;
-    result.samples = m_total.samples;
-    result.spacingHits = m_total.spacingHits;
-    result.spacingBackHits = m_total.spacingBackHits;
-    if (m_total.coveredPixels > 0) {
-      result.minValue = m_total.minValue;
-      result.maxValue = m_total.maxValue;
-    }
-    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    texture::RenderResult result = m_total;
+    result.seconds = secondsSince(t0);
     return result;
   }
 
@@ -267,12 +226,13 @@ private:
           m_cv.wait(lock, [&] { return m_abort || (unit = takeLocked(0)) != -2; });
           if (m_abort || unit < 0) return;
         }
-        const UnitCounts c = m_zarr ? renderUnitToZarr(m_job, m_options, m_plan, *m_zarr, unit)
-                                    : renderUnit(m_job, m_options, m_plan, unit, [&](const texture::RenderedTile& t) {
-                                        std::vector<char> bytes = packTile(t);
-                                        std::lock_guard<std::mutex> lock(m_mutex);
-                                        m_localTiles.push_back(std::move(bytes));
-                                      });
+        const texture::UnitCounts c = m_zarr
+                                          ? renderUnitToZarr(m_job, *m_zarr, unit)
+                                          : renderUnitToSink(m_job, m_plan, unit, [&](const texture::RenderedTile& t) {
+                                              std::vector<char> bytes = packTile(t);
+                                              std::lock_guard<std::mutex> lock(m_mutex);
+                                              m_localTiles.push_back(std::move(bytes));
+                                            });
         std::lock_guard<std::mutex> lock(m_mutex);
         m_localDone.push_back(c);
         if (m_abort) return;
@@ -290,17 +250,14 @@ private:
     m_stats.peakBufferedTiles = std::max(m_stats.peakBufferedTiles, m_buffer.size());
   }
 
-  void addCounts(const UnitCounts& c, int rank) {
-    m_total.coveredPixels += c.coveredPixels;
-    m_total.samples += c.samples;
-    m_total.spacingHits += c.spacingHits;
-    m_total.spacingBackHits += c.spacingBackHits;
-    m_total.minValue = std::min(m_total.minValue, c.minValue);
-    m_total.maxValue = std::max(m_total.maxValue, c.maxValue);
+  void addCounts(const texture::UnitCounts& c, int rank) {
+    texture::addUnitCounts(m_total, c);
     ++m_unitsDone;
-    m_pixelsDone += std::uint64_t(m_plan.row1(c.unit) - m_plan.row0(c.unit)) * std::uint64_t(m_options.tileSize) *
-                    std::uint64_t(m_options.tileSize) * std::uint64_t(m_plan.tilesX);
-    if (rank < 0) return;  // found complete by --resume
+    m_stats.bytesFetched += c.bytesFetched;
+    m_stats.unitSecondsSum += c.seconds;
+    m_stats.unitSecondsMax = std::max(m_stats.unitSecondsMax, c.seconds);
+    m_pixelsDone += std::uint64_t(m_plan.row1(c.unit) - m_plan.row0(c.unit)) * std::uint64_t(m_job.grid.tileSize) *
+                    std::uint64_t(m_job.grid.tileSize) * std::uint64_t(m_plan.tilesX);
     std::lock_guard<std::mutex> lock(m_mutex);
     if (m_held[std::size_t(rank)] == c.unit) m_held[std::size_t(rank)] = -1;
     publishHeld(m_held, m_plan);
@@ -340,6 +297,34 @@ private:
     if (unit < 0) ++m_stopped;
   }
 
+  [[noreturn]] void throwRankError(int from, const std::vector<char>& bytes) {
+    int code = int(Status::Internal);
+    std::memcpy(&code, bytes.data(), std::min(bytes.size(), sizeof code));
+    const std::string message(bytes.begin() + std::ptrdiff_t(std::min(bytes.size(), sizeof code)), bytes.end());
+    int held;
+    {
+      std::lock_guard<std::mutex> lock(m_mutex);
+      held = m_held[std::size_t(from)];
+    }
+    throwWithStatus(
+        code, "rank " + std::to_string(from) +
+                  (held >= 0 ? ", unit " + std::to_string(held) + " (tile rows " + std::to_string(m_plan.row0(held)) +
+                                   "-" + std::to_string(m_plan.row1(held) - 1) + ")"
+                             : std::string()) +
+                  ": " + message);
+  }
+
+  void report(std::chrono::steady_clock::time_point t0, long long totalTiles) {
+    const double elapsed = secondsSince(t0);
+    char stage[160];
+    std::snprintf(stage, sizeof stage, "render %d/%d units on %d ranks, %.2f Mpx/s, %.1f MB fetched", m_unitsDone,
+                  m_plan.units, m_ranks, elapsed > 0 ? double(m_pixelsDone) / 1e6 / elapsed : 0.0,
+                  double(m_stats.bytesFetched) / 1e6);
+    m_job.options.progress.report(
+        m_zarr ? double(m_unitsDone) / double(std::max(1, m_plan.units)) : double(m_nextTile) / double(totalTiles),
+        stage);
+  }
+
   void loop(const texture::TileSink& sink, std::chrono::steady_clock::time_point t0) {
     const long long total = m_zarr ? 0 : (long long)m_plan.tilesX * m_plan.tilesY;
     while (m_nextTile < total || m_unitsDone < m_plan.units || m_stopped < m_ranks - 1) {
@@ -349,6 +334,7 @@ private:
       MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, m_comm, &flag, &status);
       if (flag) {
         busy = true;
+        const auto handled = std::chrono::steady_clock::now();
         int count = 0;
         MPI_Get_count(&status, MPI_BYTE, &count);
         std::vector<char> bytes(std::size_t(std::max(count, 0)));
@@ -359,29 +345,17 @@ private:
         } else if (status.MPI_TAG == kTagTile) {
           addTile(std::move(bytes));
         } else if (status.MPI_TAG == kTagUnitDone) {
-          UnitCounts c;
+          texture::UnitCounts c;
           std::memcpy(&c, bytes.data(), std::min(bytes.size(), sizeof c));
           addCounts(c, from);
         } else if (status.MPI_TAG == kTagError) {
-          int code = int(Status::Internal);
-          std::memcpy(&code, bytes.data(), std::min(bytes.size(), sizeof code));
-          const std::string message(bytes.begin() + std::ptrdiff_t(std::min(bytes.size(), sizeof code)), bytes.end());
-          int held;
-          {
-            std::lock_guard<std::mutex> lock(m_mutex);
-            held = m_held[std::size_t(from)];
-          }
-          throwWithStatus(code, "rank " + std::to_string(from) +
-                                    (held >= 0 ? ", unit " + std::to_string(held) + " (tile rows " +
-                                                     std::to_string(m_plan.row0(held)) + "-" +
-                                                     std::to_string(m_plan.row1(held) - 1) + ")"
-                                               : std::string()) +
-                                    ": " + message);
+          throwRankError(from, bytes);
         }
+        if (status.MPI_TAG != kTagTile) m_stats.coordinatorSeconds += secondsSince(handled);
       }
       // Rank 0's own tiles and units.
       std::deque<std::vector<char>> tiles;
-      std::vector<UnitCounts> done;
+      std::vector<texture::UnitCounts> done;
       std::exception_ptr error;
       {
         std::lock_guard<std::mutex> lock(m_mutex);
@@ -391,7 +365,7 @@ private:
       }
       if (error) std::rethrow_exception(error);
       for (auto& t : tiles) addTile(std::move(t));
-      for (const UnitCounts& c : done) addCounts(c, 0);
+      for (const texture::UnitCounts& c : done) addCounts(c, 0);
       busy = busy || !tiles.empty() || !done.empty();
       const long long before = m_nextTile;
       const int unitsBefore = m_unitsDoneSeen;
@@ -402,13 +376,7 @@ private:
         std::vector<int> waiting;
         waiting.swap(m_waiting);
         for (int rank : waiting) answer(rank);
-        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        char stage[120];
-        std::snprintf(stage, sizeof stage, "render %d/%d units on %d ranks, %.2f Mpx/s", m_unitsDone, m_plan.units,
-                      m_ranks, elapsed > 0 ? double(m_pixelsDone) / 1e6 / elapsed : 0.0);
-        m_job.options.progress.report(
-            m_zarr ? double(m_unitsDone) / double(std::max(1, m_plan.units)) : double(m_nextTile) / double(total),
-            stage);
+        report(t0, total);
       }
       if (!busy) std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
@@ -416,9 +384,8 @@ private:
 
   MPI_Comm m_comm;
   int m_ranks;
-  const MeshRenderJob& m_job;
-  const texture::RenderOptions& m_options;
-  const UnitPlan& m_plan;
+  const DistributedJob& m_job;
+  const texture::UnitPlan& m_plan;
   const MpiRenderOptions& m_mpi;
   MpiRenderStats& m_stats;
   ZarrTarget* m_zarr;  // zarr: units into the shared store
@@ -433,7 +400,7 @@ private:
   bool m_abort = false;
   std::vector<int> m_held;  // the unit each rank holds, -1: none
   std::deque<std::vector<char>> m_localTiles;
-  std::vector<UnitCounts> m_localDone;
+  std::vector<texture::UnitCounts> m_localDone;
   std::exception_ptr m_localError;
 
   // The main thread's.
@@ -442,13 +409,12 @@ private:
   int m_unitsDone = 0, m_stopped = 0;
   std::uint64_t m_pixelsDone = 0;
   std::vector<int> m_waiting;  // ranks whose request waits for the window
-  UnitCounts m_total;
+  texture::RenderResult m_total;
 };
 
 // --- ranks 1 … N−1 ------------------------------------------------------------------------------
 
-texture::RenderResult runWorker(MPI_Comm comm, int rank, const MeshRenderJob& job,
-                                const texture::RenderOptions& options, const UnitPlan& plan,
+texture::RenderResult runWorker(MPI_Comm comm, int rank, const DistributedJob& job, const texture::UnitPlan& plan,
                                 const MpiRenderOptions& mpiOptions, ZarrTarget* zarr) {
   texture::RenderResult result;
   int unitsDone = 0;
@@ -459,30 +425,34 @@ texture::RenderResult runWorker(MPI_Comm comm, int rank, const MeshRenderJob& jo
     MPI_Recv(&unit, 1, MPI_INT, 0, kTagUnit, comm, MPI_STATUS_IGNORE);
     if (unit < 0) break;
     maybeDie(mpiOptions, rank, unitsDone);  // holding `unit`, after unitsDone finished ones
-    const UnitCounts c = zarr ? renderUnitToZarr(job, options, plan, *zarr, unit)
-                              : renderUnit(job, options, plan, unit, [&](const texture::RenderedTile& t) {
-                                  std::vector<char> bytes = packTile(t);
-                                  MPI_Send(bytes.data(), int(bytes.size()), MPI_BYTE, 0, kTagTile, comm);
-                                });
+    const texture::UnitCounts c = zarr ? renderUnitToZarr(job, *zarr, unit)
+                                       : renderUnitToSink(job, plan, unit, [&](const texture::RenderedTile& t) {
+                                           std::vector<char> bytes = packTile(t);
+                                           MPI_Send(bytes.data(), int(bytes.size()), MPI_BYTE, 0, kTagTile, comm);
+                                         });
     MPI_Send(&c, int(sizeof c), MPI_BYTE, 0, kTagUnitDone, comm);
-    result.coveredPixels += c.coveredPixels;
-    result.samples += c.samples;
+    texture::addUnitCounts(result, c);
     ++unitsDone;
   }
-  (void)rank;
   return result;
 }
 
 }  // namespace
 
-UnitPlan makeUnitPlan(const texture::RasterGrid& grid) {
-  UnitPlan plan;
-  plan.tilesX = grid.tilesX();
-  plan.tilesY = grid.tilesY();
-  const int tile = grid.tileSize;
-  plan.rowsPerUnit = std::lcm(tile, kZarrChunkRows) / tile;
-  plan.units = (plan.tilesY + plan.rowsPerUnit - 1) / plan.rowsPerUnit;
-  return plan;
+DistributedJob meshJob(const MeshRenderJob& job) {
+  texture::RenderOptions options = job.options;
+  // What renderToImage / renderLayers would set.
+  if (job.settings.stack) options.method = texture::RenderMethod::Layers;
+  options.traceSpacing =
+      options.traceSpacing || !job.settings.output.spacingPath.empty() || !job.settings.output.spacingBackPath.empty();
+  texture::validateRenderOptions(options);
+  texture::checkMeshInVolume(job.volume, job.mesh);
+  return DistributedJob{job.volume,
+                        job.settings,
+                        options,
+                        job.settings.output,
+                        texture::makeRasterGrid(job.map, options.scale, options.tileSize),
+                        texture::meshBandRenderer(job.volume, job.mesh, job.map)};
 }
 
 void reportWorkerFailure(MPI_Comm comm, int status, const std::string& message) {
@@ -492,38 +462,27 @@ void reportWorkerFailure(MPI_Comm comm, int status, const std::string& message) 
   MPI_Send(bytes.data(), int(bytes.size()), MPI_BYTE, 0, kTagError, comm);
 }
 
-texture::RenderResult renderDistributed(MPI_Comm comm, const MeshRenderJob& job, const MpiRenderOptions& mpiOptions,
+texture::RenderResult renderDistributed(MPI_Comm comm, const DistributedJob& job, const MpiRenderOptions& mpiOptions,
                                         MpiRenderStats& stats) {
   int rank = 0, ranks = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &ranks);
-  const texture::RenderOptions options = unitOptions(job);
-  // The checks renderToImage makes, on every rank before any unit: the same error everywhere.
-  texture::validateRenderOptions(options);
-  texture::checkMeshInVolume(job.volume, job.mesh);
-  const texture::RasterGrid grid = texture::makeRasterGrid(job.map, options.scale, options.tileSize);
-  const UnitPlan plan = makeUnitPlan(grid);
+  const texture::UnitPlan plan = texture::planUnits(job.grid);
   stats.ranks = ranks;
   stats.units = plan.units;
   stats.rowsPerUnit = plan.rowsPerUnit;
   // A zarr store without outputs beside it: every rank writes its own chunks. Otherwise (TIFF, EXR,
   // or a mask, spacing map or preview to build) the tiles stream to rank 0.
-  const texture::RenderOutput& out = job.settings.output;
+  const texture::RenderOutput& out = job.output;
   const fs::path target = job.settings.stack ? job.settings.layers : job.settings.target;
-  std::string ext = target.extension().string();
+  std::string ext = target.extension().string();  // a TIFF layer stack is a folder: no extension
   for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
   const bool zarrDirect = ext == ".zarr" && out.maskPath.empty() && out.previewPath.empty() &&
                           out.spacingPath.empty() && out.spacingBackPath.empty() && !out.observer;
   stats.zarrDirect = zarrDirect;
   std::optional<ZarrTarget> zarr;
-  if (zarrDirect) {
-    zarr.emplace();
-    zarr->target = target;
-    zarr->partial = sharedPartialOf(target);
-    zarr->layers = job.settings.stack;
-    zarr->grid = grid;
-  }
-  if (rank != 0) return runWorker(comm, rank, job, options, plan, mpiOptions, zarr ? &*zarr : nullptr);
+  if (zarrDirect) zarr.emplace(ZarrTarget{texture::makeUnitRender(job.grid, job.options, out, target), nullptr});
+  if (rank != 0) return runWorker(comm, rank, job, plan, mpiOptions, zarr ? &*zarr : nullptr);
 
   struct sigaction action {};
   action.sa_handler = onTerm;
@@ -535,45 +494,30 @@ texture::RenderResult renderDistributed(MPI_Comm comm, const MeshRenderJob& job,
                                           "unfurl-mpi: --resume needs a .zarr output without --mask, "
                                           "--preview or spacing maps (the units' chunks are what resumes)"));
     }
-    Coordinator coordinator(comm, ranks, job, options, plan, mpiOptions, stats, nullptr, {});
+    Coordinator coordinator(comm, ranks, job, plan, mpiOptions, stats, nullptr, {});
     const texture::TileRenderer render = [&](const texture::TileSink& sink) {
       texture::RenderResult r = coordinator.run(sink);
-      r.grid = grid;
+      r.grid = job.grid;
       return r;
     };
     texture::RenderResult result =
-        job.settings.stack ? texture::renderGridLayers(job.volume, grid, options, job.settings.layers, out, render)
-                           : texture::renderGridToImage(job.volume, grid, options, job.settings.target, out, render);
-    result.grid = grid;
+        job.settings.stack
+            ? texture::renderGridLayers(job.volume, job.grid, job.options, job.settings.layers, out, render)
+            : texture::renderGridToImage(job.volume, job.grid, job.options, job.settings.target, out, render);
+    result.grid = job.grid;
     return result;
   }
   // Rank 0 makes the shared store (metadata first) before it hands out a unit.
-  std::error_code ec;
-  if (!mpiOptions.resume) fs::remove_all(zarr->partial, ec);
-  zarr->writer = std::make_unique<texture::ZarrBandWriter>(job.volume, grid, options, target, out, zarr->partial, true);
-  std::vector<UnitCounts> finished;
-  if (mpiOptions.resume) {
-    for (int unit = 0; unit < plan.units; ++unit) {
-      if (auto c = checkUnitRecord(zarr->partial, unitChunkKeys(plan, grid, zarr->layers, unit), unit)) {
-        finished.push_back(*c);
-      }
-    }
-  }
+  const std::vector<texture::UnitCounts> finished = texture::startUnits(job.volume, zarr->render, mpiOptions.resume);
   stats.unitsSkipped = int(finished.size());
-  Coordinator coordinator(comm, ranks, job, options, plan, mpiOptions, stats, &*zarr, finished);
+  Coordinator coordinator(comm, ranks, job, plan, mpiOptions, stats, &*zarr, finished);
   texture::RenderResult result = coordinator.run({});
   zarr->writer.reset();
-  // Every unit is in: the records go, the store takes its name.
-  fs::remove_all(zarr->partial / ".unfurl-mpi", ec);
-  volume::publishZarrStore(zarr->partial, target, false);
-  result.grid = grid;
+  // Every unit is in (each rank said so after its record was renamed into place): publish.
+  const double seconds = result.seconds;
+  result = texture::publishUnits(zarr->render, false);
+  result.seconds = seconds;
   return result;
-}
-
-fs::path sharedPartialOf(const fs::path& target) {
-  fs::path partial = target;
-  partial += ".partial-mpi";
-  return partial;
 }
 
 }  // namespace unfurl::cli::mpi

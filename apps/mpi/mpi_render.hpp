@@ -1,9 +1,10 @@
 #pragma once
-// The distributed render of unfurl-mpi: the output's tile rows cut into work units, handed out by
-// rank 0 over MPI messages (a work queue: a rank asks, gets the next unit), rendered by every rank
-// (rank 0 too, on a worker thread) and streamed to rank 0, which feeds the tiles in tile order to
-// the same output stage `unfurl render` uses, so the files are byte-identical to a one-process
-// render for any number of ranks and threads.
+// The distributed render of unfurl-mpi: the output's tile rows cut into work units
+// (texture/render_units.hpp), handed out by rank 0 over MPI messages (a work queue: a rank asks,
+// gets the next unit), rendered by every rank (rank 0 too, on a worker thread) and either written
+// by each rank into the shared zarr store or streamed to rank 0, which feeds the tiles in tile
+// order to the same output stage `unfurl render` uses, so the files are byte-identical to a
+// one-process render for any number of ranks and threads.
 
 #include <mpi.h>
 
@@ -14,19 +15,21 @@
 #include "render_args.hpp"
 #include "unfurl/texture/raster.hpp"
 #include "unfurl/texture/render.hpp"
+#include "unfurl/texture/render_units.hpp"
 
 namespace unfurl::cli::mpi {
 
-/// How the output's tile rows are cut into units.
-struct UnitPlan {
-  int tilesX = 0, tilesY = 0;
-  int rowsPerUnit = 1;  ///< tile rows per unit: whole zarr chunks (128 px rows) in every unit
-  int units = 0;
-  int row0(int unit) const { return unit * rowsPerUnit; }
-  int row1(int unit) const { return std::min(tilesY, (unit + 1) * rowsPerUnit); }
+/// What every rank renders: the same grid from the same geometry (a flattened mesh, a per-pixel map).
+struct DistributedJob {
+  const volume::Volume& volume;
+  const RenderSettings& settings;    ///< where the outputs go (settings.stack ? layers : target)
+  texture::RenderOptions options;    ///< the render's options (progress: rank 0's bar)
+  texture::RenderOutput output;      ///< settings.output with the geometry's metadata
+  texture::RasterGrid grid;          ///< the output grid
+  texture::BandRenderer renderBand;  ///< renders a band of tile rows of `grid`
 };
-/// The smallest band of whole tile rows that also holds whole 128-pixel zarr chunk rows.
-UnitPlan makeUnitPlan(const texture::RasterGrid& grid);
+/// A mesh render's job (the checks renderToImage makes first, on every rank: the same error everywhere).
+DistributedJob meshJob(const MeshRenderJob& job);
 
 struct MpiRenderOptions {
   /// Units rank 0 may hand out ahead of the first unit not yet written (0: 2 × ranks): the bound of
@@ -51,18 +54,19 @@ struct MpiRenderStats {
   std::size_t peakBufferedTiles = 0;
   bool zarrDirect = false;  ///< every rank wrote its own chunks into the shared store
   int unitsSkipped = 0;     ///< --resume: units found complete
+  /// Rank 0 only: chunk bytes every rank fetched from the volume's store for its units (0 for a .vdb).
+  std::uint64_t bytesFetched = 0;
+  /// Rank 0 only: the units' own wall times (sum and slowest), and the time rank 0's main thread
+  /// spent answering requests and taking in finished units (its coordination cost).
+  double unitSecondsSum = 0.0, unitSecondsMax = 0.0, coordinatorSeconds = 0.0;
 };
 
 /// The distributed render of `job` on `comm`, called by every rank with the same job. Rank 0 writes
 /// the outputs (as renderToImage / renderLayers would) and returns the whole render's result; other
 /// ranks return their own units' counts. A failure on any rank throws on rank 0 naming the rank and
 /// the unit; a failing worker throws too, after telling rank 0.
-texture::RenderResult renderDistributed(MPI_Comm comm, const MeshRenderJob& job, const MpiRenderOptions& options,
+texture::RenderResult renderDistributed(MPI_Comm comm, const DistributedJob& job, const MpiRenderOptions& options,
                                         MpiRenderStats& stats);
-
-/// Where the ranks of a distributed zarr render write: OUT.zarr.partial-mpi (renamed to OUT.zarr
-/// when every unit is in; --resume continues it).
-std::filesystem::path sharedPartialOf(const std::filesystem::path& target);
 
 /// Tells rank 0 that this rank failed before or outside a unit (e.g. its volume did not open), so
 /// rank 0 stops instead of waiting for it. Called by a worker's error path.

@@ -136,6 +136,18 @@ class _RenderInfo(ctypes.Structure):
                 ("min_value", _dbl), ("max_value", _dbl), ("seconds", _dbl)]
 
 
+class _UnitPlan(ctypes.Structure):
+    _fields_ = [("struct_size", _c_size), ("units", _i32), ("tile_rows_per_unit", _i32), ("width", _i32),
+                ("height", _i32), ("tile_size", _i32), ("tiles_x", _i32), ("tiles_y", _i32),
+                ("units_complete", _i32)]
+
+
+class _UnitInfo(ctypes.Structure):
+    _fields_ = [("struct_size", _c_size), ("unit", _i32), ("tile_row0", _i32), ("tile_row1", _i32),
+                ("skipped", _i32), ("covered_pixels", _u64), ("samples", _u64), ("bytes_fetched", _u64),
+                ("min_value", _dbl), ("max_value", _dbl), ("seconds", _dbl)]
+
+
 class _Region(ctypes.Structure):
     _fields_ = [("x0", _i32), ("y0", _i32), ("width", _i32), ("height", _i32)]
 
@@ -198,6 +210,9 @@ _declare("unfurl_uvmap_save", _i32, _ptr, _str)
 _declare("unfurl_render_options_init", _i32, _P(_RenderOptions), _c_size)
 _declare("unfurl_render_get_grid", _i32, _ptr, _P(_RenderOptions), _P(_RenderGrid))
 _declare("unfurl_render_to_file", _i32, _ptr, _ptr, _P(_RenderOptions), _str, _P(_RenderInfo))
+_declare("unfurl_render_units_begin", _i32, _ptr, _ptr, _P(_RenderOptions), _str, _i32, _P(_UnitPlan))
+_declare("unfurl_render_unit", _i32, _ptr, _ptr, _P(_RenderOptions), _str, _i32, _P(_UnitInfo))
+_declare("unfurl_render_units_finish", _i32, _ptr, _P(_RenderOptions), _str, _P(_RenderInfo))
 _declare("unfurl_render_region", _i32, _ptr, _ptr, _P(_RenderOptions), _P(_Region), _P(ctypes.c_float), _c_size,
          _P(ctypes.c_uint8), _P(_RenderInfo))
 
@@ -383,6 +398,31 @@ class Volume(_Handle):
         info = _result(_RenderInfo)
         self._check(_lib.unfurl_render_to_file(self._raw, uvmap._raw, ctypes.byref(o), _path(path),
                                                ctypes.byref(info)))
+        return _struct_dict(info)
+
+    def render_units_begin(self, uvmap, path, resume=False, **options):
+        """Starts a render into the zarr store `path` cut into work units (see unfurl.h); returns the
+        plan (units, tile_rows_per_unit, width, height, ..., units_complete)."""
+        o = _options(_RenderOptions, _lib.unfurl_render_options_init, **options)
+        plan = _result(_UnitPlan)
+        self._check(_lib.unfurl_render_units_begin(self._raw, uvmap._raw, ctypes.byref(o), _path(path),
+                                                   1 if resume else 0, ctypes.byref(plan)))
+        return _struct_dict(plan)
+
+    def render_unit(self, uvmap, path, unit, **options):
+        """Renders unit `unit` of the render `path` (begun with the same uv map and options) into its
+        chunks; a unit already complete is checked, not rendered again (skipped = 1). Returns its info."""
+        o = _options(_RenderOptions, _lib.unfurl_render_options_init, **options)
+        info = _result(_UnitInfo)
+        self._check(_lib.unfurl_render_unit(self._raw, uvmap._raw, ctypes.byref(o), _path(path), unit,
+                                            ctypes.byref(info)))
+        return _struct_dict(info)
+
+    def render_units_finish(self, uvmap, path, **options):
+        """Publishes the store once every unit is complete; returns the whole render's info."""
+        o = _options(_RenderOptions, _lib.unfurl_render_options_init, **options)
+        info = _result(_RenderInfo)
+        self._check(_lib.unfurl_render_units_finish(uvmap._raw, ctypes.byref(o), _path(path), ctypes.byref(info)))
         return _struct_dict(info)
 
     def render_region(self, uvmap, region=None, **options):

@@ -40,6 +40,11 @@ endif()
 add_test(NAME capi_python
   COMMAND ${UNFURL_SYSTEM_PYTHON3} ${PROJECT_SOURCE_DIR}/examples/python/test_unfurl.py)
 set_tests_properties(capi_python PROPERTIES ENVIRONMENT "UNFURL_LIBRARY=$<TARGET_FILE:unfurl_c>")
+# examples/python/render_units.py: a render's units mapped over two worker processes equal a one-call render.
+add_test(NAME capi_python_render_units
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/render_units_example.sh $<TARGET_FILE:unfurl> ${UNFURL_SYSTEM_PYTHON3}
+          ${PROJECT_SOURCE_DIR}/examples/python/render_units.py)
+set_tests_properties(capi_python_render_units PROPERTIES ENVIRONMENT "UNFURL_LIBRARY=$<TARGET_FILE:unfurl_c>")
 
 # Packaging: install the build into a prefix inside the build folder, then build consumers against it.
 set(_install_args -DBUILD_DIR=${CMAKE_BINARY_DIR} -DPREFIX=${CMAKE_BINARY_DIR}/capi-install/prefix

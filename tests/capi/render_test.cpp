@@ -1,7 +1,8 @@
 // C API rendering on a known answer: a plane at z = 10 through a volume whose value is linear in
 // x and z, with uvs equal to its x, y. Region renders against the whole image and against the
 // TIFF / EXR files, layers, clamping to a neighbour, cancel, errors, smaller option structs, and
-// two threads on one context with their own handles.
+// two threads on one context with their own handles; a render cut into units (begin, unit, finish)
+// gives the bytes of the whole render.
 
 #include <gtest/gtest.h>
 
@@ -9,6 +10,7 @@
 #include <cstddef>
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <thread>
 #include <vector>
@@ -325,6 +327,101 @@ TEST(CApiRender, TwoThreadsOnOneContextWithTheirOwnHandlesGetTheSerialResults) {
   EXPECT_NE(a, b);
   EXPECT_NE(errorA.find("/nonexistent/8"), std::string::npos) << errorA;
   EXPECT_NE(errorB.find("/nonexistent/12"), std::string::npos) << errorB;
+}
+
+// Every regular file under `root`, by relative path, with its bytes.
+std::map<std::string, std::string> storeFiles(const std::filesystem::path& root) {
+  std::map<std::string, std::string> files;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
+    if (e.is_regular_file()) files[std::filesystem::relative(e.path(), root).string()] = test::readFile(e.path());
+  }
+  return files;
+}
+
+TEST(CApiRender, UnitsRenderedOneByOneInAnyOrderGiveTheWholeRendersStore) {
+  test::TempDir dir;
+  const Scene s = makeScene(makeContext(2));
+  unfurl_render_options_t o = options(UNFURL_RENDER_COMPOSITE);
+  o.radius = 2.0;
+  o.scale = 20.0;  // 400 x 300 px: 19 rows of 16-px tiles, 8 per unit
+  o.sample_type = UNFURL_SAMPLE_FLOAT32;
+  // The same store name in two folders (the name is in the store's metadata).
+  std::filesystem::create_directories(dir / "want");
+  std::filesystem::create_directories(dir / "got");
+  const std::string want = (dir / "want" / "r.zarr").string(), got = (dir / "got" / "r.zarr").string();
+  unfurl_render_info_t whole;
+  whole.struct_size = sizeof whole;
+  ASSERT_EQ(unfurl_render_to_file(s.volume.get(), s.uv.get(), &o, want.c_str(), &whole), UNFURL_STATUS_OK)
+      << unfurl_last_error(s.ctx.get());
+  unfurl_unit_plan_t plan;
+  plan.struct_size = sizeof plan;
+  ASSERT_EQ(unfurl_render_units_begin(s.volume.get(), s.uv.get(), &o, got.c_str(), 0, &plan), UNFURL_STATUS_OK)
+      << unfurl_last_error(s.ctx.get());
+  EXPECT_EQ(plan.units, 3);
+  EXPECT_EQ(plan.tile_rows_per_unit, 8);
+  EXPECT_EQ(plan.width, 400);
+  EXPECT_EQ(plan.height, 300);
+  EXPECT_EQ(plan.units_complete, 0);
+  std::uint64_t covered = 0;
+  for (int32_t unit : {1, 2, 0}) {
+    unfurl_unit_info_t info;
+    info.struct_size = sizeof info;
+    ASSERT_EQ(unfurl_render_unit(s.volume.get(), s.uv.get(), &o, got.c_str(), unit, &info), UNFURL_STATUS_OK)
+        << unfurl_last_error(s.ctx.get());
+    EXPECT_EQ(info.unit, unit);
+    EXPECT_EQ(info.tile_row0, unit * 8);
+    EXPECT_EQ(info.tile_row1, std::min(19, unit * 8 + 8));
+    EXPECT_EQ(info.skipped, 0);
+    EXPECT_EQ(info.bytes_fetched, 0u) << "an in-memory volume fetches nothing";
+    covered += info.covered_pixels;
+  }
+  EXPECT_EQ(covered, whole.covered_pixels);
+  // A retried task: the unit is complete, so it is checked and not rendered again.
+  unfurl_unit_info_t again;
+  again.struct_size = sizeof again;
+  ASSERT_EQ(unfurl_render_unit(s.volume.get(), s.uv.get(), &o, got.c_str(), 1, &again), UNFURL_STATUS_OK);
+  EXPECT_EQ(again.skipped, 1);
+  unfurl_render_info_t info;
+  info.struct_size = sizeof info;
+  ASSERT_EQ(unfurl_render_units_finish(s.uv.get(), &o, got.c_str(), &info), UNFURL_STATUS_OK)
+      << unfurl_last_error(s.ctx.get());
+  EXPECT_EQ(info.covered_pixels, whole.covered_pixels);
+  EXPECT_EQ(info.samples, whole.samples);
+  EXPECT_DOUBLE_EQ(info.min_value, whole.min_value);
+  EXPECT_DOUBLE_EQ(info.max_value, whole.max_value);
+  EXPECT_FALSE(std::filesystem::exists(got + ".partial-units"));
+  EXPECT_EQ(storeFiles(got), storeFiles(want));
+}
+
+TEST(CApiRender, AUnitRenderRefusesWhatItCannotDoNamingIt) {
+  test::TempDir dir;
+  const Scene s = makeScene(makeContext(1));
+  unfurl_render_options_t o = options(UNFURL_RENDER_COMPOSITE);
+  o.scale = 20.0;
+  const std::string path = (dir / "r.zarr").string();
+  unfurl_unit_plan_t plan;
+  plan.struct_size = sizeof plan;
+  const auto begin = [&](const unfurl_render_options_t& with, const std::string& where) {
+    return outcome(s.ctx.get(), [&] {
+      return unfurl_render_units_begin(s.volume.get(), s.uv.get(), &with, where.c_str(), 0, &plan);
+    });
+  };
+  expectFailure(begin(o, (dir / "r.tif").string()), UNFURL_STATUS_INVALID_INPUT, {"r.tif", ".zarr store only"});
+  unfurl_render_options_t masked = o;
+  const std::string mask = (dir / "mask.tif").string();
+  masked.mask_path = mask.c_str();
+  expectFailure(begin(masked, path), UNFURL_STATUS_INVALID_INPUT, {"r.zarr", "mask"});
+  expectFailure(outcome(s.ctx.get(),
+                        [&] { return unfurl_render_unit(s.volume.get(), s.uv.get(), &o, path.c_str(), 0, nullptr); }),
+                UNFURL_STATUS_IO, {"r.zarr.partial-units", "start the render first"});
+  ASSERT_EQ(begin(o, path).status, UNFURL_STATUS_OK);
+  expectFailure(outcome(s.ctx.get(),
+                        [&] { return unfurl_render_unit(s.volume.get(), s.uv.get(), &o, path.c_str(), 3, nullptr); }),
+                UNFURL_STATUS_INVALID_ARGUMENT, {"unit 3 is not in 0 .. 2"});
+  ASSERT_EQ(unfurl_render_unit(s.volume.get(), s.uv.get(), &o, path.c_str(), 0, nullptr), UNFURL_STATUS_OK);
+  expectFailure(outcome(s.ctx.get(), [&] { return unfurl_render_units_finish(s.uv.get(), &o, path.c_str(), nullptr); }),
+                UNFURL_STATUS_INVALID_INPUT, {"2 of 3 units are not complete", ": 1, 2"});
+  EXPECT_FALSE(std::filesystem::exists(path));
 }
 
 }  // namespace

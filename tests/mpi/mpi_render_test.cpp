@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -73,14 +74,16 @@ protected:
 
   // `unfurl render` into dir/single and unfurl-mpi on 1, 2 and 4 ranks into dir/ranksN: every
   // output (the paths in `outputs`, relative to each folder) has the same bytes.
+  // `command` makes the arguments from the options and outputs (default: renderArgs).
   static void expectSameAsSingleProcess(const std::string& options, const std::vector<std::string>& outputs,
-                                        const std::vector<std::string>& outputOptions, const std::string& threads) {
+                                        const std::vector<std::string>& outputOptions, const std::string& threads,
+                                        const std::function<std::string(const std::string&)>& command = renderArgs) {
     test::TempDir dir;
     const auto args = [&](const fs::path& where) {
       std::string a = options;
       for (std::size_t k = 0; k < outputs.size(); ++k)
         a += " " + outputOptions[k] + " " + quote((where / outputs[k]).string());
-      return renderArgs(a);
+      return command(a);
     };
     fs::create_directories(dir / "single");
     const RunResult single = runCli(args(dir / "single") + " --threads 2");
@@ -156,6 +159,49 @@ TEST_F(MpiRender, ZarrAndTiffLayerStacksAreByteIdenticalOnOneTwoAndFourRanks) {
   expectSameAsSingleProcess("--layer-count 3", {"stack"}, {"--layers"}, "1");
 }
 
+// `unfurl ppm import` of the first segment's per-pixel map: the same files from unfurl-mpi.
+TEST_F(MpiRender, APpmImportIsByteIdenticalOnOneTwoAndFourRanks) {
+  const fs::path ppm = s_dir->path() / "segment_00.ppm";
+  if (!fs::exists(ppm)) {
+    const RunResult exported = runCli("ppm export " + quote((s_dir->path() / "segments" / "segment_00.obj").string()) +
+                                      " --scale 3 -q -o " + quote(ppm.string()));
+    ASSERT_EQ(exported.code, 0) << exported.err;
+  }
+  const auto ppmImport = [&](const std::string& extra) {
+    return "ppm import " + quote(ppm.string()) + " --volume " + quote((s_dir->path() / "volume.vdb").string()) +
+           " --tile 64 -r 3 -q " + extra;
+  };
+  expectSameAsSingleProcess("--filter mean", {"seg.tif", "mask.tif"}, {"-o", "--mask"}, "1", ppmImport);
+  expectSameAsSingleProcess("", {"seg.zarr"}, {"-o"}, "2", ppmImport);
+  expectSameAsSingleProcess("--layer-count 3", {"stack.zarr"}, {"--layers"}, "1", ppmImport);
+}
+
+// A zarr volume: every rank reads its own chunks, and the summary counts the bytes they fetched.
+TEST_F(MpiRender, TheJsonSummaryCountsTheChunkBytesTheRanksFetched) {
+  test::TempDir dir;
+  const fs::path store = dir / "volume.zarr";
+  const RunResult ingest = runCli("ingest " + quote((s_dir->path() / "volume.vdb").string()) + " -q -o " +
+                                  quote(store.string()) + " --chunks 32");
+  ASSERT_EQ(ingest.code, 0) << ingest.err;
+  const std::string segment = quote((s_dir->path() / "segments" / "segment_00.obj").string());
+  const RunResult local = runCli("render --volume " + quote(store.string()) + " --mesh " + segment +
+                                 " --tile 64 -q -o " + quote((dir / "a.tif").string()));
+  ASSERT_EQ(local.code, 0) << local.err;
+  const RunResult mpi = runMpi(2, "render --volume " + quote(store.string()) + " --mesh " + segment +
+                                      " --tile 64 --json -o " + quote((dir / "b.tif").string()));
+  ASSERT_EQ(mpi.code, 0) << mpi.err;
+  EXPECT_TRUE(test::readFile(dir / "b.tif") == test::readFile(dir / "a.tif"))
+      << "the image differs from unfurl render's";
+  const auto number = [&](const std::string& key) {
+    const std::size_t at = mpi.out.find("\"" + key + "\": ");
+    return at == std::string::npos ? -1.0 : std::stod(mpi.out.substr(at + key.size() + 4));
+  };
+  EXPECT_GT(number("bytes_read"), 0.0) << mpi.out;
+  EXPECT_GT(number("unit_seconds_mean"), 0.0) << mpi.out;
+  EXPECT_GE(number("unit_seconds_max"), number("unit_seconds_mean")) << mpi.out;
+  EXPECT_GE(number("coordinator_seconds_per_unit"), 0.0) << mpi.out;
+}
+
 TEST_F(MpiRender, TheJsonSummaryCountsTheWholeRender) {
   test::TempDir dir;
   const RunResult single = runCli(renderArgs("-o " + quote((dir / "a.tif").string()) + " --json"));
@@ -200,12 +246,12 @@ TEST_F(MpiRender, AZarrRunKilledMidwayThenResumedGivesTheUninterruptedBytes) {
   EXPECT_NE(killed.code, 0);
   EXPECT_NE(killed.err.find("rank 1: unit "), std::string::npos) << killed.err;
   EXPECT_FALSE(fs::exists(dir / "got" / "seg.zarr"));
-  ASSERT_TRUE(fs::exists(dir / "got" / "seg.zarr.partial-mpi"));
-  ASSERT_TRUE(fs::exists(dir / "got" / "seg.zarr.partial-mpi" / ".unfurl-mpi"));
+  ASSERT_TRUE(fs::exists(dir / "got" / "seg.zarr.partial-units"));
+  ASSERT_TRUE(fs::exists(dir / "got" / "seg.zarr.partial-units" / ".unfurl-units"));
   const RunResult resumed = runMpi(2, args + " --resume");
   ASSERT_EQ(resumed.code, 0) << resumed.err;
   EXPECT_EQ(resumed.out.find("\"units_skipped\": 0,"), std::string::npos) << resumed.out;  // something was kept
-  EXPECT_FALSE(fs::exists(dir / "got" / "seg.zarr.partial-mpi"));
+  EXPECT_FALSE(fs::exists(dir / "got" / "seg.zarr.partial-units"));
   expectTheWantedZarr(dir);
 }
 
@@ -214,8 +260,8 @@ TEST_F(MpiRender, ResumeChecksTheChunksAgainstTheirRecords) {
   std::string args;
   ASSERT_NO_FATAL_FAILURE(renderWantedZarr(dir, " --scale 8 --bit-depth uint8", args));
   ASSERT_NE(runMpi(2, args, "UNFURL_MPI_TEST_DIE_AFTER=1 ").code, 0);
-  const fs::path partial = dir / "got" / "seg.zarr.partial-mpi";
-  ASSERT_TRUE(fs::exists(partial / ".unfurl-mpi"));
+  const fs::path partial = dir / "got" / "seg.zarr.partial-units";
+  ASSERT_TRUE(fs::exists(partial / ".unfurl-units"));
   // Damage every chunk that is there: the records no longer match, every unit is rendered again.
   int damaged = 0;
   for (const auto& e : fs::recursive_directory_iterator(partial / "0")) {
@@ -247,11 +293,13 @@ TEST_F(MpiRender, BatchOfAManifestEqualsTheJobsRunOneByOne) {
     return (s_dir->path() / "segments" / ("segment_0" + std::to_string(i) + ".obj")).string();
   };
   struct Job {
-    std::string name, segment, outputKey, output, options;
+    std::string name, segment, outputKey, output, options, extra;
   };
-  const std::vector<Job> jobs = {{"a", segment(0), "output", "a.tif", "--scale 2 --tile 64 -r 3"},
-                                 {"b", segment(1), "output", "b.zarr", "--scale 2 --tile 64 --direction 1"},
-                                 {"c", segment(0), "layers", "c.zarr", "--layer-count 3 --tile 64"}};
+  // a, b, c are small: each rendered whole by one rank; d is split into units over both.
+  const std::vector<Job> jobs = {{"a", segment(0), "output", "a.tif", "--scale 2 --tile 64 -r 3", ""},
+                                 {"b", segment(1), "output", "b.zarr", "--scale 2 --tile 64 --direction 1", ""},
+                                 {"c", segment(0), "layers", "c.zarr", "--layer-count 3 --tile 64", ""},
+                                 {"d", segment(1), "output", "d.zarr", "--scale 3 --tile 64", ", \"split\": true"}};
   std::string manifest = "{\"jobs\": [";
   fs::create_directories(dir / "single");
   for (std::size_t k = 0; k < jobs.size(); ++k) {
@@ -265,7 +313,7 @@ TEST_F(MpiRender, BatchOfAManifestEqualsTheJobsRunOneByOne) {
     for (std::string w; words >> w;) options += (options.size() > 1 ? ", \"" : "\"") + w + "\"";
     manifest += std::string(k ? ", " : "") + "{\"name\": \"" + j.name + "\", \"volume\": \"" + volume +
                 "\", \"segment\": \"" + j.segment + "\", \"" + j.outputKey + "\": \"" +
-                (dir / "batch" / j.output).string() + "\", \"options\": " + options + "]}";
+                (dir / "batch" / j.output).string() + "\", \"options\": " + options + "]" + j.extra + "}";
   }
   manifest += "]}";
   test::writeFile(dir / "manifest.json", manifest);
@@ -287,6 +335,10 @@ TEST_F(MpiRender, BatchOfAManifestEqualsTheJobsRunOneByOne) {
         "\"bytes_read\"", "\"units\"", "\"warnings\"", "\"flatten\"", "\"converged\"", "\"orientation\""}) {
     EXPECT_NE(summary.find(key), std::string::npos) << key << " not in " << summary;
   }
+  // The small jobs went to both ranks (largest first, each to the least loaded), d to all of them.
+  for (const std::string key : {"\"rank\": 0", "\"rank\": 1", "\"rank\": \"all\"", "\"estimated_pixels\""}) {
+    EXPECT_NE(summary.find(key), std::string::npos) << key << " not in " << summary;
+  }
   EXPECT_NE(r.out.find("\"kind\": \"batch\""), std::string::npos) << r.out;  // --json: the same summary
   // --resume: every output is there, so every job is skipped and nothing is rewritten.
   const RunResult again = runMpi(2, "batch " + quote((dir / "manifest.json").string()) + " --resume --json");
@@ -295,7 +347,24 @@ TEST_F(MpiRender, BatchOfAManifestEqualsTheJobsRunOneByOne) {
   for (std::size_t at = again.out.find("\"skipped\": true"); at != std::string::npos;
        at = again.out.find("\"skipped\": true", at + 1))
     ++skipped;
-  EXPECT_EQ(skipped, 3) << again.out;
+  EXPECT_EQ(skipped, 4) << again.out;
+}
+
+// A small job that fails on its rank: the batch fails naming it and the rank; the others are complete.
+TEST_F(MpiRender, ABatchJobThatFailsOnItsRankStopsTheBatchNamingIt) {
+  test::TempDir dir;
+  const std::string segment = (s_dir->path() / "segments" / "segment_00.obj").string();
+  test::writeFile(dir / "m.json",
+                  "{\"jobs\": [{\"name\": \"good\", \"volume\": \"" + (s_dir->path() / "volume.vdb").string() +
+                      "\", \"segment\": \"" + segment + "\", \"output\": \"" + (dir / "good.tif").string() +
+                      "\"}, {\"name\": \"bad\", \"volume\": \"" + (dir / "none.vdb").string() + "\", \"segment\": \"" +
+                      segment + "\", \"output\": \"" + (dir / "bad.tif").string() + "\"}]}");
+  const RunResult r = runMpi(2, "batch " + quote((dir / "m.json").string()));
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.err.find("job 2 of 2 (bad) failed on rank "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("none.vdb"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "good.tif"));
+  EXPECT_FALSE(fs::exists(dir / "bad.tif"));
 }
 
 TEST_F(MpiRender, BatchRefusesABadManifestNamingTheJobAndTheField) {

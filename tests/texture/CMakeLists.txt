@@ -11,3 +11,4 @@ target_compile_definitions(texture_render_zarr_test PRIVATE
   UNFURL_ZARR_CHECK_STORE="${PROJECT_SOURCE_DIR}/tests/volume/zarr_check_store.py")
 unfurl_test(texture_orientation_test LABEL texture SOURCES orientation_test.cpp LIBS unfurl_texture)
 unfurl_test(texture_render_band_test LABEL texture SOURCES render_band_test.cpp LIBS unfurl_texture)
+unfurl_test(texture_render_units_test LABEL texture SOURCES render_units_test.cpp LIBS unfurl_texture)

@@ -158,14 +158,7 @@ PpmTileSource openSource(const volume::Volume& volume, const fs::path& ppm, cons
 
 RenderResult withWarnings(RenderResult result, const PpmTileSource& source) {
   result.normalizedNormals = source.nonUnitNormals();
-  if (result.normalizedNormals > 0) {
-    result.warnings.push_back(fileMessage(source.path(), std::to_string(result.normalizedNormals) +
-                                                             " non-empty pixels have a normal that is not unit "
-                                                             "length; they were normalized"));
-  }
-  if (result.coveredPixels == 0) {
-    result.warnings.push_back(fileMessage(source.path(), "every pixel is empty (normal 0, 0, 0): the render is blank"));
-  }
+  addPpmWarnings(result, source.path());
   return result;
 }
 
@@ -176,6 +169,31 @@ RenderOutput withPpmMetadata(const RenderOutput& output, const fs::path& ppm) {
 }
 
 }  // namespace
+
+void addPpmWarnings(RenderResult& result, const std::filesystem::path& ppm) {
+  if (result.normalizedNormals > 0) {
+    result.warnings.push_back(fileMessage(ppm, std::to_string(result.normalizedNormals) +
+                                                   " non-empty pixels have a normal that is not unit "
+                                                   "length; they were normalized"));
+  }
+  if (result.coveredPixels == 0) {
+    result.warnings.push_back(fileMessage(ppm, "every pixel is empty (normal 0, 0, 0): the render is blank"));
+  }
+}
+
+PpmBands ppmBands(const volume::Volume& volume, const std::filesystem::path& ppm, const RenderOptions& options,
+                  const RenderOutput& output) {
+  PpmBands bands;
+  bands.grid = openSource(volume, ppm, options).grid();
+  bands.output = withPpmMetadata(output, ppm);
+  bands.render = [&volume, ppm](const RenderOptions& o, const TileSink& sink) {
+    PpmTileSource source = openSource(volume, ppm, o);
+    RenderResult r = renderTiles(volume, source, o, sink);
+    r.normalizedNormals = source.nonUnitNormals();
+    return r;
+  };
+  return bands;
+}
 
 RenderResult renderPpmTiles(const volume::Volume& volume, const std::filesystem::path& ppm,
                             const RenderOptions& options, const std::function<void(const RenderedTile&)>& sink) {

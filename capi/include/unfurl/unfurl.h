@@ -700,6 +700,67 @@ UNFURL_API unfurl_status_t unfurl_render_region(const unfurl_volume_t* volume, c
                                                 unfurl_render_info_t* info);
 
 /* ---------------------------------------------------------------------------------------------
+ * A render cut into work units, for a scheduler (Dask, Ray, a job array) to map over
+ *
+ * A render into a zarr store (path ends in .zarr; UNFURL_RENDER_LAYERS: a layer stack) cut into
+ * units: bands of whole output tile rows that hold whole 128-pixel chunk rows, so every chunk
+ * belongs to one unit. Call unfurl_render_units_begin once, unfurl_render_unit for every unit
+ * 0 .. units-1 (any process on any machine that sees the folder, in any order, concurrently for
+ * distinct units; each process with its own volume and uv map made the same way), then
+ * unfurl_render_units_finish once: the store at `path` then has exactly the bytes
+ * unfurl_render_to_file(path) writes. Until then it is built in path + ".partial-units"; each
+ * finished unit leaves a record there (its chunks' sizes and checksums), so a unit that is run
+ * again after it finished (a retried task) is checked, not rendered again. Only the store is
+ * written: a mask, preview or spacing map in the options is INVALID_INPUT (they need every tile in
+ * one process). examples/python/render_units.py maps the units over a process pool.
+ * ------------------------------------------------------------------------------------------- */
+
+typedef struct unfurl_unit_plan {
+  size_t struct_size;
+  int32_t units;              /* work units */
+  int32_t tile_rows_per_unit; /* lcm(tile_size, 128) / tile_size */
+  int32_t width, height;      /* of the image */
+  int32_t tile_size, tiles_x, tiles_y;
+  int32_t units_complete; /* with resume: units a stopped run finished (their records match) */
+} unfurl_unit_plan_t;
+
+/* Creates path + ".partial-units" with the store's metadata and fills *plan. resume = 0: a stale
+ * partial store is removed first; resume = 1: the units a stopped run finished are kept. IO
+ * if path exists. Thread safety: any thread, once per render. */
+UNFURL_API unfurl_status_t unfurl_render_units_begin(const unfurl_volume_t* volume, const unfurl_uvmap_t* uvmap,
+                                                     const unfurl_render_options_t* options, const char* path,
+                                                     int32_t resume, unfurl_unit_plan_t* plan);
+
+typedef struct unfurl_unit_info {
+  size_t struct_size;
+  int32_t unit;
+  int32_t tile_row0, tile_row1; /* the unit's tile rows [tile_row0, tile_row1) */
+  int32_t skipped;              /* 1: already complete (its record matched its chunks), not rendered */
+  uint64_t covered_pixels, samples;
+  uint64_t bytes_fetched;      /* chunk bytes fetched from a zarr volume's store (0 for a .vdb) */
+  double min_value, max_value; /* over covered pixels (0 when none) */
+  double seconds;
+} unfurl_unit_info_t;
+
+/* Renders unit `unit` (0 .. plan.units-1) into the partial store: every chunk written under a
+ * temporary name and renamed into place, then the unit's record. The options, uv map and path
+ * must be the ones given to unfurl_render_units_begin. INVALID_ARGUMENT for a unit outside the
+ * plan; IO if the partial store is missing. On a failure (cancel included) the unit has no
+ * record: run it again. info may be NULL. Runs on the context's threads.
+ * Thread safety: any thread (distinct units). */
+UNFURL_API unfurl_status_t unfurl_render_unit(const unfurl_volume_t* volume, const unfurl_uvmap_t* uvmap,
+                                              const unfurl_render_options_t* options, const char* path, int32_t unit,
+                                              unfurl_unit_info_t* info);
+
+/* When every unit's record matches its chunks (each is read back and checked): removes the records
+ * and renames the store to `path`; info (may be NULL) sums the units (seconds: the sum of the
+ * units' own). INVALID_INPUT naming the units still missing (nothing renamed then).
+ * Thread safety: any thread, once per render. */
+UNFURL_API unfurl_status_t unfurl_render_units_finish(const unfurl_uvmap_t* uvmap,
+                                                      const unfurl_render_options_t* options, const char* path,
+                                                      unfurl_render_info_t* info);
+
+/* ---------------------------------------------------------------------------------------------
  * Merging overlapping segments, with the seam report
  * ------------------------------------------------------------------------------------------- */
 

@@ -13,6 +13,7 @@
 #include "unfurl/texture/ppm.hpp"
 #include "unfurl/texture/raster.hpp"
 #include "unfurl/texture/render.hpp"
+#include "unfurl/texture/render_units.hpp"
 
 namespace unfurl::texture {
 
@@ -83,5 +84,20 @@ RenderResult renderPpmToImage(const volume::Volume& volume, const std::filesyste
 RenderResult renderPpmLayers(const volume::Volume& volume, const std::filesystem::path& ppm,
                              const RenderOptions& options, const std::filesystem::path& folder,
                              const RenderOutput& output = {});
+
+/// A PPM's render cut into bands of tile rows (a distributed render, render_units.hpp): the output
+/// grid, the output with the map's metadata (as renderPpmToImage writes it), and a renderer of
+/// bands, each from its own PpmTileSource (result.normalizedNormals counts the band's; no warnings:
+/// addPpmWarnings gives the whole render's). \throw what renderPpmTiles's checks throw.
+struct PpmBands {
+  RasterGrid grid;
+  RenderOutput output;
+  BandRenderer render;
+};
+PpmBands ppmBands(const volume::Volume& volume, const std::filesystem::path& ppm, const RenderOptions& options,
+                  const RenderOutput& output = {});
+/// The warnings renderPpmToImage gives a whole render's result: renormalized normals
+/// (result.normalizedNormals), a blank render.
+void addPpmWarnings(RenderResult& result, const std::filesystem::path& ppm);
 
 }  // namespace unfurl::texture
