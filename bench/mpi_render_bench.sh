@@ -19,6 +19,7 @@ trap 'rm -rf "$work"' EXIT
 "$unfurl" phantom --turns 1.5 --outer-radius 100 --height 80 -q -o "$work/p"
 "$unfurl" ingest "$work/p/volume.vdb" -o "$work/p/volume.zarr" --chunks 64 -q
 field() { grep "\"$1\"" | head -1 | sed 's/.*: //; s/,$//'; }
+calc() { awk "BEGIN { print $1 }"; }  # numbers may come in exponent notation
 printf "%-34s %9s %8s %7s %6s %8s %12s %8s\n" "run" "render_s" "Mpx/s" "vs_1" "units" "unit_s" "rank0_ms/unit" "B/px"
 for vol in vdb zarr; do
   args=(--volume "$work/p/volume.$vol" --mesh "$work/p/segments/segment_00.obj" --scale "$scale" -r 8 --tile 128 -q --json)
@@ -31,16 +32,16 @@ for vol in vdb zarr; do
     out=$("$unfurl" render "${args[@]}" --threads 2 -o "$work/base.$ext")
     s=$(echo "$out" | field render_seconds)
     printf "%-34s %9.3f %8.2f %6.2fx\n" "unfurl --threads 2 ($vol -> $ext)" "$s" \
-      "$(echo "$out" | field megapixels_per_second)" "$(echo "$base / $s" | bc -l)"
+      "$(echo "$out" | field megapixels_per_second)" "$(calc "$base / $s")"
     rm -rf "$work/base.$ext" "$work/base.$ext.json"
     for np in 1 2 4; do
       out=$(mpirun $root --oversubscribe -np $np "$mpi" render "${args[@]}" --threads 1 -o "$work/m$np.$ext")
       s=$(echo "$out" | field render_seconds)
       pixels=$(( $(echo "$out" | field width) * $(echo "$out" | field height) ))
       printf "%-34s %9.3f %8.2f %6.2fx %6s %8.3f %12.3f %8.1f\n" "unfurl-mpi -np $np ($vol -> $ext)" "$s" \
-        "$(echo "$out" | field megapixels_per_second)" "$(echo "$base / $s" | bc -l)" "$(echo "$out" | field units)" \
-        "$(echo "$out" | field unit_seconds_mean)" "$(echo "$(echo "$out" | field coordinator_seconds_per_unit) * 1000" | bc -l)" \
-        "$(echo "$(echo "$out" | field bytes_read) / $pixels" | bc -l)"
+        "$(echo "$out" | field megapixels_per_second)" "$(calc "$base / $s")" "$(echo "$out" | field units)" \
+        "$(echo "$out" | field unit_seconds_mean)" "$(calc "$(echo "$out" | field coordinator_seconds_per_unit) * 1000")" \
+        "$(calc "$(echo "$out" | field bytes_read) / $pixels")"
       rm -rf "$work/m$np.$ext" "$work/m$np.$ext.json"
     done
   done

@@ -329,15 +329,6 @@ TEST(CApiRender, TwoThreadsOnOneContextWithTheirOwnHandlesGetTheSerialResults) {
   EXPECT_NE(errorB.find("/nonexistent/12"), std::string::npos) << errorB;
 }
 
-// Every regular file under `root`, by relative path, with its bytes.
-std::map<std::string, std::string> storeFiles(const std::filesystem::path& root) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
-    if (e.is_regular_file()) files[std::filesystem::relative(e.path(), root).string()] = test::readFile(e.path());
-  }
-  return files;
-}
-
 TEST(CApiRender, UnitsRenderedOneByOneInAnyOrderGiveTheWholeRendersStore) {
   test::TempDir dir;
   const Scene s = makeScene(makeContext(2));
@@ -390,7 +381,7 @@ TEST(CApiRender, UnitsRenderedOneByOneInAnyOrderGiveTheWholeRendersStore) {
   EXPECT_DOUBLE_EQ(info.min_value, whole.min_value);
   EXPECT_DOUBLE_EQ(info.max_value, whole.max_value);
   EXPECT_FALSE(std::filesystem::exists(got + ".partial-units"));
-  EXPECT_EQ(storeFiles(got), storeFiles(want));
+  EXPECT_EQ(test::storeFiles(got), test::storeFiles(want));
 }
 
 TEST(CApiRender, AUnitRenderRefusesWhatItCannotDoNamingIt) {

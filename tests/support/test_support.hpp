@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <functional>
 #include <initializer_list>
+#include <map>
 #include <optional>
 #include <random>
 #include <string>
@@ -96,6 +97,8 @@ private:
 /// Writes bytes to a file (overwrites).
 void writeFile(const std::filesystem::path& path, std::string_view bytes);
 std::string readFile(const std::filesystem::path& path);
+/// Every regular file under `root` (e.g. a zarr store), by path relative to it, with its bytes.
+std::map<std::string, std::string> storeFiles(const std::filesystem::path& root);
 
 /// A planar grid in z = 0 over [0, nx·h] × [0, ny·h] with (nx+1)(ny+1) vertices, 2·nx·ny
 /// counter-clockwise faces (normal +z). Vertex (i, j) has index j·(nx+1) + i.

@@ -119,15 +119,6 @@ TEST(RenderBand, RefusesBandsOutsideTheGridAndBandsForImageOutputs) {
   EXPECT_THROW(renderLayers(v, p.mesh, p.map, o, dir.path() / "band.exr"), InvalidInputError);
 }
 
-// Every regular file under `root`, by relative path, with its bytes.
-std::map<std::string, std::string> storeFiles(const std::filesystem::path& root) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(root)) {
-    if (e.is_regular_file()) files[std::filesystem::relative(e.path(), root).string()] = test::readFile(e.path());
-  }
-  return files;
-}
-
 // Two writers sharing one partial store, each taking every other band of 128-px chunk rows, give
 // the bytes of renderToImage / renderLayers once published.
 void expectSharedStoreEqualsWholeRender(RenderOptions o, bool layers) {
@@ -161,7 +152,7 @@ void expectSharedStoreEqualsWholeRender(RenderOptions o, bool layers) {
   EXPECT_FALSE(std::filesystem::exists(got));
   volume::publishZarrStore(partial, got, false);
   EXPECT_FALSE(std::filesystem::exists(partial));
-  EXPECT_EQ(storeFiles(got), storeFiles(want));
+  EXPECT_EQ(test::storeFiles(got), test::storeFiles(want));
 }
 
 TEST(RenderBand, BandsWrittenIntoASharedZarrStoreGiveTheWholeRendersBytes) {

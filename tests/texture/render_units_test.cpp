@@ -22,14 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::map<std::string, std::string> storeFiles(const fs::path& root) {
-  std::map<std::string, std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(root)) {
-    if (e.is_regular_file()) files[fs::relative(e.path(), root).string()] = test::readFile(e.path());
-  }
-  return files;
-}
-
 struct Fixture {
   volume::Volume volume = test::linearVolume();
   test::FlatSegment plane = test::linearPlane();
@@ -78,7 +70,7 @@ void expectUnitsInAnyOrderGiveTheWholeRender(Fixture f, bool layers) {
   EXPECT_FALSE(fs::exists(got)) << "published before publishUnits";
   const RenderResult r = publishUnits(u);
   EXPECT_FALSE(fs::exists(u.partial));
-  EXPECT_EQ(storeFiles(got), storeFiles(want));
+  EXPECT_EQ(test::storeFiles(got), test::storeFiles(want));
   EXPECT_EQ(r.coveredPixels, whole.coveredPixels);
   EXPECT_EQ(r.samples, whole.samples);
   EXPECT_EQ(sum.coveredPixels, whole.coveredPixels);
@@ -129,7 +121,7 @@ TEST(RenderUnits, ResumeKeepsTheCompleteUnitsAndRedoesOneWhoseChunkChanged) {
   EXPECT_EQ(fs::last_write_time(first), before);
   for (int unit : {1, 2}) renderUnitInto(f.volume, f.band(), u, unit, true);
   publishUnits(u);
-  EXPECT_EQ(storeFiles(got), storeFiles(want));
+  EXPECT_EQ(test::storeFiles(got), test::storeFiles(want));
 }
 
 TEST(RenderUnits, OnlyAZarrStoreWithoutSideOutputsCanBeCutIntoUnits) {
