@@ -45,7 +45,8 @@ std::vector<std::string> segmentNames(const std::vector<fs::path>& paths) {
 
 }  // namespace
 
-int runMerge(const std::vector<std::string>& arguments) {
+int runMergeWith(const std::vector<std::string>& arguments, const MergeRenderBackend& backend, bool lead,
+                 const std::vector<OptionSpec>& extraOptions) {
   std::vector<OptionSpec> specs = kUvOptions;
   const std::vector<OptionSpec> own = {
       {"volume", 'v', "V.vdb", "render the merged canvas from this volume into -o OUT.tif|OUT.exr"},
@@ -66,11 +67,12 @@ int runMerge(const std::vector<std::string>& arguments) {
   specs.insert(specs.end(), own.begin(), own.end());
   specs.insert(specs.end(), kRenderOptions.begin(), kRenderOptions.end());
   specs.insert(specs.end(), kVolumeOpenOptions.begin(), kVolumeOpenOptions.end());
+  specs.insert(specs.end(), extraOptions.begin(), extraOptions.end());
   Args args("merge", "SEG1 SEG2 [...] -o OUT [--volume V.vdb] [--seam-aware] [options]", specs);
   if (!args.parse(arguments, 2, 1 << 20)) return kExitOk;
   if (!args.has("output")) throw UsageError("merge needs -o (a folder, or OUT.tif|OUT.exr with --volume)");
   if (args.has("layers")) throw UsageError("merge renders one canvas: --layers is for unfurl render");
-  const Output out{args.json(), args.quiet()};
+  const Output out{args.json(), args.quiet() || !lead};  // an MPI worker rank reports nothing
   const bool render = args.has("volume");
   const fs::path output = args.value("output");
   merge::MergeOptions options;
@@ -100,7 +102,7 @@ int runMerge(const std::vector<std::string>& arguments) {
                                              : output / "seams.json";
 
   const double start = nowSeconds();
-  ProgressBar bar(!args.quiet());
+  ProgressBar bar(lead && !args.quiet());
   const Progress progress = bar.progress();
   std::optional<volume::Volume> vol;
   std::vector<std::string> volumeWarnings;
@@ -139,7 +141,7 @@ int runMerge(const std::vector<std::string>& arguments) {
     written = output.string();
   } else {
     const texture::RenderOptions& ro = settings.options;
-    merge::measureImageAgreement(*vol, inputs, merged, ro);
+    if (lead) merge::measureImageAgreement(*vol, inputs, merged, ro);  // for the report only
     std::vector<merge::CompositeSource> sources;
     for (std::size_t i = 0; i < n; ++i) {
       if (merged.segments[i].placed) sources.push_back({inputs[i].mesh, merged.segments[i].canvasUv});
@@ -147,10 +149,10 @@ int runMerge(const std::vector<std::string>& arguments) {
     texture::RenderOptions co = ro;
     co.progress = progress.sub(0.6, 1.0);
     settings.output.metadata.values["unfurl:merge"] = std::to_string(sources.size()) + " segments";
-    merge::renderComposite(*vol, sources, merged.canvasMin, merged.canvasMax, co, composite, settings.target,
-                           settings.output);
+    backend(MergeRenderJob{*vol, settings, sources, merged.canvasMin, merged.canvasMax, co, composite, args});
     written = settings.target.string();
   }
+  if (!lead) return kExitOk;
   // Heatmaps beside the report: <report stem>_<a>_<b>.png.
   std::vector<std::string> heatmaps(merged.pairs.size());
   const double voxelSize = vol ? vol->info().voxelSizeUm : 0.0;
@@ -211,6 +213,16 @@ int runMerge(const std::vector<std::string>& arguments) {
   }
   out.say("wrote " + written + " and " + report.string() + " (" + std::to_string(apart) + " pair(s) without overlap)");
   return kExitOk;
+}
+
+int runMerge(const std::vector<std::string>& arguments) {
+  return runMergeWith(
+      arguments,
+      [](const MergeRenderJob& job) {
+        merge::renderComposite(job.volume, job.sources, job.canvasMin, job.canvasMax, job.options, job.composite,
+                               job.settings.target, job.settings.output);
+      },
+      true);
 }
 
 }  // namespace unfurl::cli

@@ -11,6 +11,7 @@
 #include "cli.hpp"
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/uv_map.hpp"
+#include "unfurl/merge/composite.hpp"
 #include "unfurl/segment/io.hpp"
 #include "unfurl/texture/render.hpp"
 #include "unfurl/volume/volume.hpp"
@@ -116,5 +117,23 @@ using PpmRenderBackend = std::function<texture::RenderResult(const PpmRenderJob&
 /// extraOptions and summary as for runRenderWith.
 int runPpmImportWith(const std::vector<std::string>& arguments, const PpmRenderBackend& backend, bool report,
                      const std::vector<OptionSpec>& extraOptions = {}, Json* summary = nullptr);
+
+/// What `unfurl merge --volume` hands its renderer once the segments are merged: the canvas to
+/// render into settings.target.
+struct MergeRenderJob {
+  const volume::Volume& volume;
+  const RenderSettings& settings;                      ///< the output (settings.target) and its metadata
+  const std::vector<merge::CompositeSource>& sources;  ///< the placed segments
+  Vec2d canvasMin, canvasMax;
+  const texture::RenderOptions& options;  ///< the composite's render options (progress included)
+  const merge::CompositeOptions& composite;
+  const Args& args;
+};
+/// Renders the merged canvas (unfurl: merge::renderComposite; unfurl-mpi: distributed).
+using MergeRenderBackend = std::function<void(const MergeRenderJob&)>;
+/// `unfurl merge ARGS` with the canvas rendered by `backend`. lead = false: no progress bar, no
+/// image agreement, report, heatmaps or summary (an MPI worker rank).
+int runMergeWith(const std::vector<std::string>& arguments, const MergeRenderBackend& backend, bool lead,
+                 const std::vector<OptionSpec>& extraOptions = {});
 
 }  // namespace unfurl::cli

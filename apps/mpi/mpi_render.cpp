@@ -33,15 +33,22 @@ enum Tag : int { kTagRequest = 11, kTagUnit = 12, kTagTile = 13, kTagUnitDone = 
 
 // One tile as bytes: a header, the values (layerCount planes), the mask, the spacing planes.
 struct TileHeader {
-  std::int32_t tileX, tileY, x0, y0, width, height, layerCount, hasSpacing;
+  std::int32_t tileX, tileY, x0, y0, width, height, layerCount, hasSpacing, hasLabel;
 };
+
+std::size_t tileBytes(const TileHeader& h) {
+  const std::size_t n = std::size_t(h.width) * std::size_t(h.height);
+  return sizeof h + n * std::size_t(h.layerCount) * sizeof(float) + n + (h.hasSpacing ? 2 * n * sizeof(float) : 0) +
+         (h.hasLabel ? n : 0);
+}
 
 std::vector<char> packTile(const texture::RenderedTile& t) {
   const std::size_t n = std::size_t(t.rect.width) * std::size_t(t.rect.height);
-  const TileHeader h{t.tileX,      t.tileY,       t.rect.x0,    t.rect.y0,
-                     t.rect.width, t.rect.height, t.layerCount, t.spacing != nullptr};
+  const TileHeader h{t.tileX,           t.tileY,       t.rect.x0,    t.rect.y0,
+                     t.rect.width,      t.rect.height, t.layerCount, t.spacing != nullptr,
+                     t.label != nullptr};
   const std::size_t valueBytes = n * std::size_t(t.layerCount) * sizeof(float);
-  std::vector<char> bytes(sizeof h + valueBytes + n + (h.hasSpacing ? 2 * n * sizeof(float) : 0));
+  std::vector<char> bytes(tileBytes(h));
   char* p = bytes.data();
   std::memcpy(p, &h, sizeof h);
   p += sizeof h;
@@ -52,7 +59,9 @@ std::vector<char> packTile(const texture::RenderedTile& t) {
   if (h.hasSpacing) {
     std::memcpy(p, t.spacing, n * sizeof(float));
     std::memcpy(p + n * sizeof(float), t.spacingBack, n * sizeof(float));
+    p += 2 * n * sizeof(float);
   }
+  if (h.hasLabel) std::memcpy(p, t.label, n);
   return bytes;
 }
 
@@ -63,7 +72,7 @@ texture::RenderedTile viewTile(const std::vector<char>& bytes) {
   std::memcpy(&h, bytes.data(), sizeof h);
   const std::size_t n = std::size_t(h.width) * std::size_t(h.height);
   const std::size_t valueBytes = n * std::size_t(h.layerCount) * sizeof(float);
-  if (bytes.size() != sizeof h + valueBytes + n + (h.hasSpacing ? 2 * n * sizeof(float) : 0)) {
+  if (bytes.size() != tileBytes(h)) {
     throw InternalError("unfurl-mpi: a tile message has the wrong size");
   }
   texture::RenderedTile t;
@@ -78,6 +87,8 @@ texture::RenderedTile viewTile(const std::vector<char>& bytes) {
     t.spacing = reinterpret_cast<const float*>(p + valueBytes + n);
     t.spacingBack = t.spacing + n;
   }
+  if (h.hasLabel)
+    t.label = reinterpret_cast<const std::uint8_t*>(p + valueBytes + n + (h.hasSpacing ? 2 * n * sizeof(float) : 0));
   return t;
 }
 
@@ -496,7 +507,11 @@ texture::RenderResult renderDistributed(MPI_Comm comm, const DistributedJob& job
     }
     Coordinator coordinator(comm, ranks, job, plan, mpiOptions, stats, nullptr, {});
     const texture::TileRenderer render = [&](const texture::TileSink& sink) {
-      texture::RenderResult r = coordinator.run(sink);
+      texture::RenderResult r = job.onTile ? coordinator.run([&](const texture::RenderedTile& t) {
+        sink(t);
+        job.onTile(t);
+      })
+                                           : coordinator.run(sink);
       r.grid = job.grid;
       return r;
     };

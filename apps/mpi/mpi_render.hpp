@@ -10,6 +10,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "render_args.hpp"
@@ -27,6 +28,9 @@ struct DistributedJob {
   texture::RenderOutput output;      ///< settings.output with the geometry's metadata
   texture::RasterGrid grid;          ///< the output grid
   texture::BandRenderer renderBand;  ///< renders a band of tile rows of `grid`
+  /// Rank 0: every tile, in tile order, after the output stage took it (the merge's source image,
+  /// from the tiles' `label`). When set, the tiles always stream to rank 0.
+  std::function<void(const texture::RenderedTile&)> onTile = {};
 };
 /// A mesh render's job (the checks renderToImage makes first, on every rank: the same error everywhere).
 DistributedJob meshJob(const MeshRenderJob& job);

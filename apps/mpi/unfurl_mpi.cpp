@@ -23,6 +23,8 @@
 #include "mpi_render.hpp"
 #include "render_args.hpp"
 #include "unfurl/core/atomic_file.hpp"
+#include "unfurl/core/tiled_image.hpp"
+#include "unfurl/merge/composite.hpp"
 #include "unfurl/texture/ppm_render.hpp"
 #include "unfurl/texture/render.hpp"
 #include "unfurl/texture/render_units.hpp"
@@ -39,6 +41,8 @@ const char* kUsage =
     "  render    `unfurl render` with the same options, its tile rows spread over the MPI ranks\n"
     "  ppm import  `unfurl ppm import` with the same options (a Volume Cartographer per-pixel map), spread\n"
     "            the same way\n"
+    "  merge     `unfurl merge SEG... --volume V -o OUT` with the same options: the merged canvas's tile rows\n"
+    "            spread the same way\n"
     "  batch     MANIFEST.json [-o SUMMARY.json] [--json] [--resume] [--split-pixels PX]: the manifest's\n"
     "            render jobs: small ones whole, several at once on different ranks, then large ones one\n"
     "            after another, each split over every rank; one summary (per job: seconds, pixels, bytes\n"
@@ -120,6 +124,50 @@ int ppmImportCommand(const std::vector<std::string>& arguments, unfurl::cli::Jso
         return r;
       },
       leadsTheJob(), {kResumeOption}, summary);
+}
+
+// unfurl-mpi merge SEG... --volume V -o OUT: every rank merges the segments (deterministic: the
+// same canvas everywhere), then the canvas's tile rows are spread over the ranks; rank 0 writes
+// the image, the source image and the report.
+int mergeCommand(const std::vector<std::string>& arguments) {
+  using namespace unfurl::cli;
+  const bool withVolume = std::any_of(arguments.begin(), arguments.end(), [](const std::string& a) {
+    return a == "--volume" || a == "-v" || a.rfind("--volume=", 0) == 0;
+  });
+  if (!withVolume && std::find(arguments.begin(), arguments.end(), "--help") == arguments.end()) {
+    throw UsageError(
+        "unfurl-mpi merge distributes the merged canvas's render: it needs --volume (run `unfurl merge` "
+        "for the aligned meshes alone)");
+  }
+  return runMergeWith(arguments,
+                      [&](const MergeRenderJob& job) {
+                        const merge::CompositeCanvas canvas(job.volume, job.sources, job.canvasMin, job.canvasMax,
+                                                            job.options, job.composite);
+                        std::optional<TiledTiffWriter> sourceImage;
+                        if (leadsTheJob() && !job.composite.sourceImagePath.empty()) {
+                          sourceImage.emplace(job.composite.sourceImagePath, canvas.grid().width, canvas.grid().height,
+                                              merge::sourceImageOptions(job.options.tileSize));
+                        }
+                        mpi::DistributedJob distributed{
+                            job.volume,
+                            job.settings,
+                            job.options,
+                            job.settings.output,
+                            canvas.grid(),
+                            [&](const texture::RenderOptions& o, const texture::TileSink& sink) {
+                              return canvas.renderTiles(o, sink);
+                            }};
+                        if (!job.composite.sourceImagePath.empty()) {
+                          distributed.onTile = [&](const texture::RenderedTile& t) {
+                            if (sourceImage)
+                              sourceImage->writeTile(t.tileX, t.tileY, t.label, std::size_t(t.rect.width));
+                          };
+                        }
+                        Json summary;
+                        renderJob(distributed, job.args, summary);
+                        if (sourceImage) sourceImage->commit();
+                      },
+                      leadsTheJob(), {});
 }
 
 // Gathers every rank's JSON array of records on rank 0 (in rank order, concatenated).
@@ -290,7 +338,7 @@ int run(const std::string& command, const std::vector<std::string>& arguments) {
       if (g_rank == 0) std::printf("%s", kUsage);
       return kExitOk;
     }
-    if (command != "render" && command != "batch" && command != "ppm") {
+    if (command != "render" && command != "batch" && command != "ppm" && command != "merge") {
       if (g_rank == 0) std::fprintf(stderr, "unfurl-mpi: error: unknown command '%s'\n%s", command.c_str(), kUsage);
       return kExitUsage;
     }
@@ -299,6 +347,7 @@ int run(const std::string& command, const std::vector<std::string>& arguments) {
       if ((a == "--help" || a == "-h") && g_rank != 0) return kExitOk;
     }
     if (command == "batch") return runBatch(arguments);
+    if (command == "merge") return mergeCommand(arguments);
     if (command == "ppm") {
       if (arguments.empty() || arguments.front() != "import") {
         throw UsageError("unfurl-mpi ppm: only 'ppm import MAP.ppm --volume V -o OUT' is distributed");

@@ -107,7 +107,8 @@ protected:
       for (const auto& e : fs::directory_iterator(where)) {
         const std::string name = e.path().filename().string();
         const bool expected = std::any_of(outputs.begin(), outputs.end(), [&](const std::string& o) {
-          return name == o || name == o + ".json";  // the output and its sidecar
+          // the output, its sidecar, a merge's seam report and heatmaps beside it
+          return name == o || name == o + ".json" || name.rfind(o + ".seams", 0) == 0;
         });
         EXPECT_TRUE(expected) << "left over: " << name;
       }
@@ -174,6 +175,24 @@ TEST_F(MpiRender, APpmImportIsByteIdenticalOnOneTwoAndFourRanks) {
   expectSameAsSingleProcess("--filter mean", {"seg.tif", "mask.tif"}, {"-o", "--mask"}, "1", ppmImport);
   expectSameAsSingleProcess("", {"seg.zarr"}, {"-o"}, "2", ppmImport);
   expectSameAsSingleProcess("--layer-count 3", {"stack.zarr"}, {"--layers"}, "1", ppmImport);
+}
+
+// `unfurl merge` of two segments with --volume: the merged canvas and its source image.
+TEST_F(MpiRender, AMergedCanvasAndItsSourceImageAreByteIdenticalOnOneTwoAndFourRanks) {
+  const auto segment = [&](int i) {
+    return quote((s_dir->path() / "segments" / ("segment_0" + std::to_string(i) + ".obj")).string());
+  };
+  const auto mergeArgs = [&](const std::string& extra) {
+    return "merge " + segment(0) + " " + segment(1) + " --volume " + quote((s_dir->path() / "volume.vdb").string()) +
+           " --tile 64 -r 2 -q " + extra;
+  };
+  expectSameAsSingleProcess("--scale 2", {"m.tif", "src.tif"}, {"-o", "--sources"}, "1", mergeArgs);
+  expectSameAsSingleProcess("--scale 2 --blend stretch", {"m.zarr"}, {"-o"}, "2", mergeArgs);
+  // Without --volume there is nothing to distribute.
+  test::TempDir dir;
+  const RunResult r = runMpi(2, "merge " + segment(0) + " " + segment(1) + " -o " + quote((dir / "out").string()));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("needs --volume"), std::string::npos) << r.err;
 }
 
 // A zarr volume: every rank reads its own chunks, and the summary counts the bytes they fetched.

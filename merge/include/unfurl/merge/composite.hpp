@@ -22,8 +22,11 @@
 #include <vector>
 
 #include "unfurl/core/math.hpp"
+#include "unfurl/core/tiled_image.hpp"
 #include "unfurl/segment/mesh.hpp"
+#include "unfurl/texture/raster.hpp"
 #include "unfurl/texture/render.hpp"
+#include "unfurl/texture/render_output.hpp"
 
 namespace unfurl::merge {
 
@@ -48,6 +51,36 @@ struct CompositeResult {
   texture::RenderResult render;
   std::vector<std::uint64_t> pixelsFrom;  ///< per source, the pixels it weighs most in
 };
+
+/// The composite's canvas, prepared once (every source's rasterizer and scores), rendered by tile
+/// rows: for renderComposite and for renderers that cut the canvas into bands (a distributed
+/// render). Thread safety: renderTiles may run concurrently from several threads.
+class CompositeCanvas {
+public:
+  /// `volume` and `sources` (and their meshes) must outlive the canvas. \throw as renderComposite
+  /// for bad sources, options or an empty canvas.
+  CompositeCanvas(const volume::Volume& volume, const std::vector<CompositeSource>& sources, Vec2d canvasMin,
+                  Vec2d canvasMax, const texture::RenderOptions& options, const CompositeOptions& composite);
+  ~CompositeCanvas();
+  CompositeCanvas(const CompositeCanvas&) = delete;
+  CompositeCanvas& operator=(const CompositeCanvas&) = delete;
+
+  const texture::RasterGrid& grid() const noexcept;
+  /// Renders the tiles of rows [options.tileRow0, options.tileRow1) (RenderOptions; tileRow1 < 0:
+  /// to the last row), in row-major order, to `sink`; each tile's `label` is its source plane.
+  /// `options` must be the constructor's apart from the band and progress. pixelsFrom (may be
+  /// null): per source, the pixels it weighs most in, added to. \throw InvalidInputError for a band
+  /// outside the rows; CancelledError.
+  texture::RenderResult renderTiles(const texture::RenderOptions& options, const texture::TileSink& sink,
+                                    std::vector<std::uint64_t>* pixelsFrom = nullptr) const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> m_impl;
+};
+
+/// The source image's TIFF options (8-bit, the canvas's tiles, what its values mean).
+TiledTiffOptions sourceImageOptions(int tileSize);
 
 /// Renders the sources into `path` (TIFF or EXR by extension, with output's mask and preview; no
 /// spacing maps, no layers, no neighbour clamping). RenderedTile::geometry is null in the observer.

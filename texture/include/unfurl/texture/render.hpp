@@ -86,6 +86,9 @@ struct RenderedTile {
   /// uncovered pixels. Hits closer than SurfaceTracerOptions::selfOffset (0.25) are not seen.
   const float* spacing = nullptr;
   const float* spacingBack = nullptr;
+  /// A renderer's own 8-bit plane per pixel, or nullptr: the merge composite's source of each pixel
+  /// (0: none, k: source k − 1). Carried through a distributed render's tile messages.
+  const std::uint8_t* label = nullptr;
 };
 
 struct RenderResult {
