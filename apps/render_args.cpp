@@ -272,6 +272,7 @@ const std::vector<OptionSpec> kRenderOptions = {
     {"bit-depth", 0, "B", "TIFF: uint8, uint16, float32 (default uint16); EXR: half, float32 (default half)"},
     {"compression", 0, "C", "TIFF: none, lzw or deflate (default deflate)"},
     {"exr-compression", 0, "C", "EXR: none, zip or piz (default zip)"},
+    {"levels", 0, "N", ".zarr output: pyramid levels, each the 2x2 mean of the one above (default 1)"},
     {"preview", 0, "PNG", "also write a downsampled 8-bit preview (of the centre layer with --layers)"},
     {"mask", 0, "TIF", "also write the validity mask (255 = covered)"},
     {"layers", 0, "DIR|EXR|ZARR",
@@ -296,6 +297,7 @@ RenderSettings parseRenderSettings(const Args& args) {
   if (args.has("bit-depth")) output.sampleType = sampleTypeFromName(args.value("bit-depth"));
   output.compression = compressionFromName(args.value("compression", "deflate"));
   output.exrCompression = exrCompressionFromName(args.value("exr-compression", "zip"));
+  output.zarrLevels = int(args.integer("levels", 1));
   output.previewPath = args.value("preview", "");
   output.maskPath = args.value("mask", "");
   s.stack = args.has("layers");
@@ -319,6 +321,12 @@ RenderSettings parseRenderSettings(const Args& args) {
     if (!s.exr && t == TileSampleType::Float16) {
       throw UsageError("--bit-depth half is for EXR: TIFF and Zarr store uint8, uint16 or float32");
     }
+  }
+  if (output.zarrLevels < 1 || output.zarrLevels > 16) {
+    throw UsageError("--levels wants 1 to 16, got " + std::to_string(output.zarrLevels));
+  }
+  if (output.zarrLevels != 1 && !isZarrPath(s.stack ? s.layers : s.target)) {
+    throw UsageError("--levels is for .zarr outputs: a pyramid of 2x2 means beside the full resolution");
   }
   return s;
 }
@@ -367,6 +375,7 @@ Json reportRender(const Args& args, const Output& out, const RenderSettings& s, 
   sidecar["format"] = s.exr ? "exr" : s.target.extension() == ".zarr" ? "zarr" : "tiff";
   sidecar["bit_depth"] = args.value("bit-depth", s.exr ? "half" : "uint16");
   if (s.stack) sidecar["layers"] = options.layers;
+  if (sidecar["format"] == "zarr") sidecar["levels"] = s.output.zarrLevels;  // pyramid levels asked for
   if (!s.output.maskPath.empty()) sidecar["mask"] = s.output.maskPath.string();
   if (!s.output.spacingPath.empty()) sidecar["spacing"] = s.output.spacingPath.string();
   if (!s.output.spacingBackPath.empty()) sidecar["spacing_back"] = s.output.spacingBackPath.string();

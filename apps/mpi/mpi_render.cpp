@@ -478,10 +478,6 @@ texture::RenderResult renderDistributed(MPI_Comm comm, const DistributedJob& job
   int rank = 0, ranks = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &ranks);
-  const texture::UnitPlan plan = texture::planUnits(job.grid);
-  stats.ranks = ranks;
-  stats.units = plan.units;
-  stats.rowsPerUnit = plan.rowsPerUnit;
   // A zarr store without outputs beside it: every rank writes its own chunks. Otherwise (TIFF, EXR,
   // or a mask, spacing map or preview to build) the tiles stream to rank 0.
   const texture::RenderOutput& out = job.output;
@@ -489,10 +485,15 @@ texture::RenderResult renderDistributed(MPI_Comm comm, const DistributedJob& job
   std::string ext = target.extension().string();  // a TIFF layer stack is a folder: no extension
   for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
   const bool zarrDirect = ext == ".zarr" && out.maskPath.empty() && out.previewPath.empty() &&
-                          out.spacingPath.empty() && out.spacingBackPath.empty() && !out.observer;
+                          out.spacingPath.empty() && out.spacingBackPath.empty() && !out.observer && !job.onTile;
   stats.zarrDirect = zarrDirect;
   std::optional<ZarrTarget> zarr;
   if (zarrDirect) zarr.emplace(ZarrTarget{texture::makeUnitRender(job.grid, job.options, out, target), nullptr});
+  // Units hold whole chunk rows of every pyramid level of a store the ranks write.
+  const texture::UnitPlan plan = zarr ? zarr->render.plan : texture::planUnits(job.grid);
+  stats.ranks = ranks;
+  stats.units = plan.units;
+  stats.rowsPerUnit = plan.rowsPerUnit;
   if (rank != 0) return runWorker(comm, rank, job, plan, mpiOptions, zarr ? &*zarr : nullptr);
 
   struct sigaction action {};

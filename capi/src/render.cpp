@@ -117,6 +117,7 @@ CoreRender coreRender(const unfurl_render_options_t* in, const unfurl_context& c
   out.maskPath = optionalPath(o.mask_path);
   out.spacingPath = optionalPath(o.spacing_path);
   out.spacingBackPath = optionalPath(o.spacing_back_path);
+  out.zarrLevels = o.zarr_levels;
   return c;
 }
 
@@ -266,6 +267,7 @@ unfurl_status_t unfurl_render_options_init(unfurl_render_options_t* options, siz
   d.lo = output.lo;
   d.hi = output.hi;
   d.spacing_max_distance = core.spacingMaxDistance;
+  d.zarr_levels = output.zarrLevels;
   return initOptions(options, struct_size, d, "unfurl_render_options_init");
 }
 

@@ -66,7 +66,7 @@ unfurl_status_t unfurl_render_unit(const unfurl_volume_t* volume, const unfurl_u
                           std::to_string(render.plan.units - 1) + " (the plan's units)");
     }
     // A unit whose record already matches its chunks (a retried task) is not rendered again.
-    const std::vector<std::string> keys = texture::unitChunkKeys(render.plan, render.grid, render.layers(), int(unit));
+    const std::vector<std::string> keys = render.chunkKeys(int(unit));
     const std::optional<texture::UnitCounts> done = texture::checkUnitRecord(render.partial, keys, int(unit));
     const bool complete = done.has_value();
     texture::UnitCounts counts;

@@ -121,7 +121,8 @@ class _RenderOptions(ctypes.Structure):
                 ("neighbour_count", _c_size), ("sample_type", _i32), ("tiff_compression", _i32),
                 ("exr_compression", _i32), ("reserved_", _i32), ("lo", _dbl), ("hi", _dbl),
                 ("preview_path", _str), ("mask_path", _str), ("spacing_path", _str),
-                ("spacing_back_path", _str), ("spacing_max_distance", _dbl)]
+                ("spacing_back_path", _str), ("spacing_max_distance", _dbl), ("zarr_levels", _i32),
+                ("reserved2_", _i32)]
 
 
 class _RenderGrid(ctypes.Structure):

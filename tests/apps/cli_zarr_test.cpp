@@ -87,8 +87,13 @@ TEST(CliZarr, RenderWritesAnImageAndALayerStack) {
   const std::string mesh = shellQuote((dir / "segments" / "segment_00.obj").string());
   const std::string image = (dir / "r.zarr").string(), layers = (dir / "l.zarr").string();
   RunResult r = runCli("render --volume " + volume + " --mesh " + mesh + " -o " + shellQuote(image) +
-                       " --bit-depth float32 --quiet");
+                       " --bit-depth float32 --levels 3 --quiet");
   ASSERT_EQ(r.code, 0) << r.err;
+  // --levels is for zarr outputs: refused before any work for a TIFF.
+  const RunResult tiff = runCli("render --volume " + volume + " --mesh " + mesh + " -o " +
+                                shellQuote((dir / "r.tif").string()) + " --levels 2 --quiet");
+  EXPECT_EQ(tiff.code, 2) << tiff.err;
+  EXPECT_NE(tiff.err.find("--levels is for .zarr outputs"), std::string::npos) << tiff.err;
   r = runCli("render --volume " + volume + " --mesh " + mesh + " --layers " + shellQuote(layers) +
              " --layer-count 9 --quiet");
   ASSERT_EQ(r.code, 0) << r.err;
@@ -98,6 +103,9 @@ TEST(CliZarr, RenderWritesAnImageAndALayerStack) {
                   ", 'r')\n"
                   "a = g['0']\n"
                   "assert a.ndim == 2 and a.dtype == np.float32 and a.chunks == (128, 128), (a.shape, a.chunks)\n"
+                  "assert [g[str(k)].shape for k in range(3)] == [tuple((n + 2**k - 1) // 2**k for n in a.shape) "
+                  "for k in range(3)], [g[str(k)].shape for k in range(3)]\n"
+                  "assert len(g.attrs['multiscales'][0]['datasets']) == 3\n"
                   "assert g.attrs['unfurl']['unfurl:method'] == 'composite'\n"
                   "l = zarr.open_group(" +
                   Json(layers).dump() +

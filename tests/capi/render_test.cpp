@@ -384,6 +384,31 @@ TEST(CApiRender, UnitsRenderedOneByOneInAnyOrderGiveTheWholeRendersStore) {
   EXPECT_EQ(test::storeFiles(got), test::storeFiles(want));
 }
 
+TEST(CApiRender, UnitsOfAStoreWithPyramidLevelsGiveTheWholeRendersStore) {
+  test::TempDir dir;
+  const Scene s = makeScene(makeContext(1));
+  unfurl_render_options_t o = options(UNFURL_RENDER_COMPOSITE);
+  o.scale = 20.0;     // 400 x 300 px
+  o.zarr_levels = 2;  // units of 256 px rows: 16 rows of 16-px tiles
+  std::filesystem::create_directories(dir / "want");
+  std::filesystem::create_directories(dir / "got");
+  const std::string want = (dir / "want" / "r.zarr").string(), got = (dir / "got" / "r.zarr").string();
+  ASSERT_EQ(unfurl_render_to_file(s.volume.get(), s.uv.get(), &o, want.c_str(), nullptr), UNFURL_STATUS_OK)
+      << unfurl_last_error(s.ctx.get());
+  ASSERT_TRUE(std::filesystem::exists(dir / "want" / "r.zarr" / "1" / ".zarray"));
+  unfurl_unit_plan_t plan;
+  plan.struct_size = sizeof plan;
+  ASSERT_EQ(unfurl_render_units_begin(s.volume.get(), s.uv.get(), &o, got.c_str(), 0, &plan), UNFURL_STATUS_OK);
+  EXPECT_EQ(plan.tile_rows_per_unit, 16);
+  ASSERT_EQ(plan.units, 2);
+  for (int32_t unit : {1, 0}) {
+    ASSERT_EQ(unfurl_render_unit(s.volume.get(), s.uv.get(), &o, got.c_str(), unit, nullptr), UNFURL_STATUS_OK)
+        << unfurl_last_error(s.ctx.get());
+  }
+  ASSERT_EQ(unfurl_render_units_finish(s.uv.get(), &o, got.c_str(), nullptr), UNFURL_STATUS_OK);
+  EXPECT_EQ(test::storeFiles(got), test::storeFiles(want));
+}
+
 TEST(CApiRender, AUnitRenderRefusesWhatItCannotDoNamingIt) {
   test::TempDir dir;
   const Scene s = makeScene(makeContext(1));

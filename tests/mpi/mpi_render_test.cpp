@@ -155,6 +155,13 @@ TEST_F(MpiRender, AZarrImageIsByteIdenticalOnOneTwoAndFourRanks) {
   expectSameAsSingleProcess("--filter mean", {"seg.zarr"}, {"-o"}, "2");
 }
 
+// Pyramid levels: every rank builds the levels of its own units (a unit holds whole chunk rows of
+// every level).
+TEST_F(MpiRender, ZarrPyramidLevelsAreByteIdenticalOnOneTwoAndFourRanks) {
+  expectSameAsSingleProcess("--scale 8 --levels 3 --filter mean", {"seg.zarr"}, {"-o"}, "1");
+  expectSameAsSingleProcess("--scale 8 --levels 2 --layer-count 3", {"stack.zarr"}, {"--layers"}, "1");
+}
+
 TEST_F(MpiRender, ZarrAndTiffLayerStacksAreByteIdenticalOnOneTwoAndFourRanks) {
   expectSameAsSingleProcess("--layer-count 5 --bit-depth uint8", {"stack.zarr"}, {"--layers"}, "1");
   expectSameAsSingleProcess("--layer-count 3", {"stack"}, {"--layers"}, "1");

@@ -54,7 +54,7 @@ TEST(RenderUnits, AUnitHoldsTheFewestTileRowsThatAreWholeChunkRows) {
   }
 }
 
-void expectUnitsInAnyOrderGiveTheWholeRender(Fixture f, bool layers) {
+void expectUnitsInAnyOrderGiveTheWholeRender(Fixture f, bool layers, int units = 3) {
   const test::TempDir dir;
   fs::create_directories(dir / "whole");
   fs::create_directories(dir / "units");
@@ -63,10 +63,10 @@ void expectUnitsInAnyOrderGiveTheWholeRender(Fixture f, bool layers) {
                                     : renderToImage(f.volume, f.plane.mesh, f.plane.map, f.options, want, f.output);
   if (layers) f.options.method = RenderMethod::Layers;
   const UnitRender u = makeUnitRender(f.grid(), f.options, f.output, got);
-  ASSERT_EQ(u.plan.units, 3);
+  ASSERT_EQ(u.plan.units, units);
   EXPECT_TRUE(startUnits(f.volume, u, false).empty());
   RenderResult sum;
-  for (int unit : {2, 0, 1}) addUnitCounts(sum, renderUnitInto(f.volume, f.band(), u, unit));
+  for (int unit = units - 1; unit >= 0; --unit) addUnitCounts(sum, renderUnitInto(f.volume, f.band(), u, unit));
   EXPECT_FALSE(fs::exists(got)) << "published before publishUnits";
   const RenderResult r = publishUnits(u);
   EXPECT_FALSE(fs::exists(u.partial));
@@ -88,6 +88,25 @@ TEST(RenderUnits, LayerStackUnitsRenderedInAnyOrderPublishTheWholeRendersBytes) 
   expectUnitsInAnyOrderGiveTheWholeRender(f, true);
 }
 
+// With a pyramid, a unit holds whole chunk rows of every level (4 tile rows of 64 px for 2 levels).
+TEST(RenderUnits, UnitsOfAStoreWithPyramidLevelsPublishTheWholeRendersBytes) {
+  Fixture f;
+  f.output.zarrLevels = 2;
+  RasterGrid g = f.grid();
+  EXPECT_EQ(planUnits(g, 2).rowsPerUnit, 4);
+  EXPECT_EQ(planUnits(g, 3).rowsPerUnit, 8);
+  expectUnitsInAnyOrderGiveTheWholeRender(f, false, 2);
+  Fixture layers;
+  layers.options.layers = 3;
+  layers.output.zarrLevels = 2;
+  expectUnitsInAnyOrderGiveTheWholeRender(layers, true, 2);
+  // The unit's record lists the chunks of both levels.
+  const test::TempDir dir;
+  const UnitRender u = makeUnitRender(f.grid(), f.options, f.output, dir / "r.zarr");
+  const std::vector<std::string> keys = u.chunkKeys(1);  // rows 256-279: level 0 chunk row 2, level 1 row 1
+  EXPECT_EQ(keys, (std::vector<std::string>{"0/2/0", "0/2/1", "0/2/2", "1/1/0", "1/1/1"}));
+}
+
 TEST(RenderUnits, ResumeKeepsTheCompleteUnitsAndRedoesOneWhoseChunkChanged) {
   Fixture f;
   const test::TempDir dir;
@@ -100,7 +119,7 @@ TEST(RenderUnits, ResumeKeepsTheCompleteUnitsAndRedoesOneWhoseChunkChanged) {
   renderUnitInto(f.volume, f.band(), u, 0);
   renderUnitInto(f.volume, f.band(), u, 2);
   // Unit 2's first chunk is damaged after its record was written.
-  const fs::path chunk = u.partial / unitChunkKeys(u.plan, u.grid, false, 2).front();
+  const fs::path chunk = u.partial / u.chunkKeys(2).front();
   std::ofstream(chunk, std::ios::binary | std::ios::app) << 'x';
 
   const std::vector<UnitCounts> kept = startUnits(f.volume, u, true);
@@ -115,7 +134,7 @@ TEST(RenderUnits, ResumeKeepsTheCompleteUnitsAndRedoesOneWhoseChunkChanged) {
   }
   EXPECT_FALSE(fs::exists(got));
   // A complete unit is not rendered again when asked to skip it: its chunks keep their times.
-  const fs::path first = u.partial / unitChunkKeys(u.plan, u.grid, false, 0).front();
+  const fs::path first = u.partial / u.chunkKeys(0).front();
   const auto before = fs::last_write_time(first);
   EXPECT_EQ(renderUnitInto(f.volume, f.band(), u, 0, true).coveredPixels, kept[0].coveredPixels);
   EXPECT_EQ(fs::last_write_time(first), before);

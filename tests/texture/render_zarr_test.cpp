@@ -3,12 +3,14 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "render_fixtures.hpp"
 #include "test_support.hpp"
+#include "unfurl/core/error.hpp"
 #include "unfurl/core/tiled_image.hpp"
 #include "unfurl/texture/render.hpp"
 
@@ -111,6 +113,83 @@ TEST_F(RenderZarr, ImageAndLayerStackEqualTheTiffRender) {
     if (code == 77) GTEST_SKIP() << "zarr-python not available: " << out;
     EXPECT_EQ(code, 0) << spec << ": " << out;
   }
+}
+
+// The 2 × 2 mean of an image (a partial block at the far edge averages what it has), rounded to
+// nearest for integers: what a pyramid level holds, computed here independently of the writer.
+ImageF halve(const ImageF& in, bool integer) {
+  ImageF out((in.width() + 1) / 2, (in.height() + 1) / 2, 1);
+  for (int y = 0; y < out.height(); ++y)
+    for (int x = 0; x < out.width(); ++x) {
+      double sum = 0.0;
+      int n = 0;
+      for (int dy = 0; dy < 2 && 2 * y + dy < in.height(); ++dy)
+        for (int dx = 0; dx < 2 && 2 * x + dx < in.width(); ++dx, ++n) sum += in.at(2 * x + dx, 2 * y + dy);
+      const float mean = float(sum / n);
+      out.at(x, y) = integer ? std::floor(mean + 0.5f) : mean;
+    }
+  return out;
+}
+
+// --levels: level k + 1 is the 2 × 2 mean of level k, for an image (uint16) and a layer stack
+// (float32, every layer halved on its own), read by zarr-python level by level.
+TEST_F(RenderZarr, PyramidLevelsAreTwoByTwoMeansOfTheLevelAbove) {
+  o.method = RenderMethod::Intersection;
+  o.scale = 10.0;  // 280 x 280 px: levels 280, 140, 70 (3 x 3, 2 x 2 and 1 chunk)
+  o.tileSize = 64;
+  RenderOutput out;
+  out.sampleType = TileSampleType::UInt16;
+  out.lo = 0.0, out.hi = 200.0;
+  renderToImage(v, p.mesh, p.map, o, dir / "u16.tif", out);
+  out.zarrLevels = 3;
+  renderToImage(v, p.mesh, p.map, o, dir / "u16.zarr", out);
+  RenderOptions lo = o;
+  lo.layers = 3;
+  RenderOutput fout;
+  fout.sampleType = TileSampleType::Float32;
+  renderLayers(v, p.mesh, p.map, lo, dir / "layers", fout);
+  fout.zarrLevels = 3;
+  renderLayers(v, p.mesh, p.map, lo, dir / "layers.zarr", fout);
+  const double pixel = v.info().voxelSizeUm / o.scale;
+  const auto level = [&](int k, const std::string& raw, bool layers) {
+    const double f = double(1 << k), t = pixel * (f - 1.0) / 2.0;
+    const int side = (280 + (1 << k) - 1) >> k;
+    Json l = {{"path", std::to_string(k)}, {"raw", raw}};
+    l["shape"] = layers ? Json{3, side, side} : Json{side, side};
+    l["scale"] = layers ? Json{1.0, pixel * f, pixel * f} : Json{pixel * f, pixel * f};
+    if (k > 0) l["translation"] = layers ? Json{0.0, t, t} : Json{t, t};
+    return l;
+  };
+  Json image = {
+      {"store", (dir / "u16.zarr").string()}, {"axes", {"y", "x"}},     {"dtype", "uint16"}, {"chunks", {128, 128}},
+      {"compressor", {{"id", "blosc"}}},      {"levels", Json::array()}};
+  Json stack = {{"store", (dir / "layers.zarr").string()},
+                {"dtype", "float32"},
+                {"chunks", {3, 128, 128}},
+                {"compressor", {{"id", "blosc"}}},
+                {"levels", Json::array()}};
+  ImageF u16 = readTiffAsFloat(dir / "u16.tif");
+  std::vector<ImageF> planes;
+  for (const char* name : {"00.tif", "01.tif", "02.tif"}) planes.push_back(readTiffAsFloat(dir / "layers" / name));
+  for (int k = 0; k < 3; ++k) {
+    const std::string raw = (dir / ("u16_" + std::to_string(k) + ".raw")).string();
+    appendRaw<std::uint16_t>(raw, u16);
+    image["levels"].push_back(level(k, raw, false));
+    const std::string fraw = (dir / ("layers_" + std::to_string(k) + ".raw")).string();
+    for (const ImageF& plane : planes) appendRaw<float>(fraw, plane);
+    stack["levels"].push_back(level(k, fraw, true));
+    u16 = halve(u16, true);
+    for (ImageF& plane : planes) plane = halve(plane, false);
+  }
+  for (const auto& [name, spec] : {std::pair{"image", image}, std::pair{"stack", stack}}) {
+    std::ofstream(dir / (std::string(name) + ".json")) << spec.dump();
+    std::string output;
+    const int code = runCheck(dir / (std::string(name) + ".json"), output);
+    if (code == 77) GTEST_SKIP() << "zarr-python not available: " << output;
+    EXPECT_EQ(code, 0) << name << ": " << output;
+  }
+  // Levels are for zarr stores only.
+  EXPECT_THROW(renderToImage(v, p.mesh, p.map, o, dir / "x.tif", out), InvalidInputError);
 }
 
 TEST_F(RenderZarr, HalfIsRefusedAndACancelledRenderLeavesNoStore) {

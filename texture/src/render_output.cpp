@@ -47,6 +47,10 @@ const char* sampleTypeName(TileSampleType type) {
 
 // The sample type of the rendered values in `format`: RenderOutput::sampleType's rule.
 TileSampleType valueSampleType(ImageFormat format, const RenderOutput& output, const fs::path& path) {
+  if (output.zarrLevels != 1 && format != ImageFormat::Zarr) {
+    throw InvalidInputError(fileMessage(
+        path, "render: pyramid levels (" + std::to_string(output.zarrLevels) + ") are for .zarr outputs only"));
+  }
   if (!output.sampleType) return format == ImageFormat::Exr ? TileSampleType::Float16 : TileSampleType::UInt16;
   const TileSampleType type = *output.sampleType;
   if (format == ImageFormat::Exr && type != TileSampleType::Float16 && type != TileSampleType::Float32) {
@@ -167,8 +171,9 @@ private:
 
 // The options of a Zarr image output: dtype and the metadata as a JSON object (text).
 volume::ZarrImageOptions zarrImageOptions(TileSampleType type, const SampleEncoding& encoding,
-                                          const ImageMetadata& metadata) {
+                                          const ImageMetadata& metadata, int levels) {
   volume::ZarrImageOptions z;
+  z.levels = levels;
   z.dtype = type == TileSampleType::UInt8    ? volume::ZarrDtype::UInt8
             : type == TileSampleType::UInt16 ? volume::ZarrDtype::UInt16
                                              : volume::ZarrDtype::Float32;
@@ -203,13 +208,13 @@ volume::ZarrImageOptions zarrImageOptions(TileSampleType type, const SampleEncod
 // The options of a Zarr layer stack (options.method: Layers): one chunk holds every layer.
 volume::ZarrImageOptions zarrLayerOptions(const volume::Volume& volume, const RenderOptions& options,
                                           TileSampleType type, const SampleEncoding& encoding,
-                                          const ImageMetadata& metadata) {
+                                          const ImageMetadata& metadata, int levels) {
   const std::vector<double> offsets = sampleOffsets(options);
   ImageMetadata m = metadata;
   std::string list;
   for (double o : offsets) list += (list.empty() ? "" : " ") + std::to_string(o);
   m.values["unfurl:layer_offsets"] = list;
-  volume::ZarrImageOptions z = zarrImageOptions(type, encoding, m);
+  volume::ZarrImageOptions z = zarrImageOptions(type, encoding, m, levels);
   z.chunks = {int(offsets.size()), 128, 128};
   z.layerSpacingUm = options.interval * volume.info().voxelSizeUm;
   z.pixelSizeUm = volume.info().voxelSizeUm / options.scale;
@@ -230,10 +235,10 @@ const float* zarrValues(const SampleEncoding& e, const float* values, std::size_
 class ZarrPlane final : public PlaneWriter {
 public:
   ZarrPlane(const fs::path& path, const RasterGrid& grid, int tileSize, TileSampleType type, SampleEncoding encoding,
-            const ImageMetadata& metadata)
+            const ImageMetadata& metadata, int levels)
       : m_encoding(std::move(encoding)),
         m_tileSize(tileSize),
-        m_writer(path, grid.width, grid.height, 0, zarrImageOptions(type, m_encoding, metadata)) {}
+        m_writer(path, grid.width, grid.height, 0, zarrImageOptions(type, m_encoding, metadata, levels)) {}
   void writeTile(int tx, int ty, const float* values, int width, int height) override {
     const float* v = zarrValues(m_encoding, values, std::size_t(width) * std::size_t(height), m_scratch);
     m_writer.writeBlock(tx * m_tileSize, ty * m_tileSize, width, height, 0, 1, v);
@@ -247,12 +252,13 @@ private:
   volume::ZarrImageWriter m_writer;
 };
 
-// A plane of `type` in the format of `path`. TIFF integer types carry the encoding's value range.
+// A plane of `type` in the format of `path`. TIFF integer types carry the encoding's value range;
+// a zarr store has `zarrLevels` pyramid levels.
 std::unique_ptr<PlaneWriter> openPlane(const fs::path& path, const RasterGrid& grid, int tileSize, TileSampleType type,
                                        const SampleEncoding& encoding, const RenderOutput& output,
-                                       ImageMetadata metadata) {
+                                       ImageMetadata metadata, int zarrLevels = 1) {
   if (imageFormatOf(path) == ImageFormat::Zarr) {
-    return std::make_unique<ZarrPlane>(path, grid, tileSize, type, encoding, metadata);
+    return std::make_unique<ZarrPlane>(path, grid, tileSize, type, encoding, metadata, zarrLevels);
   }
   if (imageFormatOf(path) == ImageFormat::Exr) {
     TiledExrOptions exr;
@@ -432,7 +438,8 @@ RenderResult renderGridToImage(const volume::Volume& volume, const RasterGrid& g
                  {"preview", output.previewPath}});
   const SampleEncoding encoding = encodingFor(volume, type, output);
   const ImageMetadata metadata = renderMetadata(volume, options, output);
-  const std::unique_ptr<PlaneWriter> writer = openPlane(path, grid, options.tileSize, type, encoding, output, metadata);
+  const std::unique_ptr<PlaneWriter> writer =
+      openPlane(path, grid, options.tileSize, type, encoding, output, metadata, output.zarrLevels);
   ExtraOutputs extras(grid, options, output, metadata);
   PreviewBuilder preview(grid, output);
   const RenderResult result = render([&](const RenderedTile& t) {
@@ -490,7 +497,7 @@ RenderResult renderGridLayers(const volume::Volume& volume, const RasterGrid& gr
   std::vector<std::unique_ptr<PlaneWriter>> files;
   if (zarr) {
     zarrStack.emplace(target, grid.width, grid.height, int(offsets.size()),
-                      zarrLayerOptions(volume, options, type, encoding, metadata));
+                      zarrLayerOptions(volume, options, type, encoding, metadata, output.zarrLevels));
   } else if (exr) {
     std::vector<ExrPartOptions> parts(offsets.size());
     for (std::size_t k = 0; k < offsets.size(); ++k) {
@@ -578,8 +585,9 @@ ZarrBandWriter::ZarrBandWriter(const volume::Volume& volume, const RasterGrid& g
   const TileSampleType type = valueSampleType(ImageFormat::Zarr, output, target);
   m.encoding = encodingFor(volume, type, output);
   const ImageMetadata metadata = renderMetadata(volume, options, output);
-  volume::ZarrImageOptions z = m.layers ? zarrLayerOptions(volume, options, type, m.encoding, metadata)
-                                        : zarrImageOptions(type, m.encoding, metadata);
+  volume::ZarrImageOptions z = m.layers
+                                   ? zarrLayerOptions(volume, options, type, m.encoding, metadata, output.zarrLevels)
+                                   : zarrImageOptions(type, m.encoding, metadata, output.zarrLevels);
   z.sharedPartial = partial;
   z.sharedCreate = create;
   m.writer.emplace(target, grid.width, grid.height, m.layers ? int(sampleOffsets(options).size()) : 0, z);

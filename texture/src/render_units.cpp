@@ -17,11 +17,12 @@ namespace unfurl::texture {
 
 namespace fs = std::filesystem;
 
-UnitPlan planUnits(const RasterGrid& grid) {
+UnitPlan planUnits(const RasterGrid& grid, int levels) {
   UnitPlan plan;
   plan.tilesX = grid.tilesX();
   plan.tilesY = grid.tilesY();
-  plan.rowsPerUnit = std::lcm(grid.tileSize, kUnitChunkSide) / grid.tileSize;
+  const int effective = volume::zarrImageLevels(grid.width, grid.height, levels);
+  plan.rowsPerUnit = std::lcm(grid.tileSize, kUnitChunkSide << (effective - 1)) / grid.tileSize;
   plan.units = (plan.tilesY + plan.rowsPerUnit - 1) / plan.rowsPerUnit;
   return plan;
 }
@@ -79,13 +80,19 @@ fs::path unitsPartialOf(const fs::path& target) {
   return partial;
 }
 
-std::vector<std::string> unitChunkKeys(const UnitPlan& plan, const RasterGrid& grid, bool layers, int unit) {
+std::vector<std::string> unitChunkKeys(const UnitPlan& plan, const RasterGrid& grid, bool layers, int unit,
+                                       int levels) {
   const int y0 = plan.row0(unit) * grid.tileSize, y1 = std::min(grid.height, plan.row1(unit) * grid.tileSize);
-  const int columns = (grid.width + kUnitChunkSide - 1) / kUnitChunkSide;
   std::vector<std::string> keys;
-  for (int c1 = y0 / kUnitChunkSide; c1 * kUnitChunkSide < y1; ++c1) {
-    for (int c2 = 0; c2 < columns; ++c2) {
-      keys.push_back(std::string("0/") + (layers ? "0/" : "") + std::to_string(c1) + "/" + std::to_string(c2));
+  for (int k = 0; k < volume::zarrImageLevels(grid.width, grid.height, levels); ++k) {
+    // Level k is ceil(size / 2^k); the unit's rows there start at y0 / 2^k (y0 is aligned) and
+    // end at y1 / 2^k, or at the level's last row for the last unit.
+    const int width = (grid.width + (1 << k) - 1) >> k, height = (grid.height + (1 << k) - 1) >> k;
+    const int end = y1 == grid.height ? height : y1 >> k;
+    const int columns = (width + kUnitChunkSide - 1) / kUnitChunkSide;
+    const std::string prefix = std::to_string(k) + "/" + (layers ? "0/" : "");
+    for (int c1 = (y0 >> k) / kUnitChunkSide; c1 * kUnitChunkSide < end; ++c1) {
+      for (int c2 = 0; c2 < columns; ++c2) keys.push_back(prefix + std::to_string(c1) + "/" + std::to_string(c2));
     }
   }
   return keys;
@@ -207,7 +214,8 @@ UnitRender makeUnitRender(const RasterGrid& grid, const RenderOptions& options, 
   r.target = target;
   r.partial = unitsPartialOf(target);
   r.grid = grid;
-  r.plan = planUnits(grid);
+  r.plan = planUnits(grid, output.zarrLevels);
+  r.levels = volume::zarrImageLevels(grid.width, grid.height, output.zarrLevels);
   r.options = options;
   r.options.progress = Progress();
   r.output = output;
@@ -224,8 +232,7 @@ std::vector<UnitCounts> startUnits(const volume::Volume& volume, const UnitRende
   std::vector<UnitCounts> finished;
   if (!resume) return finished;
   for (int unit = 0; unit < render.plan.units; ++unit) {
-    if (auto c =
-            checkUnitRecord(render.partial, unitChunkKeys(render.plan, render.grid, render.layers(), unit), unit)) {
+    if (auto c = checkUnitRecord(render.partial, render.chunkKeys(unit), unit)) {
       finished.push_back(*c);
     }
   }
@@ -238,7 +245,7 @@ UnitCounts renderUnitInto(const volume::Volume& volume, const BandRenderer& rend
     throw InvalidInputError(fileMessage(u.target, "render: unit " + std::to_string(unit) + " is not one of the " +
                                                       std::to_string(u.plan.units) + " units of the plan"));
   }
-  const std::vector<std::string> keys = unitChunkKeys(u.plan, u.grid, u.layers(), unit);
+  const std::vector<std::string> keys = u.chunkKeys(unit);
   if (skipIfComplete) {
     if (auto c = checkUnitRecord(u.partial, keys, unit)) return *c;
   }
@@ -259,7 +266,7 @@ RenderResult publishUnits(const UnitRender& u, bool checksums) {
   total.grid = u.grid;
   std::vector<int> missing;
   for (int unit = 0; unit < u.plan.units; ++unit) {
-    const auto c = checkUnitRecord(u.partial, unitChunkKeys(u.plan, u.grid, u.layers(), unit), unit, checksums);
+    const auto c = checkUnitRecord(u.partial, u.chunkKeys(unit), unit, checksums);
     if (!c) {
       missing.push_back(unit);
       continue;

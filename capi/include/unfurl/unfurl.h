@@ -636,6 +636,8 @@ typedef struct unfurl_render_options {
   const char* spacing_path;      /* also the sheet spacing along +normal (float32, NaN = none) */
   const char* spacing_back_path; /* ... and along -normal */
   double spacing_max_distance;   /* reach of the spacing rays (voxels); default 256 */
+  int32_t zarr_levels; /* .zarr outputs: pyramid levels, each the 2 x 2 mean of the one above (1-16); default 1 */
+  int32_t reserved2_;
 } unfurl_render_options_t;
 /* Fills the first struct_size bytes with the defaults (given per field above), sets struct_size.
  * Thread safety: any thread. */

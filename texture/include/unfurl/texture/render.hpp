@@ -178,6 +178,9 @@ struct RenderOutput {
   std::filesystem::path spacingBackPath;
   /// Called with every tile as it is written (e.g. to compare it with a ground truth).
   std::function<void(const RenderedTile&)> observer;
+  /// A .zarr image or layer stack: pyramid levels including the full resolution (1–16), each the
+  /// 2 × 2 mean of the level above (volume::ZarrImageOptions::levels). Other formats: must be 1.
+  int zarrLevels = 1;
 };
 
 /// Renders into one image, a tiled TIFF or a tiled EXR chosen by imageFormatOf(path) (EXR holds

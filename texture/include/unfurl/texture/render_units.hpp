@@ -32,15 +32,18 @@ namespace unfurl::texture {
 /// How an output's tile rows are cut into units.
 struct UnitPlan {
   int tilesX = 0, tilesY = 0;
-  int rowsPerUnit = 1;  ///< tile rows per unit: lcm(tile, 128) / tile (whole chunk rows in every unit)
+  /// Tile rows per unit: lcm(tile, 128 · 2^(levels − 1)) / tile, so every unit holds whole chunk
+  /// rows of every pyramid level (the level-k chunks of a unit are made of its own pixels only).
+  int rowsPerUnit = 1;
   int units = 0;
   int row0(int unit) const { return unit * rowsPerUnit; }
   int row1(int unit) const { return std::min(tilesY, (unit + 1) * rowsPerUnit); }
 };
 /// The side of the render's zarr chunks (render_output.cpp): 128 × 128 pixels (× every layer).
 constexpr int kUnitChunkSide = 128;
-/// The smallest band of whole tile rows that also holds whole 128-pixel chunk rows.
-UnitPlan planUnits(const RasterGrid& grid);
+/// The smallest band of whole tile rows that also holds whole 128-pixel chunk rows of each of the
+/// zarr output's `levels` pyramid levels (as volume::zarrImageLevels counts them for the grid).
+UnitPlan planUnits(const RasterGrid& grid, int levels = 1);
 
 /// What one unit did: the counts a RenderResult sums, the chunk bytes it fetched from the volume's
 /// store (0 for a .vdb, whose bricks are read at open) and its wall time.
@@ -69,9 +72,10 @@ UnitCounts renderUnit(const volume::Volume& volume, const BandRenderer& render, 
 /// TARGET.partial-units: where the units of a render into TARGET (.zarr) go until it is published.
 std::filesystem::path unitsPartialOf(const std::filesystem::path& target);
 
-/// The store-relative keys of a unit's chunks: its rows of 128-px chunks × every chunk column (a
-/// layer stack's chunk holds every layer: one chunk along z).
-std::vector<std::string> unitChunkKeys(const UnitPlan& plan, const RasterGrid& grid, bool layers, int unit);
+/// The store-relative keys of a unit's chunks, level by level: its rows of 128-px chunks × every
+/// chunk column of the level (a layer stack's chunk holds every layer: one chunk along z).
+std::vector<std::string> unitChunkKeys(const UnitPlan& plan, const RasterGrid& grid, bool layers, int unit,
+                                       int levels = 1);
 /// Writes the unit's record (temporary name, rename) from the chunks on disk.
 /// \throw IoError naming a chunk it cannot read back, or the record it cannot write.
 void writeUnitRecord(const std::filesystem::path& partial, const std::vector<std::string>& keys, const UnitCounts& c);
@@ -87,8 +91,10 @@ struct UnitRender {
   RasterGrid grid;
   UnitPlan plan;
   RenderOptions options;  ///< Layers for a layer stack; validated
-  RenderOutput output;    ///< sample type, range: no mask, preview or spacing map
+  RenderOutput output;    ///< sample type, range, pyramid levels: no mask, preview or spacing map
+  int levels = 1;         ///< the pyramid levels the store gets (output.zarrLevels, as the writer counts them)
   bool layers() const { return options.method == RenderMethod::Layers; }
+  std::vector<std::string> chunkKeys(int unit) const { return unitChunkKeys(plan, grid, layers(), unit, levels); }
 };
 /// The unit render of `grid` into `target`. \throw InvalidInputError: not a .zarr target, an output
 /// the units cannot write (a mask, preview, spacing map: they need every tile in one place), bad

@@ -90,6 +90,11 @@ struct ZarrImageOptions {
   /// writes its layer stacks: every layer of a 128 × 128 tile in one chunk (the layer chunk is
   /// clamped to the layer count).
   std::array<int, 3> chunks{65536, 128, 128};
+  /// Pyramid levels including the full resolution (1–16; fewer when the image is halved down to
+  /// 1 × 1 first, see zarrImageLevels): level k+1 is the 2 × 2 (y, x) mean of level k's stored
+  /// values (rounded to nearest and clamped for integers; a partial block at a far edge averages
+  /// the pixels it has), every layer kept; a chunk's y and x sides must then be even.
+  int levels = 1;
   ZarrCompression compression;
   ZarrDtype dtype = ZarrDtype::Float32;
   double pixelSizeUm = 1.0;     ///< y and x scale
@@ -115,9 +120,15 @@ struct ZarrImageOptions {
 void publishZarrStore(const std::filesystem::path& partial, const std::filesystem::path& output, bool overwrite);
 
 /// A rendered image as OME-Zarr (one level, array "0"): layers == 0 gives a 2-D array (axes y, x),
+/// The levels a ZarrImageWriter of a width × height image writes when asked for `requested`:
+/// level k is ceil(size / 2^k), and halving stops at 1 × 1.
+int zarrImageLevels(int width, int height, int requested);
+
 /// layers ≥ 1 a layer stack layers × height × width (axes z, y, x). Fed in blocks in any order
 /// (e.g. render tiles, from several threads); each chunk is encoded and written (temporary name,
-/// rename) as soon as all its pixels are in, so memory is the partially covered chunks only.
+/// rename) as soon as all its pixels are in, so memory is the partially covered chunks only; with
+/// levels, a finished chunk's 2 × 2 means go into the next level's chunk at once, which is written
+/// when all of it is in.
 /// finish() checks that every pixel was written and renames OUT.partial-XXXX to OUT.
 class ZarrImageWriter {
 public:
