@@ -9,6 +9,7 @@ unfurl_module(NAME unfurl_flatten
     src/isometric.cpp
     src/lscm.cpp
     src/lscm_pins.cpp
+    src/lscm_spectral.cpp
     src/mass_spring.cpp
     src/metrics.cpp
     src/metrics_json.cpp

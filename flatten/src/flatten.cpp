@@ -179,6 +179,7 @@ struct ComponentResult {
   double gradientNorm = 0.0, energy = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
   std::vector<double> energyHistory;
   std::string isometricStart, isometricSolver, isometricStop, lscmPins;
+  LscmSpectralSolve spectral;  ///< of the lscm() run, if it solved the spectral map
 };
 
 ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions& options,
@@ -239,6 +240,7 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
     lo.progress = startProgress.sub(0.6, 1.0);
     LscmResult l = lscm(mesh, lo);
     r.lscmPins = lscmPinsName(l.pinStrategy);
+    r.spectral = l.spectral;
     consider(scaledCandidate(mesh, "lscm", std::move(l.uv)));
   }
   if (mode == IsometricStart::AbfPlusPlus || !std::isfinite(chosen.energy)) {
@@ -249,7 +251,10 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
     abf.method = Method::AbfPlusPlus;
     ComponentResult a = flattenComponent(mesh, abf, lscmOptions, progress.sub(0.0, 0.5));
     const std::string name = a.fellBack ? "lscm" : "abfpp";
-    if (a.fellBack) r.lscmPins = a.lscmPins;
+    if (a.fellBack) {
+      r.lscmPins = a.lscmPins;
+      r.spectral = a.spectral;
+    }
     a.start = a.used;
     if (a.fellBack) a.startReason = a.fallbackReason;
     // ABF++'s map as it is (not rescaled), exactly as the earlier path started: a flip check only.
@@ -380,7 +385,12 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
   r.reconstructionSeconds = secondsSince(t0);
   r.uv = l.uv;
   r.lscmPins = lscmPinsName(l.pinStrategy);
-  if (options.method == Method::Lscm) r.energy = l.energy;
+  r.spectral = l.spectral;
+  if (options.method == Method::Lscm) {
+    r.energy = l.energy;
+    r.converged = l.converged;  // false only for a kept spectral map that did not converge
+    r.iterations = l.spectral.iterations;
+  }
   return r;
 }
 
@@ -574,6 +584,25 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
     join(result.isometricSolver, cr.isometricSolver);
     join(result.isometricStop, cr.isometricStop);
     join(result.lscmPins, cr.lscmPins);
+    if (cr.spectral.ran) {
+      LscmSpectralSolve& sp = result.lscmSpectral;
+      sp.converged = sp.ran ? sp.converged && cr.spectral.converged : cr.spectral.converged;
+      sp.ran = true;
+      sp.iterations += cr.spectral.iterations;
+      sp.eigenvalue = std::max(sp.eigenvalue, cr.spectral.eigenvalue);
+      sp.change = std::max(sp.change, cr.spectral.change);
+      sp.seconds += cr.spectral.seconds;
+      if (!cr.spectral.converged) {
+        char text[240];
+        std::snprintf(
+            text, sizeof text,
+            "%slscm: the spectral eigen-iteration did not converge in %d iterations (relative Rayleigh "
+            "change %.3g > tolerance %.3g); %s",
+            prefix.c_str(), cr.spectral.iterations, cr.spectral.change, options.lscm.spectralTolerance,
+            cr.lscmPins == "spectral" ? "its map was kept (no other candidate)" : "a pinned map was kept instead");
+        result.notes.push_back(text);
+      }
+    }
     if (components.size() == 1) {
       result.map.scale = placed.scale;
       result.map.rotation = placed.rotation;

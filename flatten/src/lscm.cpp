@@ -69,6 +69,7 @@
 #include <vector>
 
 #include "lscm_pins.hpp"
+#include "lscm_system.hpp"
 #include "sparse_cholesky.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/metrics.hpp"
@@ -78,10 +79,14 @@ namespace unfurl::flatten {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using detail::FaceWeights;
+using detail::Incidence;
+using detail::LscmSystem;
 using segment::Face;
 using segment::Mesh;
+using Complex = std::complex<double>;
 
-constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+constexpr std::uint32_t kNone = detail::kNoVertex;
 /// |K_T[u_i, v_{i+1}]|: the exact u-v coupling of a counter-clockwise triangle (see above).
 constexpr double kQuarter = 0.25;
 /// Vertices per task in the parallel loops (small enough for load balance, large enough that a
@@ -90,48 +95,6 @@ constexpr std::size_t kVertexGrain = 4096;
 constexpr std::size_t kFaceGrain = 8192;
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
-
-/// The off-diagonal entries of the real part of K_T: w[k] = K_T[u_i, u_j] for the edge (i, j)
-/// opposite corner k. The diagonal is −(sum of the row's off-diagonal entries).
-struct FaceWeights {
-  double w[3];
-};
-
-/// Vertex → incident face corners (face·3 + corner), in increasing face order.
-struct Incidence {
-  std::vector<std::uint32_t> offsets;  // n + 1
-  std::vector<std::uint32_t> corners;  // 3F
-};
-
-Incidence buildIncidence(const Mesh& mesh) {
-  const std::size_t n = mesh.vertexCount();
-  const std::size_t faceCount = mesh.faceCount();
-  if (3 * faceCount >= std::size_t(kNone)) throw InvalidInputError("lscm: too many faces for 32-bit corner indices");
-  Incidence inc;
-  inc.offsets.assign(n + 1, 0);
-  for (std::size_t f = 0; f < faceCount; ++f) {
-    for (const std::uint32_t v : mesh.faces[f]) {
-      if (v >= n) {
-        throw InvalidInputError("lscm: face " + std::to_string(f) + " references vertex " + std::to_string(v) +
-                                ", but the mesh has " + std::to_string(n) + " vertices");
-      }
-      ++inc.offsets[v + 1];
-    }
-  }
-  for (std::size_t v = 0; v < n; ++v) {
-    if (inc.offsets[v + 1] == 0) {
-      throw InvalidInputError("lscm: vertex " + std::to_string(v) +
-                              " is not referenced by any face (remove unreferenced vertices first)");
-    }
-    inc.offsets[v + 1] += inc.offsets[v];
-  }
-  inc.corners.resize(3 * faceCount);
-  std::vector<std::uint32_t> fill(inc.offsets.begin(), inc.offsets.end() - 1);
-  for (std::size_t f = 0; f < faceCount; ++f) {
-    for (int k = 0; k < 3; ++k) inc.corners[fill[mesh.faces[f][k]]++] = static_cast<std::uint32_t>(3 * f + k);
-  }
-  return inc;
-}
 
 /// The user's pins, validated.
 std::array<std::uint32_t, 2> validatePins(const Mesh& mesh, const std::array<std::uint32_t, 2>& pins) {
@@ -189,21 +152,45 @@ void gatherRow(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWei
   std::sort(row.begin() + 1, row.end(), [](const RowEntry& a, const RowEntry& b) { return a.j < b.j; });
 }
 
-using Complex = std::complex<double>;
+}  // namespace
 
-/// The Hermitian normal equations H U = F of the free vertices (see the top of the file).
-struct System {
-  Eigen::SparseMatrix<Complex> lower;    // H, lower triangle (row ≥ column)
-  Eigen::VectorXcd rhs;                  // F = Mᴴ b
-  double bb = 0.0;                       // bᴴ b = x_pᵀ K_pp x_p
-  std::vector<std::uint32_t> freeIndex;  // vertex → index among the free vertices (kNone for pins)
-  std::size_t freeCount = 0;
-};
+namespace detail {
 
-System assemble(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
-                const std::array<std::uint32_t, 2>& pins, const std::array<Vec2d, 2>& pinUv, const Progress& progress) {
+Incidence buildIncidence(const Mesh& mesh) {
   const std::size_t n = mesh.vertexCount();
-  System sys;
+  const std::size_t faceCount = mesh.faceCount();
+  if (3 * faceCount >= std::size_t(kNone)) throw InvalidInputError("lscm: too many faces for 32-bit corner indices");
+  Incidence inc;
+  inc.offsets.assign(n + 1, 0);
+  for (std::size_t f = 0; f < faceCount; ++f) {
+    for (const std::uint32_t v : mesh.faces[f]) {
+      if (v >= n) {
+        throw InvalidInputError("lscm: face " + std::to_string(f) + " references vertex " + std::to_string(v) +
+                                ", but the mesh has " + std::to_string(n) + " vertices");
+      }
+      ++inc.offsets[v + 1];
+    }
+  }
+  for (std::size_t v = 0; v < n; ++v) {
+    if (inc.offsets[v + 1] == 0) {
+      throw InvalidInputError("lscm: vertex " + std::to_string(v) +
+                              " is not referenced by any face (remove unreferenced vertices first)");
+    }
+    inc.offsets[v + 1] += inc.offsets[v];
+  }
+  inc.corners.resize(3 * faceCount);
+  std::vector<std::uint32_t> fill(inc.offsets.begin(), inc.offsets.end() - 1);
+  for (std::size_t f = 0; f < faceCount; ++f) {
+    for (int k = 0; k < 3; ++k) inc.corners[fill[mesh.faces[f][k]]++] = static_cast<std::uint32_t>(3 * f + k);
+  }
+  return inc;
+}
+
+LscmSystem assembleLscm(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
+                        const std::array<std::uint32_t, 2>& pins, const std::array<Vec2d, 2>& pinUv,
+                        const Progress& progress) {
+  const std::size_t n = mesh.vertexCount();
+  LscmSystem sys;
   sys.freeIndex.resize(n);
   std::uint32_t next = 0;
   for (std::size_t v = 0; v < n; ++v) sys.freeIndex[v] = (v == pins[0] || v == pins[1]) ? kNone : next++;
@@ -296,6 +283,10 @@ System assemble(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWe
   return sys;
 }
 
+}  // namespace detail
+
+namespace {
+
 /// Uᴴ H U for H given by its lower triangle (sequential: the same sum whatever the threads).
 double hermitianForm(const Eigen::SparseMatrix<Complex>& lower, const Eigen::VectorXcd& x) {
   double total = 0.0;
@@ -322,7 +313,7 @@ LscmResult solvePinned(const Mesh& mesh, const Incidence& inc, const std::vector
   Clock::time_point t = Clock::now();
   const double d = norm(mesh.positions[pins[1]] - mesh.positions[pins[0]]);
   const std::array<Vec2d, 2> pinUv{Vec2d{0.0, 0.0}, Vec2d{d, 0.0}};
-  const System sys = assemble(mesh, inc, weights, pins, pinUv, progress);
+  const LscmSystem sys = detail::assembleLscm(mesh, inc, weights, pins, pinUv, progress);
   result.assemblySeconds = secondsSince(t);
 
   progress.report(0.25, "lscm: analyzing");
@@ -367,25 +358,39 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
     throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
   }
   std::vector<detail::PinCandidate> candidates;
+  bool spectral = false;  // whether the last candidate is the spectral map (placed by its pins)
   if (options.pins) {
     candidates.push_back({LscmPins::Given, validatePins(mesh, *options.pins)});
   } else {
     LscmPins choice = options.pinChoice;
     if (choice == LscmPins::Given) throw InvalidInputError("lscm: pinChoice Given needs LscmOptions::pins");
-    if (choice == LscmPins::Best && !choose) choice = LscmPins::Farthest3d;
-    candidates = detail::pinCandidates(mesh, choice);
-    if (choice == LscmPins::Best && mesh.faceCount() > options.bestAllCandidatesMaxFaces && candidates.size() > 3) {
-      candidates.resize(3);
+    if ((choice == LscmPins::Best || choice == LscmPins::Spectral) && !choose) choice = LscmPins::Farthest3d;
+    if (choice == LscmPins::Spectral) {
+      // Farthest3d's pair only places the map.
+      candidates = {{LscmPins::Spectral, detail::pinCandidates(mesh, LscmPins::Farthest3d).front().pins}};
+      spectral = true;
+    } else {
+      candidates = detail::pinCandidates(mesh, choice);
+      if (choice == LscmPins::Best && mesh.faceCount() > options.bestAllCandidatesMaxFaces && candidates.size() > 3) {
+        candidates.resize(3);
+      }
+      if (choice == LscmPins::Best && options.bestTriesSpectral) {
+        candidates.push_back({LscmPins::Spectral, candidates.front().pins});  // front: Farthest3d's pair
+        spectral = true;
+      }
     }
   }
   LscmResult best;
   std::vector<LscmCandidate> solved;
+  LscmSpectralSolve spectralSolve;
   std::size_t winner = 0;
   double assembly = setupSeconds, factor = 0.0, solve = 0.0;
   const std::size_t count = candidates.size();
   for (std::size_t i = 0; i < count; ++i) {
     const Progress sub = progress.sub(double(i) / double(count), double(i + 1) / double(count));
-    LscmResult r = solvePinned(mesh, inc, weights, candidates[i].pins, sub);
+    const bool isSpectral = spectral && i + 1 == count;
+    LscmResult r = isSpectral ? detail::solveSpectral(mesh, inc, weights, candidates[i].pins, options, sub)
+                              : solvePinned(mesh, inc, weights, candidates[i].pins, sub);
     assembly += r.assemblySeconds;
     factor += r.factorSeconds;
     solve += r.solveSeconds;
@@ -393,6 +398,11 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
     c.strategy = candidates[i].strategy;
     c.pins = candidates[i].pins;
     c.energy = r.energy;
+    if (isSpectral) {
+      spectralSolve = r.spectral;
+      c.iterations = r.spectral.iterations;
+      c.converged = r.spectral.converged;
+    }
     if (choose) {
       const DistortionMetrics m = computeMetrics(mesh, r.uv, MetricsOptions{false});
       c.l2 = m.l2;
@@ -400,15 +410,19 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
     }
     solved.push_back(c);
     const LscmCandidate& w = solved[winner];
-    // Flip-free beats folded; otherwise the lower L2 (by more than a relative 1e-9) wins.
-    const bool better =
-        i == 0 || (c.flips == 0 && w.flips > 0) || ((c.flips == 0) == (w.flips == 0) && c.l2 < w.l2 * (1.0 - 1e-9));
+    // Flip-free beats folded; otherwise the lower L2 (by more than a relative 1e-9) wins. Among
+    // several candidates an unconverged spectral map is never kept.
+    const bool eligible = count == 1 || c.converged;
+    const bool better = i == 0 || (eligible && ((c.flips == 0 && w.flips > 0) ||
+                                                ((c.flips == 0) == (w.flips == 0) && c.l2 < w.l2 * (1.0 - 1e-9))));
     if (better) {
       winner = i;
       best = std::move(r);
     }
   }
   best.pinStrategy = solved[winner].strategy;
+  best.converged = solved[winner].converged;
+  best.spectral = spectralSolve;
   best.candidates = std::move(solved);
   best.assemblySeconds = assembly;
   best.factorSeconds = factor;
@@ -446,16 +460,27 @@ const char* lscmPinsName(LscmPins pins) noexcept {
     case LscmPins::ArcHalfwayOther: return "arc-halfway-other";
     case LscmPins::CountHalfway: return "count-halfway";
     case LscmPins::Rotated: return "rotated";
+    case LscmPins::Spectral: return "spectral";
     case LscmPins::Given: return "given";
   }
   return "unknown";
+}
+
+LscmPins lscmPinsFromName(const std::string& name) {
+  for (const LscmPins p : {LscmPins::Best, LscmPins::Farthest3d, LscmPins::Geodesic, LscmPins::ArcHalfway,
+                           LscmPins::ArcHalfwayOther, LscmPins::CountHalfway, LscmPins::Rotated, LscmPins::Spectral}) {
+    if (name == lscmPinsName(p)) return p;
+  }
+  throw InvalidInputError("unknown LSCM pin choice '" + name +
+                          "' (best, farthest-3d, geodesic, arc-halfway, arc-halfway-other, count-halfway, rotated, "
+                          "spectral)");
 }
 
 LscmResult lscm(const Mesh& mesh, const LscmOptions& options) {
   const Clock::time_point start = Clock::now();
   requireFaces(mesh);
   options.progress.report(0.0, "lscm: assembling");
-  const Incidence inc = buildIncidence(mesh);
+  const Incidence inc = detail::buildIncidence(mesh);
 
   const std::size_t faceCount = mesh.faceCount();
   std::vector<FaceWeights> weights(faceCount);
@@ -495,7 +520,7 @@ LscmResult lscmFromAngles(const Mesh& mesh, const std::vector<double>& angles, c
                             " angles given, expected 3 per face (" + std::to_string(3 * faceCount) + ")");
   }
   options.progress.report(0.0, "lscm: assembling");
-  const Incidence inc = buildIncidence(mesh);
+  const Incidence inc = detail::buildIncidence(mesh);
 
   std::vector<FaceWeights> weights(faceCount);
   std::vector<char> bad(faceCount, 0);

@@ -1,5 +1,5 @@
 unfurl_test(flatten_dependency_info_test LABEL flatten SOURCES dependency_info_test.cpp LIBS unfurl_flatten)
-set(_flatten_tests abf abf_plus_plus error_images flatten isometric lscm mass_spring metrics slim sparse_cholesky untangle uv_map)
+set(_flatten_tests abf abf_plus_plus error_images flatten isometric lscm lscm_spectral mass_spring metrics slim sparse_cholesky untangle uv_map)
 foreach(t ${_flatten_tests})
   unfurl_test(flatten_${t}_test LABEL flatten SOURCES ${t}_test.cpp LIBS unfurl_flatten)
 endforeach()

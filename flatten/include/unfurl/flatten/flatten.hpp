@@ -105,8 +105,10 @@ struct FlattenResult {
   /// falling back), Method::Isometric for a Tutte start; otherwise equal to usedMethod and empty.
   Method startMethod = Method::AbfPlusPlus;
   std::string startReason;
-  bool converged = true;      ///< the method's own convergence (LSCM: always true)
-  int iterations = 0;         ///< Newton iterations (ABF/ABF++, + isometric iterations; MM: relax iterations), summed
+  bool converged = true;  ///< the method's own convergence (LSCM: false only for an unconverged spectral map)
+  /// Newton iterations (ABF/ABF++, + isometric iterations; MM: relax iterations; LSCM: spectral
+  /// inverse-iteration steps), summed
+  int iterations = 0;
   double gradientNorm = 0.0;  ///< largest final ‖∇L‖∞ over components
   double energy = 0.0;        ///< ABF energy or LSCM conformal energy, summed over components
   std::size_t components = 1;
@@ -123,6 +125,11 @@ struct FlattenResult {
   /// LSCM's pin choice (lscmPinsName of the kept pair) when free-boundary LSCM ran (Method::Lscm, a
   /// fallback, or an lscm start). Empty when not applicable.
   std::string isometricStart, isometricSolver, isometricStop, lscmPins;
+  /// The spectral LSCM solve when one ran (LscmPins::Spectral, or Best's spectral candidate), over
+  /// components: converged if every one did, iterations and seconds summed, eigenvalue and change
+  /// the largest. An unconverged one also adds a note; when its map was kept (Method::Lscm),
+  /// `converged` is false too.
+  LscmSpectralSolve lscmSpectral;
   /// options.repair: what the repair changed (every change with counts and indices) and the
   /// repaired mesh, whose vertices map.uv follows (measure and write the map with it).
   bool repaired = false;

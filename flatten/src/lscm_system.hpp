@@ -1,0 +1,60 @@
+#pragma once
+// Internal: the assembled LSCM system shared by the pinned solve (lscm.cpp) and the spectral
+// solve (lscm_spectral.cpp). See the top of lscm.cpp for the energy and its Hermitian form.
+
+#include <Eigen/SparseCore>
+#include <array>
+#include <complex>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "unfurl/core/math.hpp"
+#include "unfurl/core/progress.hpp"
+#include "unfurl/flatten/lscm.hpp"
+#include "unfurl/segment/mesh.hpp"
+
+namespace unfurl::flatten::detail {
+
+constexpr std::uint32_t kNoVertex = std::numeric_limits<std::uint32_t>::max();
+
+/// The off-diagonal entries of the real part of K_T: w[k] = K_T[u_i, u_j] for the edge (i, j)
+/// opposite corner k. The diagonal is −(sum of the row's off-diagonal entries).
+struct FaceWeights {
+  double w[3];
+};
+
+/// Vertex → incident face corners (face·3 + corner), in increasing face order.
+struct Incidence {
+  std::vector<std::uint32_t> offsets;  // n + 1
+  std::vector<std::uint32_t> corners;  // 3F
+};
+
+/// \throw InvalidInputError for out-of-range or unreferenced vertices.
+Incidence buildIncidence(const segment::Mesh& mesh);
+
+/// The Hermitian normal equations H U = F of the free vertices.
+struct LscmSystem {
+  Eigen::SparseMatrix<std::complex<double>> lower;  // H, lower triangle (row ≥ column), diagonal first per column
+  Eigen::VectorXcd rhs;                             // F = Mᴴ b
+  double bb = 0.0;                                  // bᴴ b = x_pᵀ K_pp x_p
+  std::vector<std::uint32_t> freeIndex;             // vertex → index among the free vertices (kNoVertex for pins)
+  std::size_t freeCount = 0;
+};
+
+/// Assembles H with `pins` eliminated at `pinUv`; pins {kNoVertex, kNoVertex} leave every vertex
+/// free (H is then the whole singular form, F = 0). Bit-identical for any thread count.
+LscmSystem assembleLscm(const segment::Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
+                        const std::array<std::uint32_t, 2>& pins, const std::array<Vec2d, 2>& pinUv,
+                        const Progress& progress);
+
+/// Spectral conformal parameterization (see lscm_spectral.cpp): the map with the lowest conformal
+/// energy for a unit boundary mass, placed with `reference[0]` at the origin and `reference[1]` on
+/// the +x axis, scaled so that its area equals the 3D area. Fills uv, pins (= reference), energy,
+/// spectral and the timings; pinStrategy = Spectral, converged = spectral.converged.
+/// \throw SolverError if the factorization fails or the iterate is not finite; CancelledError.
+LscmResult solveSpectral(const segment::Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
+                         const std::array<std::uint32_t, 2>& reference, const LscmOptions& options,
+                         const Progress& progress);
+
+}  // namespace unfurl::flatten::detail
