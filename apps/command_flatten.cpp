@@ -51,7 +51,10 @@ int runFlatten(const std::vector<std::string>& arguments) {
       {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
       {"gradient-tolerance", 0, "T", "ABF/ABF++ stop when the gradient norm is below T (default 1e-10)"},
       {"uniform-weights", 0, "", "ABF/ABF++ energy weights 1 instead of the optimal-angle weights"},
-      {"pins", 0, "A,B", "LSCM pinned vertices (0-based), default: farthest boundary pair"},
+      {"pins", 0, "A,B|NAME",
+       "LSCM pins: two vertices (0-based) or a choice: best (default: every candidate pair and spectral, the "
+       "lowest L2 kept), farthest-3d, geodesic, arc-halfway, arc-halfway-other, count-halfway, rotated, or "
+       "spectral (no pins: spectral conformal map, Mullen et al. 2008)"},
       {"no-fallback", 0, "", "fail instead of falling back to LSCM when ABF/ABF++ does not converge"},
       {"no-align", 0, "", "keep the solver's rotation (default: main axis horizontal)"},
       {"repair", 0, "",
@@ -78,12 +81,20 @@ int runFlatten(const std::vector<std::string>& arguments) {
   if (args.has("pins")) {
     const std::string pins = args.value("pins");
     const auto comma = pins.find(',');
-    std::uint64_t a = 0, b = 0;
-    if (comma == std::string::npos || !parseNumber(pins.substr(0, comma), a) ||
-        !parseNumber(pins.substr(comma + 1), b) || a > 0xffffffffu || b > 0xffffffffu) {
-      throw UsageError("--pins needs two vertex indices 'A,B'");
+    if (comma == std::string::npos) {
+      try {
+        options.lscm.pinChoice = flatten::lscmPinsFromName(pins);
+      } catch (const InvalidInputError& e) {
+        throw UsageError(std::string("--pins needs two vertex indices 'A,B' or a choice: ") + e.what());
+      }
+    } else {
+      std::uint64_t a = 0, b = 0;
+      if (!parseNumber(pins.substr(0, comma), a) || !parseNumber(pins.substr(comma + 1), b) || a > 0xffffffffu ||
+          b > 0xffffffffu) {
+        throw UsageError("--pins needs two vertex indices 'A,B' or a choice name");
+      }
+      options.lscm.pins = std::array<std::uint32_t, 2>{std::uint32_t(a), std::uint32_t(b)};
     }
-    options.lscm.pins = std::array<std::uint32_t, 2>{std::uint32_t(a), std::uint32_t(b)};
   }
   std::filesystem::path output = args.value("output");
   if (output.empty()) output = input.stem().string() + "_" + flatten::methodName(options.method) + ".obj";
@@ -119,6 +130,12 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["isometric_solver"] = result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricSolver);
   j["isometric_stop"] = result.isometricStop.empty() ? Json(nullptr) : Json(result.isometricStop);
   j["lscm_pins"] = result.lscmPins.empty() ? Json(nullptr) : Json(result.lscmPins);
+  j["lscm_spectral"] = result.lscmSpectral.ran ? Json{{"converged", result.lscmSpectral.converged},
+                                                      {"iterations", result.lscmSpectral.iterations},
+                                                      {"eigenvalue", result.lscmSpectral.eigenvalue},
+                                                      {"relative_change", result.lscmSpectral.change},
+                                                      {"seconds", result.lscmSpectral.seconds}}
+                                               : Json(nullptr);
   j["used_method"] = flatten::methodName(result.usedMethod);
   // The start of the isometric solver, named exactly (tutte-cotan, tutte-uniform, lscm, abfpp).
   j["start_method"] = result.method == flatten::Method::Isometric && !result.isometricStart.empty()
@@ -169,6 +186,12 @@ int runFlatten(const std::vector<std::string>& arguments) {
             result.isometricStop);
   }
   if (!result.lscmPins.empty()) out.say("lscm pins: " + result.lscmPins);
+  if (result.lscmSpectral.ran) {
+    std::snprintf(line, sizeof line, "lscm spectral: %d iterations, %s, eigenvalue %.6g",
+                  result.lscmSpectral.iterations, result.lscmSpectral.converged ? "converged" : "not converged",
+                  result.lscmSpectral.eigenvalue);
+    out.say(line);
+  }
   for (const auto& note : result.notes) {
     if (note.rfind("repair:", 0) != 0) out.say(note);
   }

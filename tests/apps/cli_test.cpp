@@ -329,6 +329,38 @@ TEST(CliFlatten, JsonHasTheContractKeysAndMetricsAgreeOnTheWrittenObj) {
   EXPECT_NEAR(mj["scale"].get<double>(), 1.0, 1e-9);  // already area-normalized
 }
 
+TEST(CliFlatten, LscmPinChoiceSpectralIsAcceptedAndReported) {
+  test::TempDir dir;
+  segment::writeObj(dir / "cap.obj", test::makeSphericalCap(10, 12.0, 5.0));
+  const auto flatten = [&](const std::string& pins) {
+    return runCli("flatten " + shellQuote((dir / "cap.obj").string()) + " --method lscm --pins " + pins + " -o " +
+                  shellQuote((dir / ("flat_" + pins + ".obj")).string()) + " --json");
+  };
+  const RunResult r = flatten("spectral");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["lscm_pins"], "spectral");
+  EXPECT_EQ(j["converged"], true);
+  ASSERT_TRUE(j["lscm_spectral"].is_object());
+  EXPECT_EQ(j["lscm_spectral"]["converged"], true);
+  EXPECT_GE(j["lscm_spectral"]["iterations"].get<int>(), 1);
+  EXPECT_EQ(j["iterations"], j["lscm_spectral"]["iterations"]);
+  EXPECT_EQ(j["flips"], 0);
+  // A pin pair by name: no spectral solve; the default (best) lists spectral among its candidates.
+  const auto g = nlohmann::json::parse(flatten("geodesic").out);
+  EXPECT_EQ(g["lscm_pins"], "geodesic");
+  EXPECT_TRUE(g["lscm_spectral"].is_null());
+  const auto b = nlohmann::json::parse(flatten("best").out);
+  EXPECT_TRUE(b["lscm_spectral"].is_object());
+  EXPECT_LE(b["L2"].get<double>(), j["L2"].get<double>() * (1.0 + 1e-9));
+  // Unknown names are usage errors naming the accepted ones; --help lists spectral.
+  const RunResult bad = flatten("spectrum");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("spectral"), std::string::npos) << bad.err;
+  const RunResult help = runCli("flatten --help");
+  EXPECT_NE(help.out.find("spectral"), std::string::npos) << help.out;
+}
+
 TEST(CliFlatten, ClosedMeshExitsWith3AndWritesNothing) {
   test::TempDir dir;
   segment::writeOff(dir / "tet.off", test::makeTetrahedron());
