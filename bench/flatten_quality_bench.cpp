@@ -6,8 +6,10 @@
 //
 // With --sheet FACES, the scroll-like sheet of bench_flatten (1.5 turns, 1.5-voxel bumps) of about
 // that many faces is measured too (the issue's scroll-sheet figures are at 250 k and 1 M faces).
+// With --lscm-only 1 the isometric table is skipped. The LSCM table has one row per mesh and pin
+// choice (the spectral map among them, and Best with and without its spectral candidate).
 //
-//   build/bench/bench_flatten_quality [--shared DIR] [--only NAME_SUBSTRING] [--sheet FACES]
+//   build/bench/bench_flatten_quality [--shared DIR] [--only NAME_SUBSTRING] [--sheet FACES] [--lscm-only 1]
 
 #include <algorithm>
 #include <chrono>
@@ -46,6 +48,7 @@ struct Run {
   bool converged = false;
   int iterations = 0;
   std::string start, solver, stop, pins, error;
+  flatten::LscmSpectralSolve spectral;
 };
 
 Run run(const segment::Mesh& mesh, const flatten::FlattenOptions& options) {
@@ -64,6 +67,7 @@ Run run(const segment::Mesh& mesh, const flatten::FlattenOptions& options) {
     r.solver = f.isometricSolver;
     r.stop = f.isometricStop;
     r.pins = f.lscmPins;
+    r.spectral = f.lscmSpectral;
   } catch (const std::exception& e) {
     r.error = e.what();
   }
@@ -88,35 +92,42 @@ int main(int argc, char** argv) {
   std::filesystem::path shared = "../shared/data";
   std::string only;
   double sheetFaces = 0.0;
+  bool lscmOnly = false;
   for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--lscm-only")) lscmOnly = std::atoi(argv[i + 1]) != 0;
     if (!std::strcmp(argv[i], "--shared")) shared = argv[i + 1];
     if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
     if (!std::strcmp(argv[i], "--sheet")) sheetFaces = std::atof(argv[i + 1]);
   }
   const auto dir = shared / "meshes" / "disk";
-  if (!std::filesystem::is_directory(dir)) {
-    std::printf("%s not found: nothing to measure\n", dir.c_str());
-    return 0;
-  }
   std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path());
-  std::sort(files.begin(), files.end());
+  if (std::filesystem::is_directory(dir)) {
+    for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+  } else {
+    std::printf("%s not found: no shared meshes measured\n", dir.c_str());
+    if (sheetFaces <= 0.0) return 0;
+  }
   if (sheetFaces > 0.0) files.push_back("sheet");
 
   const flatten::LscmPins strategies[] = {flatten::LscmPins::Farthest3d,   flatten::LscmPins::Geodesic,
                                           flatten::LscmPins::ArcHalfway,   flatten::LscmPins::ArcHalfwayOther,
-                                          flatten::LscmPins::CountHalfway, flatten::LscmPins::Rotated};
-  std::printf(
-      "Isometric (symmetric Dirichlet). old = ABF++ start + constant-proxy descent (the earlier default);\n"
-      "new = automatic flip-free start + SLIM (the constant proxy above 50 k faces, marked). libigl SLIM: 20 "
-      "iterations, harmonic start, quoted from issue 19,\n"
-      "measured on this machine kind.\n\n");
-  std::printf("%-34s %7s | %-28s | %-44s | %-14s | %s\n", "mesh", "faces", "old L2 / Linf flips s conv",
-              "new L2 / Linf flips s conv iters start", "libigl L2/Linf", "new/libigl L2, Linf");
+                                          flatten::LscmPins::CountHalfway, flatten::LscmPins::Rotated,
+                                          flatten::LscmPins::Spectral};
+  if (!lscmOnly)
+    std::printf(
+        "Isometric (symmetric Dirichlet). old = ABF++ start + constant-proxy descent (the earlier default);\n"
+        "new = automatic flip-free start + SLIM (the constant proxy above 50 k faces, marked). libigl SLIM: 20 "
+        "iterations, harmonic start, quoted from issue 19,\n"
+        "measured on this machine kind.\n\n");
+  if (!lscmOnly)
+    std::printf("%-34s %7s | %-28s | %-44s | %-14s | %s\n", "mesh", "faces", "old L2 / Linf flips s conv",
+                "new L2 / Linf flips s conv iters start", "libigl L2/Linf", "new/libigl L2, Linf");
   struct LscmRow {
     std::string name;
+    std::size_t faces = 0;
     std::vector<Run> runs;
-    Run best;
+    Run best, bestWithoutSpectral;
   };
   std::vector<LscmRow> lscmRows;
   for (const auto& path : files) {
@@ -129,37 +140,39 @@ int main(int argc, char** argv) {
       std::printf("%-34s read failed: %s\n", name.c_str(), e.what());
       continue;
     }
-    flatten::FlattenOptions oldOptions;
-    oldOptions.method = flatten::Method::Isometric;
-    oldOptions.isometricStart = flatten::IsometricStart::AbfPlusPlus;
-    oldOptions.isometricSolver = flatten::IsometricSolver::ConstantProxy;
-    oldOptions.lscm.pinChoice = flatten::LscmPins::Farthest3d;
-    flatten::FlattenOptions newOptions;
-    newOptions.method = flatten::Method::Isometric;
-    const Run o = run(mesh, oldOptions), n = run(mesh, newOptions);
-    char oldText[80], newText[128], quoted[32] = "-", ratio[32] = "-";
-    if (o.error.empty()) {
-      std::snprintf(oldText, sizeof oldText, "%.6f / %.3f %zu %.2f %s", o.l2, o.linf, o.flips, o.seconds,
-                    o.converged ? "y" : "n");
-    } else {
-      std::snprintf(oldText, sizeof oldText, "error");
+    if (!lscmOnly) {
+      flatten::FlattenOptions oldOptions;
+      oldOptions.method = flatten::Method::Isometric;
+      oldOptions.isometricStart = flatten::IsometricStart::AbfPlusPlus;
+      oldOptions.isometricSolver = flatten::IsometricSolver::ConstantProxy;
+      oldOptions.lscm.pinChoice = flatten::LscmPins::Farthest3d;
+      flatten::FlattenOptions newOptions;
+      newOptions.method = flatten::Method::Isometric;
+      const Run o = run(mesh, oldOptions), n = run(mesh, newOptions);
+      char oldText[80], newText[128], quoted[32] = "-", ratio[32] = "-";
+      if (o.error.empty()) {
+        std::snprintf(oldText, sizeof oldText, "%.6f / %.3f %zu %.2f %s", o.l2, o.linf, o.flips, o.seconds,
+                      o.converged ? "y" : "n");
+      } else {
+        std::snprintf(oldText, sizeof oldText, "error");
+      }
+      if (n.error.empty()) {
+        std::snprintf(newText, sizeof newText, "%.6f / %.3f %zu %.2f %s %d %s%s", n.l2, n.linf, n.flips, n.seconds,
+                      n.converged ? "y" : "n", n.iterations, n.start.c_str(),
+                      n.solver == "slim" ? "" : " (constant-proxy)");
+      } else {
+        std::snprintf(newText, sizeof newText, "error: %.80s", n.error.c_str());
+      }
+      const auto q = kLibigl.find(name);
+      if (q != kLibigl.end()) {
+        std::snprintf(quoted, sizeof quoted, "%.4f / %.2f", q->second.slimL2, q->second.slimLinf);
+        if (n.error.empty())
+          std::snprintf(ratio, sizeof ratio, "%.3f, %.3f", n.l2 / q->second.slimL2, n.linf / q->second.slimLinf);
+      }
+      std::printf("%-34s %7zu | %-28s | %-44s | %-14s | %s\n", name.c_str(), mesh.faceCount(), oldText, newText, quoted,
+                  ratio);
+      std::fflush(stdout);
     }
-    if (n.error.empty()) {
-      std::snprintf(newText, sizeof newText, "%.6f / %.3f %zu %.2f %s %d %s%s", n.l2, n.linf, n.flips, n.seconds,
-                    n.converged ? "y" : "n", n.iterations, n.start.c_str(),
-                    n.solver == "slim" ? "" : " (constant-proxy)");
-    } else {
-      std::snprintf(newText, sizeof newText, "error: %.80s", n.error.c_str());
-    }
-    const auto q = kLibigl.find(name);
-    if (q != kLibigl.end()) {
-      std::snprintf(quoted, sizeof quoted, "%.4f / %.2f", q->second.slimL2, q->second.slimLinf);
-      if (n.error.empty())
-        std::snprintf(ratio, sizeof ratio, "%.3f, %.3f", n.l2 / q->second.slimL2, n.linf / q->second.slimLinf);
-    }
-    std::printf("%-34s %7zu | %-28s | %-44s | %-14s | %s\n", name.c_str(), mesh.faceCount(), oldText, newText, quoted,
-                ratio);
-    std::fflush(stdout);
 
     LscmRow row;
     row.name = name;
@@ -172,37 +185,54 @@ int main(int argc, char** argv) {
     flatten::FlattenOptions best;
     best.method = flatten::Method::Lscm;
     row.best = run(mesh, best);
+    best.lscm.bestTriesSpectral = false;
+    row.bestWithoutSpectral = run(mesh, best);
+    row.faces = mesh.faceCount();
     lscmRows.push_back(std::move(row));
   }
 
   std::printf(
-      "\nLSCM (free boundary), L2 (flips) per pin strategy; best = the default (keeps the lowest flip-free L2).\n"
-      "libigl LSCM quoted from issue 19, measured on this machine kind (its pins: boundary vertex 0 and the\n"
-      "one half-way round the loop).\n\n");
-  std::printf("%-34s", "mesh");
-  for (const flatten::LscmPins s : strategies) std::printf(" %18s", flatten::lscmPinsName(s));
-  std::printf(" | %-30s | %8s | %s\n", "best (pins) s", "libigl", "best/libigl");
+      "\nLSCM (free boundary) per pin choice: area-normalized Sander L2 / Linf, flipped faces, seconds of\n"
+      "flatten() (incl. normalization); spectral: inverse-iteration steps and whether they converged. best =\n"
+      "the default (every candidate incl. spectral, the lowest flip-free L2 kept; above 50 k faces the first\n"
+      "three pin pairs + spectral), best-pairs = best without the spectral candidate. libigl LSCM quoted from\n"
+      "issue 19 (its pins: boundary vertex 0 and the one half-way round the loop).\n\n");
+  std::printf("%-34s %7s %-18s %12s %10s %6s %8s  %s\n", "mesh", "faces", "choice", "L2", "Linf", "flips", "s",
+              "notes");
+  const auto print = [](const std::string& mesh, std::size_t faces, const std::string& choice, const Run& r,
+                        const std::string& extra) {
+    if (!r.error.empty()) {
+      std::printf("%-34s %7zu %-18s error: %.80s\n", mesh.c_str(), faces, choice.c_str(), r.error.c_str());
+      return;
+    }
+    std::string notes = extra;
+    if (r.spectral.ran) {
+      char text[80];
+      std::snprintf(text, sizeof text, "%sspectral %d it %s", notes.empty() ? "" : "; ", r.spectral.iterations,
+                    r.spectral.converged ? "conv" : "NOT conv");
+      notes += text;
+    }
+    std::printf("%-34s %7zu %-18s %12.6g %10.5g %6zu %8.2f  %s\n", mesh.c_str(), faces, choice.c_str(), r.l2, r.linf,
+                r.flips, r.seconds, notes.c_str());
+  };
   for (const LscmRow& row : lscmRows) {
-    std::printf("%-34s", row.name.c_str());
-    for (const Run& r : row.runs) {
-      char text[40];
-      if (r.error.empty()) {
-        std::snprintf(text, sizeof text, "%.5g (%zu)", r.l2, r.flips);
-      } else {
-        std::snprintf(text, sizeof text, "error");
-      }
-      std::printf(" %18s", text);
-    }
-    char bestText[64];
-    std::snprintf(bestText, sizeof bestText, "%.5g (%zu) %s %.2f", row.best.l2, row.best.flips, row.best.pins.c_str(),
-                  row.best.seconds);
+    for (std::size_t k = 0; k < row.runs.size(); ++k)
+      print(row.name, row.faces, flatten::lscmPinsName(strategies[k]), row.runs[k], "");
     const auto q = kLibigl.find(row.name);
-    char quoted[24] = "-", ratio[24] = "-";
-    if (q != kLibigl.end()) {
-      std::snprintf(quoted, sizeof quoted, "%.4g", q->second.lscmL2);
-      std::snprintf(ratio, sizeof ratio, "%.4f", row.best.l2 / q->second.lscmL2);
+    char extra[96];
+    std::snprintf(extra, sizeof extra, "kept %s", row.best.pins.c_str());
+    std::string bestExtra = extra;
+    if (q != kLibigl.end() && row.best.error.empty()) {
+      std::snprintf(extra, sizeof extra, "; libigl %.4g, ratio %.4f", q->second.lscmL2, row.best.l2 / q->second.lscmL2);
+      bestExtra += extra;
     }
-    std::printf(" | %-30s | %8s | %s\n", bestText, quoted, ratio);
+    print(row.name, row.faces, "best", row.best, bestExtra);
+    print(row.name, row.faces, "best-pairs", row.bestWithoutSpectral, "kept " + row.bestWithoutSpectral.pins);
+    if (row.best.error.empty() && row.bestWithoutSpectral.error.empty() && row.bestWithoutSpectral.seconds > 0.0) {
+      std::printf("%-34s %7s %-18s time best / best-pairs = %.2f\n", "", "", "",
+                  row.best.seconds / row.bestWithoutSpectral.seconds);
+    }
+    std::fflush(stdout);
   }
   std::printf(
       "\nOur earlier figures (issue 19, before this change): isometric L2/Linf three_peaks 2.96/12.0, mushroom\n"
