@@ -41,9 +41,11 @@
 // boundary's 3D diameter) lies at (0, 0) and on the +x axis, like the pinned maps, and scaled so
 // that its (absolute) area equals the 3D area. The energy reported is that of the placed map.
 //
-// Cost (this machine, 2 threads): one analysis + factorization of the unpinned form, about that of a
-// pinned solve, plus `iterations` back-substitutions and Rayleigh quotients (each a few percent of
-// the factorization); see bench/flatten_quality_bench.cpp for iteration counts on the shared meshes.
+// Cost (this machine, 2 threads; bench/flatten_quality_bench.cpp): one analysis + factorization of
+// the grounded form, about that of a pinned solve, plus `iterations` back-substitutions and energy
+// evaluations. The 250 k-face scroll sheet: 7 steps, flatten() 1.50 s against 0.96-1.13 s for one
+// pin pair; Best 3.93 s with the spectral candidate, 3.06 s without (1.28x). The shared disk meshes
+// take 2-25 steps (developable ones 2).
 
 #include <algorithm>
 #include <chrono>

@@ -58,8 +58,8 @@ struct LscmOptions {
   /// later candidate wins only when lower by more than a relative 1e-9, so near-ties go to the
   /// earlier one). lscmFromAngles() treats Best and Spectral as Farthest3d (one solve).
   LscmPins pinChoice = LscmPins::Best;
-  /// Best on a mesh with more faces than this solves only the first three candidates
-  /// (Farthest3d, Geodesic, ArcHalfway): each candidate costs a factorization (≈ 0.4 s at 100 k
+  /// Best on a mesh with more faces than this solves only the first three pin candidates
+  /// (Farthest3d, Geodesic, ArcHalfway) and the spectral map: each candidate costs a factorization (≈ 0.4 s at 100 k
   /// faces, ≈ 5 s at 1 M on this machine; all eleven cost ≈ 5 s at 100 k).
   std::size_t bestAllCandidatesMaxFaces = 50000;
   /// Best also solves the spectral map, as its last candidate (so near-ties go to a pin pair); an
