@@ -248,10 +248,25 @@ private:
         m_localDone.push_back(c);
         if (m_abort) return;
       }
+    } catch (const Error& e) {
+      // Named as another rank's failure is: the rank and the unit it held.
+      std::lock_guard<std::mutex> lock(m_mutex);
+      m_localError = std::make_exception_ptr(Error(e.status(), heldPrefixLocked(0) + e.what()));
     } catch (...) {
       std::lock_guard<std::mutex> lock(m_mutex);
       m_localError = std::current_exception();
     }
+  }
+
+  // "rank R, unit K (tile rows a-b): " for the unit rank R holds ("rank R: " when none). Caller
+  // holds m_mutex.
+  std::string heldPrefixLocked(int rank) const {
+    const int held = m_held[std::size_t(rank)];
+    return "rank " + std::to_string(rank) +
+           (held >= 0 ? ", unit " + std::to_string(held) + " (tile rows " + std::to_string(m_plan.row0(held)) + "-" +
+                            std::to_string(m_plan.row1(held) - 1) + ")"
+                      : std::string()) +
+           ": ";
   }
 
   void addTile(std::vector<char> bytes) {
@@ -312,17 +327,12 @@ private:
     int code = int(Status::Internal);
     std::memcpy(&code, bytes.data(), std::min(bytes.size(), sizeof code));
     const std::string message(bytes.begin() + std::ptrdiff_t(std::min(bytes.size(), sizeof code)), bytes.end());
-    int held;
+    std::string prefix;
     {
       std::lock_guard<std::mutex> lock(m_mutex);
-      held = m_held[std::size_t(from)];
+      prefix = heldPrefixLocked(from);
     }
-    throwWithStatus(
-        code, "rank " + std::to_string(from) +
-                  (held >= 0 ? ", unit " + std::to_string(held) + " (tile rows " + std::to_string(m_plan.row0(held)) +
-                                   "-" + std::to_string(m_plan.row1(held) - 1) + ")"
-                             : std::string()) +
-                  ": " + message);
+    throwWithStatus(code, prefix + message);
   }
 
   void report(std::chrono::steady_clock::time_point t0, long long totalTiles) {

@@ -17,6 +17,7 @@
 
 #include "cli_runner.hpp"
 #include "test_support.hpp"
+#include "zarr_http_server.hpp"
 
 using namespace unfurl;
 namespace fs = std::filesystem;
@@ -226,6 +227,41 @@ TEST_F(MpiRender, TheJsonSummaryCountsTheChunkBytesTheRanksFetched) {
   EXPECT_GT(number("unit_seconds_mean"), 0.0) << mpi.out;
   EXPECT_GE(number("unit_seconds_max"), number("unit_seconds_mean")) << mpi.out;
   EXPECT_GE(number("coordinator_seconds_per_unit"), 0.0) << mpi.out;
+}
+
+// A volume served over HTTP whose chunks fail (HTTP 500 after every retry): the unit and the job
+// fail naming the URL and the key, no output appears (a zarr output keeps only its resumable
+// partial store), and once the server recovers --resume finishes it with the bytes of a local run.
+TEST_F(MpiRender, AChunkThatCannotBeFetchedFailsTheJobNamingTheUrlAndKey) {
+  test::TempDir dir;
+  const RunResult ingest = runCli("ingest " + quote((s_dir->path() / "volume.vdb").string()) + " -q -o " +
+                                  quote((dir / "volume.zarr").string()) + " --chunks 32");
+  ASSERT_EQ(ingest.code, 0) << ingest.err;
+  test::ZarrHttpServer server(dir.path());
+  server.configure({{"fault", "500"}, {"count", -1}, {"match", "/0/1/"}});  // chunks only, not the metadata
+  const std::string segment = quote((s_dir->path() / "segments" / "segment_00.obj").string());
+  const std::string args =
+      "render --volume " + quote(server.url("volume.zarr")) + " --mesh " + segment + " --tile 64 -q -o ";
+  for (const char* name : {"x.tif", "x.zarr"}) {
+    SCOPED_TRACE(name);
+    const RunResult r = runMpi(2, args + quote((dir / name).string()));
+    EXPECT_EQ(r.code, 4) << r.err;  // an I/O error
+    EXPECT_NE(r.err.find("http://127.0.0.1:"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("/0/1/"), std::string::npos) << r.err;    // the chunk's key
+    EXPECT_NE(r.err.find(", unit "), std::string::npos) << r.err;  // the unit it failed
+    EXPECT_FALSE(fs::exists(dir / name));
+  }
+  EXPECT_TRUE(fs::exists(dir / "x.zarr.partial-units"));
+  server.configure({{"fault", "none"}});
+  const RunResult resumed = runMpi(2, args + quote((dir / "x.zarr").string()) + " --resume");
+  ASSERT_EQ(resumed.code, 0) << resumed.err;
+  const RunResult local = runCli("render --volume " + quote((dir / "volume.zarr").string()) + " --mesh " + segment +
+                                 " --tile 64 -q -o " + quote((dir / "local" / "x.zarr").string()));
+  ASSERT_EQ(local.code, 0) << local.err;
+  // The store's metadata names the volume (a URL here, a folder there): compare the chunks.
+  auto want = filesUnder(dir / "local" / "x.zarr"), got = filesUnder(dir / "x.zarr");
+  want.erase(".zattrs"), got.erase(".zattrs");
+  EXPECT_TRUE(got == want) << got.size() << " vs " << want.size() << " files";
 }
 
 TEST_F(MpiRender, TheJsonSummaryCountsTheWholeRender) {
