@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "lscm_test_meshes.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/flatten.hpp"
@@ -17,6 +18,8 @@
 #include "unfurl/segment/io.hpp"
 
 namespace {
+
+using namespace unfurl::test::lscm;  // the shared test meshes
 
 using unfurl::Vec2d;
 using unfurl::Vec3d;
@@ -29,31 +32,6 @@ LscmOptions spectralOptions() {
   LscmOptions options;
   options.pinChoice = LscmPins::Spectral;
   return options;
-}
-
-/// A planar grid whose interior vertices are moved in the plane by a deterministic jitter.
-Mesh jitteredGrid(int nx, int ny, double h, double jitter) {
-  Mesh mesh = unfurl::test::makeGrid(nx, ny, h);
-  std::mt19937 random(5);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  for (int j = 1; j < ny; ++j) {
-    for (int i = 1; i < nx; ++i) {
-      Vec3d& p = mesh.positions[std::size_t(j * (nx + 1) + i)];
-      p.x += jitter * h * unit(random);
-      p.y += jitter * h * unit(random);
-    }
-  }
-  return mesh;
-}
-
-/// A cylinder patch of planar rectangles: exactly developable.
-Mesh cylinderPatch(int nu, int nv, double radius, double angle, double height) {
-  Mesh mesh = unfurl::test::makeGrid(nu, nv, 1.0);
-  for (Vec3d& p : mesh.positions) {
-    const double theta = 0.3 + angle * p.x / nu, z = height * p.y / nv;
-    p = {radius * std::cos(theta), radius * std::sin(theta), z};
-  }
-  return mesh;
 }
 
 /// A doubly curved, asymmetric patch (not developable).
@@ -78,43 +56,6 @@ double edgeRatioError(const Mesh& mesh, const std::vector<Vec2d>& uv) {
     }
   }
   return worst;
-}
-
-double uvExtent(const std::vector<Vec2d>& uv) {
-  double lo = INFINITY, hi = -INFINITY;
-  for (const Vec2d& p : uv) {
-    lo = std::min({lo, p.x, p.y});
-    hi = std::max({hi, p.x, p.y});
-  }
-  return hi - lo;
-}
-
-/// The mesh with its vertices renumbered (new index = perm[old]), faces shuffled with their
-/// corners rotated (orientation kept), then rotated about two axes and translated.
-Mesh renumberedAndMoved(const Mesh& mesh, std::vector<std::uint32_t>& perm) {
-  const std::size_t n = mesh.vertexCount();
-  perm.resize(n);
-  for (std::size_t v = 0; v < n; ++v) perm[v] = std::uint32_t(v);
-  std::mt19937 random(11);
-  std::shuffle(perm.begin(), perm.end(), random);
-  Mesh out;
-  out.positions.resize(n);
-  const double c = std::cos(1.1), s = std::sin(1.1);
-  for (std::size_t v = 0; v < n; ++v) {
-    const Vec3d p = mesh.positions[v];
-    Vec3d q{c * p.x - s * p.y, s * p.x + c * p.y, p.z};
-    q = {q.x, c * q.y - s * q.z, s * q.y + c * q.z};
-    out.positions[perm[v]] = q + Vec3d{37.0, -12.5, 250.0};
-  }
-  std::vector<std::size_t> order(mesh.faceCount());
-  for (std::size_t f = 0; f < order.size(); ++f) order[f] = f;
-  std::shuffle(order.begin(), order.end(), random);
-  for (std::size_t k = 0; k < order.size(); ++k) {
-    const auto& t = mesh.faces[order[k]];
-    const int r = int(k % 3);
-    out.faces.push_back({perm[t[r]], perm[t[(r + 1) % 3]], perm[t[(r + 2) % 3]]});
-  }
-  return out;
 }
 
 void expectIsometric(const Mesh& mesh) {

@@ -11,12 +11,15 @@
 #include <string>
 #include <vector>
 
+#include "lscm_test_meshes.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/segment/io.hpp"
 
 namespace {
+
+using namespace unfurl::test::lscm;  // the shared test meshes
 
 using unfurl::Vec2d;
 using unfurl::Vec3d;
@@ -25,39 +28,6 @@ using unfurl::flatten::LscmOptions;
 using unfurl::flatten::LscmPins;
 using unfurl::flatten::LscmResult;
 using unfurl::segment::Mesh;
-
-/// Deterministic value in [-1, 1] from an integer.
-double hashUnit(std::uint32_t k) {
-  std::uint32_t h = k * 2654435761u;
-  h ^= h >> 15;
-  h *= 2246822519u;
-  h ^= h >> 13;
-  return double(h % 20001u) / 10000.0 - 1.0;
-}
-
-/// A planar grid whose interior vertices are moved in the plane (still a valid planar mesh).
-Mesh jitteredGrid(int nx, int ny, double h, double jitter) {
-  Mesh mesh = unfurl::test::makeGrid(nx, ny, h);
-  for (int j = 1; j < ny; ++j) {
-    for (int i = 1; i < nx; ++i) {
-      const std::uint32_t k = std::uint32_t(j * (nx + 1) + i);
-      mesh.positions[k].x += jitter * h * hashUnit(2 * k);
-      mesh.positions[k].y += jitter * h * hashUnit(2 * k + 1);
-    }
-  }
-  return mesh;
-}
-
-/// A cylinder patch: (θ, z) grid, faces counter-clockwise seen from outside. Every grid quad is a
-/// planar rectangle, so the triangle mesh is exactly developable.
-Mesh cylinderPatch(int nu, int nv, double radius, double angle, double height) {
-  Mesh mesh = unfurl::test::makeGrid(nu, nv, 1.0);
-  for (Vec3d& p : mesh.positions) {
-    const double theta = 0.3 + angle * p.x / nu, z = height * p.y / nv;
-    p = {radius * std::cos(theta), radius * std::sin(theta), z};
-  }
-  return mesh;
-}
 
 /// A cone patch with half opening angle `alpha`: (φ, r) grid; each quad spans two generators and
 /// is planar, so the mesh is exactly developable.
@@ -143,15 +113,6 @@ double maxUvDifference(const std::vector<Vec2d>& a, const std::vector<Vec2d>& b)
   double d = 0.0;
   for (std::size_t i = 0; i < a.size(); ++i) d = std::max(d, unfurl::norm(a[i] - b[i]));
   return d;
-}
-
-double uvExtent(const std::vector<Vec2d>& uv) {
-  double lo = INFINITY, hi = -INFINITY;
-  for (const Vec2d& p : uv) {
-    lo = std::min({lo, p.x, p.y});
-    hi = std::max({hi, p.x, p.y});
-  }
-  return hi - lo;
 }
 
 TEST(Lscm, PlanarGridMapsToItselfUpToASimilarity) {
@@ -462,34 +423,6 @@ TEST(Lscm, CancellingThrowsCancelledError) {
 }  // namespace
 
 namespace {
-
-/// The mesh with its vertices renumbered (new index = perm[old]), its faces shuffled and each
-/// face's corners rotated (orientation kept), then rotated about two axes and translated.
-Mesh renumberedAndMoved(const Mesh& mesh, std::vector<std::uint32_t>& perm) {
-  const std::size_t n = mesh.vertexCount();
-  perm.resize(n);
-  for (std::size_t v = 0; v < n; ++v) perm[v] = std::uint32_t(v);
-  std::mt19937 random(11);
-  std::shuffle(perm.begin(), perm.end(), random);
-  Mesh out;
-  out.positions.resize(n);
-  const double c = std::cos(1.1), s = std::sin(1.1);
-  for (std::size_t v = 0; v < n; ++v) {
-    const Vec3d p = mesh.positions[v];
-    Vec3d q{c * p.x - s * p.y, s * p.x + c * p.y, p.z};
-    q = {q.x, c * q.y - s * q.z, s * q.y + c * q.z};
-    out.positions[perm[v]] = q + Vec3d{37.0, -12.5, 250.0};
-  }
-  std::vector<std::size_t> order(mesh.faceCount());
-  for (std::size_t f = 0; f < order.size(); ++f) order[f] = f;
-  std::shuffle(order.begin(), order.end(), random);
-  for (std::size_t k = 0; k < order.size(); ++k) {
-    const auto& t = mesh.faces[order[k]];
-    const int r = int(k % 3);
-    out.faces.push_back({perm[t[r]], perm[t[(r + 1) % 3]], perm[t[(r + 2) % 3]]});
-  }
-  return out;
-}
 
 void expectSamePinChoice(const Mesh& mesh) {
   std::vector<std::uint32_t> perm;

@@ -234,15 +234,8 @@ ZarrImageWriter::ZarrImageWriter(const fs::path& output, int width, int height, 
     for (std::size_t k = 0; k < m.levels.size(); ++k) {
       const Impl::Level& L = m.levels[k];
       Json shape = layers > 0 ? Json{layers, L.height, L.width} : Json{L.height, L.width};
-      writeJson(m.partial / std::to_string(k) / ".zarray", {{"zarr_format", 2},
-                                                            {"shape", shape},
-                                                            {"chunks", chunks},
-                                                            {"dtype", numpyDtype(options.dtype)},
-                                                            {"compressor", compressorJson(options.compression)},
-                                                            {"fill_value", 0},
-                                                            {"order", "C"},
-                                                            {"filters", nullptr},
-                                                            {"dimension_separator", "/"}});
+      writeJson(m.partial / std::to_string(k) / ".zarray",
+                zarrayJson(shape, chunks, options.dtype, options.compression));
       // A level-k pixel is the mean of 2^k × 2^k level-0 pixels: its centre sits (2^k − 1) / 2
       // level-0 pixels from theirs. Layers are not halved.
       const double f = double(1u << k), s = options.pixelSizeUm * f, t = options.pixelSizeUm * (f - 1.0) / 2.0;

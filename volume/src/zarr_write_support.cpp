@@ -81,6 +81,19 @@ std::string randomSuffix() {
   return s;
 }
 
+nlohmann::json zarrayJson(const nlohmann::json& shape, const nlohmann::json& chunks, ZarrDtype dtype,
+                          const ZarrCompression& compression) {
+  return {{"zarr_format", 2},
+          {"shape", shape},
+          {"chunks", chunks},
+          {"dtype", numpyDtype(dtype)},
+          {"compressor", compressorJson(compression)},
+          {"fill_value", 0},
+          {"order", "C"},
+          {"filters", nullptr},
+          {"dimension_separator", "/"}};
+}
+
 nlohmann::json compressorJson(const ZarrCompression& c) {
   if (c.codec == "none") return nullptr;
   return {{"id", "blosc"},

@@ -24,6 +24,9 @@ void writeJson(const std::filesystem::path& path, const nlohmann::json& j);
 std::string randomSuffix();  ///< 8 hex digits
 /// The .zarray "compressor" (null for "none").
 nlohmann::json compressorJson(const ZarrCompression& c);
+/// A Zarr v2 array's .zarray as unfurl writes it: C order, fill 0, no filters, "/" separators.
+nlohmann::json zarrayJson(const nlohmann::json& shape, const nlohmann::json& chunks, ZarrDtype dtype,
+                          const ZarrCompression& compression);
 /// Encodes one whole chunk (Blosc or raw) and writes it atomically; returns the bytes written.
 std::size_t writeChunk(const std::filesystem::path& path, const ZarrCompression& c, std::size_t typeSize,
                        const std::vector<std::uint8_t>& chunk);

@@ -113,15 +113,8 @@ struct ZarrVolumeWriter::Impl {
       const auto& d = levels[k].dims;
       fs::create_directories(partial / std::to_string(k));
       writeJson(partial / std::to_string(k) / ".zarray",
-                {{"zarr_format", 2},
-                 {"shape", {d[2], d[1], d[0]}},
-                 {"chunks", {options.chunks[0], options.chunks[1], options.chunks[2]}},
-                 {"dtype", numpyDtype(options.dtype)},
-                 {"compressor", compressorJson(options.compression)},
-                 {"fill_value", 0},
-                 {"order", "C"},
-                 {"filters", nullptr},
-                 {"dimension_separator", "/"}});
+                zarrayJson({d[2], d[1], d[0]}, {options.chunks[0], options.chunks[1], options.chunks[2]}, options.dtype,
+                           options.compression));
       writeJson(partial / std::to_string(k) / ".zattrs", Json::object());
     }
     Json axes = Json::array();
