@@ -133,6 +133,33 @@ std::vector<int> assignBatchJobs(const std::vector<BatchJob>& jobs, int ranks, d
     owner[i] = int(least - load.begin());
     *least += estimates[i];
   }
+  // Then, while it shortens the batch, one whole job of the busiest rank is split instead (every
+  // rank then carries 1/ranks of it): the makespan is the busiest rank's whole jobs plus the
+  // split jobs' share. 7 jobs of sizes 1, 1, 1, 1, 1, 1, 0.5 on 2 ranks: 3.5 against 3 → the 0.5
+  // job split: 3.25 each.
+  double splitShare = 0.0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    if (owner[i] < 0) splitShare += estimates[i] / double(load.size());
+  }
+  for (;;) {
+    const int busiest = int(std::max_element(load.begin(), load.end()) - load.begin());
+    const double makespan = load[std::size_t(busiest)] + splitShare;
+    double best = makespan;
+    std::size_t bestJob = jobs.size();
+    for (std::size_t i : whole) {
+      if (owner[i] != busiest || jobs[i].split == false) continue;
+      double others = load[std::size_t(busiest)] - estimates[i];
+      for (std::size_t r = 0; r < load.size(); ++r) {
+        if (int(r) != busiest) others = std::max(others, load[r]);
+      }
+      const double candidate = others + splitShare + estimates[i] / double(load.size());
+      if (candidate < best) best = candidate, bestJob = i;
+    }
+    if (bestJob == jobs.size()) break;
+    load[std::size_t(busiest)] -= estimates[bestJob];
+    splitShare += estimates[bestJob] / double(load.size());
+    owner[bestJob] = -1;
+  }
   return owner;
 }
 

@@ -35,8 +35,10 @@ std::vector<BatchJob> readManifest(const std::filesystem::path& path);
 /// is split when the manifest says so or, without "split", when its estimated output (the
 /// segment's 3D area × scale², what a flattening that keeps area gives) is at least
 /// `splitPixels`. The whole jobs go to the ranks largest first, each to the rank with the least
-/// estimated work so far (longest processing time first). `estimates` receives each job's
-/// estimated pixels. \throw what reading a segment throws, naming the job.
+/// estimated work so far (longest processing time first); then, while it shortens the batch (the
+/// busiest rank's whole jobs plus every split job's 1/ranks share), one whole job of the busiest
+/// rank is split instead (never one the manifest says "split": false). `estimates` receives each
+/// job's estimated pixels. \throw what reading a segment throws, naming the job.
 std::vector<int> assignBatchJobs(const std::vector<BatchJob>& jobs, int ranks, double splitPixels,
                                  std::vector<double>& estimates);
 

@@ -50,7 +50,7 @@ const char* kUsage =
     "\"segment\": S,\n"
     "            \"output\": O, \"options\": {\"scale\": 2}, \"split\": true|false}, ...]} (docs/FORMATS.md)\n"
     "\n"
-    "The outputs are byte-identical to `unfurl render`'s for any number of ranks and threads.\n"
+    "The outputs are byte-identical to unfurl's (render, ppm import, merge) for any number of ranks and threads.\n"
     "Exit codes as unfurl's: 0 ok, 2 usage, 3 invalid input, 4 I/O, 5 solver, 6 cancelled, 1 other.\n";
 
 int g_rank = 0, g_ranks = 1;

@@ -7,3 +7,7 @@ target_compile_definitions(mpi_render_test PRIVATE UNFURL_CLI="$<TARGET_FILE:unf
                            UNFURL_MPI_CLI="$<TARGET_FILE:unfurl-mpi>" UNFURL_MPIEXEC="${MPIEXEC_EXECUTABLE}"
                            UNFURL_ZARR_HTTP_SERVER="${PROJECT_SOURCE_DIR}/tests/volume/zarr_http_server.py")
 add_dependencies(mpi_render_test unfurl unfurl-mpi)
+# The batch's assignment of jobs to ranks: plain unit tests of apps/mpi/mpi_batch.cpp (no mpirun).
+unfurl_test(mpi_batch_test LABEL mpi SOURCES mpi_batch_test.cpp ${PROJECT_SOURCE_DIR}/apps/mpi/mpi_batch.cpp
+            LIBS unfurl_cli_common)
+target_include_directories(mpi_batch_test PRIVATE ${PROJECT_SOURCE_DIR}/apps/mpi)
