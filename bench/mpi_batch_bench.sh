@@ -5,14 +5,8 @@
 # were scheduled whole) beside each job whole on one rank, several at once (the default), and the
 # jobs one by one with `unfurl render` (the baseline). Usage: bench/mpi_batch_bench.sh [BUILD_DIR] [SCALE]
 set -euo pipefail
-build=${1:-build}
-scale=${2:-4}
-unfurl=$build/apps/unfurl
-mpi=$build/apps/mpi/unfurl-mpi
-root=""
-[[ $(id -u) == 0 ]] && root="--allow-run-as-root"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+scale=${2:-12}
+source "$(dirname "${BASH_SOURCE[0]}")/mpi_bench_setup.sh"
 "$unfurl" phantom --turns 1.5 --outer-radius 100 --height 80 --segment-width 120 --overlap 20 -q -o "$work/p"
 count=$(ls "$work"/p/segments/*.obj | wc -l)
 manifest() {  # $1: the jobs' "split" field (true, or empty for the default), $2: output folder

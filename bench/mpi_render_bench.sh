@@ -8,14 +8,8 @@
 # ranks fetched per output pixel.
 # Usage: bench/mpi_render_bench.sh [BUILD_DIR] [SCALE]
 set -euo pipefail
-build=${1:-build}
 scale=${2:-12}
-unfurl=$build/apps/unfurl
-mpi=$build/apps/mpi/unfurl-mpi
-root=""
-[[ $(id -u) == 0 ]] && root="--allow-run-as-root"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+source "$(dirname "${BASH_SOURCE[0]}")/mpi_bench_setup.sh"
 "$unfurl" phantom --turns 1.5 --outer-radius 100 --height 80 -q -o "$work/p"
 "$unfurl" ingest "$work/p/volume.vdb" -o "$work/p/volume.zarr" --chunks 64 -q
 field() { grep "\"$1\"" | head -1 | sed 's/.*: //; s/,$//'; }
