@@ -55,13 +55,20 @@ AbfResult solveAnglesAbf(const segment::Mesh& mesh, const AbfOptions& options) {
         SpMat kkt(size, size);
         kkt.setFromTriplets(t.begin(), t.end());  // sums duplicates (a corner in both wheels of one vertex)
         kkt.makeCompressed();
-        const auto assembled = std::chrono::steady_clock::now();
-        timings.assembly += std::chrono::duration<double>(assembled - start).count();
+        auto phase = std::chrono::steady_clock::now();
+        const auto lap = [&phase](double& into) {
+          const auto now = std::chrono::steady_clock::now();
+          into += std::chrono::duration<double>(now - phase).count();
+          phase = now;
+        };
+        timings.assembly += std::chrono::duration<double>(phase - start).count();
         if (!analyzed) {
           lu.analyzePattern(kkt);
           analyzed = true;
+          lap(timings.analysis);
         }
         lu.factorize(kkt);
+        lap(timings.factorization);
         if (lu.info() != Eigen::Success)
           throw SolverError("ABF: sparse LU of the KKT system failed: " + lu.lastErrorMessage());
         Eigen::VectorXd rhs(size);
@@ -70,7 +77,7 @@ AbfResult solveAnglesAbf(const segment::Mesh& mesh, const AbfOptions& options) {
         for (std::size_t i = 0; i < s.c2.size(); ++i) rhs[Eigen::Index(vertexBase + i)] = -s.c2[i];
         const Eigen::VectorXd x = lu.solve(rhs);
         if (lu.info() != Eigen::Success) throw SolverError("ABF: solving the KKT system failed");
-        timings.factorization += std::chrono::duration<double>(std::chrono::steady_clock::now() - assembled).count();
+        lap(timings.solve);
         dAlpha.assign(x.data(), x.data() + corners);
         dLambdaTri.assign(x.data() + triBase, x.data() + vertexBase);
         dLambda2.assign(x.data() + vertexBase, x.data() + n);

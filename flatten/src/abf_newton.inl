@@ -16,12 +16,28 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
   if (!(options.gradientTolerance > 0)) throw InvalidInputError("ABF: gradientTolerance must be positive");
   if (!(options.minAngle > 0 && options.minAngle < 0.1)) throw InvalidInputError("ABF: minAngle must be in (0, 0.1)");
   if (!(options.exactHessianBelow >= 0)) throw InvalidInputError("ABF: exactHessianBelow must be ≥ 0");
-  if (!(options.hessianFloor > 0 && options.hessianFloor <= 1)) throw InvalidInputError("ABF: hessianFloor must be in (0, 1]");
-  const auto start = std::chrono::steady_clock::now();
+  if (!(options.hessianFloor > 0 && options.hessianFloor <= 1))
+    throw InvalidInputError("ABF: hessianFloor must be in (0, 1]");
+  using Clock = std::chrono::steady_clock;
+  const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  const auto start = Clock::now();
   AbfResult result;
   AbfSystem system = buildAbfSystem(mesh, options);
   std::vector<double> hessian, dAlpha, dLambdaTri, dLambda2;
   AbfTimings timings;
+  timings.setup = since(start);
+  // Everything of an iteration but the solve step is evaluation: the loop's time minus the step's.
+  const auto solveTimed = [&](const std::vector<double>& h) {
+    const auto t = Clock::now();
+    try {
+      solveStep(system, h, dAlpha, dLambdaTri, dLambda2, timings);
+    } catch (...) {
+      timings.evaluation -= since(t);
+      throw;
+    }
+    timings.evaluation -= since(t);
+  };
+  const auto phase = Clock::now();
   double gradient = evaluateAbf(system);
   options.progress.report(0.0, stage);
   const auto isTiny = [](double h) { return !(std::abs(h) > 1e-12); };
@@ -35,7 +51,7 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
       abfHessianDiagonal(system, 0.0, hessian);
       if (std::none_of(hessian.begin(), hessian.end(), isTiny)) {
         try {
-          solveStep(system, hessian, dAlpha, dLambdaTri, dLambda2, timings);
+          solveTimed(hessian);
           const double applied = applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
           gradient = evaluateAbf(system);
           accepted = std::isfinite(gradient) && gradient < previous;
@@ -53,7 +69,7 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
     //    residual norm is no merit function for these iterations.)
     if (!accepted) {
       abfHessianDiagonal(system, options.hessianFloor, hessian);
-      solveStep(system, hessian, dAlpha, dLambdaTri, dLambda2, timings);
+      solveTimed(hessian);
       applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
       gradient = evaluateAbf(system);
     }
@@ -68,8 +84,10 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
   result.gradientNorm = gradient;
   result.converged = gradient < options.gradientTolerance;
   result.energy = abfEnergy(system);
+  timings.evaluation += since(phase);
   result.assemblySeconds = timings.assembly;
-  result.factorizationSeconds = timings.factorization;
+  result.factorizationSeconds = timings.analysis + timings.factorization + timings.solve;
+  result.phases = timings;
   finishAbfResult(system, result);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

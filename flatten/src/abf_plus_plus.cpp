@@ -25,6 +25,10 @@ namespace {
 using detail::AbfSystem;
 using detail::AbfTimings;
 
+double secondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 // One face's local piece: up to 6 λ2 rows (plan/wheel of its interior vertices), the 6×6 block
 // M P Mᵀ and the right-hand side M (P r − d C_tri / S).
 struct FaceBlock {
@@ -154,13 +158,17 @@ public:
       });
       for (std::size_t i = 0; i < count; ++i) scatter(blocks[i], values, rhs);
     }
-    const auto assembled = std::chrono::steady_clock::now();
-    timings.assembly += std::chrono::duration<double>(assembled - start).count();
-    if (!m_cholesky.analyzed()) m_cholesky.analyze(m_matrix);
+    timings.assembly += secondsSince(start);
+    if (!m_cholesky.analyzed()) {
+      m_cholesky.analyze(m_matrix);
+      timings.analysis += m_cholesky.analyzeSeconds();
+    }
     m_cholesky.factorize(m_matrix);
+    timings.factorization += m_cholesky.factorizeSeconds();
+    const auto solving = std::chrono::steady_clock::now();
     const Eigen::VectorXd x = m_cholesky.solve(rhs);
     dLambda2.assign(x.data(), x.data() + x.size());
-    timings.factorization += std::chrono::duration<double>(std::chrono::steady_clock::now() - assembled).count();
+    timings.solve += secondsSince(solving);
   }
 
 private:
@@ -200,6 +208,7 @@ AbfResult solveAnglesAbfPlusPlus(const segment::Mesh& mesh, const AbfOptions& op
           dLambda2.clear();
         }
         // Back-substitution per face: q = J2ᵀ δλ2, δλ_tri, δα.
+        const auto start = std::chrono::steady_clock::now();
         dAlpha.resize(3 * s.faces);
         dLambdaTriOut.resize(s.faces);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, s.faces, 4096),
@@ -227,6 +236,7 @@ AbfResult solveAnglesAbfPlusPlus(const segment::Mesh& mesh, const AbfOptions& op
                               for (int k = 0; k < 3; ++k) dAlpha[3 * f + k] = d[k] * (rq[k] - dTri);
                             }
                           });
+        timings.backSubstitution += secondsSince(start);
       });
 }
 

@@ -45,10 +45,9 @@ struct AbfSystem {
   }
 };
 
-/// Seconds spent per phase of the Newton steps.
-struct AbfTimings {
-  double assembly = 0.0, factorization = 0.0;
-};
+/// Seconds spent per phase of the Newton steps; a solve step adds its assembly, analysis,
+/// factorization, solve and back-substitution, the loop the rest.
+using AbfTimings = AbfPhaseSeconds;
 
 /// Topology (interior vertices: every incident edge has two faces), 3D angles, optimal angles φ
 /// and weights; α = φ, multipliers 0. \throw InvalidInputError for a degenerate corner angle.

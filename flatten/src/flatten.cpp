@@ -1,6 +1,7 @@
 #include "unfurl/flatten/flatten.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -177,6 +178,8 @@ struct ComponentResult {
   bool converged = true;
   int iterations = 0;
   double gradientNorm = 0.0, energy = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
+  AbfPhaseSeconds abfPhases;
+  std::array<double, 3> reconstructionPhases{};  ///< assembly, factorization, solve
   std::vector<double> energyHistory;
   std::string isometricStart, isometricSolver, isometricStop, lscmPins;
   LscmSpectralSolve spectral;  ///< of the lscm() run, if it solved the spectral map
@@ -354,10 +357,13 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
       r.gradientNorm = angles.gradientNorm;
       r.energy = angles.energy;
       r.energyHistory = angles.energyHistory;
+      r.abfPhases = angles.phases;
       lscmOpts.progress = progress.sub(0.8, 1.0);
       const auto t0 = std::chrono::steady_clock::now();
-      r.uv = lscmFromAngles(mesh, angles.angles, lscmOpts).uv;
+      LscmResult l = lscmFromAngles(mesh, angles.angles, lscmOpts);
       r.reconstructionSeconds = secondsSince(t0);
+      r.reconstructionPhases = {l.assemblySeconds, l.factorSeconds, l.solveSeconds};
+      r.uv = std::move(l.uv);
       if (angles.converged || !options.fallbackToLscm) return r;
       // Not converged: the map is kept only if it is usable (flip-free, finite); else LSCM.
       char reason[240];
@@ -383,6 +389,7 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
   const auto t0 = std::chrono::steady_clock::now();
   const LscmResult l = lscm(mesh, lscmOpts);
   r.reconstructionSeconds = secondsSince(t0);
+  r.reconstructionPhases = {l.assemblySeconds, l.factorSeconds, l.solveSeconds};
   r.uv = l.uv;
   r.lscmPins = lscmPinsName(l.pinStrategy);
   r.spectral = l.spectral;
@@ -576,6 +583,10 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
     result.energy += cr.energy;
     result.angleSeconds += cr.angleSeconds;
     result.reconstructionSeconds += cr.reconstructionSeconds;
+    result.abfPhases += cr.abfPhases;
+    result.reconstructionAssemblySeconds += cr.reconstructionPhases[0];
+    result.reconstructionFactorSeconds += cr.reconstructionPhases[1];
+    result.reconstructionSolveSeconds += cr.reconstructionPhases[2];
     if (i == 0) result.energyHistory = cr.energyHistory;
     const auto join = [](std::string& into, const std::string& part) {
       if (!part.empty()) into += (into.empty() ? "" : ",") + part;

@@ -29,6 +29,24 @@ struct AbfOptions {
   Progress progress;
 };
 
+/// Where ABF/ABF++'s time went (seconds, summed over Newton iterations; the rest of
+/// AbfResult::seconds is bookkeeping).
+struct AbfPhaseSeconds {
+  double setup = 0.0;             ///< topology, 3D and optimal angles, weights (once)
+  double assembly = 0.0;          ///< the Newton systems (ABF++: the reduced SPD matrix and right-hand side)
+  double analysis = 0.0;          ///< symbolic analysis and fill-reducing ordering (once per pattern)
+  double factorization = 0.0;     ///< numeric factorizations
+  double solve = 0.0;             ///< forward/back substitutions with the factors
+  double backSubstitution = 0.0;  ///< ABF++: δα and δλ_tri from δλ2, face by face
+  double evaluation = 0.0;        ///< residuals, Hessian diagonals, steps (and undone steps), energies
+
+  AbfPhaseSeconds& operator+=(const AbfPhaseSeconds& o) {
+    setup += o.setup, assembly += o.assembly, analysis += o.analysis, factorization += o.factorization;
+    solve += o.solve, backSubstitution += o.backSubstitution, evaluation += o.evaluation;
+    return *this;
+  }
+};
+
 struct AbfResult {
   std::vector<double> angles;         ///< 3 per face (radians), in each face's corner order
   std::vector<double> optimalAngles;  ///< φ, 3 per face
@@ -39,8 +57,10 @@ struct AbfResult {
   std::vector<double> energyHistory;    ///< E after each iteration
   std::vector<double> gradientHistory;  ///< ‖∇L‖∞ after each iteration
   double seconds = 0.0;
-  /// Time spent assembling the Newton systems and factoring/solving them, summed over iterations.
+  /// Time spent assembling the Newton systems and factoring/solving them (analysis, factorization
+  /// and solves), summed over iterations.
   double assemblySeconds = 0.0, factorizationSeconds = 0.0;
+  AbfPhaseSeconds phases;  ///< the finer split of `seconds`
   /// Largest violation of each constraint family at the end (radians / log-ratio).
   double maxTriangleResidual = 0.0, maxVertexResidual = 0.0, maxWheelResidual = 0.0;
 };

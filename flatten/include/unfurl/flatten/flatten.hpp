@@ -117,6 +117,11 @@ struct FlattenResult {
   /// empty otherwise.
   std::vector<segment::Face> orientedFaces;
   double seconds = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
+  /// Summed over components: ABF/ABF++'s split of angleSeconds (AbfResult::phases), and the
+  /// assembly, factorization (with its symbolic analysis) and solves of the LSCM solve in
+  /// reconstructionSeconds (ABF/ABF++'s reconstruction from the angles, LSCM's or a fallback's).
+  AbfPhaseSeconds abfPhases;
+  double reconstructionAssemblySeconds = 0.0, reconstructionFactorSeconds = 0.0, reconstructionSolveSeconds = 0.0;
   std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
   std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing, repairs...)
   /// What ran, per component joined by ",": Isometric's start ("tutte-cotan", "tutte-uniform",
