@@ -3,6 +3,7 @@ unfurl_module(NAME unfurl_flatten
     src/abf.cpp
     src/abf_plus_plus.cpp
     src/abf_system.cpp
+    src/blas_threads.cpp
     src/dependency_info.cpp
     src/error_images.cpp
     src/flatten.cpp

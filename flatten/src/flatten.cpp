@@ -9,6 +9,7 @@
 #include <numeric>
 #include <string>
 
+#include "blas_threads.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/tutte.hpp"
 #include "unfurl/segment/cleanup.hpp"
@@ -444,7 +445,12 @@ Method methodFromName(const std::string& name) {
 FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   given.validate();
+  if (options.blasThreads < -1) {
+    throw InvalidInputError("flatten: blasThreads must be ≥ −1 (0: automatic, −1: the BLAS's own setting)");
+  }
+  const detail::ScopedBlasRequest blas(options.blasThreads);
   FlattenResult result;
+  result.blasLibrary = detail::blasLibrary().name;
   if (options.repair) {
     options.progress.report(0.0, "repairing topology");
     segment::RepairOptions repairOptions = options.repairOptions;
@@ -634,6 +640,7 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
       result.map.max = {std::max(result.map.max.x, p.x), std::max(result.map.max.y, p.y)};
     }
   }
+  result.blasThreads = blas.used();
   result.seconds = secondsSince(start);
   options.progress.report(1.0, "flattened");
   return result;

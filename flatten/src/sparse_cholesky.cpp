@@ -21,13 +21,16 @@
 //     flops/entry (lion head, 16.6 k unknowns: 32 vs 50 ms) and 103 (30 k faces: 0.39 vs 0.53 s
 //     for the solve), supernodal at 177 (100 k faces: 0.45 vs 0.59 s per factorization).
 // So the switch is 150 when an optimized BLAS is loaded (OpenBLAS, MKL, BLIS or ATLAS, recognized
-// by a symbol only they export), and 250 otherwise. The choice is deterministic
+// by a symbol only they export: blas_threads.hpp), and 250 otherwise. The choice is deterministic
 // for a given installation (no timing involved).
+//
+// BLAS threads: every factorization and solve sets the BLAS thread count for its duration
+// (ScopedBlasThreads) to what the calling thread's ScopedBlasRequest asks (FlattenOptions::
+// blasThreads; automatic without one) and restores the previous count after.
 
 #include "sparse_cholesky.hpp"
 
 #include <cholmod.h>
-#include <dlfcn.h>
 
 #include <chrono>
 #include <cstdint>
@@ -35,6 +38,7 @@
 #include <string>
 #include <type_traits>
 
+#include "blas_threads.hpp"
 #include "unfurl/core/error.hpp"
 
 namespace unfurl::flatten::detail {
@@ -46,18 +50,6 @@ using Clock = std::chrono::steady_clock;
 /// with an optimized BLAS and with the reference BLAS (see the top of the file).
 constexpr double kSupernodalSwitchOptimizedBlas = 150.0;
 constexpr double kSupernodalSwitchReferenceBlas = 250.0;
-
-/// Whether the process runs with an optimized BLAS: one of them exports its own query functions.
-bool optimizedBlasLoaded() {
-  static const bool loaded = [] {
-    for (const char* symbol :
-         {"openblas_get_config", "mkl_get_version", "MKL_Get_Version", "bli_info_get_version_str", "ATL_buildinfo"}) {
-      if (dlsym(RTLD_DEFAULT, symbol) != nullptr) return true;
-    }
-    return false;
-  }();
-  return loaded;
-}
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
@@ -180,8 +172,14 @@ struct SparseCholesky::Impl {
   Eigen::Index patternNonzeros = 0;
   std::uint64_t pattern = 0;  // patternHash of the analyzed pattern
   double analyzeSeconds = 0.0, factorizeSeconds = 0.0;
+  int blasThreads = 0;  // of the last factorization or solve
   std::size_t analyses = 0;
   std::size_t factorEntries = 0;
+
+  void noteBlasThreads(int threads) {
+    blasThreads = threads;
+    noteBlasThreadsUsed(threads);
+  }
 
   /// Eigen matrices must be compressed to be viewed; returns `m` or a compressed copy in `copy`.
   template <typename Scalar>
@@ -211,7 +209,8 @@ struct SparseCholesky::Impl {
     switch (kind) {
       case FactorizationKind::Auto:
         c->supernodal = CHOLMOD_AUTO;
-        c->supernodal_switch = optimizedBlasLoaded() ? kSupernodalSwitchOptimizedBlas : kSupernodalSwitchReferenceBlas;
+        c->supernodal_switch =
+            blasLibrary().optimized ? kSupernodalSwitchOptimizedBlas : kSupernodalSwitchReferenceBlas;
         break;
       case FactorizationKind::Supernodal: c->supernodal = CHOLMOD_SUPERNODAL; break;
       case FactorizationKind::Simplicial: c->supernodal = CHOLMOD_SIMPLICIAL; break;
@@ -237,6 +236,8 @@ struct SparseCholesky::Impl {
     const Clock::time_point start = Clock::now();
     cholmod_common* c = common.get();
     factored = false;
+    const ScopedBlasThreads scopedBlas(resolveBlasThreads(blasThreadsRequested(), factor->is_super));
+    noteBlasThreads(scopedBlas.threads());
     cholmod_sparse a = viewLower(m);
     const int ok = cholmod_factorize(&a, factor.get(), c);
     if (c->status == CHOLMOD_NOT_POSDEF) {
@@ -280,6 +281,8 @@ struct SparseCholesky::Impl {
     Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x(rows, cols);
     if (rows == 0 || cols == 0) return x;
     cholmod_dense b = viewDense(data, rows, cols);
+    const ScopedBlasThreads scopedBlas(resolveBlasThreads(blasThreadsRequested(), factor->is_super));
+    noteBlasThreads(scopedBlas.threads());
     DensePtr result(cholmod_solve(CHOLMOD_A, factor.get(), &b, c), DenseDeleter{c});
     if (!result || c->status < CHOLMOD_OK) throwCholmodFailure(*c, "solve");
     const Scalar* r = static_cast<const Scalar*>(result->x);
@@ -337,5 +340,6 @@ double SparseCholesky::factorizeSeconds() const noexcept { return m_impl->factor
 std::size_t SparseCholesky::factorNonzeros() const noexcept { return m_impl->factorEntries; }
 std::size_t SparseCholesky::analyzeCount() const noexcept { return m_impl->analyses; }
 bool SparseCholesky::supernodal() const noexcept { return m_impl->factor && m_impl->factor->is_super; }
+int SparseCholesky::blasThreads() const noexcept { return m_impl->blasThreads; }
 
 }  // namespace unfurl::flatten::detail

@@ -7,7 +7,8 @@
 // unknowns of problems that are complex-linear, like LSCM); an instance solves with the kind of
 // matrix it factored last.
 //
-// Not thread-safe: one instance per thread. CHOLMOD itself may use BLAS threads.
+// Not thread-safe: one instance per thread. CHOLMOD's supernodal factorization and solve use the
+// BLAS, whose thread count is set around each call (blas_threads.hpp).
 
 #include <Eigen/SparseCore>
 #include <complex>
@@ -50,6 +51,8 @@ public:
   std::size_t factorNonzeros() const noexcept;  ///< nnz(L) of the last factorization
   std::size_t analyzeCount() const noexcept;    ///< symbolic analyses done so far
   bool supernodal() const noexcept;             ///< whether the current analysis is supernodal
+  /// BLAS threads the last factorize() or solve() ran with (resolveBlasThreads; 0: not controllable).
+  int blasThreads() const noexcept;
 
 private:
   struct Impl;

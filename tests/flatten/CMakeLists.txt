@@ -7,6 +7,11 @@ endforeach()
 target_include_directories(flatten_sparse_cholesky_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
 target_link_libraries(flatten_sparse_cholesky_test PRIVATE Eigen3::Eigen)
 target_include_directories(flatten_untangle_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
+# BLAS thread control is internal too; its flatten() case uses the bench's scroll sheet.
+unfurl_test(flatten_blas_threads_test LABEL flatten SOURCES blas_threads_test.cpp
+            LIBS unfurl_flatten unfurl_phantom Eigen3::Eigen)
+target_include_directories(flatten_blas_threads_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
+target_link_libraries(flatten_blas_threads_test PRIVATE ${CMAKE_DL_LIBS})
 target_link_libraries(flatten_metrics_test PRIVATE TBB::tbb)
 target_link_libraries(flatten_error_images_test PRIVATE nlohmann_json::nlohmann_json)
 target_link_libraries(flatten_flatten_test PRIVATE TBB::tbb)

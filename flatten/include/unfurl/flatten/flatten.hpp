@@ -88,6 +88,16 @@ struct FlattenOptions {
   bool repair = false;
   /// Options of the repair (its minBoundaryRatio is raised to this struct's minBoundaryRatio).
   segment::RepairOptions repairOptions;
+  /// Threads of the BLAS behind CHOLMOD's factorizations and solves (OpenBLAS, MKL or BLIS, found
+  /// at run time), set around each CHOLMOD call and restored after it, so an embedding
+  /// application's own setting is kept. N > 0: exactly N. 0 (automatic): 1 for simplicial
+  /// factorizations (they do not call the BLAS) and the hardware threads for supernodal ones (the
+  /// BLAS's own default); never TBB's concurrency, so --threads does not change the map.
+  /// −1: leave the BLAS's own count (its environment variable or default; the behaviour before
+  /// this option). Ignored with a BLAS whose threads cannot be set (the reference BLAS, ATLAS).
+  /// A count reproduces its map to the bit; different counts differ by the BLAS's rounding only
+  /// (OpenBLAS's threaded kernels sum in another order: tests/flatten/blas_threads_test.cpp).
+  int blasThreads = 0;
   Progress progress;
 };
 
@@ -122,6 +132,11 @@ struct FlattenResult {
   /// reconstructionSeconds (ABF/ABF++'s reconstruction from the angles, LSCM's or a fallback's).
   AbfPhaseSeconds abfPhases;
   double reconstructionAssemblySeconds = 0.0, reconstructionFactorSeconds = 0.0, reconstructionSolveSeconds = 0.0;
+  /// The BLAS behind CHOLMOD ("openblas-pthreads", "openblas-openmp", "openblas-serial", "mkl",
+  /// "blis", "atlas" or "unknown") and the largest thread count its calls ran with (0: no CHOLMOD
+  /// call, or a BLAS whose threads cannot be set).
+  std::string blasLibrary;
+  int blasThreads = 0;
   std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
   std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing, repairs...)
   /// What ran, per component joined by ",": Isometric's start ("tutte-cotan", "tutte-uniform",

@@ -1,0 +1,145 @@
+// BLAS thread control (see blas_threads.hpp).
+//
+// Automatic choice (FlattenOptions::blasThreads = 0): 1 for simplicial factors (CHOLMOD's
+// simplicial factorization and solves do not call the BLAS); for supernodal ones the machine's
+// hardware threads, the count OpenBLAS, MKL and BLIS start with. It never depends on TBB's
+// concurrency (--threads): OpenBLAS's threaded kernels round differently from its serial ones, and
+// the map must not depend on --threads.
+
+#include "blas_threads.hpp"
+
+#include <dlfcn.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <mutex>
+#include <thread>
+
+namespace unfurl::flatten::detail {
+namespace {
+
+using SetInt = void (*)(int);
+using GetInt = int (*)();
+using SetInt64 = void (*)(std::int64_t);  // BLIS: dim_t is a 64-bit integer by default
+using GetInt64 = std::int64_t (*)();
+
+template <typename F>
+F lookUp(const char* symbol) {
+  return reinterpret_cast<F>(dlsym(RTLD_DEFAULT, symbol));
+}
+
+/// The detected BLAS and its thread functions (one pair set, or none).
+struct Blas {
+  BlasLibrary library;
+  SetInt setInt = nullptr;
+  GetInt getInt = nullptr;
+  SetInt64 setInt64 = nullptr;
+  GetInt64 getInt64 = nullptr;
+
+  int get() const {
+    if (getInt) return getInt();
+    if (getInt64) return int(getInt64());
+    return 0;
+  }
+  void set(int threads) const {
+    if (setInt) setInt(threads);
+    if (setInt64) setInt64(threads);
+  }
+};
+
+const Blas& blas() {
+  static const Blas detected = [] {
+    Blas b;
+    if (lookUp<void*>("openblas_get_config")) {
+      // openblas_get_parallel: 0 sequential build, 1 pthreads, 2 OpenMP.
+      const auto parallel = lookUp<GetInt>("openblas_get_parallel");
+      const int kind = parallel ? parallel() : 1;
+      b.library.name = kind == 0 ? "openblas-serial" : kind == 2 ? "openblas-openmp" : "openblas-pthreads";
+      b.library.optimized = true;
+      if (kind != 0) {
+        b.setInt = lookUp<SetInt>("openblas_set_num_threads");
+        b.getInt = lookUp<GetInt>("openblas_get_num_threads");
+      }
+    } else if (lookUp<void*>("mkl_get_version") || lookUp<void*>("MKL_Get_Version")) {
+      b.library.name = "mkl";
+      b.library.optimized = true;
+      b.setInt = lookUp<SetInt>("mkl_set_num_threads");
+      b.getInt = lookUp<GetInt>("mkl_get_max_threads");
+    } else if (lookUp<void*>("bli_info_get_version_str")) {
+      b.library.name = "blis";
+      b.library.optimized = true;
+      b.setInt64 = lookUp<SetInt64>("bli_thread_set_num_threads");
+      b.getInt64 = lookUp<GetInt64>("bli_thread_get_num_threads");
+    } else if (lookUp<void*>("ATL_buildinfo")) {
+      b.library.name = "atlas";
+      b.library.optimized = true;
+    }
+    const bool pairInt = b.setInt && b.getInt, pairInt64 = b.setInt64 && b.getInt64;
+    if (!pairInt) b.setInt = nullptr, b.getInt = nullptr;
+    if (!pairInt64) b.setInt64 = nullptr, b.getInt64 = nullptr;
+    b.library.controllable = pairInt || pairInt64;
+    return b;
+  }();
+  return detected;
+}
+
+/// Nesting of the scopes over all threads: the outermost saves the count, the last one out restores it.
+struct Nesting {
+  std::mutex mutex;
+  int depth = 0;
+  int original = 0;
+};
+
+Nesting& nesting() {
+  static Nesting n;
+  return n;
+}
+
+thread_local ScopedBlasRequest* t_request = nullptr;
+
+/// The automatic count of a supernodal factorization or solve (see the top of the file).
+int automaticSupernodalThreads() { return int(std::max(1u, std::thread::hardware_concurrency())); }
+
+}  // namespace
+
+const BlasLibrary& blasLibrary() { return blas().library; }
+
+int blasThreadCount() { return blas().library.controllable ? blas().get() : 0; }
+
+ScopedBlasThreads::ScopedBlasThreads(int threads) {
+  const Blas& b = blas();
+  if (threads <= 0 || !b.library.controllable) return;
+  Nesting& n = nesting();
+  const std::lock_guard<std::mutex> lock(n.mutex);
+  m_previous = b.get();
+  if (n.depth++ == 0) n.original = m_previous;
+  if (m_previous != threads) b.set(threads);
+  m_threads = threads;
+}
+
+ScopedBlasThreads::~ScopedBlasThreads() {
+  if (m_threads == 0) return;
+  const Blas& b = blas();
+  Nesting& n = nesting();
+  const std::lock_guard<std::mutex> lock(n.mutex);
+  const int restore = --n.depth == 0 ? n.original : m_previous;
+  if (b.get() != restore) b.set(restore);
+}
+
+int resolveBlasThreads(int requested, bool supernodal) {
+  if (!blas().library.controllable || requested < 0) return 0;
+  if (requested > 0) return requested;
+  return supernodal ? automaticSupernodalThreads() : 1;
+}
+
+ScopedBlasRequest::ScopedBlasRequest(int requested) : m_requested(requested), m_outer(t_request) { t_request = this; }
+
+ScopedBlasRequest::~ScopedBlasRequest() { t_request = m_outer; }
+
+int blasThreadsRequested() noexcept { return t_request ? t_request->requested() : 0; }
+
+void noteBlasThreadsUsed(int threads) noexcept {
+  for (ScopedBlasRequest* r = t_request; r; r = r->m_outer) r->m_used = std::max(r->m_used, threads);
+}
+
+}  // namespace unfurl::flatten::detail
