@@ -60,7 +60,10 @@ int runFlatten(const std::vector<std::string>& arguments) {
       {"repair", 0, "",
        "repair non-manifold, non-orientable, closed or higher-genus input instead of refusing it (splits, "
        "drops and cuts are reported; the output is the repaired mesh)"},
-      {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"}};
+      {"images", 0, "DIR", "write the error images (L2 stretch, area error, angle error) into DIR"},
+      {"blas-threads", 0, "N",
+       "threads of the BLAS behind the sparse factorizations (OpenBLAS, MKL, BLIS; default 0: automatic). Not "
+       "tied to --threads; other counts change the map by rounding only"}};
   specs.insert(specs.end(), kOrientOptions.begin(), kOrientOptions.end());
   Args args("flatten", "MESH --method abf|abfpp|lscm|mm|isometric [options] -o OUT.obj", specs);
   if (!args.parse(arguments, 1, 1)) return kExitOk;
@@ -78,6 +81,9 @@ int runFlatten(const std::vector<std::string>& arguments) {
   options.fallbackToLscm = !args.has("no-fallback");
   options.normalize.alignMainAxis = !args.has("no-align");
   options.repair = args.has("repair");
+  const long long blasThreads = args.integer("blas-threads", 0);
+  if (blasThreads < 0 || blasThreads > 4096) throw UsageError("--blas-threads must be in [0, 4096] (0: automatic)");
+  options.blasThreads = int(blasThreads);
   if (args.has("pins")) {
     const std::string pins = args.value("pins");
     const auto comma = pins.find(',');
@@ -157,6 +163,8 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["flatten_seconds"] = result.seconds;
   j["angle_seconds"] = result.angleSeconds;
   j["reconstruction_seconds"] = result.reconstructionSeconds;
+  j["blas_library"] = result.blasLibrary;
+  j["blas_threads"] = result.blasThreads;
   j["width"] = result.map.max.x - result.map.min.x;
   j["height"] = result.map.max.y - result.map.min.y;
   j["notes"] = result.notes;

@@ -152,6 +152,7 @@ std::string_view optionGroup(std::string_view option) {
       {"compressor", "output"},
       // performance
       {"threads", "performance"},
+      {"blas-threads", "performance"},
       {"tile", "performance"},
       {"cache-mb", "performance"},
       {"cache-dir", "performance"},

@@ -361,6 +361,33 @@ TEST(CliFlatten, LscmPinChoiceSpectralIsAcceptedAndReported) {
   EXPECT_NE(help.out.find("spectral"), std::string::npos) << help.out;
 }
 
+TEST(CliFlatten, BlasThreadsOptionIsAppliedAndReported) {
+  test::TempDir dir;
+  segment::writeObj(dir / "cap.obj", test::makeSphericalCap(10, 12.0, 5.0));
+  const auto flatten = [&](const std::string& extra) {
+    return runCli("flatten " + shellQuote((dir / "cap.obj").string()) + " -o " +
+                  shellQuote((dir / "flat.obj").string()) + " --json" + extra);
+  };
+  const RunResult automatic = flatten("");
+  ASSERT_EQ(automatic.code, 0) << automatic.err;
+  const auto a = nlohmann::json::parse(automatic.out);
+  ASSERT_TRUE(a["blas_library"].is_string());
+  const std::string blas = a["blas_library"];
+  // Only OpenBLAS (threaded), MKL and BLIS can be told a count; the others report 0.
+  const bool controllable = blas == "openblas-pthreads" || blas == "openblas-openmp" || blas == "mkl" || blas == "blis";
+  EXPECT_EQ(a["blas_threads"], controllable ? 1 : 0) << blas;  // a small cap: simplicial factorizations only
+  const RunResult two = flatten(" --blas-threads 2");
+  ASSERT_EQ(two.code, 0) << two.err;
+  const auto t = nlohmann::json::parse(two.out);
+  EXPECT_EQ(t["blas_threads"], controllable ? 2 : 0) << blas;
+  EXPECT_EQ(t["L2"], a["L2"]);
+  const RunResult bad = flatten(" --blas-threads many");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("blas-threads"), std::string::npos) << bad.err;
+  const RunResult help = runCli("flatten --help");
+  EXPECT_NE(help.out.find("--blas-threads"), std::string::npos) << help.out;
+}
+
 TEST(CliFlatten, ClosedMeshExitsWith3AndWritesNothing) {
   test::TempDir dir;
   segment::writeOff(dir / "tet.off", test::makeTetrahedron());
