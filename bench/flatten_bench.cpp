@@ -7,7 +7,12 @@
 //
 //   build/bench/bench_flatten [--max-faces N] [--min-faces N] [--methods abf,abfpp,lscm,isometric,mm]
 //                             [--shared DIR] [--developable 1] [--turns T] [--phantom 1]
+//                             [--blas-threads LIST]
 // --phantom 1 adds the phantom scroll's segments (phantom::makePhantomSegments) first.
+// --blas-threads -1,0,1,2 runs every method once per FlattenOptions::blasThreads value (−1: the
+// BLAS left alone, the behaviour before that option; 0: automatic, the default); the method column
+// then reads e.g. abfpp/b1. User and system seconds are the child's (wait4). ABF/ABF++ rows add a
+// line with the time per phase (AbfPhaseSeconds, the reconstruction's) and the BLAS threads used.
 
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -32,7 +37,11 @@ using namespace unfurl;
 namespace {
 
 struct Row {
-  double seconds = 0, angleSeconds = 0, reconstructionSeconds = 0, rssMb = 0;
+  double seconds = 0, angleSeconds = 0, reconstructionSeconds = 0, rssMb = 0, userSeconds = 0, systemSeconds = 0;
+  flatten::AbfPhaseSeconds phases;
+  double reconstructionPhases[3] = {0, 0, 0};  // assembly, factorization, solve
+  int blasThreads = 0;
+  char blas[32] = {0};
   double l2 = 0, linf = 0, fDeg = 0, e = 0;
   long flips = 0;
   int iterations = 0, converged = 0, fellBack = 0;
@@ -56,7 +65,7 @@ segment::Mesh makeSheet(double targetFaces, bool developable, double turns) {
 
 // Runs one flattening in a child process; the parent gets the row through a pipe and the child's
 // peak RSS from wait4.
-Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
+Row runIsolated(const segment::Mesh& mesh, flatten::Method method, int blasThreads) {
   int fds[2];
   if (pipe(fds) != 0) std::abort();
   const pid_t pid = fork();
@@ -66,11 +75,18 @@ Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
     try {
       flatten::FlattenOptions options;
       options.method = method;
+      options.blasThreads = blasThreads;
       const auto t0 = std::chrono::steady_clock::now();
       const flatten::FlattenResult r = flatten::flatten(mesh, options);
       row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       row.angleSeconds = r.angleSeconds;
       row.reconstructionSeconds = r.reconstructionSeconds;
+      row.phases = r.abfPhases;
+      row.reconstructionPhases[0] = r.reconstructionAssemblySeconds;
+      row.reconstructionPhases[1] = r.reconstructionFactorSeconds;
+      row.reconstructionPhases[2] = r.reconstructionSolveSeconds;
+      row.blasThreads = r.blasThreads;
+      std::snprintf(row.blas, sizeof row.blas, "%s", r.blasLibrary.c_str());
       row.iterations = r.iterations;
       row.converged = r.converged;
       row.fellBack = r.fellBack;
@@ -97,12 +113,14 @@ Row runIsolated(const segment::Mesh& mesh, flatten::Method method) {
   rusage usage{};
   wait4(pid, &status, 0, &usage);
   row.rssMb = double(usage.ru_maxrss) / 1024.0;
+  row.userSeconds = double(usage.ru_utime.tv_sec) + 1e-6 * double(usage.ru_utime.tv_usec);
+  row.systemSeconds = double(usage.ru_stime.tv_sec) + 1e-6 * double(usage.ru_stime.tv_usec);
   return row;
 }
 
 void printHeader() {
-  std::printf("%-30s %-9s %9s %8s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
-              "RSS MB", "angles s", "iter", "L2", "Linf", "F(M) deg²", "E(M)", "flips");
+  std::printf("%-30s %-9s %9s %8s %7s %6s %8s %9s %5s %10s %10s %11s %10s %5s\n", "mesh", "method", "faces", "seconds",
+              "user s", "sys s", "RSS MB", "angles s", "iter", "L2", "Linf", "F(M) deg²", "E(M)", "flips");
 }
 
 void printRow(const char* name, const char* method, std::size_t faces, const Row& r) {
@@ -110,10 +128,23 @@ void printRow(const char* name, const char* method, std::size_t faces, const Row
     std::printf("%-30s %-9s %9zu   failed: %s\n", name, method, faces, r.error);
     return;
   }
-  std::printf("%-30s %-9s %9zu %8.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method, faces,
-              r.seconds, r.rssMb, r.angleSeconds, r.iterations, r.l2, r.linf, r.fDeg, r.e, r.flips,
-              r.fellBack ? "  (fell back to LSCM)" : (r.converged ? "" : "  (not converged)"));
+  std::printf("%-30s %-9s %9zu %8.2f %7.2f %6.2f %8.0f %9.2f %5d %10.6f %10.5f %11.5g %10.3g %5ld%s\n", name, method,
+              faces, r.seconds, r.userSeconds, r.systemSeconds, r.rssMb, r.angleSeconds, r.iterations, r.l2, r.linf,
+              r.fDeg, r.e, r.flips, r.fellBack ? "  (fell back to LSCM)" : (r.converged ? "" : "  (not converged)"));
   if (r.note[0]) std::printf("%30s %s\n", "", r.note);
+  const flatten::AbfPhaseSeconds& p = r.phases;
+  const double newton =
+      p.setup + p.assembly + p.analysis + p.factorization + p.solve + p.backSubstitution + p.evaluation;
+  if (newton > 0) {
+    const double* q = r.reconstructionPhases;
+    std::printf(
+        "%30s angles: setup %.2f, assembly %.2f, analysis %.2f, factorization %.2f, solve %.2f, back-subst %.2f, "
+        "evaluation %.2f, rest %.2f s; reconstruction: assembly %.2f, factorization %.2f, solve %.2f, rest %.2f s; "
+        "rest %.2f s; %s, %d BLAS threads\n",
+        "", p.setup, p.assembly, p.analysis, p.factorization, p.solve, p.backSubstitution, p.evaluation,
+        r.angleSeconds - newton, q[0], q[1], q[2], r.reconstructionSeconds - q[0] - q[1] - q[2],
+        r.seconds - r.angleSeconds - r.reconstructionSeconds, r.blas, r.blasThreads);
+  }
 }
 
 }  // namespace
@@ -126,6 +157,7 @@ int main(int argc, char** argv) {
   bool phantom = false;
   double turns = 1.5;
   std::filesystem::path shared = "../shared/data";
+  std::string blasList = "0";
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--min-faces")) minFaces = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--developable")) developable = std::atoi(argv[i + 1]) != 0;
@@ -134,7 +166,19 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--max-faces")) maxFaces = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--methods")) methods = argv[i + 1];
     if (!std::strcmp(argv[i], "--shared")) shared = argv[i + 1];
+    if (!std::strcmp(argv[i], "--blas-threads")) blasList = argv[i + 1];
   }
+  std::vector<int> blasSettings;
+  std::stringstream bs(blasList);
+  for (std::string b; std::getline(bs, b, ',');) blasSettings.push_back(std::atoi(b.c_str()));
+  // One row per method and BLAS setting; the setting is named only when several are compared.
+  const auto runAll = [&](const char* name, const segment::Mesh& mesh, flatten::Method m) {
+    for (const int b : blasSettings) {
+      const std::string label = blasSettings.size() > 1 ? std::string(flatten::methodName(m)) + "/b" + std::to_string(b)
+                                                        : flatten::methodName(m);
+      printRow(name, label.c_str(), mesh.faceCount(), runIsolated(mesh, m, b));
+    }
+  };
   std::vector<flatten::Method> list;
   std::stringstream ss(methods);
   for (std::string m; std::getline(ss, m, ',');) list.push_back(flatten::methodFromName(m));
@@ -143,10 +187,7 @@ int main(int argc, char** argv) {
   if (phantom) {  // the phantom scroll's segments (developable, 3 turns), as `unfurl phantom` cuts them
     const phantom::SpiralSheet sheet{phantom::SpiralSheetParams{}};
     for (const phantom::PhantomSegment& seg : phantom::makePhantomSegments(sheet)) {
-      for (flatten::Method m : list) {
-        printRow(("phantom " + seg.name).c_str(), flatten::methodName(m), seg.mesh.faceCount(),
-                 runIsolated(seg.mesh, m));
-      }
+      for (flatten::Method m : list) runAll(("phantom " + seg.name).c_str(), seg.mesh, m);
     }
   }
   for (double faces : {1.0e4, 1.0e5, 1.0e6}) {
@@ -166,14 +207,13 @@ int main(int argc, char** argv) {
                     mesh.faceCount());
         continue;
       }
-      printRow(name, flatten::methodName(m), mesh.faceCount(), runIsolated(mesh, m));
+      runAll(name, mesh, m);
     }
   }
   const auto lion = shared / "meshes" / "disk" / "cgal_lion-head.off";
   if (std::filesystem::exists(lion)) {
     const segment::Mesh mesh = segment::readMesh(lion).mesh;
-    for (flatten::Method m : list)
-      printRow("cgal_lion-head.off", flatten::methodName(m), mesh.faceCount(), runIsolated(mesh, m));
+    for (flatten::Method m : list) runAll("cgal_lion-head.off", mesh, m);
   } else {
     std::printf("(%s not found: lion-head row skipped)\n", lion.c_str());
   }
