@@ -29,6 +29,7 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
   // Everything of an iteration but the solve step is evaluation: the loop's time minus the step's.
   const auto solveTimed = [&](const std::vector<double>& h) {
     const auto t = Clock::now();
+    ++timings.systems;
     try {
       solveStep(system, h, dAlpha, dLambdaTri, dLambda2, timings);
     } catch (...) {

@@ -39,10 +39,13 @@ struct AbfPhaseSeconds {
   double solve = 0.0;             ///< forward/back substitutions with the factors
   double backSubstitution = 0.0;  ///< ABF++: δα and δλ_tri from δλ2, face by face
   double evaluation = 0.0;        ///< residuals, Hessian diagonals, steps (and undone steps), energies
+  /// Newton systems assembled and solved (ABF++: numeric factorizations), rejected exact-Hessian
+  /// steps included: `iterations` or more.
+  int systems = 0;
 
   AbfPhaseSeconds& operator+=(const AbfPhaseSeconds& o) {
     setup += o.setup, assembly += o.assembly, analysis += o.analysis, factorization += o.factorization;
-    solve += o.solve, backSubstitution += o.backSubstitution, evaluation += o.evaluation;
+    solve += o.solve, backSubstitution += o.backSubstitution, evaluation += o.evaluation, systems += o.systems;
     return *this;
   }
 };
