@@ -36,6 +36,11 @@ struct Blas {
   SetInt64 setInt64 = nullptr;
   GetInt64 getInt64 = nullptr;
 
+  // The OpenMP runtime (libgomp, libomp) when one is loaded: SuiteSparse built with OpenMP (Debian's)
+  // runs loops of CHOLMOD's supernodal factorization on a thread count fixed at its build.
+  SetInt setOmpLevels = nullptr;
+  GetInt getOmpLevels = nullptr;
+
   int get() const {
     if (getInt) return getInt();
     if (getInt64) return int(getInt64());
@@ -74,6 +79,9 @@ const Blas& blas() {
       b.library.name = "atlas";
       b.library.optimized = true;
     }
+    b.setOmpLevels = lookUp<SetInt>("omp_set_max_active_levels");
+    b.getOmpLevels = lookUp<GetInt>("omp_get_max_active_levels");
+    if (!b.setOmpLevels || !b.getOmpLevels) b.setOmpLevels = nullptr, b.getOmpLevels = nullptr;
     const bool pairInt = b.setInt && b.getInt, pairInt64 = b.setInt64 && b.getInt64;
     if (!pairInt) b.setInt = nullptr, b.getInt = nullptr;
     if (!pairInt64) b.setInt64 = nullptr, b.getInt64 = nullptr;
@@ -88,6 +96,8 @@ struct Nesting {
   std::mutex mutex;
   int depth = 0;
   int original = 0;
+  int serialDepth = 0;  // scopes of one thread, which also keep OpenMP regions on their thread
+  int originalLevels = 0;
 };
 
 Nesting& nesting() {
@@ -115,6 +125,13 @@ ScopedBlasThreads::ScopedBlasThreads(int threads) {
   if (n.depth++ == 0) n.original = m_previous;
   if (m_previous != threads) b.set(threads);
   m_threads = threads;
+  // One thread: OpenMP regions run on the calling thread only (no active level allowed), so
+  // CHOLMOD's own OpenMP loops do not start (and spin) threads either.
+  if (threads == 1 && b.setOmpLevels) {
+    if (n.serialDepth++ == 0) n.originalLevels = b.getOmpLevels();
+    b.setOmpLevels(0);
+    m_serial = true;
+  }
 }
 
 ScopedBlasThreads::~ScopedBlasThreads() {
@@ -124,6 +141,7 @@ ScopedBlasThreads::~ScopedBlasThreads() {
   const std::lock_guard<std::mutex> lock(n.mutex);
   const int restore = --n.depth == 0 ? n.original : m_previous;
   if (b.get() != restore) b.set(restore);
+  if (m_serial && --n.serialDepth == 0) b.setOmpLevels(n.originalLevels);
 }
 
 int resolveBlasThreads(int requested, bool supernodal) {

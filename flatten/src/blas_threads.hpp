@@ -11,6 +11,7 @@
 // OpenMP setting), so SparseCholesky sets it only around each of its CHOLMOD calls and restores
 // the previous value after: an embedding application keeps its own setting. Scopes may nest and
 // overlap across threads; when the last one ends, the count the first one found is restored.
+// The same holds for OpenMP's max-active-levels, which a scope of one thread sets to 0.
 
 #include <string>
 
@@ -32,6 +33,9 @@ const BlasLibrary& blasLibrary();
 int blasThreadCount();
 
 /// Sets the BLAS thread count to `threads` for its lifetime and restores the previous count after.
+/// threads = 1 also keeps OpenMP parallel regions on their calling thread (omp_set_max_active_levels
+/// (0), restored after) when an OpenMP runtime is loaded: CHOLMOD built with OpenMP runs loops of
+/// its supernodal factorization on a thread count fixed at its build (Debian's SuiteSparse 5.12).
 /// threads ≤ 0, or a BLAS that cannot be controlled: nothing is changed.
 class ScopedBlasThreads {
 public:
@@ -44,6 +48,7 @@ public:
 private:
   int m_threads = 0;
   int m_previous = 0;
+  bool m_serial = false;  // OpenMP regions kept on their thread
 };
 
 /// The thread count of one CHOLMOD call for FlattenOptions::blasThreads = `requested`: requested

@@ -95,6 +95,32 @@ TEST(BlasThreads, ScopedSetterSetsTheCountAndRestoresThePreviousOne) {
   blas.set(embedder);
 }
 
+// One thread also keeps OpenMP regions (CHOLMOD's own loops) on the calling thread; restored after.
+TEST(BlasThreads, OneThreadAlsoSerializesOpenMpRegionsForItsScopeOnly) {
+  const OpenBlas blas;
+  SKIP_WITHOUT_THREADED_OPENBLAS(blas);
+  using Get = int (*)();
+  const auto levels = reinterpret_cast<Get>(dlsym(RTLD_DEFAULT, "omp_get_max_active_levels"));
+  if (!levels) GTEST_SKIP() << "no OpenMP runtime in this process";
+  const int before = levels();
+  ASSERT_GT(before, 0);
+  {
+    const ScopedBlasThreads two(2);
+    EXPECT_EQ(levels(), before);
+    {
+      const ScopedBlasThreads one(1);
+      EXPECT_EQ(levels(), 0);
+      {
+        const ScopedBlasThreads nested(1);
+        EXPECT_EQ(levels(), 0);
+      }
+      EXPECT_EQ(levels(), 0);
+    }
+    EXPECT_EQ(levels(), before);
+  }
+  EXPECT_EQ(levels(), before);
+}
+
 TEST(BlasThreads, AutomaticIsOneForSimplicialFactorsAndExplicitCountsAreKept) {
   if (!blasLibrary().controllable) {
     EXPECT_EQ(flatten::detail::resolveBlasThreads(0, false), 0);

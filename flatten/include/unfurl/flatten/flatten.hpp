@@ -90,7 +90,8 @@ struct FlattenOptions {
   segment::RepairOptions repairOptions;
   /// Threads of the BLAS behind CHOLMOD's factorizations and solves (OpenBLAS, MKL or BLIS, found
   /// at run time), set around each CHOLMOD call and restored after it, so an embedding
-  /// application's own setting is kept. N > 0: exactly N. 0 (automatic): 1 for simplicial
+  /// application's own setting is kept. N > 0: exactly N; 1 also keeps CHOLMOD's own OpenMP loops
+  /// (SuiteSparse built with OpenMP, as Debian's) on the calling thread. 0 (automatic): 1 for simplicial
   /// factorizations (they do not call the BLAS) and the hardware threads for supernodal ones (the
   /// BLAS's own default); never TBB's concurrency, so --threads does not change the map.
   /// −1: leave the BLAS's own count (its environment variable or default; the behaviour before
