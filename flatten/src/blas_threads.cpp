@@ -1,10 +1,19 @@
 // BLAS thread control (see blas_threads.hpp).
 //
-// Automatic choice (FlattenOptions::blasThreads = 0): 1 for simplicial factors (CHOLMOD's
-// simplicial factorization and solves do not call the BLAS); for supernodal ones the machine's
-// hardware threads, the count OpenBLAS, MKL and BLIS start with. It never depends on TBB's
-// concurrency (--threads): OpenBLAS's threaded kernels round differently from its serial ones, and
-// the map must not depend on --threads.
+// Automatic choice (FlattenOptions::blasThreads = 0): 1 thread for every factor, the measured best
+// on this 2-core machine. Simplicial factors never call the BLAS; for supernodal ones, ABF++ on the
+// 1 M-face scroll sheet of bench/flatten_bench.cpp (Debian's OpenBLAS 0.3.21 pthreads behind
+// CHOLMOD 3.0.14 of SuiteSparse 5.12, which also runs OpenMP loops in its supernodal
+// factorization; an idle machine, wall / user / sys seconds, two runs each):
+//   BLAS and OpenMP left alone (before this option, blasThreads = −1): 20.6 / 20.1 / 12.5
+//   2 BLAS threads:                                                  20.3–20.7 / 20.0 / 12.3
+//   1 BLAS thread, CHOLMOD's OpenMP loops on the calling thread too:   18.4–18.5 / 14.4 / 4.6
+// The two factorizations of the reduced system take 8.1 s on one thread against 9.7–10.1 s on two:
+// its fronts are small (a 2D mesh: METIS separators of ~10³ columns), and the second thread mostly
+// spins (the system time) and takes the core from TBB's assembly and the reconstruction. One
+// thread also never depends on TBB's concurrency (--threads) or on the machine's core count:
+// OpenBLAS's threaded kernels round differently from its serial ones, and the map must not depend
+// on --threads.
 
 #include "blas_threads.hpp"
 
@@ -13,7 +22,6 @@
 #include <algorithm>
 #include <cstdint>
 #include <mutex>
-#include <thread>
 
 namespace unfurl::flatten::detail {
 namespace {
@@ -107,9 +115,6 @@ Nesting& nesting() {
 
 thread_local ScopedBlasRequest* t_request = nullptr;
 
-/// The automatic count of a supernodal factorization or solve (see the top of the file).
-int automaticSupernodalThreads() { return int(std::max(1u, std::thread::hardware_concurrency())); }
-
 }  // namespace
 
 const BlasLibrary& blasLibrary() { return blas().library; }
@@ -144,10 +149,9 @@ ScopedBlasThreads::~ScopedBlasThreads() {
   if (m_serial && --n.serialDepth == 0) b.setOmpLevels(n.originalLevels);
 }
 
-int resolveBlasThreads(int requested, bool supernodal) {
+int resolveBlasThreads(int requested) {
   if (!blas().library.controllable || requested < 0) return 0;
-  if (requested > 0) return requested;
-  return supernodal ? automaticSupernodalThreads() : 1;
+  return requested > 0 ? requested : 1;  // automatic: measured (see the top of the file)
 }
 
 ScopedBlasRequest::ScopedBlasRequest(int requested) : m_requested(requested), m_outer(t_request) { t_request = this; }

@@ -52,9 +52,9 @@ private:
 };
 
 /// The thread count of one CHOLMOD call for FlattenOptions::blasThreads = `requested`: requested
-/// itself if > 0; 0 (automatic): the rule of blas_threads.cpp for a supernodal or simplicial
-/// factor; −1, or a BLAS that cannot be controlled: 0 (leave the count alone).
-int resolveBlasThreads(int requested, bool supernodal);
+/// itself if > 0; 0 (automatic): 1 (measured: blas_threads.cpp); −1, or a BLAS that cannot be
+/// controlled: 0 (leave the count alone).
+int resolveBlasThreads(int requested);
 
 /// For its lifetime, the calling thread's CHOLMOD calls (SparseCholesky) use the BLAS thread count
 /// `requested` (as FlattenOptions::blasThreads; without a scope: 0, automatic), and used() reports

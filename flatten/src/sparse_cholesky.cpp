@@ -236,7 +236,7 @@ struct SparseCholesky::Impl {
     const Clock::time_point start = Clock::now();
     cholmod_common* c = common.get();
     factored = false;
-    const ScopedBlasThreads scopedBlas(resolveBlasThreads(blasThreadsRequested(), factor->is_super));
+    const ScopedBlasThreads scopedBlas(resolveBlasThreads(blasThreadsRequested()));
     noteBlasThreads(scopedBlas.threads());
     cholmod_sparse a = viewLower(m);
     const int ok = cholmod_factorize(&a, factor.get(), c);
@@ -281,7 +281,7 @@ struct SparseCholesky::Impl {
     Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x(rows, cols);
     if (rows == 0 || cols == 0) return x;
     cholmod_dense b = viewDense(data, rows, cols);
-    const ScopedBlasThreads scopedBlas(resolveBlasThreads(blasThreadsRequested(), factor->is_super));
+    const ScopedBlasThreads scopedBlas(resolveBlasThreads(blasThreadsRequested()));
     noteBlasThreads(scopedBlas.threads());
     DensePtr result(cholmod_solve(CHOLMOD_A, factor.get(), &b, c), DenseDeleter{c});
     if (!result || c->status < CHOLMOD_OK) throwCholmodFailure(*c, "solve");

@@ -121,18 +121,15 @@ TEST(BlasThreads, OneThreadAlsoSerializesOpenMpRegionsForItsScopeOnly) {
   EXPECT_EQ(levels(), before);
 }
 
-TEST(BlasThreads, AutomaticIsOneForSimplicialFactorsAndExplicitCountsAreKept) {
+TEST(BlasThreads, AutomaticIsOneAndExplicitCountsAreKept) {
   if (!blasLibrary().controllable) {
-    EXPECT_EQ(flatten::detail::resolveBlasThreads(0, false), 0);
-    EXPECT_EQ(flatten::detail::resolveBlasThreads(2, true), 0);
+    EXPECT_EQ(flatten::detail::resolveBlasThreads(0), 0);
+    EXPECT_EQ(flatten::detail::resolveBlasThreads(2), 0);
     GTEST_SKIP() << "the BLAS (" << blasLibrary().name << ") has no thread control: every count resolves to 0";
   }
-  EXPECT_EQ(flatten::detail::resolveBlasThreads(0, false), 1);
-  EXPECT_GE(flatten::detail::resolveBlasThreads(0, true), 1);
-  for (const bool supernodal : {false, true}) {
-    EXPECT_EQ(flatten::detail::resolveBlasThreads(3, supernodal), 3);
-    EXPECT_EQ(flatten::detail::resolveBlasThreads(-1, supernodal), 0);  // leave the BLAS alone
-  }
+  EXPECT_EQ(flatten::detail::resolveBlasThreads(0), 1);
+  EXPECT_EQ(flatten::detail::resolveBlasThreads(3), 3);
+  EXPECT_EQ(flatten::detail::resolveBlasThreads(-1), 0);  // leave the BLAS alone
 }
 
 // The supernodal factorization and solve run their dense blocks in the BLAS. OpenBLAS's threaded
@@ -189,8 +186,8 @@ double largestDistance(const std::vector<Vec2d>& a, const std::vector<Vec2d>& b)
   return d;
 }
 
-// The setting is reported; automatic and −1 (the BLAS left alone) too; −2 is refused. A 10 k-face
-// sheet: its factorizations are simplicial, so the automatic count is the simplicial one.
+// The setting is reported; automatic (1) and −1 (the BLAS left alone: 0) too; −2 is refused. A
+// 10 k-face sheet: its factorizations are simplicial, which do not call the BLAS.
 TEST(FlattenBlasThreads, TheSettingAndTheBlasAreReported) {
   const segment::Mesh mesh = scrollSheet(1.0e4);
   const bool controllable = blasLibrary().controllable;

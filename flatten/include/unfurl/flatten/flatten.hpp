@@ -91,9 +91,10 @@ struct FlattenOptions {
   /// Threads of the BLAS behind CHOLMOD's factorizations and solves (OpenBLAS, MKL or BLIS, found
   /// at run time), set around each CHOLMOD call and restored after it, so an embedding
   /// application's own setting is kept. N > 0: exactly N; 1 also keeps CHOLMOD's own OpenMP loops
-  /// (SuiteSparse built with OpenMP, as Debian's) on the calling thread. 0 (automatic): 1 for simplicial
-  /// factorizations (they do not call the BLAS) and the hardware threads for supernodal ones (the
-  /// BLAS's own default); never TBB's concurrency, so --threads does not change the map.
+  /// (SuiteSparse built with OpenMP, as Debian's) on the calling thread. 0 (automatic): 1, the
+  /// measured best (blas_threads.cpp: ABF++ at 1 M faces 18.4 s against 20.6 s with the BLAS's own
+  /// 2 threads, 4.6 s of system time against 12.5); it never follows --threads, so --threads does
+  /// not change the map.
   /// −1: leave the BLAS's own count (its environment variable or default; the behaviour before
   /// this option). Ignored with a BLAS whose threads cannot be set (the reference BLAS, ATLAS).
   /// A count reproduces its map to the bit; different counts differ by the BLAS's rounding only
