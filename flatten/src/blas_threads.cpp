@@ -7,13 +7,14 @@
 // factorization; an idle machine, wall / user / sys seconds, two runs each):
 //   BLAS and OpenMP left alone (before this option, blasThreads = −1): 20.6 / 20.1 / 12.5
 //   2 BLAS threads:                                                  20.3–20.7 / 20.0 / 12.3
-//   1 BLAS thread, CHOLMOD's OpenMP loops on the calling thread too:   18.4–18.5 / 14.4 / 4.6
-// The two factorizations of the reduced system take 8.1 s on one thread against 9.7–10.1 s on two:
-// its fronts are small (a 2D mesh: METIS separators of ~10³ columns), and the second thread mostly
-// spins (the system time) and takes the core from TBB's assembly and the reconstruction. One
-// thread also never depends on TBB's concurrency (--threads) or on the machine's core count:
-// OpenBLAS's threaded kernels round differently from its serial ones, and the map must not depend
-// on --threads.
+//   1 BLAS thread, CHOLMOD's OpenMP loops on the calling thread too:   18.0–18.5 / 14.4 / 4.5
+//   (2 BLAS threads with those OpenMP loops serialized, an experiment:  18.1–18.4 / 19.1 / 10.0)
+// The two factorizations of the reduced system take 8.1 s on one thread against 9.7–10.1 s on two
+// (7.9 s with the OpenMP loops serialized): its fronts are small (a 2D mesh: separators of about
+// √n ≈ 10³ columns), and the extra threads mostly spin (the system time). BLAS 1 alone, with
+// CHOLMOD's OpenMP threads left running, gains nothing (20.5 s, 6.5 s sys). One thread also never
+// depends on TBB's concurrency (--threads) or on the machine's core count: OpenBLAS's threaded
+// kernels round differently from its serial ones, and the map must not depend on --threads.
 
 #include "blas_threads.hpp"
 
