@@ -1,6 +1,7 @@
 #include "unfurl/flatten/flatten.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -8,6 +9,7 @@
 #include <numeric>
 #include <string>
 
+#include "blas_threads.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/flatten/tutte.hpp"
 #include "unfurl/segment/cleanup.hpp"
@@ -177,6 +179,8 @@ struct ComponentResult {
   bool converged = true;
   int iterations = 0;
   double gradientNorm = 0.0, energy = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
+  AbfPhaseSeconds abfPhases;
+  std::array<double, 3> reconstructionPhases{};  ///< assembly, factorization, solve
   std::vector<double> energyHistory;
   std::string isometricStart, isometricSolver, isometricStop, lscmPins;
   LscmSpectralSolve spectral;  ///< of the lscm() run, if it solved the spectral map
@@ -354,10 +358,13 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
       r.gradientNorm = angles.gradientNorm;
       r.energy = angles.energy;
       r.energyHistory = angles.energyHistory;
+      r.abfPhases = angles.phases;
       lscmOpts.progress = progress.sub(0.8, 1.0);
       const auto t0 = std::chrono::steady_clock::now();
-      r.uv = lscmFromAngles(mesh, angles.angles, lscmOpts).uv;
+      LscmResult l = lscmFromAngles(mesh, angles.angles, lscmOpts);
       r.reconstructionSeconds = secondsSince(t0);
+      r.reconstructionPhases = {l.assemblySeconds, l.factorSeconds, l.solveSeconds};
+      r.uv = std::move(l.uv);
       if (angles.converged || !options.fallbackToLscm) return r;
       // Not converged: the map is kept only if it is usable (flip-free, finite); else LSCM.
       char reason[240];
@@ -383,6 +390,7 @@ ComponentResult flattenComponent(const segment::Mesh& mesh, const FlattenOptions
   const auto t0 = std::chrono::steady_clock::now();
   const LscmResult l = lscm(mesh, lscmOpts);
   r.reconstructionSeconds = secondsSince(t0);
+  r.reconstructionPhases = {l.assemblySeconds, l.factorSeconds, l.solveSeconds};
   r.uv = l.uv;
   r.lscmPins = lscmPinsName(l.pinStrategy);
   r.spectral = l.spectral;
@@ -437,7 +445,12 @@ Method methodFromName(const std::string& name) {
 FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   given.validate();
+  if (options.blasThreads < -1) {
+    throw InvalidInputError("flatten: blasThreads must be ≥ −1 (0: automatic, −1: the BLAS's own setting)");
+  }
+  const detail::ScopedBlasRequest blas(options.blasThreads);
   FlattenResult result;
+  result.blasLibrary = detail::blasLibrary().name;
   if (options.repair) {
     options.progress.report(0.0, "repairing topology");
     segment::RepairOptions repairOptions = options.repairOptions;
@@ -576,6 +589,10 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
     result.energy += cr.energy;
     result.angleSeconds += cr.angleSeconds;
     result.reconstructionSeconds += cr.reconstructionSeconds;
+    result.abfPhases += cr.abfPhases;
+    result.reconstructionAssemblySeconds += cr.reconstructionPhases[0];
+    result.reconstructionFactorSeconds += cr.reconstructionPhases[1];
+    result.reconstructionSolveSeconds += cr.reconstructionPhases[2];
     if (i == 0) result.energyHistory = cr.energyHistory;
     const auto join = [](std::string& into, const std::string& part) {
       if (!part.empty()) into += (into.empty() ? "" : ",") + part;
@@ -623,6 +640,7 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
       result.map.max = {std::max(result.map.max.x, p.x), std::max(result.map.max.y, p.y)};
     }
   }
+  result.blasThreads = blas.used();
   result.seconds = secondsSince(start);
   options.progress.report(1.0, "flattened");
   return result;

@@ -88,6 +88,18 @@ struct FlattenOptions {
   bool repair = false;
   /// Options of the repair (its minBoundaryRatio is raised to this struct's minBoundaryRatio).
   segment::RepairOptions repairOptions;
+  /// Threads of the BLAS behind CHOLMOD's factorizations and solves (OpenBLAS, MKL or BLIS, found
+  /// at run time), set around each CHOLMOD call and restored after it, so an embedding
+  /// application's own setting is kept. N > 0: exactly N; 1 also keeps CHOLMOD's own OpenMP loops
+  /// (SuiteSparse built with OpenMP, as Debian's) on the calling thread. 0 (automatic): 1, the
+  /// measured best (blas_threads.cpp: ABF++ at 1 M faces 18.4 s against 20.6 s with the BLAS's own
+  /// 2 threads, 4.6 s of system time against 12.5); it never follows --threads, so --threads does
+  /// not change the map.
+  /// −1: leave the BLAS's own count (its environment variable or default; the behaviour before
+  /// this option). Ignored with a BLAS whose threads cannot be set (the reference BLAS, ATLAS).
+  /// A count reproduces its map to the bit; different counts differ by the BLAS's rounding only
+  /// (OpenBLAS's threaded kernels sum in another order: tests/flatten/blas_threads_test.cpp).
+  int blasThreads = 0;
   Progress progress;
 };
 
@@ -117,6 +129,16 @@ struct FlattenResult {
   /// empty otherwise.
   std::vector<segment::Face> orientedFaces;
   double seconds = 0.0, angleSeconds = 0.0, reconstructionSeconds = 0.0;
+  /// Summed over components: ABF/ABF++'s split of angleSeconds (AbfResult::phases), and the
+  /// assembly, factorization (with its symbolic analysis) and solves of the LSCM solve in
+  /// reconstructionSeconds (ABF/ABF++'s reconstruction from the angles, LSCM's or a fallback's).
+  AbfPhaseSeconds abfPhases;
+  double reconstructionAssemblySeconds = 0.0, reconstructionFactorSeconds = 0.0, reconstructionSolveSeconds = 0.0;
+  /// The BLAS behind CHOLMOD ("openblas-pthreads", "openblas-openmp", "openblas-serial", "mkl",
+  /// "blis", "atlas" or "unknown") and the largest thread count its calls ran with (0: no CHOLMOD
+  /// call, or a BLAS whose threads cannot be set).
+  std::string blasLibrary;
+  int blasThreads = 0;
   std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
   std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing, repairs...)
   /// What ran, per component joined by ",": Isometric's start ("tutte-cotan", "tutte-uniform",
