@@ -7,6 +7,7 @@ unfurl_module(NAME unfurl_flatten
     src/dependency_info.cpp
     src/error_images.cpp
     src/flatten.cpp
+    src/flatten_topology.cpp
     src/isometric.cpp
     src/lscm.cpp
     src/lscm_pins.cpp
