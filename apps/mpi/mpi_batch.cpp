@@ -179,14 +179,19 @@ Json batchJobRecord(const BatchJob& job, const Json& summary) {
 std::string batchTable(const Json& records) {
   std::ostringstream out;
   char line[400];
-  std::snprintf(line, sizeof line, "%-20s %10s %12s %12s %8s %10s  %s\n", "job", "seconds", "pixels", "MB read",
-                "units", "warnings", "output");
+  std::snprintf(line, sizeof line, "%-20s %6s %10s %12s %12s %8s %10s  %s\n", "job", "rank", "seconds", "pixels",
+                "MB read", "units", "warnings", "output");
   out << line;
   for (const Json& r : records) {
+    // rank: the one that rendered a whole job, "all" for a job split over every rank.
+    const std::string rank = !r.contains("rank")     ? "-"
+                             : r["rank"].is_string() ? r["rank"].get<std::string>()
+                                                     : std::to_string(r["rank"].get<int>());
     std::snprintf(
-        line, sizeof line, "%-20s %10.2f %12llu %12.1f %8d %10zu  %s\n", r["name"].get<std::string>().c_str(),
-        r.value("seconds", 0.0), r.value("covered_pixels", 0ull), double(r.value("bytes_read", 0ull)) / 1e6,
-        r.value("units", 0), r.contains("warnings") ? r["warnings"].size() : std::size_t(0),
+        line, sizeof line, "%-20s %6s %10.2f %12llu %12.1f %8d %10zu  %s\n", r["name"].get<std::string>().c_str(),
+        rank.c_str(), r.value("seconds", 0.0), r.value("covered_pixels", 0ull),
+        double(r.value("bytes_read", 0ull)) / 1e6, r.value("units", 0),
+        r.contains("warnings") ? r["warnings"].size() : std::size_t(0),
         (r.value("output", std::string()) + (r.value("skipped", false) ? " (skipped: it exists)" : "")).c_str());
     out << line;
   }
