@@ -31,7 +31,7 @@ std::vector<BatchJob> readManifest(const std::filesystem::path& path) {
   Json manifest;
   try {
     manifest = Json::parse(in);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // parse errors, and number overflow (out_of_range 406)
     throw InvalidInputError(path.string() + ": not JSON: " + e.what());
   }
   if (!manifest.is_object() || !manifest.contains("jobs") || !manifest["jobs"].is_array()) {

@@ -290,7 +290,7 @@ void writeUvObj(const std::filesystem::path& path, const Mesh& mesh, const UvMap
   nlohmann::json sidecar;
   try {
     sidecar = nlohmann::json::parse(extraJson.empty() ? std::string("{}") : extraJson);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse errors, and number overflow (out_of_range 406)
     throw InvalidInputError(fileMessage(path, std::string("extra JSON for the sidecar is malformed: ") + e.what()));
   }
   if (!sidecar.is_object()) throw InvalidInputError(fileMessage(path, "extra JSON for the sidecar is not an object"));

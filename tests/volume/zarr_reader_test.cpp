@@ -364,6 +364,8 @@ TEST_F(ZarrBadInput, MetadataFieldsMissingOrMistyped) {
   expectError(with(R"("compressor":null)", R"("compressor":{"id":"lzma"})"), {".zarray", "lzma"});
   expectError(with(R"("chunks":[2,2,2])", R"("chunks":[2,0,2])"), {".zarray", "zero"});
   expectError(with("{", "["), {".zarray"});
+  // A number JSON cannot hold (the parser's out_of_range, not a parse_error): still one message.
+  expectError(with(R"("fill_value":0)", R"("fill_value":990000001999999e999)"), {".zarray", "number overflow"});
   // Products that overflow 64 bits, chunks beyond the chunk size limit.
   expectError(with(R"("shape":[4,4,4])", R"("shape":[4294967296,4294967296,4294967296])"), {".zarray", "overflow"});
   expectError(with(R"("chunks":[2,2,2])", R"("chunks":[4096,4096,4096])"), {".zarray", "2 GiB"});

@@ -54,7 +54,7 @@ std::optional<OmeMultiscale> parseOmeMultiscales(const std::string& attributes, 
   json root;
   try {
     root = json::parse(attributes);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and number overflow (out_of_range 406)
     throw InvalidInputError(where + ": invalid JSON (" + e.what() + ")");
   }
   if (!root.is_object() || !root.contains("multiscales")) return std::nullopt;

@@ -30,7 +30,7 @@ json parseJson(const std::string& text, const std::string& where) {
     json j = json::parse(text);
     if (!j.is_object()) fail(where, "not a JSON object");
     return j;
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse errors, and number overflow (out_of_range 406)
     fail(where, std::string("invalid JSON (") + e.what() + ")");
   }
 }

@@ -53,7 +53,7 @@ struct MetadataReader {
         if (j.is_object() && j.contains("metadata") && j["metadata"].is_object()) {
           for (const auto& [k, v] : j["metadata"].items()) consolidated[k] = v.dump();
         }
-      } catch (const json::parse_error& e) {
+      } catch (const json::exception& e) {  // parse errors, and number overflow (out_of_range 406)
         throw InvalidInputError(where + ": invalid JSON (" + e.what() + ")");
       }
     }
@@ -139,7 +139,7 @@ Volume openZarrVolume(const std::string& pathOrUrl, const ZarrOpenOptions& optio
     json j;
     try {
       j = json::parse(*v3);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // parse errors, and number overflow (out_of_range 406)
       throw InvalidInputError(where + ": invalid JSON (" + e.what() + ")");
     }
     if (!j.is_object() || !j.contains("node_type")) throw InvalidInputError(where + ": missing field 'node_type'");
