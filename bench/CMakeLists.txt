@@ -12,6 +12,11 @@ set_target_properties(bench_volume_sampler PROPERTIES CXX_VISIBILITY_PRESET defa
 add_executable(bench_render render_bench.cpp)
 target_link_libraries(bench_render PRIVATE unfurl_texture unfurl_phantom TBB::tbb)
 
+# Time and peak RSS of ABF++, LSCM, isometric and OBJ write + read from 100 k to 10 M faces: table,
+# CSV and a log-log PNG.
+add_executable(bench_flatten_growth flatten_growth_bench.cpp)
+target_link_libraries(bench_flatten_growth PRIVATE unfurl_flatten unfurl_phantom)
+
 add_executable(bench_flatten_quality flatten_quality_bench.cpp)
 target_link_libraries(bench_flatten_quality PRIVATE unfurl_flatten unfurl_phantom)
 

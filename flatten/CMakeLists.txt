@@ -11,6 +11,7 @@ unfurl_module(NAME unfurl_flatten
     src/isometric.cpp
     src/lscm.cpp
     src/lscm_pins.cpp
+    src/lscm_pinned.cpp
     src/lscm_spectral.cpp
     src/mass_spring.cpp
     src/metrics.cpp

@@ -238,6 +238,8 @@ LscmSystem assembleLscm(const Mesh& mesh, const Incidence& inc, const std::vecto
 
   // Pass 2: values (rows sorted: free indices follow vertex order) and the right-hand side.
   sys.rhs.setZero(static_cast<Eigen::Index>(nf));
+  sys.pinColumns.setZero(static_cast<Eigen::Index>(nf), 2);
+  sys.pinBlock.setZero();
   std::array<double, 2> pinEnergy{0.0, 0.0};
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, kVertexGrain), [&](const tbb::blocked_range<std::size_t>& r) {
     if (progress.cancelled()) return;
@@ -252,7 +254,9 @@ LscmSystem assembleLscm(const Mesh& mesh, const Incidence& inc, const std::vecto
         double sum = 0.0;
         for (const RowEntry& e : row) {
           const int s = pinSlot(e.j);
-          if (s >= 0) sum += e.re * dot(pv, pinUv[s]) + e.im * cross(pv, pinUv[s]);
+          if (s < 0) continue;
+          sum += e.re * dot(pv, pinUv[s]) + e.im * cross(pv, pinUv[s]);
+          sys.pinBlock(slot, s) = Complex(e.re, -e.im);  // H[v, j] = conj(H[j, v])
         }
         pinEnergy[slot] = sum;
         continue;
@@ -266,7 +270,9 @@ LscmSystem assembleLscm(const Mesh& mesh, const Incidence& inc, const std::vecto
         if (l == kNone) {
           // Pinned neighbour P: f_u −= K[u_k, u_j] P.x + K[u_k, v_j] P.y and
           // f_v −= K[v_k, v_j] P.y + K[v_k, u_j] P.x, with K[v_k, u_j] = −K[u_k, v_j].
-          const Vec2d q = pinUv[pinSlot(row[e].j)];
+          const int slot = pinSlot(row[e].j);
+          const Vec2d q = pinUv[slot];
+          sys.pinColumns(k, slot) = Complex(row[e].re, -row[e].im);
           fu -= row[e].re * q.x + row[e].im * q.y;
           fv -= row[e].re * q.y - row[e].im * q.x;
         } else if (l > k && stored(row[e])) {
@@ -286,61 +292,6 @@ LscmSystem assembleLscm(const Mesh& mesh, const Incidence& inc, const std::vecto
 }  // namespace detail
 
 namespace {
-
-/// Uᴴ H U for H given by its lower triangle (sequential: the same sum whatever the threads).
-double hermitianForm(const Eigen::SparseMatrix<Complex>& lower, const Eigen::VectorXcd& x) {
-  double total = 0.0;
-  const int* outer = lower.outerIndexPtr();
-  const int* inner = lower.innerIndexPtr();
-  const Complex* values = lower.valuePtr();
-  for (Eigen::Index c = 0; c < lower.cols(); ++c) {
-    const Complex xc = x[c];
-    double column = 0.0;
-    for (int p = outer[c]; p < outer[c + 1]; ++p) {
-      const double term = std::real(std::conj(x[inner[p]]) * values[p] * xc);
-      column += inner[p] == c ? term : 2.0 * term;
-    }
-    total += column;
-  }
-  return total;
-}
-
-/// One solve with the given pins (assembly, analysis, factorization, solve); the timings are added.
-LscmResult solvePinned(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
-                       const std::array<std::uint32_t, 2>& pins, const Progress& progress) {
-  LscmResult result;
-  result.pins = pins;
-  Clock::time_point t = Clock::now();
-  const double d = norm(mesh.positions[pins[1]] - mesh.positions[pins[0]]);
-  const std::array<Vec2d, 2> pinUv{Vec2d{0.0, 0.0}, Vec2d{d, 0.0}};
-  const LscmSystem sys = detail::assembleLscm(mesh, inc, weights, pins, pinUv, progress);
-  result.assemblySeconds = secondsSince(t);
-
-  progress.report(0.25, "lscm: analyzing");
-  detail::SparseCholesky cholesky;
-  cholesky.analyze(sys.lower);
-  progress.report(0.4, "lscm: factorizing");
-  cholesky.factorize(sys.lower);
-  result.factorSeconds = cholesky.analyzeSeconds() + cholesky.factorizeSeconds();
-
-  progress.report(0.9, "lscm: solving");
-  t = Clock::now();
-  const Eigen::VectorXcd x = cholesky.solve(sys.rhs);
-  if (!x.allFinite()) throw SolverError("lscm: the solution is not finite (degenerate or inconsistent input)");
-  result.solveSeconds = secondsSince(t);
-
-  // The solver's energy |M x − b|² = xᴴ H x − 2 Re(Fᴴ x) + bᴴ b (rounding can leave it a hair below 0).
-  const double energy = hermitianForm(sys.lower, x) - 2.0 * std::real(sys.rhs.dot(x)) + sys.bb;
-  result.energy = std::max(0.0, energy);
-
-  const std::size_t n = mesh.vertexCount();
-  result.uv.resize(n);
-  for (std::size_t v = 0; v < n; ++v) {
-    const std::uint32_t k = sys.freeIndex[v];
-    result.uv[v] = k == kNone ? pinUv[v == pins[0] ? 0 : 1] : Vec2d{x[k].real(), x[k].imag()};
-  }
-  return result;
-}
 
 /// The shared pipeline of both variants once the per-face weights are known: solves for each
 /// candidate pin pair and keeps the best (see LscmOptions::pinChoice). `choose`: whether Best
@@ -380,17 +331,25 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
       }
     }
   }
+  // Every candidate on one factorization: the first pair's (the spectral map's reference pair is
+  // Farthest3d's, the first pinned candidate's).
+  const std::size_t count = candidates.size();
+  detail::PinnedLscm pinned(mesh, inc, weights, candidates.front().pins, progress.sub(0.0, 0.5));
+  std::vector<LscmResult> results;
+  for (std::size_t i = 0; i < count; ++i) {
+    const Progress sub = progress.sub(0.5 + 0.5 * double(i) / double(count), 0.5 + 0.5 * double(i + 1) / double(count));
+    sub.report(0.0, "lscm: solving");
+    results.push_back(spectral && i + 1 == count ? detail::solveSpectral(mesh, pinned, options, sub)
+                                                 : pinned.solve(candidates[i].pins));
+  }
   LscmResult best;
   std::vector<LscmCandidate> solved;
   LscmSpectralSolve spectralSolve;
   std::size_t winner = 0;
-  double assembly = setupSeconds, factor = 0.0, solve = 0.0;
-  const std::size_t count = candidates.size();
+  double assembly = setupSeconds + pinned.assemblySeconds(), factor = pinned.factorSeconds(), solve = 0.0;
   for (std::size_t i = 0; i < count; ++i) {
-    const Progress sub = progress.sub(double(i) / double(count), double(i + 1) / double(count));
     const bool isSpectral = spectral && i + 1 == count;
-    LscmResult r = isSpectral ? detail::solveSpectral(mesh, inc, weights, candidates[i].pins, options, sub)
-                              : solvePinned(mesh, inc, weights, candidates[i].pins, sub);
+    LscmResult& r = results[i];
     assembly += r.assemblySeconds;
     factor += r.factorSeconds;
     solve += r.solveSeconds;

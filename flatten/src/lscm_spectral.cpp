@@ -14,21 +14,20 @@
 // (counter-clockwise faces get a positive signed UV area, as with pins).
 //
 // The solve: inverse iteration. H is singular (H 1 = 0), so the translations are removed exactly
-// by grounding: U_r = 0 at r = the first reference vertex, and H_ff (H without r's row and column)
-// is factored once. For U with B-mean 0, B U is orthogonal to 1, so H Y = B U is consistent and
-// its solution with Y_r = 0 solves the grounded rows: each step is one back-substitution with
-// H_ff, then the removal of Y's B-mean (the deflation against 1) and a B-normalization. H_ff is
-// itself singular on a developable mesh (its isometry, zero at r, has zero energy) and nearly so on
-// a near-developable one, so it is factored as H_ff + σ B with σ = 1e-13 · trace(H_ff) / trace(B):
-// enough to keep the factorization positive definite (the near-null direction then has a
-// Rayleigh quotient of ≈ 1e-13 of the diagonal's, far above rounding), and far below the
-// eigenvalues that matter (λ₁ ≈ 1.9e-10 on a 250 k-face scroll sheet, in its units; a shift of
-// 1e-8 · trace / trace(B), being ≫ λ₁ there, made the steps' contraction (λ₁ + σ) / (λ₂ + σ) ≈ 1 and
-// the iteration stall there for hundreds of steps). The error shrinks by (λ₁ + σ) / (λ₂ + σ) per
-// step: on a developable mesh λ₁ = 0 and one step converges.
+// by grounding: U_r = 0 at r = the first reference vertex, and each step solves the grounded rows
+// H_{-r} Y = B U (consistent: for U with B-mean 0, B U is orthogonal to 1), then removes Y's
+// B-mean (the deflation against 1) and B-normalizes. H_{-r} is not factored itself: the pinned
+// candidates' factorization of H_ff (both reference vertices r and b eliminated; PinnedLscm) solves
+// it by bordering, Y_b = (w_b − hᴴ H_ff⁻¹ w_f) / s and Y_f = H_ff⁻¹ w_f − z Y_b, with h = H_fb,
+// z = H_ff⁻¹ h and s = η − hᴴ z the Schur complement — which is the energy of the start g (the pinned
+// map scaled to g_b = 1: H_{-r} g = s e_b), so it is computed from face residuals without
+// cancellation. One back-substitution per step. A developable mesh has s = 0 to rounding: H_{-r} is
+// singular, g its null direction, λ₁ = 0, and the iterate is g itself (converged at the first
+// step); on a near-developable one Y is dominated by Y_b g, whose weight's rounding only moves the
+// iterate along g. The error shrinks by λ₁ / λ₂ per step.
 //
 // The start and the stop. The start is the pinned LSCM map with the two reference vertices as pins
-// (one back-substitution, H_ff g = e_b): defined by the geometry alone, so the iteration is
+// (one back-substitution): defined by the geometry alone, so the iteration is
 // independent of vertex order and rigid motions up to rounding, and already close to the
 // eigenvector (a start projected on the vertices' main axes needed over 100 steps on the 250 k-face
 // sheet; this one needs about 7). The stop rule is the relative change of the Rayleigh quotient
@@ -41,11 +40,9 @@
 // boundary's 3D diameter) lies at (0, 0) and on the +x axis, like the pinned maps, and scaled so
 // that its (absolute) area equals the 3D area. The energy reported is that of the placed map.
 //
-// Cost (this machine, 2 threads; bench/flatten_quality_bench.cpp): one analysis + factorization of
-// the grounded form, about that of a pinned solve, plus `iterations` back-substitutions and energy
-// evaluations. The 250 k-face scroll sheet: 7 steps, flatten() 1.50 s against 0.96-1.13 s for one
-// pin pair; Best 3.93 s with the spectral candidate, 3.06 s without (1.28x). The shared disk meshes
-// take 2-25 steps (developable ones 2).
+// Cost: `iterations` back-substitutions and energy evaluations on the factorization the pinned
+// candidates share (bench/flatten_quality_bench.cpp). The shared disk meshes take 2-25 steps
+// (developable ones 2).
 
 #include <algorithm>
 #include <chrono>
@@ -67,9 +64,6 @@ using Complex = std::complex<double>;
 /// The energy's rounding level relative to the sum of |terms| that make it (FaceResiduals::energy):
 /// a few ε per operation, accumulated over the faces (typically ~ε √F, here bounded generously).
 constexpr double kRoundingLevel = 1e-14;
-/// σ / (trace(H_ff) / trace(B)): the shift that keeps H_ff + σ B positive definite when H_ff is
-/// singular (a developable mesh: its isometry, zero at the ground vertex, has zero energy).
-constexpr double kShift = 1e-13;
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
@@ -145,81 +139,58 @@ struct FaceResiduals {
 
 }  // namespace
 
-LscmResult solveSpectral(const segment::Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
-                         const std::array<std::uint32_t, 2>& reference, const LscmOptions& options,
+LscmResult solveSpectral(const segment::Mesh& mesh, PinnedLscm& pinned, const LscmOptions& options,
                          const Progress& progress) {
   const Clock::time_point start = Clock::now();
+  const std::array<std::uint32_t, 2> reference = pinned.basePins();
   LscmResult result;
   result.pins = reference;
   result.pinStrategy = LscmPins::Spectral;
   result.spectral.ran = true;
   const std::size_t n = mesh.vertexCount();
-
-  Clock::time_point t = Clock::now();
-  // Grounded at reference[0] (U_r = 0 removes the translations exactly): H_ff, all other vertices.
-  const std::uint32_t ground = reference[0];
-  LscmSystem sys = assembleLscm(mesh, inc, weights, {ground, kNoVertex}, {Vec2d{0.0, 0.0}, Vec2d{0.0, 0.0}}, progress);
   const std::vector<double> mass = boundaryMass(mesh);
   double totalMass = 0.0;
   for (const double b : mass) totalMass += b;
   if (!(totalMass > 0.0)) throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
-  Eigen::SparseMatrix<Complex>& h = sys.lower;
-  const int* outer = h.outerIndexPtr();
-  Complex* values = h.valuePtr();
+  const LscmSystem& sys = pinned.system();
   const std::size_t nf = sys.freeCount;
-  double trace = 0.0;
-  for (std::size_t k = 0; k < nf; ++k) trace += values[outer[k]].real();
-  const double sigma = kShift * trace / totalMass;
-  std::vector<double> diagonal(nf), freeMass(nf);
-  for (std::size_t v = 0; v < n; ++v) {
-    if (sys.freeIndex[v] != kNoVertex) freeMass[sys.freeIndex[v]] = mass[v];
-  }
-  for (std::size_t k = 0; k < nf; ++k) {
-    diagonal[k] = values[outer[k]].real();
-    values[outer[k]] = Complex(diagonal[k] + sigma * freeMass[k], 0.0);
-  }
-  result.assemblySeconds = secondsSince(t);
-
-  progress.report(0.25, "lscm: analyzing");
-  SparseCholesky cholesky;
-  cholesky.analyze(h);
-  progress.report(0.4, "lscm: factorizing");
-  cholesky.factorize(h);
-  result.factorSeconds = cholesky.analyzeSeconds() + cholesky.factorizeSeconds();
-  for (std::size_t k = 0; k < nf; ++k) values[outer[k]] = Complex(diagonal[k], 0.0);  // H_ff itself again
-  const auto scatter = [&](const Eigen::VectorXcd& y, Eigen::VectorXcd& full) {
-    full.resize(Eigen::Index(n));
-    for (std::size_t v = 0; v < n; ++v) {
-      full[Eigen::Index(v)] = sys.freeIndex[v] == kNoVertex ? Complex(0.0) : y[sys.freeIndex[v]];
-    }
-  };
   const FaceResiduals residuals(mesh);
-
   progress.report(0.5, "lscm: solving");
-  t = Clock::now();
-  // The start: the pinned LSCM map with the reference pair as pins (a at 0 by the grounding, b at
-  // its 3D distance d): H_ff g = e_b is that map up to the factor d / g_b (one back-substitution).
-  Eigen::VectorXcd u, w = Eigen::VectorXcd::Zero(Eigen::Index(nf));
+  // The start: the pinned map of the reference pair, scaled to U_b = 1 (U_r = 0). It is also the
+  // null-space direction of the grounded form's border: H_{-r} g = s e_b with s = E(g).
+  Eigen::VectorXcd g = Eigen::VectorXcd::Zero(Eigen::Index(n)), u;
   {
-    w[sys.freeIndex[reference[1]]] = 1.0;
-    scatter(cholesky.solve(w), u);
-    const Complex gb = u[reference[1]];
-    if (!u.allFinite() || !(std::abs(gb) > 0.0)) {
-      throw SolverError("lscm: the spectral start is not finite (degenerate input)");
-    }
-    u *= norm(mesh.positions[reference[1]] - mesh.positions[reference[0]]) / gb;
+    const LscmResult start = pinned.solve(reference);
+    const double d = norm(mesh.positions[reference[1]] - mesh.positions[reference[0]]);
+    for (std::size_t v = 0; v < n; ++v) g[Eigen::Index(v)] = Complex(start.uv[v].x, start.uv[v].y) / d;
   }
+  const auto [s, sRounding] = residuals.energy(mesh, g);
+  const bool developable = !(s > sRounding);
+  const Eigen::VectorXcd zb = pinned.coupling().col(1);  // H_ff⁻¹ h, h = H_fb
+  const Eigen::VectorXcd h = sys.pinColumns.col(1);
+  const std::uint32_t b = reference[1];
+  u = g;
   deflateAndNormalize(mass, totalMass, u);
   double lambda = residuals.energy(mesh, u).first;  // uᴴ B u = 1
   const int maxIterations = std::max(1, options.spectralMaxIterations);
+  Eigen::VectorXcd w = Eigen::VectorXcd::Zero(Eigen::Index(nf));
   for (int k = 1; k <= maxIterations; ++k) {
     progress.check();
     // B U has no component along 1 (U's B-mean is 0), so H Y = B U is consistent and its solution
     // with Y_r = 0 solves the grounded rows.
-    for (std::size_t v = 0; v < n; ++v) {
-      if (sys.freeIndex[v] != kNoVertex) w[sys.freeIndex[v]] = mass[v] * u[Eigen::Index(v)];
+    if (developable) {
+      u = g;  // H_{-r} is singular: its null direction is the map (λ = 0)
+    } else {
+      for (std::size_t v = 0; v < n; ++v) {
+        if (sys.freeIndex[v] != kNoVertex) w[sys.freeIndex[v]] = mass[v] * u[Eigen::Index(v)];
+      }
+      const Eigen::VectorXcd a = pinned.solveFree(w);
+      const Complex yb = (mass[b] * u[Eigen::Index(b)] - h.dot(a)) / s;
+      for (std::size_t v = 0; v < n; ++v) {
+        const std::uint32_t f = sys.freeIndex[v];
+        u[Eigen::Index(v)] = f == kNoVertex ? (v == b ? yb : Complex(0.0)) : a[f] - zb[f] * yb;
+      }
     }
-    scatter(cholesky.solve(w), u);
     if (!u.allFinite()) throw SolverError("lscm: the spectral iterate is not finite (degenerate input)");
     deflateAndNormalize(mass, totalMass, u);
     const auto [next, rounding] = residuals.energy(mesh, u);
@@ -253,8 +224,8 @@ LscmResult solveSpectral(const segment::Mesh& mesh, const Incidence& inc, const 
   const double scale = std::sqrt(area3 / area2);
   for (Vec2d& q : result.uv) q = q * scale;
   result.energy = scale * scale * result.spectral.eigenvalue;  // uᴴ B u = 1: uᴴ H u = λ
-  result.solveSeconds = secondsSince(t);
-  result.spectral.seconds = secondsSince(start);
+  result.solveSeconds = secondsSince(start);
+  result.spectral.seconds = result.solveSeconds;
   result.seconds = result.spectral.seconds;
   return result;
 }

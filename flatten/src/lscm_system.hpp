@@ -2,6 +2,7 @@
 // Internal: the assembled LSCM system shared by the pinned solve (lscm.cpp) and the spectral
 // solve (lscm_spectral.cpp). See the top of lscm.cpp for the energy and its Hermitian form.
 
+#include <Eigen/Dense>
 #include <Eigen/SparseCore>
 #include <array>
 #include <complex>
@@ -9,6 +10,7 @@
 #include <limits>
 #include <vector>
 
+#include "sparse_cholesky.hpp"
 #include "unfurl/core/math.hpp"
 #include "unfurl/core/progress.hpp"
 #include "unfurl/flatten/lscm.hpp"
@@ -38,6 +40,8 @@ struct LscmSystem {
   Eigen::SparseMatrix<std::complex<double>> lower;  // H, lower triangle (row ≥ column), diagonal first per column
   Eigen::VectorXcd rhs;                             // F = Mᴴ b
   double bb = 0.0;                                  // bᴴ b = x_pᵀ K_pp x_p
+  Eigen::MatrixXcd pinColumns;                      // H_fp: H[free k, pin s] (freeCount × 2)
+  Eigen::Matrix2cd pinBlock;                        // H_pp: H[pin s, pin t]
   std::vector<std::uint32_t> freeIndex;             // vertex → index among the free vertices (kNoVertex for pins)
   std::size_t freeCount = 0;
 };
@@ -48,13 +52,45 @@ LscmSystem assembleLscm(const segment::Mesh& mesh, const Incidence& inc, const s
                         const std::array<std::uint32_t, 2>& pins, const std::array<Vec2d, 2>& pinUv,
                         const Progress& progress);
 
+/// LSCM's pinned solves on one factorization (lscm_pinned.cpp): the system with the `base` pair
+/// eliminated is assembled and factored once; solve() gives the pinned map of any pair on it (the
+/// base pair's directly, another pair's as a constrained solve: two more back-substitutions). Each
+/// pair's pins[0] is placed at (0, 0) and pins[1] at (d, 0), d their 3D distance.
+/// Not thread-safe (one factorization, back-substitutions reuse CHOLMOD's workspace).
+class PinnedLscm {
+public:
+  /// \throw SolverError if the factorization fails; CancelledError.
+  PinnedLscm(const segment::Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
+             const std::array<std::uint32_t, 2>& base, const Progress& progress);
+  /// uv, pins, energy and solveSeconds of the pair's map. \throw SolverError if it is not finite.
+  LscmResult solve(const std::array<std::uint32_t, 2>& pins);
+
+  const std::array<std::uint32_t, 2>& basePins() const noexcept { return m_base; }
+  const LscmSystem& system() const noexcept { return m_system; }
+  /// H_ff⁻¹ b (b over the free vertices). \throw SolverError if it is not finite.
+  Eigen::VectorXcd solveFree(const Eigen::VectorXcd& b) const;
+  /// Z = H_ff⁻¹ H_fp (free vertices × the base pins), computed on first use.
+  const Eigen::MatrixXcd& coupling();
+  double assemblySeconds() const noexcept { return m_assemblySeconds; }
+  double factorSeconds() const noexcept { return m_factorSeconds; }  ///< analysis + factorization
+
+private:
+  const segment::Mesh& m_mesh;
+  std::array<std::uint32_t, 2> m_base;
+  std::array<Vec2d, 2> m_baseUv;
+  LscmSystem m_system;
+  SparseCholesky m_cholesky;
+  Eigen::MatrixXcd m_coupling;
+  double m_assemblySeconds = 0.0, m_factorSeconds = 0.0;
+};
+
 /// Spectral conformal parameterization (see lscm_spectral.cpp): the map with the lowest conformal
 /// energy for a unit boundary mass, placed with `reference[0]` at the origin and `reference[1]` on
 /// the +x axis, scaled so that its area equals the 3D area. Fills uv, pins (= reference), energy,
 /// spectral and the timings; pinStrategy = Spectral, converged = spectral.converged.
-/// \throw SolverError if the factorization fails or the iterate is not finite; CancelledError.
-LscmResult solveSpectral(const segment::Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
-                         const std::array<std::uint32_t, 2>& reference, const LscmOptions& options,
+/// \throw SolverError if the iterate is not finite; CancelledError.
+/// The reference pair is `pinned`'s base pair, whose factorization the iteration uses.
+LscmResult solveSpectral(const segment::Mesh& mesh, PinnedLscm& pinned, const LscmOptions& options,
                          const Progress& progress);
 
 }  // namespace unfurl::flatten::detail

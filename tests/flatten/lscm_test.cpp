@@ -395,13 +395,14 @@ TEST(Lscm, ReportsProgressStagesAndTimings) {
   EXPECT_GT(r.factorSeconds, 0.0);
   EXPECT_GE(r.solveSeconds, 0.0);
   EXPECT_LE(r.assemblySeconds + r.factorSeconds + r.solveSeconds, r.seconds * 1.0001);
-  // Best: the analysis, factorization and solve once per candidate, in increasing fractions.
+  // Best: one analysis and factorization shared by every candidate, then their solves, in
+  // increasing fractions.
   stages.clear();
   fractions.clear();
   options.pinChoice = LscmPins::Best;
   const LscmResult best = unfurl::flatten::lscm(mesh, options);
   ASSERT_GE(best.candidates.size(), 2u);
-  EXPECT_EQ(stages.size(), 2 + 3 * best.candidates.size());
+  EXPECT_EQ(stages, expected);
   EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end()));
   EXPECT_EQ(fractions.back(), 1.0);
 }
@@ -487,6 +488,30 @@ TEST(Lscm, BestPinsAreWithinOnePercentOfLibiglOnTheIssueMeshes) {
     for (const auto& c : r.candidates) {
       if (!anyFlipFree || c.flips == 0) {
         EXPECT_GE(c.l2, l2 * (1.0 - 1e-9));
+      }
+    }
+  }
+}
+
+// Best solves every pin pair on the first pair's factorization (a constrained solve,
+// lscm_pinned.cpp): each candidate's energy and L2 must be those of the pair's own pinned solve.
+TEST(Lscm, EveryBestCandidateEqualsThePairsOwnPinnedSolve) {
+  for (const Mesh& mesh : {saddlePatch(16, 11, 1.0), cylinderPatch(14, 9, 8.0, 1.8, 6.0)}) {
+    LscmOptions options;
+    options.bestTriesSpectral = false;
+    const LscmResult best = unfurl::flatten::lscm(mesh, options);
+    ASSERT_GE(best.candidates.size(), 3u);
+    for (const auto& c : best.candidates) {
+      LscmOptions own;
+      own.pins = c.pins;
+      const LscmResult r = unfurl::flatten::lscm(mesh, own);
+      const double l2 = unfurl::flatten::computeMetrics(mesh, r.uv, {false}).l2;
+      EXPECT_NEAR(c.energy, r.energy, 1e-9 * r.energy + 1e-12) << c.pins[0] << "," << c.pins[1];
+      EXPECT_NEAR(c.l2, l2, 1e-9 * l2) << c.pins[0] << "," << c.pins[1];
+      if (c.pins == best.pins) {
+        double largest = 0.0;
+        for (std::size_t v = 0; v < r.uv.size(); ++v) largest = std::max(largest, unfurl::norm(best.uv[v] - r.uv[v]));
+        EXPECT_LT(largest, 1e-9 * uvExtent(r.uv));
       }
     }
   }
