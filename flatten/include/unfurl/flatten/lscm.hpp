@@ -36,7 +36,7 @@ enum class LscmPins {
   Rotated,
   /// No pins: the spectral conformal map (Mullen et al. 2008; see lscm_spectral.cpp): minimizes
   /// the conformal energy subject to a unit boundary mass (boundary-length lumped) and
-  /// orthogonality to the translations, by inverse iteration with one factorization. The map is
+  /// orthogonality to the translations, by inverse iteration on the pinned factorization. The map is
   /// then placed with a at (0, 0) and b on the +x axis (result pins = (a, b)) and scaled so that its
   /// area equals the 3D area.
   Spectral,
@@ -53,18 +53,20 @@ struct LscmOptions {
   /// Two vertices pinned at (0, 0) and (d, 0), d = their 3D distance. When unset, `pinChoice`
   /// picks them.
   std::optional<std::array<std::uint32_t, 2>> pins;
-  /// lscm(): Best solves once per distinct candidate pair (each a factorization) and keeps the
+  /// lscm(): Best solves once per distinct candidate pair (all on one factorization, the first
+  /// pair's: each further pair costs two back-substitutions and its L2) and keeps the
   /// flip-free map with the lowest Sander L2 stretch (the lowest L2 of all if every one folds; a
   /// later candidate wins only when lower by more than a relative 1e-9, so near-ties go to the
   /// earlier one). lscmFromAngles() treats Best and Spectral as Farthest3d (one solve).
   LscmPins pinChoice = LscmPins::Best;
   /// Best on a mesh with more faces than this solves only the first three pin candidates
-  /// (Farthest3d, Geodesic, ArcHalfway) and the spectral map: each candidate costs a factorization (≈ 0.4 s at 100 k
-  /// faces, ≈ 5 s at 1 M on this machine; all eleven cost ≈ 5 s at 100 k).
+  /// (Farthest3d, Geodesic, ArcHalfway) and the spectral map: each further candidate costs ≈ 0.45 s
+  /// at 1 M faces on this machine (the factorization ≈ 3.4 s; Best 6.8 s with three pairs, 10.5 s
+  /// with all eleven, the same map on the scroll sheet).
   std::size_t bestAllCandidatesMaxFaces = 50000;
   /// Best also solves the spectral map, as its last candidate (so near-ties go to a pin pair); an
-  /// unconverged spectral map is listed but never kept. Its cost is one factorization of the
-  /// unpinned form plus `iterations` back-substitutions (see lscm_spectral.cpp for measurements).
+  /// unconverged spectral map is listed but never kept. Its cost is `iterations`
+  /// back-substitutions on the pin pairs' factorization (see lscm_spectral.cpp).
   bool bestTriesSpectral = true;
   /// Spectral: the inverse iteration stops once the Rayleigh quotient λ changes by at most
   /// spectralTolerance · λ from one iteration to the next (a change within the rounding bound of
