@@ -117,7 +117,8 @@ int main(int argc, char** argv) {
   if (!lscmOnly)
     std::printf(
         "Isometric (symmetric Dirichlet). old = ABF++ start + constant-proxy descent (the earlier default);\n"
-        "new = automatic flip-free start + SLIM (the constant proxy above 50 k faces, marked). libigl SLIM: 20 "
+        "new = automatic flip-free start + SLIM (refactored every 4th iteration; the constant proxy, marked, only "
+        "above slimMaxFaces). libigl SLIM: 20 "
         "iterations, harmonic start, quoted from issue 19,\n"
         "measured on this machine kind.\n\n");
   if (!lscmOnly)

@@ -181,11 +181,12 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   }
   if (!(options.maxIterations >= 0) || !(options.flipStepFraction > 0.0 && options.flipStepFraction < 1.0) ||
       !(options.backtrackFactor > 0.0 && options.backtrackFactor < 1.0) || options.maxBacktracks < 0 ||
-      !(options.relativeEnergyTolerance >= 0.0) || options.relativeEnergyWindow < 1 ||
+      !(options.relativeEnergyTolerance >= 0.0) || options.relativeEnergyWindow < 1 || options.factorizationReuse < 1 ||
       !(options.absoluteEnergyTolerance >= 0.0) || !(options.armijoConstant >= 0.0 && options.armijoConstant < 1.0)) {
     throw InvalidInputError(
         "slim: invalid options (need maxIterations >= 0, flipStepFraction and backtrackFactor in (0, 1), "
-        "maxBacktracks >= 0, tolerances >= 0, relativeEnergyWindow >= 1, armijoConstant in [0, 1))");
+        "maxBacktracks >= 0, tolerances >= 0, relativeEnergyWindow >= 1, factorizationReuse >= 1, armijoConstant in "
+        "[0, 1))");
   }
   std::vector<char> referenced(n, 0);
   for (std::size_t f = 0; f < faceCount; ++f) {
@@ -313,7 +314,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   result.initialEnergy = energy;
   std::vector<LocalStep> local(faceCount);
   std::vector<Vec2d> direction(n, Vec2d{0.0, 0.0});
-  Eigen::VectorXd rhs(size);
+  Eigen::VectorXd rhs(size), current(size);
   detail::SparseCholesky cholesky;
   bool stopped = false;
   if (energy < options.absoluteEnergyTolerance) {
@@ -371,17 +372,30 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     }
     result.localSeconds += secondsSince(t0);
     progress.check();
+    // The step d = −K⁻¹ (K u − b): with K just factored it is the proxy's minimizer minus u (SLIM's
+    // step); with a factorization kept from an earlier iteration (factorizationReuse > 1), K u − b
+    // is still the current gradient (up to the factor 2), so d is a descent direction
+    // preconditioned by the earlier weights.
     t0 = Clock::now();
-    if (!cholesky.analyzed()) cholesky.analyze(lower);
-    cholesky.factorize(lower);
+    const bool refactor = (iteration - 1) % options.factorizationReuse == 0;
+    if (refactor) {
+      if (!cholesky.analyzed()) cholesky.analyze(lower);
+      cholesky.factorize(lower);
+      ++result.factorizations;
+    }
     result.factorSeconds += secondsSince(t0);
     t0 = Clock::now();
-    const Eigen::VectorXd target = cholesky.solve(rhs);
-    result.solveSeconds += secondsSince(t0);
-    if (!target.allFinite()) throw SolverError("slim: the global step's solution is not finite");
     for (std::size_t row = 0; row < m; ++row) {
-      const std::uint32_t v = unknownVertex[row];
-      direction[v] = Vec2d{target[Eigen::Index(2 * row)], target[Eigen::Index(2 * row + 1)]} - uv[v];
+      const Vec2d u = uv[unknownVertex[row]];
+      current[Eigen::Index(2 * row)] = u.x;
+      current[Eigen::Index(2 * row + 1)] = u.y;
+    }
+    const Eigen::VectorXd residual = lower.selfadjointView<Eigen::Lower>() * current - rhs;
+    const Eigen::VectorXd step = cholesky.solve(residual);
+    result.solveSeconds += secondsSince(t0);
+    if (!step.allFinite()) throw SolverError("slim: the global step's solution is not finite");
+    for (std::size_t row = 0; row < m; ++row) {
+      direction[unknownVertex[row]] = Vec2d{-step[Eigen::Index(2 * row)], -step[Eigen::Index(2 * row + 1)]};
     }
     progress.check();
 

@@ -177,6 +177,34 @@ TEST(Slim, AbfPlusPlusStartOfThreePeaksConverges) {
   EXPECT_EQ(m.flips, 0u);
 }
 
+// factorizationReuse k refactors every k-th iteration; the steps between use the kept factorization
+// with the current gradient. Every iterate stays flip-free and lowers the energy, and the result
+// is SLIM's own (k = 1) to the stopping rule's accuracy.
+TEST(Slim, ReusedFactorizationsReachSlimsEnergyWithFewerFactorizations) {
+  const segment::Mesh mesh = bumpyGrid(24, 16);
+  const TutteResult start = tutteMap(mesh);
+  SlimOptions exact;
+  exact.factorizationReuse = 1;
+  const SlimResult reference = expectMonotoneFlipFree(mesh, start.uv, exact);
+  ASSERT_TRUE(reference.converged);
+  EXPECT_EQ(reference.factorizations, reference.iterations);
+  for (const int k : {2, 4}) {
+    SCOPED_TRACE(k);
+    SlimOptions options;
+    options.factorizationReuse = k;
+    const SlimResult r = expectMonotoneFlipFree(mesh, start.uv, options);
+    EXPECT_TRUE(r.converged) << slimStopName(r.stop);
+    expectStopAgrees(r, options);
+    // Iterations 1, k + 1, 2k + 1, ... factor (the run may stop on a line-search test before).
+    EXPECT_EQ(r.factorizations, (r.iterations + k - 1) / k);
+    EXPECT_NEAR(r.energy, reference.energy, 1e-3 * reference.energy);
+    EXPECT_NEAR(computeMetrics(mesh, r.uv).l2, computeMetrics(mesh, reference.uv).l2, 1e-4);
+  }
+  SlimOptions bad;
+  bad.factorizationReuse = 0;
+  EXPECT_THROW(flattenSlim(mesh, start.uv, bad), InvalidInputError);
+}
+
 TEST(Slim, ConvergedAgreesWithTheStoppingRule) {
   const segment::Mesh mesh = bumpyGrid(16, 10);
   const TutteResult start = tutteMap(mesh);

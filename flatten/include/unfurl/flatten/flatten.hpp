@@ -4,6 +4,7 @@
 // result (area-preserving scale, orientation, main axis horizontal).
 
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -41,9 +42,11 @@ const char* isometricStartName(IsometricStart start) noexcept;
 
 /// Method::Isometric's solver.
 enum class IsometricSolver {
-  /// Slim up to FlattenOptions::slimMaxFaces faces, ConstantProxy above: SLIM refactors a
-  /// 2V × 2V system every iteration (measured on this 2-core machine under load: ≈ 0.2 s at 17 k
-  /// faces, ≈ 6 s at 100 k), the constant proxy factors a V × V Laplacian once.
+  /// Slim up to FlattenOptions::slimMaxFaces faces (default: every mesh), ConstantProxy above.
+  /// SLIM factors its 2V × 2V system every SlimOptions::factorizationReuse iterations (measured on
+  /// this 2-core machine, the bumpy scroll sheet: 100 k faces 1.5 s for the SLIM iterations,
+  /// 1 M faces 34 s in all, converged, L2 1.0000172 against the constant proxy's 1.000020 after
+  /// its 50 iterations); the constant proxy factors a V × V Laplacian once.
   Auto,
   Slim,           ///< slim.hpp with FlattenOptions::slim
   ConstantProxy,  ///< isometric.hpp with FlattenOptions::isometric (the earlier solver)
@@ -63,9 +66,10 @@ struct FlattenOptions {
   MassSpringOptions massSpring;  ///< for Mm (its progress is ignored; use `progress`)
   IsometricStart isometricStart = IsometricStart::Auto;
   IsometricSolver isometricSolver = IsometricSolver::Auto;
-  std::size_t slimMaxFaces = 50000;  ///< IsometricSolver::Auto: SLIM up to this many faces (per component)
-  SlimOptions slim;                  ///< for Isometric with the Slim solver (its progress is ignored)
-  IsometricOptions isometric;        ///< for Isometric with the ConstantProxy solver (its progress is ignored)
+  /// IsometricSolver::Auto: SLIM up to this many faces per component, the constant proxy above.
+  std::size_t slimMaxFaces = std::numeric_limits<std::size_t>::max();
+  SlimOptions slim;            ///< for Isometric with the Slim solver (its progress is ignored)
+  IsometricOptions isometric;  ///< for Isometric with the ConstantProxy solver (its progress is ignored)
   /// If ABF/ABF++ does not converge (or its solver fails), flatten with LSCM instead and say so
   /// in the result. An unconverged map that is already flip-free is kept (converged = false,
   /// with a note), since it is still better than LSCM's.

@@ -13,9 +13,15 @@
 //    W = U diag(w1, w2) Uᵀ with w_i² = (∂e/∂σ_i) / (2 (σ_i − 1)) = (σ_i + 1)(σ_i² + 1) / σ_i³
 //    (e = σ² + σ⁻² per singular value; the closed form has no singularity at σ = 1). The proxy
 //    Σ A ‖W (J − R)‖² then has the true energy's gradient at the current map.
-//  - global step: the uv minimizing the proxy, a sparse SPD system (2 unknowns per vertex,
-//    coupled by W) on a fixed pattern: analyzed once, refactored numerically every iteration
-//    (CHOLMOD). One vertex keeps its position (the translation gauge).
+//  - global step: the uv minimizing the proxy, a sparse SPD system K U = b (2 unknowns per vertex,
+//    coupled by W) on a fixed pattern: analyzed once, refactored numerically (CHOLMOD) every
+//    `factorizationReuse` iterations; the step is d = −K⁻¹ (K U − b), the proxy's minimizer minus
+//    U. Between refactorizations K U − b is still the current gradient (up to the factor 2) while
+//    K⁻¹ is the kept one: a descent direction preconditioned by weights a few iterations old.
+//    Measured (the shared disk meshes, the scroll sheets): reuse 4 reaches SLIM's energy and L2 to
+//    ~1e-6 with the same or a few more iterations, at 1/4 of the factorizations (lion head 2.4 →
+//    0.9 s, three peaks 0.49 → 0.18 s, the 1 M-face sheet's iterations ≈ 64 → 16 s); never refactoring
+//    stalls on strongly curved meshes. One vertex keeps its position (the translation gauge).
 //  - line search along d = U* − U: the largest step keeping every triangle's signed area positive
 //    (per face a quadratic in t: its smallest positive root) times `flipStepFraction`, capped at
 //    1, then backtracking by `backtrackFactor` until the Armijo condition on the true energy
@@ -53,10 +59,15 @@ struct SlimOptions {
   double relativeEnergyTolerance = 1e-7;
   int relativeEnergyWindow = 3;            ///< iterations the relative decrease is averaged over (≥ 1)
   double absoluteEnergyTolerance = 1e-14;  ///< converged when E (the excess, ≥ 0) is below this
-  double flipStepFraction = 0.9;           ///< first trial step = min(1, this × largest flip-free step)
-  double armijoConstant = 1e-4;            ///< sufficient decrease: E(t) ≤ E(0) + c t ∇E·d
-  double backtrackFactor = 0.5;            ///< step multiplier per backtracking step
-  int maxBacktracks = 50;                  ///< the line search gives up after this many (stop = LineSearchStalled)
+  /// Iterations one factorization of the global step's matrix serves (≥ 1). 1: SLIM as published
+  /// (refactored every iteration); k > 1: refactored every k-th iteration, the iterations between
+  /// step along −K⁻¹ ∇E with the kept factorization (see above): a back-substitution instead of a
+  /// factorization for a little less progress per iteration.
+  int factorizationReuse = 4;
+  double flipStepFraction = 0.9;  ///< first trial step = min(1, this × largest flip-free step)
+  double armijoConstant = 1e-4;   ///< sufficient decrease: E(t) ≤ E(0) + c t ∇E·d
+  double backtrackFactor = 0.5;   ///< step multiplier per backtracking step
+  int maxBacktracks = 50;         ///< the line search gives up after this many (stop = LineSearchStalled)
   /// Faces whose 3D area is below this fraction of the mean face area are degenerate (refused).
   double degenerateAreaFraction = 1e-12;
   /// Called after every accepted iteration with its number (1-based) and the map (flip-free).
@@ -83,6 +94,7 @@ struct SlimResult {
   SlimStop stop = SlimStop::MaxIterations;
   std::size_t flipLimitedSteps = 0;  ///< iterations whose first trial step was cut by the flip bound
   std::size_t backtracks = 0;        ///< backtracking steps, summed
+  int factorizations = 0;            ///< numeric factorizations of the global step's matrix
   double minSignedArea = 0.0;        ///< smallest signed uv face area of the result (> 0)
   double seconds = 0.0, localSeconds = 0.0, factorSeconds = 0.0, solveSeconds = 0.0, lineSearchSeconds = 0.0;
 };
