@@ -160,7 +160,7 @@ public:
     }
     timings.assembly += secondsSince(start);
     if (!m_cholesky.analyzed()) {
-      m_cholesky.analyze(m_matrix);
+      m_cholesky.analyze(m_matrix, 2);  // 2 unknowns per interior vertex: ordered by vertex
       timings.analysis += m_cholesky.analyzeSeconds();
     }
     m_cholesky.factorize(m_matrix);

@@ -379,7 +379,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     t0 = Clock::now();
     const bool refactor = (iteration - 1) % options.factorizationReuse == 0;
     if (refactor) {
-      if (!cholesky.analyzed()) cholesky.analyze(lower);
+      if (!cholesky.analyzed()) cholesky.analyze(lower, 2);  // (u, v) per vertex: ordered by vertex
       cholesky.factorize(lower);
       ++result.factorizations;
     }

@@ -4,7 +4,15 @@
 // leaks when an exception leaves a member function.
 //
 // Ordering: CHOLMOD's default strategy (nmethods = 0): AMD, and METIS as well when AMD's fill is
-// high (fl/lnz >= 500 and lnz/anz >= 5); the better of the two is kept.
+// high (fl/lnz >= 500 and lnz/anz >= 5); the better of the two is kept. A matrix made of b × b
+// blocks (b unknowns per mesh vertex: ABF++'s reduced system, SLIM's (u, v)) can be analyzed by
+// blocks: the same strategy orders the block graph (a b-th of the nodes, a b²-th of the entries),
+// the order is expanded to the unknowns (a block's unknowns stay together, in their order) and
+// CHOLMOD analyzes with that permutation (CHOLMOD_GIVEN) — the fill of a good order of the whole
+// graph at a fraction of its cost. The rule for trying METIS is judged for the expanded matrix
+// (blockOrder). Measured on the 1 M-face sheet's ABF++ system (996 k unknowns): analysis 4.64 s →
+// 2.95 s with the same order quality (METIS kept in both: 3.84e10 flops, nnz(L) 90 M); AMD alone
+// on the block graph would take 0.8 s but leave 5.7e10 flops and nnz(L) 104 M.
 //
 // Supernodal or simplicial (FactorizationKind::Auto): CHOLMOD's own rule, which compares the flop
 // count of the factorization with nnz(L) after the ordering (Common.supernodal = CHOLMOD_AUTO,
@@ -32,11 +40,13 @@
 
 #include <cholmod.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <limits>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 #include "blas_threads.hpp"
 #include "unfurl/core/error.hpp"
@@ -197,13 +207,83 @@ struct SparseCholesky::Impl {
            patternHash(m) == pattern;
   }
 
+  /// The fill-reducing order of the b × b block graph of `m` (lower triangle), expanded to the
+  /// unknowns: perm[b k + r] = b P[k] + r, P the order CHOLMOD's default strategy picks for the
+  /// block graph. \pre m.rows() is a multiple of b.
   template <typename Scalar>
-  void analyze(const Eigen::SparseMatrix<Scalar>& m) {
+  std::vector<int> blockOrder(const Eigen::SparseMatrix<Scalar>& m, int b) {
+    const Eigen::Index blocks = m.rows() / b;
+    const int* outer = m.outerIndexPtr();
+    const int* inner = m.innerIndexPtr();
+    std::vector<int> columnStart(std::size_t(blocks) + 1, 0), rows, seen(std::size_t(blocks), -1);
+    rows.reserve(std::size_t(m.nonZeros() / (b * b) + blocks));
+    for (Eigen::Index jb = 0; jb < blocks; ++jb) {
+      const std::size_t first = rows.size();
+      for (Eigen::Index j = jb * b; j < (jb + 1) * b; ++j) {
+        for (int p = outer[j]; p < outer[j + 1]; ++p) {
+          const int ib = inner[p] / b;
+          if (ib >= jb && seen[std::size_t(ib)] != int(jb)) {
+            seen[std::size_t(ib)] = int(jb);
+            rows.push_back(ib);
+          }
+        }
+      }
+      std::sort(rows.begin() + std::ptrdiff_t(first), rows.end());
+      columnStart[std::size_t(jb) + 1] = int(rows.size());
+    }
+    cholmod_sparse g{};
+    g.nrow = g.ncol = std::size_t(blocks);
+    g.nzmax = rows.size();
+    g.p = columnStart.data();
+    g.i = rows.data();
+    g.stype = -1;
+    g.itype = CHOLMOD_INT;
+    g.xtype = CHOLMOD_PATTERN;
+    g.dtype = CHOLMOD_DOUBLE;
+    g.sorted = 1;
+    g.packed = 1;
+    // CHOLMOD's default strategy, judged for the expanded matrix: AMD, and METIS as well when
+    // AMD's fill is high — flops per entry of L grow by b from the block graph to the unknowns'
+    // (the blocks are dense: lnz × b², flops × b³), the fill ratio lnz / anz stays.
+    cholmod_common* c = common.get();
+    const auto analyzeBlocks = [&](int methods) {
+      c->nmethods = methods;
+      c->method[0].ordering = CHOLMOD_AMD;
+      c->method[1].ordering = CHOLMOD_METIS;
+      c->postorder = 1;
+      c->supernodal = CHOLMOD_SIMPLICIAL;  // only the order is kept
+      cholmod_factor* f = cholmod_analyze(&g, c);
+      if (!f || c->status < CHOLMOD_OK) {
+        if (f) cholmod_free_factor(&f, c);
+        throwCholmodFailure(*c, "symbolic analysis of the block graph");
+      }
+      return FactorPtr(f, FactorDeleter{c});
+    };
+    FactorPtr holder = analyzeBlocks(1);
+    const double fl = c->method[0].fl, lnz = c->method[0].lnz, anz = c->anz;
+    if (double(b) * fl / lnz >= 500.0 && lnz >= 5.0 * anz) holder = analyzeBlocks(2);
+    const cholmod_factor* l = holder.get();
+    const int* order = static_cast<const int*>(l->Perm);
+    std::vector<int> perm(std::size_t(m.rows()));
+    for (Eigen::Index k = 0; k < blocks; ++k) {
+      for (int r = 0; r < b; ++r) perm[std::size_t(k * b + r)] = order[k] * b + r;
+    }
+    return perm;
+  }
+
+  template <typename Scalar>
+  void analyze(const Eigen::SparseMatrix<Scalar>& m, int blockSize = 1) {
     const Clock::time_point start = Clock::now();
     cholmod_common* c = common.get();
     factor.reset();
     factored = false;
+    std::vector<int> perm;
+    if (blockSize > 1 && m.rows() % blockSize == 0 && m.rows() > 0) perm = blockOrder(m, blockSize);
     c->nmethods = 0;  // AMD, then METIS too when AMD's fill is high; the best is kept
+    if (!perm.empty()) {
+      c->nmethods = 1;
+      c->method[0].ordering = CHOLMOD_GIVEN;
+    }
     c->postorder = 1;
     c->final_ll = 1;  // simplicial LL' (not LDL'): a non-positive pivot is reported as CHOLMOD_NOT_POSDEF
     switch (kind) {
@@ -216,7 +296,7 @@ struct SparseCholesky::Impl {
       case FactorizationKind::Simplicial: c->supernodal = CHOLMOD_SIMPLICIAL; break;
     }
     cholmod_sparse a = viewLower(m);
-    cholmod_factor* l = cholmod_analyze(&a, c);
+    cholmod_factor* l = perm.empty() ? cholmod_analyze(&a, c) : cholmod_analyze_p(&a, perm.data(), nullptr, 0, c);
     if (!l || c->status < CHOLMOD_OK) {
       if (l) cholmod_free_factor(&l, c);
       throwCholmodFailure(*c, "symbolic analysis");
@@ -298,10 +378,10 @@ SparseCholesky::SparseCholesky() : SparseCholesky(FactorizationKind::Auto) {}
 SparseCholesky::SparseCholesky(FactorizationKind kind) : m_impl(std::make_unique<Impl>(kind)) {}
 SparseCholesky::~SparseCholesky() = default;
 
-void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& lower) {
+void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& lower, int blockSize) {
   requireSquare(lower, "analyze");
   Eigen::SparseMatrix<double> copy;
-  m_impl->analyze(Impl::compressed(lower, copy));
+  m_impl->analyze(Impl::compressed(lower, copy), blockSize);
 }
 
 void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& lower) {

@@ -30,8 +30,10 @@ public:
   SparseCholesky& operator=(const SparseCholesky&) = delete;
 
   /// Symbolic analysis of the pattern of `lower` (compressed column-major, lower triangle incl.
-  /// diagonal, square). \throw SolverError on failure.
-  void analyze(const Eigen::SparseMatrix<double>& lower);
+  /// diagonal, square). blockSize b > 1: the unknowns come in consecutive groups of b (one mesh
+  /// vertex each) and the order is computed on the group graph (see sparse_cholesky.cpp); ignored
+  /// when the size is not a multiple of b. \throw SolverError on failure.
+  void analyze(const Eigen::SparseMatrix<double>& lower, int blockSize = 1);
   /// Numeric factorization; `lower` must have the analyzed pattern (analyze() first, or it is
   /// called). \throw SolverError("not positive definite at column k") if it is not SPD.
   void factorize(const Eigen::SparseMatrix<double>& lower);

@@ -104,6 +104,45 @@ TEST_P(SparseCholeskyKinds, RefactorizationWithNewValuesReusesTheAnalysis) {
   EXPECT_LT(relativeDifference(solver.solve(b3), reference3.solve(b3)), 1e-10);
 }
 
+// Two unknowns per grid vertex coupled by a 2 × 2 block (the layout of ABF++'s and SLIM's systems):
+// ordered on the vertex graph, the factorization solves the same system with a similar fill.
+TEST_P(SparseCholeskyKinds, BlockOrderingSolvesTheSameSystemWithSimilarFill) {
+  const SpMat grid = gridLaplacian(40, 30, 1.0);
+  Eigen::Matrix2d block;
+  block << 2.0, 0.5, 0.5, 1.0;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int k = 0; k < grid.outerSize(); ++k) {
+    for (SpMat::InnerIterator it(grid, k); it; ++it) {
+      for (int a = 0; a < 2; ++a) {
+        for (int b = 0; b < 2; ++b) t.emplace_back(2 * it.row() + a, 2 * it.col() + b, it.value() * block(a, b));
+      }
+    }
+  }
+  SpMat a(2 * grid.rows(), 2 * grid.cols());
+  a.setFromTriplets(t.begin(), t.end());
+  const Eigen::VectorXd b = testVector(a.rows(), 0.5);
+  Eigen::SimplicialLDLT<SpMat> reference(a);
+  ASSERT_EQ(reference.info(), Eigen::Success);
+
+  SparseCholesky plain(GetParam()), blocked(GetParam());
+  plain.analyze(lowerOf(a));
+  plain.factorize(lowerOf(a));
+  blocked.analyze(lowerOf(a), 2);
+  blocked.factorize(lowerOf(a));
+  EXPECT_EQ(blocked.analyzeCount(), 1u);  // the factorization kept the block analysis
+  EXPECT_LT(relativeDifference(blocked.solve(b), reference.solve(b)), 1e-10);
+  EXPECT_LT(double(blocked.factorNonzeros()), 1.3 * double(plain.factorNonzeros()));
+
+  // A size that is not a multiple of the block size is analyzed unblocked.
+  const SpMat odd = gridLaplacian(7, 5, 1.0);
+  SparseCholesky fallback(GetParam());
+  fallback.analyze(lowerOf(odd), 2);
+  fallback.factorize(lowerOf(odd));
+  const Eigen::VectorXd bo = testVector(odd.rows(), 0.0);
+  Eigen::SimplicialLDLT<SpMat> referenceOdd(odd);
+  EXPECT_LT(relativeDifference(fallback.solve(bo), referenceOdd.solve(bo)), 1e-10);
+}
+
 TEST_P(SparseCholeskyKinds, NonPositiveDefiniteMatrixThrowsSolverErrorNamingTheColumn) {
   // The Laplacian shifted by -1.5 is indefinite (its smallest eigenvalue is close to -1.5).
   const SpMat indefinite = gridLaplacian(12, 10, -1.5);
