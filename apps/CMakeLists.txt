@@ -1,6 +1,6 @@
 # The CLI's shared plumbing (argument parsing, progress bar, help, the render options and the render,
 # ppm import and merge commands' flows): one static library used by `unfurl` and by `unfurl-mpi`.
-add_library(unfurl_cli_common STATIC cli.cpp help.cpp render_args.cpp command_render.cpp command_ppm.cpp command_merge.cpp volume_args.cpp)
+add_library(unfurl_cli_common STATIC cli.cpp help.cpp huge_pages.cpp render_args.cpp command_render.cpp command_ppm.cpp command_merge.cpp volume_args.cpp)
 target_include_directories(unfurl_cli_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(unfurl_cli_common PUBLIC unfurl_merge unfurl_texture unfurl_flatten unfurl_volume unfurl_segment unfurl_core
   nlohmann_json::nlohmann_json TBB::tbb)

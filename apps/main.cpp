@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "huge_pages.hpp"
 #include "unfurl/core/dependency_info.hpp"
 #include "unfurl/core/version.hpp"
 #include "unfurl/flatten/dependency_info.hpp"
@@ -47,6 +48,7 @@ int printVersions() {
     all.insert(all.end(), list.begin(), list.end());
   }
   for (const auto& d : all) std::printf("  %-10s %s\n", d.name.c_str(), d.version.c_str());
+  std::printf("large allocations: %s\n", unfurl::cli::largeAllocationPages().c_str());
   return 0;
 }
 
@@ -94,6 +96,7 @@ int run(const std::string& command, const std::vector<std::string>& arguments) {
 
 int main(int argc, char** argv) {
   using namespace unfurl::cli;
+  useHugePagesForLargeAllocations(argv);
   if (argc < 2) {
     std::fprintf(stderr, "%s", kUsage);
     return kExitUsage;

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "huge_pages.hpp"
 #include "mpi_batch.hpp"
 #include "mpi_render.hpp"
 #include "render_args.hpp"
@@ -379,6 +380,7 @@ int run(const std::string& command, const std::vector<std::string>& arguments) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  unfurl::cli::useHugePagesForLargeAllocations(argv);
   int provided = 0;
   MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);
   MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);

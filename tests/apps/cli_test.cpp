@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -103,6 +104,42 @@ TEST(Cli, HelpAndVersionSucceed) {
   EXPECT_EQ(v.code, 0);
   for (const char* lib : {"OpenVDB", "Embree", "CHOLMOD", "oneTBB", "OpenEXR", "Eigen"}) {
     EXPECT_NE(v.out.find(lib), std::string::npos) << lib;
+  }
+}
+
+// The tools put large allocations on transparent huge pages by re-executing themselves with
+// glibc.malloc.hugetlb=1 when the kernel's THP mode is madvise (apps/huge_pages.hpp); `version`
+// says which pages this process got, and UNFURL_HUGE_PAGES=0 keeps normal pages.
+TEST(Cli, VersionSaysHowLargeAllocationsArePaged) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "a sanitizer build: its allocator replaces glibc's";
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+  GTEST_SKIP() << "a sanitizer build: its allocator replaces glibc's";
+#endif
+#endif
+  std::ifstream thp("/sys/kernel/mm/transparent_hugepage/enabled");
+  std::string mode;
+  std::getline(thp, mode);
+  const RunResult v = runCli("version");
+  ASSERT_EQ(v.code, 0) << v.err;
+  if (mode.find("[madvise]") != std::string::npos) {
+    EXPECT_NE(v.out.find("large allocations: transparent huge pages (GLIBC_TUNABLES=glibc.malloc.hugetlb=1)"),
+              std::string::npos)
+        << v.out;
+    // An existing GLIBC_TUNABLES is kept and extended.
+    const RunResult kept =
+        test::runCommand(shellQuote(UNFURL_CLI), "version", "export GLIBC_TUNABLES=glibc.malloc.check=0");
+    EXPECT_NE(kept.out.find("(GLIBC_TUNABLES=glibc.malloc.check=0:glibc.malloc.hugetlb=1)"), std::string::npos)
+        << kept.out;
+  } else {
+    std::printf("[ skipped part ] the kernel's transparent huge page mode is not madvise: %s\n", mode.c_str());
+    EXPECT_NE(v.out.find("large allocations: "), std::string::npos) << v.out;
+  }
+  const RunResult off = test::runCommand(shellQuote(UNFURL_CLI), "version", "export UNFURL_HUGE_PAGES=0");
+  ASSERT_EQ(off.code, 0) << off.err;
+  if (mode.find("[always]") == std::string::npos) {
+    EXPECT_NE(off.out.find("large allocations: 4 KiB pages"), std::string::npos) << off.out;
   }
 }
 
