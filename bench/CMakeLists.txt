@@ -56,4 +56,11 @@ if(UNFURL_BUILD_TESTS)
     COMMAND bench_flatten --max-faces 2000 --methods lscm --shared ${CMAKE_CURRENT_BINARY_DIR}/no-shared-data)
   set_tests_properties(bench_flatten_labels_other_tools_figures_as_quoted PROPERTIES LABELS bench
     PASS_REGULAR_EXPRESSION "Baselines QUOTED, not measured by this benchmark.*\\[quoted\\] 1 M-face sheet, ABF\\+\\+: OpenABF")
+  # Two small sizes: a growth exponent from the previous size, the allocation named, no failed run.
+  add_test(NAME bench_flatten_growth_reports_the_exponent_and_the_allocation
+    COMMAND bench_flatten_growth --sizes 2000,8000 --methods lscm,obj
+            --csv ${CMAKE_CURRENT_BINARY_DIR}/growth_smoke.csv --plot ${CMAKE_CURRENT_BINARY_DIR}/growth_smoke.png)
+  set_tests_properties(bench_flatten_growth_reports_the_exponent_and_the_allocation PROPERTIES LABELS bench
+    PASS_REGULAR_EXPRESSION "Large allocations: .*\n +[0-9]+ +[0-9]+ lscm +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9]+ +-?[0-9.]+ "
+    FAIL_REGULAR_EXPRESSION "failed:|READ BACK DIFFERS")
 endif()

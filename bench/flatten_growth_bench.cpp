@@ -6,9 +6,12 @@
 //
 //   build/bench/bench_flatten_growth [--sizes 1e5,3e5,1e6,3e6,1e7] [--methods abfpp,lscm,isometric,obj]
 //                                    [--csv growth.csv] [--plot growth.png] [--blas-threads N]
+//   build/bench/bench_flatten_growth --replot growth.csv --plot growth.png [--title TEXT]
 //
 // Memory: the mesh itself is 12 bytes per face + 24 per vertex (printed); the rest of the peak is
 // the method's (the factor of its sparse system dominates: bench_flatten prints ABF++'s phases).
+// Run it twice, with and without GLIBC_TUNABLES=glibc.malloc.hugetlb=1, to compare the library's
+// default allocation with what the unfurl tools use (apps/huge_pages.hpp).
 
 #include <sys/resource.h>
 #include <sys/wait.h>
@@ -179,7 +182,8 @@ void panel(Image8& img, int left, int top, int width, int height, const std::str
   }
   if (!(hi > 0)) return;
   const int yLo = int(std::floor(std::log10(lo))), yHi = int(std::ceil(std::log10(hi)));
-  const int xLo = int(std::floor(std::log10(faces.front()))), xHi = int(std::ceil(std::log10(faces.back())));
+  const int xLo = int(std::floor(std::log10(faces.front()) + 0.01)),
+            xHi = int(std::ceil(std::log10(faces.back()) - 0.01));
   const auto px = [&](double f) { return left + (std::log10(f) - xLo) / std::max(1, xHi - xLo) * width; };
   const auto py = [&](double v) { return top + height - (std::log10(v) - yLo) / std::max(1, yHi - yLo) * height; };
   for (int e = xLo; e <= xHi; ++e) {
@@ -213,7 +217,7 @@ void panel(Image8& img, int left, int top, int width, int height, const std::str
 }
 
 void plot(const std::filesystem::path& path, const std::vector<double>& faces, const std::vector<std::string>& methods,
-          const std::vector<std::vector<Row>>& rows) {
+          const std::vector<std::vector<Row>>& rows, const std::string& title) {
   const int width = 1200, height = 590;
   Image8 img(width, height, 3, 255);
   std::vector<std::vector<double>> seconds(methods.size()), memory(methods.size());
@@ -223,6 +227,7 @@ void plot(const std::filesystem::path& path, const std::vector<double>& faces, c
       memory[m].push_back(r.error[0] ? 0.0 : r.rssMb);
     }
   }
+  text(img, 90, 8, upper(title), {60, 60, 60});
   panel(img, 90, 60, 440, 380, "seconds", faces, methods, seconds);
   panel(img, 690, 60, 440, 380, "peak rss mb", faces, methods, memory);
   for (std::size_t m = 0; m < methods.size(); ++m) {
@@ -238,17 +243,58 @@ void plot(const std::filesystem::path& path, const std::vector<double>& faces, c
   writePng(path, img);
 }
 
+/// --replot CSV --plot PNG [--title T]: the plot of an earlier run's CSV (no measurement).
+int replotCsv(const std::string& csv, const std::string& png, const std::string& title) {
+  std::FILE* f = std::fopen(csv.c_str(), "r");
+  if (!f || png.empty()) {
+    std::fprintf(stderr, "bench_flatten_growth: --replot needs a readable CSV and --plot FILE.png\n");
+    if (f) std::fclose(f);
+    return 2;
+  }
+  std::vector<double> faces;
+  std::vector<std::string> methods;
+  std::vector<std::vector<Row>> rows;
+  char line[1024];
+  bool header = true;
+  while (std::fgets(line, sizeof line, f)) {
+    if (header) {
+      header = false;
+      continue;
+    }
+    const std::vector<std::string> cell = split(line);
+    if (cell.size() < 6) continue;
+    const double n = std::atof(cell[0].c_str());
+    if (std::find(faces.begin(), faces.end(), n) == faces.end()) faces.push_back(n);
+    auto m = std::find(methods.begin(), methods.end(), cell[1]);
+    if (m == methods.end()) {
+      methods.push_back(cell[1]);
+      rows.emplace_back();
+      m = methods.end() - 1;
+    }
+    Row r;
+    r.seconds = std::atof(cell[2].c_str());
+    r.rssMb = std::atof(cell[5].c_str());
+    rows[std::size_t(m - methods.begin())].push_back(r);
+  }
+  std::fclose(f);
+  std::sort(faces.begin(), faces.end());
+  plot(png, faces, methods, rows, title);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string sizeList = "1e5,3e5,1e6,3e6,1e7", methodList = "abfpp,lscm,isometric,obj", csvPath, plotPath;
+  std::string sizeList = "1e5,3e5,1e6,3e6,1e7", methodList = "abfpp,lscm,isometric,obj", csvPath, plotPath, replot,
+              title;
   int blasThreads = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "-h" || a == "--help") {
       std::printf(
           "usage: bench_flatten_growth [--sizes LIST] [--methods LIST] [--csv FILE] [--plot FILE.png] "
-          "[--blas-threads N]\n");
+          "[--blas-threads N]\n"
+          "       bench_flatten_growth --replot FILE.csv --plot FILE.png [--title TEXT]\n");
       return 0;
     }
     if (i + 1 >= argc) {
@@ -266,17 +312,27 @@ int main(int argc, char** argv) {
       plotPath = v;
     else if (a == "--blas-threads")
       blasThreads = std::atoi(v.c_str());
+    else if (a == "--replot")
+      replot = v;
+    else if (a == "--title")
+      title = v;
     else {
       std::fprintf(stderr, "bench_flatten_growth: unknown option %s\n", a.c_str());
       return 2;
     }
   }
+  if (!replot.empty()) return replotCsv(replot, plotPath, title);
   const std::vector<std::string> methods = split(methodList);
   std::vector<double> faces;
   std::vector<std::vector<Row>> rows(methods.size());
+  const char* tunables = std::getenv("GLIBC_TUNABLES");
   std::printf(
       "The bumpy scroll sheet (1.5 turns); each run in its own process, one at a time. Growth: the\n"
-      "exponent k of time ~ faces^k (and RSS) from the previous size; 1 = linear.\n\n");
+      "exponent k of time ~ faces^k (and RSS) from the previous size; 1 = linear.\n"
+      "Large allocations: %s (the unfurl tools set glibc.malloc.hugetlb=1 for themselves; run\n"
+      "with GLIBC_TUNABLES=glibc.malloc.hugetlb=1 to measure what they get).\n\n",
+      tunables && std::strstr(tunables, "glibc.malloc.hugetlb=1") ? "transparent huge pages (GLIBC_TUNABLES)"
+                                                                  : "glibc's default (4 KiB pages)");
   std::printf("%10s %9s %-10s %9s %8s %7s %9s %6s %6s %10s %9s %6s %5s %s\n", "faces", "mesh MB", "method", "seconds",
               "user s", "sys s", "RSS MB", "k(t)", "k(RSS)", "L2", "Linf", "flips", "iter", "");
   for (const std::string& s : split(sizeList)) {
@@ -327,6 +383,10 @@ int main(int argc, char** argv) {
     }
     std::fclose(f);
   }
-  if (!plotPath.empty()) plot(plotPath, faces, methods, rows);
+  if (!plotPath.empty()) {
+    const bool huge = tunables && std::strstr(tunables, "glibc.malloc.hugetlb=1");
+    plot(plotPath, faces, methods, rows,
+         std::string("bumpy scroll sheet, 2 cores; large allocations: ") + (huge ? "huge pages" : "4 kib pages"));
+  }
   return 0;
 }
