@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "flatten_bench_support.hpp"
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/phantom/sheet.hpp"
@@ -49,73 +50,36 @@ struct Row {
   char note[400] = {0};  // mm: how each stage ended
 };
 
-segment::Mesh makeSheet(double targetFaces, bool developable, double turns) {
-  phantom::SpiralSheetParams params;
-  params.turns = turns;
-  // Gentle cockling along the normal: without it the sheet is developable and ABF++ has nothing
-  // to solve (φ already satisfies every constraint). --developable drops it (the material
-  // model's known answer: a fold-free sheet with L2 = 1).
-  params.bumpAmplitude = developable ? 0.0 : 1.5;
-  const phantom::SpiralSheet sheet(params);
-  const double aspect = sheet.length() / params.height;
-  const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
-  const int columns = std::max(2, int(targetFaces / (2.0 * (rows - 1))) + 1);
-  return phantom::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, columns, rows);
-}
-
-// Runs one flattening in a child process; the parent gets the row through a pipe and the child's
-// peak RSS from wait4.
+// Runs one flattening in a child process (bench::runInChild: peak RSS, user and system seconds).
 Row runIsolated(const segment::Mesh& mesh, flatten::Method method, int blasThreads) {
-  int fds[2];
-  if (pipe(fds) != 0) std::abort();
-  const pid_t pid = fork();
-  if (pid == 0) {
-    close(fds[0]);
-    Row row;
-    try {
-      flatten::FlattenOptions options;
-      options.method = method;
-      options.blasThreads = blasThreads;
-      const auto t0 = std::chrono::steady_clock::now();
-      const flatten::FlattenResult r = flatten::flatten(mesh, options);
-      row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      row.angleSeconds = r.angleSeconds;
-      row.reconstructionSeconds = r.reconstructionSeconds;
-      row.phases = r.abfPhases;
-      row.reconstructionPhases[0] = r.reconstructionAssemblySeconds;
-      row.reconstructionPhases[1] = r.reconstructionFactorSeconds;
-      row.reconstructionPhases[2] = r.reconstructionSolveSeconds;
-      row.blasThreads = r.blasThreads;
-      std::snprintf(row.blas, sizeof row.blas, "%s", r.blasLibrary.c_str());
-      row.iterations = r.iterations;
-      row.converged = r.converged;
-      row.fellBack = r.fellBack;
-      const flatten::DistortionMetrics m = flatten::computeMetrics(mesh, r.map.uv, {false});
-      row.l2 = m.l2;
-      row.linf = m.linf;
-      row.fDeg = m.fDeg;
-      row.e = m.e;
-      row.flips = long(m.flips);
-      for (const std::string& note : r.notes) {
-        if (note.rfind("mm:", 0) == 0) std::snprintf(row.note, sizeof row.note, "%s", note.c_str());
-      }
-    } catch (const std::exception& e) {
-      std::snprintf(row.error, sizeof row.error, "%s", e.what());
+  return bench::runInChild<Row>([&](Row& row) {
+    flatten::FlattenOptions options;
+    options.method = method;
+    options.blasThreads = blasThreads;
+    const auto t0 = std::chrono::steady_clock::now();
+    const flatten::FlattenResult r = flatten::flatten(mesh, options);
+    row.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    row.angleSeconds = r.angleSeconds;
+    row.reconstructionSeconds = r.reconstructionSeconds;
+    row.phases = r.abfPhases;
+    row.reconstructionPhases[0] = r.reconstructionAssemblySeconds;
+    row.reconstructionPhases[1] = r.reconstructionFactorSeconds;
+    row.reconstructionPhases[2] = r.reconstructionSolveSeconds;
+    row.blasThreads = r.blasThreads;
+    std::snprintf(row.blas, sizeof row.blas, "%s", r.blasLibrary.c_str());
+    row.iterations = r.iterations;
+    row.converged = r.converged;
+    row.fellBack = r.fellBack;
+    const flatten::DistortionMetrics m = flatten::computeMetrics(mesh, r.map.uv, {false});
+    row.l2 = m.l2;
+    row.linf = m.linf;
+    row.fDeg = m.fDeg;
+    row.e = m.e;
+    row.flips = long(m.flips);
+    for (const std::string& note : r.notes) {
+      if (note.rfind("mm:", 0) == 0) std::snprintf(row.note, sizeof row.note, "%s", note.c_str());
     }
-    if (write(fds[1], &row, sizeof row) != ssize_t(sizeof row)) _exit(2);
-    _exit(0);
-  }
-  close(fds[1]);
-  Row row;
-  if (read(fds[0], &row, sizeof row) != ssize_t(sizeof row)) std::snprintf(row.error, sizeof row.error, "child died");
-  close(fds[0]);
-  int status = 0;
-  rusage usage{};
-  wait4(pid, &status, 0, &usage);
-  row.rssMb = double(usage.ru_maxrss) / 1024.0;
-  row.userSeconds = double(usage.ru_utime.tv_sec) + 1e-6 * double(usage.ru_utime.tv_usec);
-  row.systemSeconds = double(usage.ru_stime.tv_sec) + 1e-6 * double(usage.ru_stime.tv_usec);
-  return row;
+  });
 }
 
 void printHeader() {
@@ -159,6 +123,14 @@ int main(int argc, char** argv) {
   double turns = 1.5;
   std::filesystem::path shared = "../shared/data";
   std::string blasList = "0";
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "-h") || !std::strcmp(argv[i], "--help")) {
+      std::printf(
+          "usage: bench_flatten [--max-faces N] [--min-faces N] [--methods abf,abfpp,lscm,isometric,mm]\n"
+          "                     [--shared DIR] [--developable 1] [--turns T] [--phantom 1] [--blas-threads LIST]\n");
+      return 0;
+    }
+  }
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--min-faces")) minFaces = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--developable")) developable = std::atoi(argv[i + 1]) != 0;
@@ -194,7 +166,7 @@ int main(int argc, char** argv) {
   for (double faces : {1.0e4, 1.0e5, 1.0e6}) {
     if (faces > maxFaces) break;
     if (faces < minFaces) continue;
-    const segment::Mesh mesh = makeSheet(faces, developable, turns);
+    const segment::Mesh mesh = bench::bumpySheet(faces, developable, turns);
     char name[64];
     std::snprintf(name, sizeof name, "sheet %g turns, %s", turns, developable ? "developable" : "bumps");
     for (flatten::Method m : list) {

@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "flatten_bench_support.hpp"
 #include "unfurl/core/image.hpp"
 #include "unfurl/core/pixel_font.hpp"
 #include "unfurl/flatten/flatten.hpp"
@@ -47,71 +48,38 @@ struct Row {
   char error[160] = {0};
 };
 
-segment::Mesh makeSheet(double targetFaces) {
-  phantom::SpiralSheetParams params;
-  params.turns = 1.5;
-  params.bumpAmplitude = 1.5;
-  const phantom::SpiralSheet sheet(params);
-  const double aspect = sheet.length() / params.height;
-  const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
-  const int columns = std::max(2, int(targetFaces / (2.0 * (rows - 1))) + 1);
-  return phantom::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, columns, rows);
-}
-
 double secondsSince(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
 /// One measurement in a child process: `method` is a flattening method name or "obj".
 Row runIsolated(const segment::Mesh& mesh, const std::string& method, int blasThreads) {
-  int fds[2];
-  if (pipe(fds) != 0) std::abort();
-  const pid_t pid = fork();
-  if (pid == 0) {
-    close(fds[0]);
-    Row row;
-    try {
-      if (method == "obj") {
-        const std::filesystem::path path =
-            std::filesystem::temp_directory_path() / ("unfurl_growth_" + std::to_string(getpid()) + ".obj");
-        const auto t0 = std::chrono::steady_clock::now();
-        segment::writeObj(path, mesh);
-        const segment::Mesh back = segment::readMesh(path).mesh;
-        row.seconds = secondsSince(t0);
-        row.fileMb = double(std::filesystem::file_size(path)) / 1e6;
-        row.converged = back.faceCount() == mesh.faceCount() && back.vertexCount() == mesh.vertexCount();
-        std::filesystem::remove(path);
-      } else {
-        flatten::FlattenOptions options;
-        options.method = flatten::methodFromName(method);
-        options.blasThreads = blasThreads;
-        const auto t0 = std::chrono::steady_clock::now();
-        const flatten::FlattenResult r = flatten::flatten(mesh, options);
-        row.seconds = secondsSince(t0);
-        row.iterations = r.iterations;
-        row.converged = r.converged;
-        const flatten::DistortionMetrics m = flatten::computeMetrics(mesh, r.map.uv, {false});
-        row.l2 = m.l2;
-        row.linf = m.linf;
-        row.flips = long(m.flips);
-      }
-    } catch (const std::exception& e) {
-      std::snprintf(row.error, sizeof row.error, "%s", e.what());
+  return bench::runInChild<Row>([&](Row& row) {
+    if (method == "obj") {
+      const std::filesystem::path path =
+          std::filesystem::temp_directory_path() / ("unfurl_growth_" + std::to_string(getpid()) + ".obj");
+      const auto t0 = std::chrono::steady_clock::now();
+      segment::writeObj(path, mesh);
+      const segment::Mesh back = segment::readMesh(path).mesh;
+      row.seconds = secondsSince(t0);
+      row.fileMb = double(std::filesystem::file_size(path)) / 1e6;
+      row.converged = back.faceCount() == mesh.faceCount() && back.vertexCount() == mesh.vertexCount();
+      std::filesystem::remove(path);
+    } else {
+      flatten::FlattenOptions options;
+      options.method = flatten::methodFromName(method);
+      options.blasThreads = blasThreads;
+      const auto t0 = std::chrono::steady_clock::now();
+      const flatten::FlattenResult r = flatten::flatten(mesh, options);
+      row.seconds = secondsSince(t0);
+      row.iterations = r.iterations;
+      row.converged = r.converged;
+      const flatten::DistortionMetrics m = flatten::computeMetrics(mesh, r.map.uv, {false});
+      row.l2 = m.l2;
+      row.linf = m.linf;
+      row.flips = long(m.flips);
     }
-    if (write(fds[1], &row, sizeof row) != ssize_t(sizeof row)) _exit(2);
-    _exit(0);
-  }
-  close(fds[1]);
-  Row row;
-  if (read(fds[0], &row, sizeof row) != ssize_t(sizeof row)) std::snprintf(row.error, sizeof row.error, "child died");
-  close(fds[0]);
-  int status = 0;
-  rusage usage{};
-  wait4(pid, &status, 0, &usage);
-  row.rssMb = double(usage.ru_maxrss) / 1024.0;
-  row.userSeconds = double(usage.ru_utime.tv_sec) + 1e-6 * double(usage.ru_utime.tv_usec);
-  row.systemSeconds = double(usage.ru_stime.tv_sec) + 1e-6 * double(usage.ru_stime.tv_usec);
-  return row;
+  });
 }
 
 std::vector<std::string> split(const std::string& list) {
@@ -336,7 +304,7 @@ int main(int argc, char** argv) {
   std::printf("%10s %9s %-10s %9s %8s %7s %9s %6s %6s %10s %9s %6s %5s %s\n", "faces", "mesh MB", "method", "seconds",
               "user s", "sys s", "RSS MB", "k(t)", "k(RSS)", "L2", "Linf", "flips", "iter", "");
   for (const std::string& s : split(sizeList)) {
-    const segment::Mesh mesh = makeSheet(std::atof(s.c_str()));
+    const segment::Mesh mesh = bench::bumpySheet(std::atof(s.c_str()));
     faces.push_back(double(mesh.faceCount()));
     const double meshMb = (12.0 * double(mesh.faceCount()) + 24.0 * double(mesh.vertexCount())) / 1e6;
     for (std::size_t m = 0; m < methods.size(); ++m) {

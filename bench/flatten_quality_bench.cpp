@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "flatten_bench_support.hpp"
 #include "unfurl/flatten/flatten.hpp"
 #include "unfurl/flatten/metrics.hpp"
 #include "unfurl/phantom/sheet.hpp"
@@ -74,18 +75,6 @@ Run run(const segment::Mesh& mesh, const flatten::FlattenOptions& options) {
   return r;
 }
 
-// bench_flatten's sheet (flatten_bench.cpp makeSheet).
-segment::Mesh makeSheet(double targetFaces) {
-  phantom::SpiralSheetParams params;
-  params.turns = 1.5;
-  params.bumpAmplitude = 1.5;
-  const phantom::SpiralSheet sheet(params);
-  const double aspect = sheet.length() / params.height;
-  const int rows = std::max(2, int(std::sqrt(targetFaces / (2.0 * aspect))) + 1);
-  const int columns = std::max(2, int(targetFaces / (2.0 * (rows - 1))) + 1);
-  return phantom::makeSheetMesh(sheet, 0.0, sheet.length(), 0.0, params.height, columns, rows);
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -136,7 +125,7 @@ int main(int argc, char** argv) {
     if (!only.empty() && name.find(only) == std::string::npos) continue;
     segment::Mesh mesh;
     try {
-      mesh = path == "sheet" ? makeSheet(sheetFaces) : segment::readMesh(path).mesh;
+      mesh = path == "sheet" ? bench::bumpySheet(sheetFaces) : segment::readMesh(path).mesh;
     } catch (const std::exception& e) {
       std::printf("%-34s read failed: %s\n", name.c_str(), e.what());
       continue;
