@@ -23,9 +23,9 @@ AbfResult solveAnglesAbf(const segment::Mesh& mesh, const AbfOptions& options) {
   Eigen::SparseLU<SpMat, Eigen::COLAMDOrdering<int>> lu;
   bool analyzed = false;
   return detail::runAbfNewton(
-      mesh, options, "ABF angles",
+      mesh, options, "ABF angles", false,
       [&](const detail::AbfSystem& s, const std::vector<double>& hessian, std::vector<double>& dAlpha,
-          std::vector<double>& dLambdaTri, std::vector<double>& dLambda2, detail::AbfTimings& timings) {
+          std::vector<double>& dLambdaTri, std::vector<double>& dLambda2, detail::AbfTimings& timings, bool) {
         const auto start = std::chrono::steady_clock::now();
         const std::size_t corners = 3 * s.faces;
         const std::size_t triBase = corners, vertexBase = corners + s.faces;

@@ -11,13 +11,16 @@
 namespace unfurl::flatten::detail {
 
 template <typename SolveStep>
-AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, const char* stage, SolveStep&& solveStep) {
+AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, const char* stage, bool chordCapable,
+                       SolveStep&& solveStep) {
   if (options.maxIterations < 0) throw InvalidInputError("ABF: maxIterations must be ≥ 0");
   if (!(options.gradientTolerance > 0)) throw InvalidInputError("ABF: gradientTolerance must be positive");
   if (!(options.minAngle > 0 && options.minAngle < 0.1)) throw InvalidInputError("ABF: minAngle must be in (0, 0.1)");
   if (!(options.exactHessianBelow >= 0)) throw InvalidInputError("ABF: exactHessianBelow must be ≥ 0");
   if (!(options.hessianFloor > 0 && options.hessianFloor <= 1))
     throw InvalidInputError("ABF: hessianFloor must be in (0, 1]");
+  if (!(options.chordReduction > 0 && options.chordReduction < 1))
+    throw InvalidInputError("ABF: chordReduction must be in (0, 1)");
   using Clock = std::chrono::steady_clock;
   const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
   const auto start = Clock::now();
@@ -27,11 +30,12 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
   AbfTimings timings;
   timings.setup = since(start);
   // Everything of an iteration but the solve step is evaluation: the loop's time minus the step's.
-  const auto solveTimed = [&](const std::vector<double>& h) {
+  const auto solveTimed = [&](const std::vector<double>& h, bool chord) {
     const auto t = Clock::now();
     ++timings.systems;
+    if (chord) ++timings.chordSystems;
     try {
-      solveStep(system, h, dAlpha, dLambdaTri, dLambda2, timings);
+      solveStep(system, h, dAlpha, dLambdaTri, dLambda2, timings, chord);
     } catch (...) {
       timings.evaluation -= since(t);
       throw;
@@ -50,9 +54,26 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
     bool accepted = false;
     if (options.exactHessian && previous < options.exactHessianBelow) {
       abfHessianDiagonal(system, 0.0, hessian);
-      if (std::none_of(hessian.begin(), hessian.end(), isTiny)) {
+      const bool usable = std::none_of(hessian.begin(), hessian.end(), isTiny);
+      // 1a. A chord step (ABF++): the earlier factorization with the new system, kept only if it
+      //     lowers the residual by chordReduction at least.
+      if (usable && chordCapable && options.chordSteps && timings.systems > 0) {
         try {
-          solveTimed(hessian);
+          solveTimed(hessian, true);
+          const double applied = applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
+          gradient = evaluateAbf(system);
+          accepted = std::isfinite(gradient) && gradient < options.chordReduction * previous;
+          if (!accepted) {
+            undoAbfStep(system, dAlpha, dLambdaTri, dLambda2, applied);
+            gradient = evaluateAbf(system);
+          }
+        } catch (const SolverError&) {
+          accepted = false;  // the solve failed before changing the iterate
+        }
+      }
+      if (usable && !accepted) {
+        try {
+          solveTimed(hessian, false);
           const double applied = applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
           gradient = evaluateAbf(system);
           accepted = std::isfinite(gradient) && gradient < previous;
@@ -70,7 +91,7 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
     //    residual norm is no merit function for these iterations.)
     if (!accepted) {
       abfHessianDiagonal(system, options.hessianFloor, hessian);
-      solveTimed(hessian);
+      solveTimed(hessian, false);
       applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
       gradient = evaluateAbf(system);
     }

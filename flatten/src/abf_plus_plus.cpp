@@ -141,8 +141,10 @@ public:
     std::fill(m_matrix.valuePtr(), m_matrix.valuePtr() + inner.size(), 0.0);
   }
 
+  /// `chord`: solve with the factorization of an earlier call (if there is one) instead of
+  /// factoring the new matrix.
   void assembleAndSolve(const AbfSystem& s, const std::vector<double>& hessian, std::vector<double>& dLambda2,
-                        AbfTimings& timings) {
+                        AbfTimings& timings, bool chord) {
     const auto start = std::chrono::steady_clock::now();
     const std::size_t n = std::size_t(m_matrix.rows());
     double* values = m_matrix.valuePtr();
@@ -163,8 +165,12 @@ public:
       m_cholesky.analyze(m_matrix, 2);  // 2 unknowns per interior vertex: ordered by vertex
       timings.analysis += m_cholesky.analyzeSeconds();
     }
-    m_cholesky.factorize(m_matrix);
-    timings.factorization += m_cholesky.factorizeSeconds();
+    if (!chord || !m_factored) {
+      m_factored = false;
+      m_cholesky.factorize(m_matrix);
+      m_factored = true;
+      timings.factorization += m_cholesky.factorizeSeconds();
+    }
     const auto solving = std::chrono::steady_clock::now();
     const Eigen::VectorXd x = m_cholesky.solve(rhs);
     dLambda2.assign(x.data(), x.data() + x.size());
@@ -191,6 +197,7 @@ private:
 
   Eigen::SparseMatrix<double> m_matrix;  // lower triangle, compressed column
   detail::SparseCholesky m_cholesky;
+  bool m_factored = false;  // m_cholesky holds a factorization (of an earlier m_matrix, after a chord step)
 };
 
 }  // namespace
@@ -198,12 +205,12 @@ private:
 AbfResult solveAnglesAbfPlusPlus(const segment::Mesh& mesh, const AbfOptions& options) {
   std::unique_ptr<ReducedSystem> reduced;
   return detail::runAbfNewton(
-      mesh, options, "ABF++ angles",
+      mesh, options, "ABF++ angles", true,
       [&](const AbfSystem& s, const std::vector<double>& hessian, std::vector<double>& dAlpha,
-          std::vector<double>& dLambdaTriOut, std::vector<double>& dLambda2, AbfTimings& timings) {
+          std::vector<double>& dLambdaTriOut, std::vector<double>& dLambda2, AbfTimings& timings, bool chord) {
         if (!reduced) reduced = std::make_unique<ReducedSystem>(mesh, s);
         if (s.interiorVertices > 0) {
-          reduced->assembleAndSolve(s, hessian, dLambda2, timings);
+          reduced->assembleAndSolve(s, hessian, dLambda2, timings, chord);
         } else {
           dLambda2.clear();
         }

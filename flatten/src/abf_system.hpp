@@ -75,9 +75,12 @@ void undoAbfStep(AbfSystem& system, const std::vector<double>& dAlpha, const std
                  const std::vector<double>& dLambda2, double applied);
 
 /// Runs the Newton loop shared by ABF and ABF++; `solveStep` computes (δα, δλ_tri, δλ2) from the
-/// evaluated system and the Hessian diagonal, adding its phases to the timings.
+/// evaluated system and the Hessian diagonal, adding its phases to the timings; with its last
+/// argument true it solves with the previous factorization (a chord step; only asked when
+/// `chordCapable`, i.e. ABF++ with AbfOptions::chordSteps).
 template <typename SolveStep>
-AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, const char* stage, SolveStep&& solveStep);
+AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, const char* stage, bool chordCapable,
+                       SolveStep&& solveStep);
 
 /// Final bookkeeping: constraint residual maxima, angles, φ.
 void finishAbfResult(const AbfSystem& system, AbfResult& result);

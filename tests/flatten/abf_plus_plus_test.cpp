@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "test_support.hpp"
+#include "unfurl/core/error.hpp"
 #include "unfurl/flatten/abf.hpp"
 #include "unfurl/flatten/lscm.hpp"
 
@@ -12,13 +13,38 @@ using namespace unfurl::flatten;
 TEST(AbfPlusPlus, MatchesTheFullKktSolutionOfAbf) {
   const auto mesh = test::makeSphericalCap(12, 15.0, 6.0);
   const AbfResult full = solveAnglesAbf(mesh);
-  const AbfResult reduced = solveAnglesAbfPlusPlus(mesh);
+  AbfOptions fresh;
+  fresh.chordSteps = false;  // every step on its own factorization, as ABF's
+  const AbfResult reduced = solveAnglesAbfPlusPlus(mesh, fresh);
   ASSERT_TRUE(full.converged);
   ASSERT_TRUE(reduced.converged);
   EXPECT_EQ(full.iterations, reduced.iterations);  // same iterates up to round-off
   ASSERT_EQ(full.angles.size(), reduced.angles.size());
   for (std::size_t c = 0; c < full.angles.size(); ++c) EXPECT_NEAR(full.angles[c], reduced.angles[c], 1e-9);
   EXPECT_NEAR(full.energy, reduced.energy, 1e-9 * full.energy);
+}
+
+// Chord steps (the earlier factorization with the new system) near the solution: the same angles
+// as fresh Newton steps, with fewer factorizations; a chord step is kept only when it cuts the
+// residual by chordReduction.
+TEST(AbfPlusPlus, ChordStepsReachTheSameAnglesWithFewerFactorizations) {
+  const auto mesh = test::makeSphericalCap(30, 20.0, 10.0);
+  AbfOptions fresh;
+  fresh.chordSteps = false;
+  const AbfResult reference = solveAnglesAbfPlusPlus(mesh, fresh);
+  const AbfResult chord = solveAnglesAbfPlusPlus(mesh);
+  ASSERT_TRUE(reference.converged);
+  ASSERT_TRUE(chord.converged) << chord.gradientNorm;
+  EXPECT_EQ(reference.phases.chordSystems, 0);
+  EXPECT_GT(chord.phases.chordSystems, 0);
+  EXPECT_LT(chord.phases.systems - chord.phases.chordSystems, reference.phases.systems);  // factorizations
+  for (std::size_t c = 0; c < chord.angles.size(); ++c) EXPECT_NEAR(chord.angles[c], reference.angles[c], 1e-9);
+  for (std::size_t k = 1; k < chord.gradientHistory.size(); ++k) {
+    EXPECT_LT(chord.gradientHistory[k], chord.gradientHistory[k - 1]) << "iteration " << k + 1;
+  }
+  AbfOptions bad;
+  bad.chordReduction = 1.0;
+  EXPECT_THROW(solveAnglesAbfPlusPlus(mesh, bad), InvalidInputError);
 }
 
 TEST(AbfPlusPlus, ConvergesWithConstraintsSatisfiedOnACurvedPatch) {

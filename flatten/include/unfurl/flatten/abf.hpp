@@ -26,6 +26,14 @@ struct AbfOptions {
   double hessianFloor = 0.1;
   bool exactHessian = true;
   double exactHessianBelow = 1e-2;
+  /// ABF++, in the exact-Hessian phase: first try a chord step — the new Newton system solved with
+  /// the previous iteration's factorization (two back-substitutions instead of a factorization) —
+  /// and keep it when it lowers ‖∇L‖∞ by at least the factor chordReduction; otherwise the step is
+  /// taken back and the system factored afresh. Near the solution the reduced matrix barely
+  /// changes (1 M-face sheet: ‖∇L‖∞ 5.8e-7 after the first iteration, 5.9e-14 after a fresh second
+  /// one), so the chord steps cost one factorization less.
+  bool chordSteps = true;
+  double chordReduction = 0.1;
   Progress progress;
 };
 
@@ -39,13 +47,15 @@ struct AbfPhaseSeconds {
   double solve = 0.0;             ///< forward/back substitutions with the factors
   double backSubstitution = 0.0;  ///< ABF++: δα and δλ_tri from δλ2, face by face
   double evaluation = 0.0;        ///< residuals, Hessian diagonals, steps (and undone steps), energies
-  /// Newton systems assembled and solved (ABF++: numeric factorizations), rejected exact-Hessian
-  /// steps included: `iterations` or more.
+  /// Newton systems assembled and solved, rejected exact-Hessian and chord steps included:
+  /// `iterations` or more.
   int systems = 0;
+  int chordSystems = 0;  ///< of those, ABF++ chord steps solved with an earlier factorization
 
   AbfPhaseSeconds& operator+=(const AbfPhaseSeconds& o) {
     setup += o.setup, assembly += o.assembly, analysis += o.analysis, factorization += o.factorization;
     solve += o.solve, backSubstitution += o.backSubstitution, evaluation += o.evaluation, systems += o.systems;
+    chordSystems += o.chordSystems;
     return *this;
   }
 };
