@@ -102,12 +102,13 @@ void printRow(const char* name, const char* method, std::size_t faces, const Row
   if (newton > 0) {
     const double* q = r.reconstructionPhases;
     std::printf(
-        "%30s angles (%d Newton systems): setup %.2f, assembly %.2f, analysis %.2f, factorization %.2f, solve %.2f, "
+        "%30s angles (%d Newton systems, %d of them chord steps on an earlier factorization): setup %.2f, assembly "
+        "%.2f, analysis %.2f, factorization %.2f, solve %.2f, "
         "back-subst %.2f, "
         "evaluation %.2f, rest %.2f s; reconstruction: assembly %.2f, factorization %.2f, solve %.2f, rest %.2f s; "
         "rest %.2f s; %s, %d BLAS threads\n",
-        "", p.systems, p.setup, p.assembly, p.analysis, p.factorization, p.solve, p.backSubstitution, p.evaluation,
-        r.angleSeconds - newton, q[0], q[1], q[2], r.reconstructionSeconds - q[0] - q[1] - q[2],
+        "", p.systems, p.chordSystems, p.setup, p.assembly, p.analysis, p.factorization, p.solve, p.backSubstitution,
+        p.evaluation, r.angleSeconds - newton, q[0], q[1], q[2], r.reconstructionSeconds - q[0] - q[1] - q[2],
         r.seconds - r.angleSeconds - r.reconstructionSeconds, r.blas, r.blasThreads);
   }
 }
