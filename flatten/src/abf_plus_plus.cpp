@@ -162,7 +162,8 @@ public:
     }
     timings.assembly += secondsSince(start);
     if (!m_cholesky.analyzed()) {
-      m_cholesky.analyze(m_matrix, 2);  // 2 unknowns per interior vertex: ordered by vertex
+      // 2 unknowns per interior vertex: ordered by vertex; the sheets take 2 Newton systems.
+      m_cholesky.analyze(m_matrix, 2, 2.0);
       timings.analysis += m_cholesky.analyzeSeconds();
     }
     if (!chord || !m_factored) {

@@ -379,7 +379,9 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     t0 = Clock::now();
     const bool refactor = (iteration - 1) % options.factorizationReuse == 0;
     if (refactor) {
-      if (!cholesky.analyzed()) cholesky.analyze(lower, 2);  // (u, v) per vertex: ordered by vertex
+      // (u, v) per vertex: ordered by vertex; the scroll sheets take 16-17 iterations, i.e. about
+      // 16 / factorizationReuse factorizations of this pattern.
+      if (!cholesky.analyzed()) cholesky.analyze(lower, 2, std::max(1.0, 16.0 / options.factorizationReuse));
       cholesky.factorize(lower);
       ++result.factorizations;
     }

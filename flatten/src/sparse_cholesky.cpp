@@ -3,8 +3,17 @@
 // stype = -1 (lower triangle used). Every CHOLMOD object is owned by an RAII holder, so nothing
 // leaks when an exception leaves a member function.
 //
-// Ordering: CHOLMOD's default strategy (nmethods = 0): AMD, and METIS as well when AMD's fill is
-// high (fl/lnz >= 500 and lnz/anz >= 5); the better of the two is kept. A matrix made of b × b
+// Ordering: AMD, and METIS as well when AMD's fill is high (CHOLMOD's default rule: fl/lnz >= 500
+// and lnz/anz >= 5) and METIS's time fits the budget of the factorizations it orders; the ordering
+// with the smaller nnz(L) is kept. METIS costs about 1.4 µs per entry of the ordered (lower)
+// pattern on this machine — 28 s for the 10 M-face sheet's LSCM system (20 M entries), where it
+// cuts AMD's flop count by 14 % for one factorization of ≈ 35 s: a loss of ≈ 23 s. On smaller or
+// repeatedly factored systems it pays (ABF++ at 1 M faces: 33 % fewer flops for 2 s). So METIS is
+// tried only when its estimated time is at most a quarter of the estimated time of the
+// factorizations: kMetisSecondsPerEntry, and CHOLMOD's flop count at kFactorFlopsPerSecond
+// (measured: 7.4e9 on ABF++'s real system at 1 M faces, 6-7e9 on LSCM's complex one at 10 M);
+// `factorizations` is the caller's expectation. The choice is deterministic: estimates, not
+// timings. A matrix made of b × b
 // blocks (b unknowns per mesh vertex: ABF++'s reduced system, SLIM's (u, v)) can be analyzed by
 // blocks: the same strategy orders the block graph (a b-th of the nodes, a b²-th of the entries),
 // the order is expanded to the unknowns (a block's unknowns stay together, in their order) and
@@ -60,6 +69,21 @@ using Clock = std::chrono::steady_clock;
 /// with an optimized BLAS and with the reference BLAS (see the top of the file).
 constexpr double kSupernodalSwitchOptimizedBlas = 150.0;
 constexpr double kSupernodalSwitchReferenceBlas = 250.0;
+
+/// The ordering's cost model (see the top of the file): METIS's seconds per entry of the ordered
+/// lower pattern, CHOLMOD's flop count per second of factorization, and the share of the
+/// factorizations' estimated time METIS may take.
+constexpr double kMetisSecondsPerEntry = 1.4e-6;
+constexpr double kFactorFlopsPerSecond = 7e9;
+constexpr double kMetisBudget = 0.25;
+
+/// Whether METIS is worth trying after AMD gave `fl` flops and `lnz` entries (of the matrix to
+/// factor) for a matrix with `anz` lower entries, ordering a graph of `orderedEntries` entries.
+bool metisWorthTrying(double fl, double lnz, double anz, double orderedEntries, double factorizations) {
+  if (fl < 500.0 * lnz || lnz < 5.0 * anz) return false;  // AMD's fill is low: CHOLMOD's rule
+  const double factorSeconds = fl / kFactorFlopsPerSecond;
+  return kMetisSecondsPerEntry * orderedEntries <= kMetisBudget * factorizations * factorSeconds;
+}
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
@@ -211,7 +235,7 @@ struct SparseCholesky::Impl {
   /// unknowns: perm[b k + r] = b P[k] + r, P the order CHOLMOD's default strategy picks for the
   /// block graph. \pre m.rows() is a multiple of b.
   template <typename Scalar>
-  std::vector<int> blockOrder(const Eigen::SparseMatrix<Scalar>& m, int b) {
+  std::vector<int> blockOrder(const Eigen::SparseMatrix<Scalar>& m, int b, double factorizations) {
     const Eigen::Index blocks = m.rows() / b;
     const int* outer = m.outerIndexPtr();
     const int* inner = m.innerIndexPtr();
@@ -242,9 +266,8 @@ struct SparseCholesky::Impl {
     g.dtype = CHOLMOD_DOUBLE;
     g.sorted = 1;
     g.packed = 1;
-    // CHOLMOD's default strategy, judged for the expanded matrix: AMD, and METIS as well when
-    // AMD's fill is high — flops per entry of L grow by b from the block graph to the unknowns'
-    // (the blocks are dense: lnz × b², flops × b³), the fill ratio lnz / anz stays.
+    // The strategy of the top of the file, judged for the expanded matrix: the blocks are dense,
+    // so lnz grows by b² and the flops by b³ from the block graph to the unknowns (lnz / anz stays).
     cholmod_common* c = common.get();
     const auto analyzeBlocks = [&](int methods) {
       c->nmethods = methods;
@@ -260,8 +283,10 @@ struct SparseCholesky::Impl {
       return FactorPtr(f, FactorDeleter{c});
     };
     FactorPtr holder = analyzeBlocks(1);
-    const double fl = c->method[0].fl, lnz = c->method[0].lnz, anz = c->anz;
-    if (double(b) * fl / lnz >= 500.0 && lnz >= 5.0 * anz) holder = analyzeBlocks(2);
+    const double fl = c->method[0].fl, lnz = c->method[0].lnz, anz = c->anz, bb = double(b);
+    if (metisWorthTrying(bb * bb * bb * fl, bb * bb * lnz, bb * bb * anz, double(rows.size()), factorizations)) {
+      holder = analyzeBlocks(2);
+    }
     const cholmod_factor* l = holder.get();
     const int* order = static_cast<const int*>(l->Perm);
     std::vector<int> perm(std::size_t(m.rows()));
@@ -272,18 +297,15 @@ struct SparseCholesky::Impl {
   }
 
   template <typename Scalar>
-  void analyze(const Eigen::SparseMatrix<Scalar>& m, int blockSize = 1) {
+  void analyze(const Eigen::SparseMatrix<Scalar>& m, int blockSize, double factorizations) {
     const Clock::time_point start = Clock::now();
     cholmod_common* c = common.get();
     factor.reset();
     factored = false;
     std::vector<int> perm;
-    if (blockSize > 1 && m.rows() % blockSize == 0 && m.rows() > 0) perm = blockOrder(m, blockSize);
-    c->nmethods = 0;  // AMD, then METIS too when AMD's fill is high; the best is kept
-    if (!perm.empty()) {
-      c->nmethods = 1;
-      c->method[0].ordering = CHOLMOD_GIVEN;
-    }
+    if (blockSize > 1 && m.rows() % blockSize == 0 && m.rows() > 0) perm = blockOrder(m, blockSize, factorizations);
+    c->nmethods = 1;
+    c->method[0].ordering = perm.empty() ? CHOLMOD_AMD : CHOLMOD_GIVEN;
     c->postorder = 1;
     c->final_ll = 1;  // simplicial LL' (not LDL'): a non-positive pivot is reported as CHOLMOD_NOT_POSDEF
     switch (kind) {
@@ -296,12 +318,21 @@ struct SparseCholesky::Impl {
       case FactorizationKind::Simplicial: c->supernodal = CHOLMOD_SIMPLICIAL; break;
     }
     cholmod_sparse a = viewLower(m);
-    cholmod_factor* l = perm.empty() ? cholmod_analyze(&a, c) : cholmod_analyze_p(&a, perm.data(), nullptr, 0, c);
-    if (!l || c->status < CHOLMOD_OK) {
-      if (l) cholmod_free_factor(&l, c);
-      throwCholmodFailure(*c, "symbolic analysis");
+    const auto analyzeWith = [&]() {
+      cholmod_factor* l = perm.empty() ? cholmod_analyze(&a, c) : cholmod_analyze_p(&a, perm.data(), nullptr, 0, c);
+      if (!l || c->status < CHOLMOD_OK) {
+        if (l) cholmod_free_factor(&l, c);
+        throwCholmodFailure(*c, "symbolic analysis");
+      }
+      return FactorPtr(l, FactorDeleter{c});
+    };
+    factor = analyzeWith();
+    const double fl = c->method[0].fl, lnz = c->method[0].lnz;
+    if (perm.empty() && metisWorthTrying(fl, lnz, c->anz, double(m.nonZeros()), factorizations)) {
+      c->method[0].ordering = CHOLMOD_METIS;
+      FactorPtr metis = analyzeWith();
+      if (c->method[0].lnz < lnz) factor = std::move(metis);
     }
-    factor = FactorPtr(l, FactorDeleter{c});
     xtype = xtypeOf<Scalar>();
     size = m.rows();
     patternNonzeros = m.nonZeros();
@@ -312,7 +343,7 @@ struct SparseCholesky::Impl {
 
   template <typename Scalar>
   void factorize(const Eigen::SparseMatrix<Scalar>& m) {
-    if (!samePattern(m)) analyze(m);
+    if (!samePattern(m)) analyze(m, 1, 1.0);
     const Clock::time_point start = Clock::now();
     cholmod_common* c = common.get();
     factored = false;
@@ -378,10 +409,10 @@ SparseCholesky::SparseCholesky() : SparseCholesky(FactorizationKind::Auto) {}
 SparseCholesky::SparseCholesky(FactorizationKind kind) : m_impl(std::make_unique<Impl>(kind)) {}
 SparseCholesky::~SparseCholesky() = default;
 
-void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& lower, int blockSize) {
+void SparseCholesky::analyze(const Eigen::SparseMatrix<double>& lower, int blockSize, double factorizations) {
   requireSquare(lower, "analyze");
   Eigen::SparseMatrix<double> copy;
-  m_impl->analyze(Impl::compressed(lower, copy), blockSize);
+  m_impl->analyze(Impl::compressed(lower, copy), blockSize, factorizations);
 }
 
 void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& lower) {
@@ -396,10 +427,10 @@ Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& b) const {
   return m_impl->solve(b.data(), b.rows(), b.cols());
 }
 
-void SparseCholesky::analyze(const Eigen::SparseMatrix<std::complex<double>>& lower) {
+void SparseCholesky::analyze(const Eigen::SparseMatrix<std::complex<double>>& lower, double factorizations) {
   requireSquare(lower, "analyze");
   Eigen::SparseMatrix<std::complex<double>> copy;
-  m_impl->analyze(Impl::compressed(lower, copy));
+  m_impl->analyze(Impl::compressed(lower, copy), 1, factorizations);
 }
 
 void SparseCholesky::factorize(const Eigen::SparseMatrix<std::complex<double>>& lower) {

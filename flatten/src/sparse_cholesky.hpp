@@ -1,6 +1,6 @@
 #pragma once
-// Internal: sparse symmetric positive definite factorization with CHOLMOD (supernodal, the best of
-// AMD and METIS orderings). The symbolic analysis of a sparsity pattern is computed once and reused
+// Internal: sparse symmetric positive definite factorization with CHOLMOD (supernodal; AMD or METIS
+// ordering). The symbolic analysis of a sparsity pattern is computed once and reused
 // by every numeric factorization with the same pattern (ABF++ iterations, repeated solves).
 //
 // Real symmetric and complex Hermitian matrices are both accepted (the complex form halves the
@@ -32,8 +32,10 @@ public:
   /// Symbolic analysis of the pattern of `lower` (compressed column-major, lower triangle incl.
   /// diagonal, square). blockSize b > 1: the unknowns come in consecutive groups of b (one mesh
   /// vertex each) and the order is computed on the group graph (see sparse_cholesky.cpp); ignored
-  /// when the size is not a multiple of b. \throw SolverError on failure.
-  void analyze(const Eigen::SparseMatrix<double>& lower, int blockSize = 1);
+  /// when the size is not a multiple of b. `factorizations`: how many numeric factorizations the
+  /// analysis is expected to serve (the time METIS may take grows with it). \throw SolverError on
+  /// failure.
+  void analyze(const Eigen::SparseMatrix<double>& lower, int blockSize = 1, double factorizations = 1.0);
   /// Numeric factorization; `lower` must have the analyzed pattern (analyze() first, or it is
   /// called). \throw SolverError("not positive definite at column k") if it is not SPD.
   void factorize(const Eigen::SparseMatrix<double>& lower);
@@ -42,7 +44,7 @@ public:
   Eigen::MatrixXd solve(const Eigen::MatrixXd& b) const;
 
   /// The same for a complex Hermitian positive definite matrix (lower triangle, real diagonal).
-  void analyze(const Eigen::SparseMatrix<std::complex<double>>& lower);
+  void analyze(const Eigen::SparseMatrix<std::complex<double>>& lower, double factorizations = 1.0);
   void factorize(const Eigen::SparseMatrix<std::complex<double>>& lower);
   Eigen::VectorXcd solve(const Eigen::VectorXcd& b) const;
   Eigen::MatrixXcd solve(const Eigen::MatrixXcd& b) const;
