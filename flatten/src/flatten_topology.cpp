@@ -72,26 +72,23 @@ void checkComponentTopology(const segment::MeshDiagnostics& d, std::size_t index
 }
 
 std::vector<BoundaryLoop> boundaryLoops(const segment::Mesh& mesh) {
-  std::vector<std::uint64_t> directed;
-  directed.reserve(3 * mesh.faces.size());
-  for (const auto& t : mesh.faces) {
-    for (int k = 0; k < 3; ++k) directed.push_back((std::uint64_t(t[k]) << 32) | t[(k + 1) % 3]);
-  }
-  std::sort(directed.begin(), directed.end());
-  std::vector<std::int64_t> next(mesh.positions.size(), -1);
-  for (const std::uint64_t e : directed) {
-    const std::uint64_t twin = (e << 32) | (e >> 32);
-    if (!std::binary_search(directed.begin(), directed.end(), twin)) next[e >> 32] = std::int64_t(e & 0xffffffffu);
+  constexpr std::uint32_t kNone = 0xffffffffu;
+  const std::vector<std::uint8_t> edgeFaces = segment::edgeFaceCounts(mesh);
+  std::vector<std::uint32_t> next(mesh.positions.size(), kNone);
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      if (edgeFaces[3 * f + std::size_t(k)] == 1) next[mesh.faces[f][k]] = mesh.faces[f][(k + 1) % 3];
+    }
   }
   std::vector<BoundaryLoop> loops;
   std::vector<std::uint8_t> seen(mesh.positions.size(), 0);
   for (std::size_t start = 0; start < next.size(); ++start) {
-    if (next[start] < 0 || seen[start]) continue;
+    if (next[start] == kNone || seen[start]) continue;
     BoundaryLoop loop;
-    for (auto v = std::uint32_t(start); !seen[v]; v = std::uint32_t(next[v])) {
+    for (auto v = std::uint32_t(start); v != kNone && !seen[v]; v = next[v]) {
       seen[v] = 1;
       loop.vertices.push_back(v);
-      loop.length += norm(mesh.positions[std::size_t(next[v])] - mesh.positions[v]);
+      if (next[v] != kNone) loop.length += norm(mesh.positions[next[v]] - mesh.positions[v]);
     }
     loops.push_back(std::move(loop));
   }

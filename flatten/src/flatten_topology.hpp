@@ -31,7 +31,9 @@ struct BoundaryLoop {
   std::vector<std::uint32_t> vertices;
   double length = 0.0;
 };
-/// The boundary loops of a manifold, consistently oriented component, longest first.
+/// The boundary loops (edges of one face, followed along the faces' orientation), longest first
+/// (3D length; equal lengths in order of their lowest vertex), each started at its lowest vertex.
+/// Meant for a manifold, consistently oriented component; elsewhere a loop may be an open chain.
 std::vector<BoundaryLoop> boundaryLoops(const segment::Mesh& mesh);
 
 /// A closed surface with a pinhole has no usable flattening (L² ≥ 4πA for a boundary of length L

@@ -26,6 +26,7 @@
 #include <string>
 #include <utility>
 
+#include "flatten_topology.hpp"
 #include "unfurl/core/error.hpp"
 
 namespace unfurl::flatten::detail {
@@ -36,35 +37,8 @@ constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
 /// The longest boundary loop (3D length), as a vertex cycle following the faces' orientation,
 /// started at its lowest-index vertex.
 std::vector<std::uint32_t> longestBoundaryLoop(const segment::Mesh& mesh) {
-  std::vector<std::uint64_t> directed;
-  directed.reserve(3 * mesh.faces.size());
-  for (const auto& t : mesh.faces) {
-    for (int k = 0; k < 3; ++k) directed.push_back((std::uint64_t(t[k]) << 32) | t[(k + 1) % 3]);
-  }
-  std::sort(directed.begin(), directed.end());
-  std::vector<std::uint32_t> next(mesh.positions.size(), kNone);
-  for (const std::uint64_t e : directed) {
-    const std::uint64_t twin = (e << 32) | (e >> 32);
-    if (!std::binary_search(directed.begin(), directed.end(), twin)) next[e >> 32] = std::uint32_t(e & 0xffffffffu);
-  }
-  std::vector<std::uint32_t> best;
-  double bestLength = -1.0;
-  std::vector<char> seen(mesh.positions.size(), 0);
-  for (std::size_t s = 0; s < next.size(); ++s) {
-    if (next[s] == kNone || seen[s]) continue;
-    std::vector<std::uint32_t> loop;
-    double length = 0.0;
-    for (std::uint32_t v = std::uint32_t(s); v != kNone && !seen[v]; v = next[v]) {
-      seen[v] = 1;
-      loop.push_back(v);
-      if (next[v] != kNone) length += norm(mesh.positions[next[v]] - mesh.positions[v]);
-    }
-    if (length > bestLength) {
-      bestLength = length;
-      best = std::move(loop);
-    }
-  }
-  return best;
+  std::vector<BoundaryLoop> loops = boundaryLoops(mesh);
+  return loops.empty() ? std::vector<std::uint32_t>{} : std::move(loops.front().vertices);
 }
 
 /// Dijkstra distances over the edge graph from `source` (3D edge lengths).

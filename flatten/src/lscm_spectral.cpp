@@ -54,6 +54,7 @@
 #include "lscm_system.hpp"
 #include "sparse_cholesky.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/segment/topology.hpp"
 
 namespace unfurl::flatten::detail {
 namespace {
@@ -67,22 +68,18 @@ constexpr double kRoundingLevel = 1e-14;
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-/// B_ii: half the 3D length of the boundary edges (directed edges without a twin) at each vertex.
+/// B_ii: half the 3D length of the boundary edges (edges of one face) at each vertex.
 std::vector<double> boundaryMass(const segment::Mesh& mesh) {
-  std::vector<std::uint64_t> directed;
-  directed.reserve(3 * mesh.faces.size());
-  for (const auto& t : mesh.faces) {
-    for (int k = 0; k < 3; ++k) directed.push_back((std::uint64_t(t[k]) << 32) | t[(k + 1) % 3]);
-  }
-  std::sort(directed.begin(), directed.end());
+  const std::vector<std::uint8_t> edgeFaces = segment::edgeFaceCounts(mesh);
   std::vector<double> mass(mesh.vertexCount(), 0.0);
-  for (const std::uint64_t e : directed) {
-    const std::uint64_t twin = (e << 32) | (e >> 32);
-    if (std::binary_search(directed.begin(), directed.end(), twin)) continue;
-    const std::uint32_t a = std::uint32_t(e >> 32), b = std::uint32_t(e & 0xffffffffu);
-    const double half = 0.5 * norm(mesh.positions[b] - mesh.positions[a]);
-    mass[a] += half;
-    mass[b] += half;
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      if (edgeFaces[3 * f + std::size_t(k)] != 1) continue;
+      const std::uint32_t a = mesh.faces[f][k], b = mesh.faces[f][(k + 1) % 3];
+      const double half = 0.5 * norm(mesh.positions[b] - mesh.positions[a]);
+      mass[a] += half;
+      mass[b] += half;
+    }
   }
   return mass;
 }

@@ -1,12 +1,18 @@
 #include "unfurl/segment/topology.hpp"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <queue>
+#include <string>
 #include <utility>
 #include <vector>
+
+#include "unfurl/core/error.hpp"
 
 namespace unfurl::segment {
 
@@ -35,24 +41,62 @@ std::size_t faceComponents(const Mesh& mesh, std::vector<std::uint32_t>* faceLab
   return count;
 }
 
-std::vector<std::uint8_t> interiorVertexFlags(const Mesh& mesh) {
-  std::vector<std::uint64_t> keys;
-  keys.reserve(mesh.faces.size() * 3);
-  for (const Face& t : mesh.faces) {
+std::vector<std::uint8_t> edgeFaceCounts(const Mesh& mesh) {
+  const std::size_t n = mesh.positions.size(), faceCount = mesh.faces.size();
+  // Each vertex's faces (a face listed once per distinct vertex), by counting.
+  std::vector<std::uint32_t> first(n + 1, 0);
+  for (std::size_t f = 0; f < faceCount; ++f) {
+    const Face& t = mesh.faces[f];
     for (int k = 0; k < 3; ++k) {
-      const std::uint64_t a = t[k], b = t[(k + 1) % 3];
-      keys.push_back(a < b ? (a << 32) | b : (b << 32) | a);
+      if (t[k] >= n) {
+        throw InvalidInputError("face " + std::to_string(f) + " uses vertex " + std::to_string(t[k]) + " of " +
+                                std::to_string(n));
+      }
+      if ((k > 0 && t[k] == t[0]) || (k == 2 && t[2] == t[1])) continue;
+      ++first[t[k] + 1];
     }
   }
-  std::sort(keys.begin(), keys.end());
+  std::partial_sum(first.begin(), first.end(), first.begin());
+  std::vector<std::uint32_t> faceOf(first[n]);
+  {
+    std::vector<std::uint32_t> cursor(first.begin(), first.end() - 1);
+    for (std::size_t f = 0; f < faceCount; ++f) {
+      const Face& t = mesh.faces[f];
+      for (int k = 0; k < 3; ++k) {
+        if ((k > 0 && t[k] == t[0]) || (k == 2 && t[2] == t[1])) continue;
+        faceOf[cursor[t[k]]++] = std::uint32_t(f);
+      }
+    }
+  }
+  std::vector<std::uint8_t> counts(3 * faceCount, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t f = r.begin(); f != r.end(); ++f) {
+      const Face& t = mesh.faces[f];
+      for (int k = 0; k < 3; ++k) {
+        const std::uint32_t a = t[k], b = t[(k + 1) % 3];
+        if (a == b) continue;  // a repeated index: no edge
+        unsigned c = 0;
+        for (std::uint32_t i = first[a]; i < first[a + 1]; ++i) {
+          const Face& u = mesh.faces[faceOf[i]];
+          c += u[0] == b || u[1] == b || u[2] == b;
+        }
+        counts[3 * f + std::size_t(k)] = std::uint8_t(std::min(c, 255u));
+      }
+    }
+  });
+  return counts;
+}
+
+std::vector<std::uint8_t> interiorVertexFlags(const Mesh& mesh) {
+  const std::vector<std::uint8_t> counts = edgeFaceCounts(mesh);
   std::vector<std::uint8_t> interior(mesh.positions.size(), 0), notInterior(mesh.positions.size(), 0);
-  for (std::size_t i = 0; i < keys.size();) {
-    std::size_t j = i;
-    while (j < keys.size() && keys[j] == keys[i]) ++j;
-    const auto a = std::uint32_t(keys[i] >> 32), b = std::uint32_t(keys[i] & 0xffffffffu);
-    interior[a] = interior[b] = 1;  // used
-    if (j - i != 2) notInterior[a] = notInterior[b] = 1;
-    i = j;
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    const Face& t = mesh.faces[f];
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = t[k], b = t[(k + 1) % 3];
+      interior[a] = 1;  // used
+      if (counts[3 * f + std::size_t(k)] != 2) notInterior[a] = notInterior[b] = 1;
+    }
   }
   for (std::size_t v = 0; v < interior.size(); ++v) interior[v] = interior[v] && !notInterior[v];
   return interior;

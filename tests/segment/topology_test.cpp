@@ -3,8 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdint>
+#include <vector>
 
 #include "test_support.hpp"
+#include "unfurl/core/error.hpp"
 
 using namespace unfurl;
 using namespace unfurl::segment;
@@ -28,6 +31,39 @@ TEST(Topology, TouchingAtOneVertexIsOneComponent) {
   bowtie.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {-1, 0, 0}, {0, -1, 0}};
   bowtie.faces = {{0, 1, 2}, {0, 3, 4}};
   EXPECT_EQ(faceComponents(bowtie), 1u);
+}
+
+TEST(Topology, EdgeFaceCountsEqualTheCountOfSortedEdges) {
+  // Two ways to count: the counting pass over each vertex's faces, and sorting the undirected edges.
+  Mesh mesh = test::makeGrid(7, 5);
+  const auto last = std::uint32_t(mesh.positions.size() - 1);
+  mesh.faces.push_back({0, 1, last});      // a boundary edge of the grid, with a second face
+  mesh.faces.push_back({1, 0, last - 1});  // and a third
+  mesh.faces.push_back({2, 1, 8});  // reversed orientation: still counts for {1, 2} and {1, 8}
+  std::vector<std::uint64_t> keys;
+  for (const Face& t : mesh.faces) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint64_t a = t[k], b = t[(k + 1) % 3];
+      keys.push_back(std::min(a, b) << 32 | std::max(a, b));
+    }
+  }
+  std::sort(keys.begin(), keys.end());
+  const std::vector<std::uint8_t> counts = edgeFaceCounts(mesh);
+  ASSERT_EQ(counts.size(), 3 * mesh.faces.size());
+  for (std::size_t h = 0; h < keys.size(); ++h) {
+    const Face& t = mesh.faces[h / 3];
+    const std::uint64_t a = t[h % 3], b = t[(h % 3 + 1) % 3], key = std::min(a, b) << 32 | std::max(a, b);
+    const auto range = std::equal_range(keys.begin(), keys.end(), key);
+    EXPECT_EQ(counts[h], std::size_t(range.second - range.first)) << "half-edge " << h;
+  }
+  EXPECT_EQ(counts[3 * (mesh.faces.size() - 3)], 3);  // the edge {0, 1}
+  // A repeated index makes no edge; an index out of range is refused.
+  Mesh sliver;
+  sliver.positions = {{0, 0, 0}, {1, 0, 0}};
+  sliver.faces = {{0, 0, 1}};
+  EXPECT_EQ(edgeFaceCounts(sliver), (std::vector<std::uint8_t>{0, 1, 1}));
+  sliver.faces = {{0, 1, 2}};
+  EXPECT_THROW(edgeFaceCounts(sliver), InvalidInputError);
 }
 
 TEST(Topology, InteriorVerticesHaveOnlyTwoFaceEdges) {
