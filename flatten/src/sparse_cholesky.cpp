@@ -70,6 +70,14 @@ using Clock = std::chrono::steady_clock;
 constexpr double kSupernodalSwitchOptimizedBlas = 150.0;
 constexpr double kSupernodalSwitchReferenceBlas = 250.0;
 
+/// The supernodes' relaxed amalgamation: CHOLMOD merges a supernode into its parent while the
+/// merged one has at most this share of explicit zeros, for merged sizes below nrelax[1] = 16
+/// columns, below nrelax[2] = 48, and above (CHOLMOD's defaults 0.8, 0.1, 0.05). Fewer zeros
+/// cost less than the larger dense blocks gain on these mesh systems (2-core machine, OpenBLAS):
+/// the 10 M-face sheet's LSCM factorization 42.3 → 37.4 s and 8.9 → 8.7 GB; 1 M faces: LSCM 2.7 →
+/// 2.5 s, SLIM 25.1 → 24.7 s, ABF++ unchanged within noise.
+constexpr double kZeroRelaxation[3] = {0.5, 0.05, 0.02};
+
 /// The ordering's cost model (see the top of the file): METIS's seconds per entry of the ordered
 /// lower pattern, CHOLMOD's flop count per second of factorization, and the share of the
 /// factorizations' estimated time METIS may take.
@@ -307,6 +315,7 @@ struct SparseCholesky::Impl {
     c->nmethods = 1;
     c->method[0].ordering = perm.empty() ? CHOLMOD_AMD : CHOLMOD_GIVEN;
     c->postorder = 1;
+    for (int k = 0; k < 3; ++k) c->zrelax[k] = kZeroRelaxation[k];
     c->final_ll = 1;  // simplicial LL' (not LDL'): a non-positive pivot is reported as CHOLMOD_NOT_POSDEF
     switch (kind) {
       case FactorizationKind::Auto:
