@@ -57,6 +57,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 
 #include <Eigen/SparseCore>
 #include <algorithm>
@@ -68,6 +69,7 @@
 #include <string>
 #include <vector>
 
+#include "flatten_topology.hpp"
 #include "lscm_pins.hpp"
 #include "lscm_system.hpp"
 #include "sparse_cholesky.hpp"
@@ -303,45 +305,89 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
     throw TopologyError("lscm: the mesh has " + std::to_string(components) +
                         " connected components; flatten each one separately");
   }
-  // Every vertex is referenced (buildIncidence checked), so "not interior" means on the boundary.
-  const std::vector<std::uint8_t> interior = segment::interiorVertexFlags(mesh);
-  if (std::find(interior.begin(), interior.end(), std::uint8_t(0)) == interior.end()) {
-    throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
-  }
+  const std::vector<detail::BoundaryLoop> loops = detail::boundaryLoops(mesh);
+  if (loops.empty()) throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
+  const std::vector<std::uint32_t>& loop = loops.front().vertices;  // the longest
   std::vector<detail::PinCandidate> candidates;
   bool spectral = false;  // whether the last candidate is the spectral map (placed by its pins)
+  LscmPins choice = options.pinChoice;
   if (options.pins) {
     candidates.push_back({LscmPins::Given, validatePins(mesh, *options.pins)});
   } else {
-    LscmPins choice = options.pinChoice;
     if (choice == LscmPins::Given) throw InvalidInputError("lscm: pinChoice Given needs LscmOptions::pins");
     if ((choice == LscmPins::Best || choice == LscmPins::Spectral) && !choose) choice = LscmPins::Farthest3d;
+  }
+  // The candidates of Best after its first (Farthest3d's pair, whose system is factored) and the
+  // spectral setup are needed only after the factorization: they are found beside it.
+  const auto listCandidates = [&] {
+    if (options.pins) return;
     if (choice == LscmPins::Spectral) {
       // Farthest3d's pair only places the map.
-      candidates = {{LscmPins::Spectral, detail::pinCandidates(mesh, LscmPins::Farthest3d).front().pins}};
+      candidates = {{LscmPins::Spectral, detail::pinCandidates(mesh, LscmPins::Farthest3d, loop).front().pins}};
       spectral = true;
-    } else {
-      candidates = detail::pinCandidates(mesh, choice);
-      if (choice == LscmPins::Best && mesh.faceCount() > options.bestAllCandidatesMaxFaces && candidates.size() > 3) {
-        candidates.resize(3);
-      }
-      if (choice == LscmPins::Best && options.bestTriesSpectral) {
-        candidates.push_back({LscmPins::Spectral, candidates.front().pins});  // front: Farthest3d's pair
-        spectral = true;
-      }
+      return;
     }
+    candidates = detail::pinCandidates(mesh, choice, loop);
+    if (choice == LscmPins::Best && mesh.faceCount() > options.bestAllCandidatesMaxFaces && candidates.size() > 3) {
+      candidates.resize(3);
+    }
+    if (choice == LscmPins::Best && options.bestTriesSpectral) {
+      candidates.push_back({LscmPins::Spectral, candidates.front().pins});  // front: Farthest3d's pair
+      spectral = true;
+    }
+  };
+  const bool overlap = !options.pins && choice == LscmPins::Best;
+  std::array<std::uint32_t, 2> base{};
+  if (overlap) {
+    base = detail::pinCandidates(mesh, LscmPins::Farthest3d, loop).front().pins;
+  } else {
+    listCandidates();
+    base = candidates.front().pins;
   }
   // Every candidate on one factorization: the first pair's (the spectral map's reference pair is
   // Farthest3d's, the first pinned candidate's).
-  const std::size_t count = candidates.size();
-  detail::PinnedLscm pinned(mesh, inc, weights, candidates.front().pins, progress.sub(0.0, 0.5));
-  std::vector<LscmResult> results;
-  for (std::size_t i = 0; i < count; ++i) {
-    const Progress sub = progress.sub(0.5 + 0.5 * double(i) / double(count), 0.5 + 0.5 * double(i + 1) / double(count));
-    sub.report(0.0, "lscm: solving");
-    results.push_back(spectral && i + 1 == count ? detail::solveSpectral(mesh, pinned, options, sub)
-                                                 : pinned.solve(candidates[i].pins));
+  const Progress factoring = progress.sub(0.0, 0.5);
+  detail::PinnedLscm pinned(mesh, inc, weights, base, factoring);
+  detail::SpectralSetup setup;
+  tbb::task_group beside;
+  beside.run([&] {
+    if (overlap) listCandidates();
+    if (spectral) setup = detail::prepareSpectral(mesh, loops);
+  });
+  try {
+    pinned.factor(factoring);
+  } catch (...) {
+    beside.wait();
+    throw;
   }
+  beside.wait();
+  if (candidates.front().pins != base) throw SolverError("lscm: Best's first candidate is not Farthest3d's pair");
+  // The pinned candidates in one back-substitution; then the spectral iteration, while the pinned
+  // maps' metrics are computed beside it.
+  const std::size_t count = candidates.size(), pinnedCount = spectral ? count - 1 : count;
+  std::vector<std::array<std::uint32_t, 2>> pairs;
+  for (std::size_t i = 0; i < pinnedCount; ++i) pairs.push_back(candidates[i].pins);
+  progress.report(0.5, "lscm: solving");
+  std::vector<LscmResult> results = pinned.solveAll(pairs);
+  std::vector<DistortionMetrics> metrics(count);
+  tbb::task_group measuring;
+  if (choose) {
+    measuring.run([&] {
+      for (std::size_t i = 0; i < pinnedCount; ++i) metrics[i] = computeMetrics(mesh, results[i].uv, MetricsOptions{false});
+    });
+  }
+  try {
+    if (spectral) {
+      LscmResult s = detail::solveSpectral(mesh, setup, pinned, options, progress.sub(0.5 + 0.5 * double(pinnedCount) / double(count), 1.0));
+      measuring.wait();
+      results.push_back(std::move(s));
+    }
+  } catch (...) {
+    measuring.wait();
+    throw;
+  }
+  measuring.wait();
+  if (choose && spectral) metrics.back() = computeMetrics(mesh, results.back().uv, MetricsOptions{false});
   LscmResult best;
   std::vector<LscmCandidate> solved;
   LscmSpectralSolve spectralSolve;
@@ -363,9 +409,8 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
       c.converged = r.spectral.converged;
     }
     if (choose) {
-      const DistortionMetrics m = computeMetrics(mesh, r.uv, MetricsOptions{false});
-      c.l2 = m.l2;
-      c.flips = m.flips;
+      c.l2 = metrics[i].l2;
+      c.flips = metrics[i].flips;
     }
     solved.push_back(c);
     const LscmCandidate& w = solved[winner];

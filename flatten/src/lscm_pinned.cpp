@@ -16,10 +16,15 @@
 // sheet 0.3 s instead of 3.4 s. The result equals the pair's own pinned solve up to rounding
 // (tests/flatten/lscm_pins_test.cpp compares them).
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <Eigen/Dense>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "lscm_system.hpp"
 #include "sparse_cholesky.hpp"
@@ -33,21 +38,32 @@ using Complex = std::complex<double>;
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-/// Uᴴ H U for H given by its lower triangle (sequential: the same sum whatever the threads).
+/// Uᴴ H U for H given by its lower triangle, summed by fixed blocks of columns in parallel and the
+/// blocks' sums in order: the same bits for any thread count.
 double hermitianForm(const Eigen::SparseMatrix<Complex>& lower, const Eigen::VectorXcd& x) {
-  double total = 0.0;
+  constexpr Eigen::Index kBlock = 4096;
   const int* outer = lower.outerIndexPtr();
   const int* inner = lower.innerIndexPtr();
   const Complex* values = lower.valuePtr();
-  for (Eigen::Index c = 0; c < lower.cols(); ++c) {
-    const Complex xc = x[c];
-    double column = 0.0;
-    for (int p = outer[c]; p < outer[c + 1]; ++p) {
-      const double term = std::real(std::conj(x[inner[p]]) * values[p] * xc);
-      column += inner[p] == c ? term : 2.0 * term;
+  const Eigen::Index columns = lower.cols(), blocks = (columns + kBlock - 1) / kBlock;
+  std::vector<double> partial(std::size_t(blocks), 0.0);
+  tbb::parallel_for(tbb::blocked_range<Eigen::Index>(0, blocks, 1), [&](const tbb::blocked_range<Eigen::Index>& r) {
+    for (Eigen::Index block = r.begin(); block != r.end(); ++block) {
+      double total = 0.0;
+      for (Eigen::Index c = block * kBlock; c < std::min(columns, (block + 1) * kBlock); ++c) {
+        const Complex xc = x[c];
+        double column = 0.0;
+        for (int p = outer[c]; p < outer[c + 1]; ++p) {
+          const double term = std::real(std::conj(x[inner[p]]) * values[p] * xc);
+          column += inner[p] == c ? term : 2.0 * term;
+        }
+        total += column;
+      }
+      partial[std::size_t(block)] = total;
     }
-    total += column;
-  }
+  });
+  double total = 0.0;
+  for (const double t : partial) total += t;
   return total;
 }
 
@@ -73,6 +89,9 @@ PinnedLscm::PinnedLscm(const segment::Mesh& mesh, const Incidence& inc, const st
   const Clock::time_point t = Clock::now();
   m_system = assembleLscm(mesh, inc, weights, base, m_baseUv, progress);
   m_assemblySeconds = secondsSince(t);
+}
+
+void PinnedLscm::factor(const Progress& progress) {
   progress.report(0.25, "lscm: analyzing");
   m_cholesky.analyze(m_system.lower);
   progress.report(0.4, "lscm: factorizing");
@@ -94,48 +113,95 @@ const Eigen::MatrixXcd& PinnedLscm::coupling() {
   return m_coupling;
 }
 
-LscmResult PinnedLscm::solve(const std::array<std::uint32_t, 2>& pins) {
+std::vector<LscmResult> PinnedLscm::solveAll(const std::vector<std::array<std::uint32_t, 2>>& pairs,
+                                             bool withCoupling) {
   const Clock::time_point t = Clock::now();
+  const LscmSystem& sys = m_system;
+  const Eigen::Index nf = Eigen::Index(sys.freeCount);
+  // One back-substitution for every right-hand side not solved yet: the base pair's F, the
+  // coupling H_fp and, per other pair, C_fᵀ (a unit column per pin that is free, else zero).
+  const bool needBase = m_baseSolution.size() == 0, needCoupling = m_coupling.size() == 0;
+  std::vector<std::size_t> others;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    if (pairs[i] != m_base) others.push_back(i);
+  }
+  const bool needPairs = !others.empty() || withCoupling;
+  const Eigen::Index columns =
+      (needBase ? 1 : 0) + (needPairs && needCoupling ? 2 : 0) + 2 * Eigen::Index(others.size());
+  std::vector<Eigen::MatrixXcd> w(pairs.size());
+  if (columns > 0) {
+    Eigen::MatrixXcd b = Eigen::MatrixXcd::Zero(nf, columns);
+    Eigen::Index c = 0;
+    if (needBase) b.col(c++) = sys.rhs;
+    if (needPairs && needCoupling) {
+      b.middleCols(c, 2) = sys.pinColumns;
+      c += 2;
+    }
+    for (const std::size_t i : others) {
+      for (int k = 0; k < 2; ++k, ++c) {
+        if (const std::uint32_t f = sys.freeIndex[pairs[i][std::size_t(k)]]; f != kNoVertex) b(f, c) = 1.0;
+      }
+    }
+    const Eigen::MatrixXcd x = m_cholesky.solve(b);
+    requireFinite(x);
+    c = 0;
+    if (needBase) m_baseSolution = x.col(c++);
+    if (needPairs && needCoupling) {
+      m_coupling = x.middleCols(c, 2);
+      c += 2;
+    }
+    for (const std::size_t i : others) {
+      w[i] = x.middleCols(c, 2);
+      c += 2;
+    }
+  }
+  const double shared = secondsSince(t);
+  std::vector<LscmResult> results;
+  results.reserve(pairs.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const Clock::time_point own = Clock::now();
+    results.push_back(pairs[i] == m_base ? placeBase() : placePair(pairs[i], w[i]));
+    results.back().solveSeconds = secondsSince(own) + shared / double(pairs.size());
+  }
+  return results;
+}
+
+LscmResult PinnedLscm::solve(const std::array<std::uint32_t, 2>& pins) { return solveAll({pins}).front(); }
+
+LscmResult PinnedLscm::placeBase() const {
+  const LscmSystem& sys = m_system;
+  const std::size_t n = m_mesh.vertexCount();
+  LscmResult r;
+  r.pins = m_base;
+  r.uv.resize(n);
+  const Eigen::VectorXcd& x = m_baseSolution;
+  r.energy = pinnedEnergy(sys, x);
+  for (std::size_t v = 0; v < n; ++v) {
+    const std::uint32_t k = sys.freeIndex[v];
+    r.uv[v] = k == kNoVertex ? m_baseUv[v == m_base[0] ? 0 : 1] : Vec2d{x[k].real(), x[k].imag()};
+  }
+  return r;
+}
+
+LscmResult PinnedLscm::placePair(const std::array<std::uint32_t, 2>& pins, const Eigen::MatrixXcd& w) const {
+  // Another pair on the same factorization (see the top of this file); w = H_ff⁻¹ C_fᵀ.
   const LscmSystem& sys = m_system;
   const std::size_t n = m_mesh.vertexCount();
   LscmResult r;
   r.pins = pins;
   r.uv.resize(n);
-  if (pins == m_base) {
-    const Eigen::VectorXcd x = solveFree(sys.rhs);
-    r.energy = pinnedEnergy(sys, x);
-    for (std::size_t v = 0; v < n; ++v) {
-      const std::uint32_t k = sys.freeIndex[v];
-      r.uv[v] = k == kNoVertex ? m_baseUv[v == m_base[0] ? 0 : 1] : Vec2d{x[k].real(), x[k].imag()};
-    }
-    r.solveSeconds = secondsSince(t);
-    return r;
-  }
-  // Another pair on the same factorization (see the top of this file).
-  const Eigen::MatrixXcd& z = coupling();
+  const Eigen::MatrixXcd& z = m_coupling;
   const std::array<Vec2d, 2> uv = pinValues(m_mesh, pins);
   const auto baseSlot = [this](std::uint32_t v) { return v == m_base[0] ? 0 : 1; };
-  Eigen::MatrixXcd w = Eigen::MatrixXcd::Zero(Eigen::Index(sys.freeCount), 2);  // H_ff⁻¹ C_fᵀ
-  Eigen::Matrix2cd cp = Eigen::Matrix2cd::Zero(), cfz = Eigen::Matrix2cd::Zero();
-  bool anyFree = false;
+  Eigen::Matrix2cd cp = Eigen::Matrix2cd::Zero(), cfz = Eigen::Matrix2cd::Zero(), cfw = Eigen::Matrix2cd::Zero();
   for (int c = 0; c < 2; ++c) {
     const std::uint32_t k = sys.freeIndex[pins[c]];
     if (k == kNoVertex) {
       cp(c, baseSlot(pins[c])) = 1.0;
     } else {
-      w(k, c) = 1.0;
       cfz.row(c) = z.row(k);
-      anyFree = true;
+      cfw.row(c) = w.row(k);
     }
-  }
-  if (anyFree) {
-    w = m_cholesky.solve(w);
-    requireFinite(w);
-  }
-  Eigen::Matrix2cd cfw = Eigen::Matrix2cd::Zero();
-  for (int c = 0; c < 2; ++c) {
-    const std::uint32_t k = sys.freeIndex[pins[c]];
-    if (k != kNoVertex) cfw.row(c) = w.row(k);
   }
   Eigen::Matrix4cd kkt;
   kkt << sys.pinBlock - sys.pinColumns.adjoint() * z, cp.adjoint() - sys.pinColumns.adjoint() * w, cp - cfz, -cfw;
@@ -156,7 +222,6 @@ LscmResult PinnedLscm::solve(const std::array<std::uint32_t, 2>& pins) {
   }
   r.uv[pins[0]] = uv[0];  // exactly where the constraints put them
   r.uv[pins[1]] = uv[1];
-  r.solveSeconds = secondsSince(t);
   return r;
 }
 

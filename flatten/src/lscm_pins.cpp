@@ -22,24 +22,17 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <numeric>
 #include <queue>
 #include <string>
 #include <utility>
 
-#include "flatten_topology.hpp"
 #include "unfurl/core/error.hpp"
 
 namespace unfurl::flatten::detail {
 namespace {
 
 constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
-
-/// The longest boundary loop (3D length), as a vertex cycle following the faces' orientation,
-/// started at its lowest-index vertex.
-std::vector<std::uint32_t> longestBoundaryLoop(const segment::Mesh& mesh) {
-  std::vector<BoundaryLoop> loops = boundaryLoops(mesh);
-  return loops.empty() ? std::vector<std::uint32_t>{} : std::move(loops.front().vertices);
-}
 
 /// Dijkstra distances over the edge graph from `source` (3D edge lengths).
 std::vector<double> graphDistances(const segment::Mesh& mesh, const std::vector<std::uint32_t>& offsets,
@@ -67,8 +60,8 @@ std::vector<double> graphDistances(const segment::Mesh& mesh, const std::vector<
 
 }  // namespace
 
-std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins strategy) {
-  const std::vector<std::uint32_t> loop = longestBoundaryLoop(mesh);
+std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins strategy,
+                                        const std::vector<std::uint32_t>& loop) {
   if (loop.empty()) throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
   const std::size_t count = loop.size();
   const auto& p = mesh.positions;
@@ -145,24 +138,21 @@ std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins stra
   const bool all = strategy == LscmPins::Best;
   if (all || strategy == LscmPins::Farthest3d) add(LscmPins::Farthest3d, loop[ia], loop[ib]);
   if (all || strategy == LscmPins::Geodesic) {
-    std::vector<std::uint32_t> offsets(p.size() + 1, 0), neighbours;
+    // Each vertex's neighbours through its faces, by counting (an interior edge appears twice:
+    // the distances are the same, one relaxation more).
+    std::vector<std::uint32_t> offsets(p.size() + 1, 0), neighbours(6 * mesh.faces.size());
+    for (const auto& t : mesh.faces) {
+      for (int k = 0; k < 3; ++k) offsets[t[k] + 1] += 2;
+    }
+    std::partial_sum(offsets.begin(), offsets.end(), offsets.begin());
     {
-      std::vector<std::uint64_t> edges;
-      edges.reserve(6 * mesh.faces.size());
+      std::vector<std::uint32_t> cursor(offsets.begin(), offsets.end() - 1);
       for (const auto& t : mesh.faces) {
         for (int k = 0; k < 3; ++k) {
-          edges.push_back((std::uint64_t(t[k]) << 32) | t[(k + 1) % 3]);
-          edges.push_back((std::uint64_t(t[(k + 1) % 3]) << 32) | t[k]);
+          neighbours[cursor[t[k]]++] = t[(k + 1) % 3];
+          neighbours[cursor[t[k]]++] = t[(k + 2) % 3];
         }
       }
-      std::sort(edges.begin(), edges.end());
-      edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
-      neighbours.reserve(edges.size());
-      for (const std::uint64_t e : edges) {
-        ++offsets[(e >> 32) + 1];
-        neighbours.push_back(std::uint32_t(e & 0xffffffffu));
-      }
-      for (std::size_t v = 0; v < p.size(); ++v) offsets[v + 1] += offsets[v];
     }
     const auto farthestOnLoop = [&](const std::vector<double>& dist) {
       std::size_t bestK = 0;

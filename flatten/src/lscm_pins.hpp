@@ -18,9 +18,11 @@ struct PinCandidate {
 };
 
 /// The candidates of `strategies` (Best: all of them, in the order Farthest3d, Geodesic,
-/// ArcHalfway, ArcHalfwayOther, CountHalfway, Rotated), duplicates of an earlier pair dropped.
-/// \throw TopologyError if the mesh has no boundary; InvalidInputError if every boundary
-///        vertex is at the same 3D position.
-std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins strategy);
+/// ArcHalfway, ArcHalfwayOther, CountHalfway, Rotated), duplicates of an earlier pair dropped,
+/// with `loop` the mesh's longest boundary loop (boundaryLoops(mesh).front().vertices).
+/// \throw TopologyError if the loop is empty; InvalidInputError if every boundary vertex is at
+///        the same 3D position.
+std::vector<PinCandidate> pinCandidates(const segment::Mesh& mesh, LscmPins strategy,
+                                        const std::vector<std::uint32_t>& loop);
 
 }  // namespace unfurl::flatten::detail

@@ -32,7 +32,7 @@
 // eigenvector (a start projected on the vertices' main axes needed over 100 steps on the 250 k-face
 // sheet; this one needs about 7). The stop rule is the relative change of the Rayleigh quotient
 // λ = E(U) / Uᴴ B U (LscmOptions::spectralTolerance within spectralMaxIterations), with E computed
-// from face residuals (FaceResiduals): Uᴴ H U = E_D − A cancels to ≈ 1e-10 of its terms on such a
+// from face residuals (residualEnergy): Uᴴ H U = E_D − A cancels to ≈ 1e-10 of its terms on such a
 // sheet and would leave λ about 5 digits, the residuals keep about 11. A change within the
 // residuals' own rounding bound counts as none.
 //
@@ -44,6 +44,9 @@
 // candidates share (bench/flatten_quality_bench.cpp). The shared disk meshes take 2-25 steps
 // (developable ones 2).
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -54,7 +57,6 @@
 #include "lscm_system.hpp"
 #include "sparse_cholesky.hpp"
 #include "unfurl/core/error.hpp"
-#include "unfurl/segment/topology.hpp"
 
 namespace unfurl::flatten::detail {
 namespace {
@@ -62,27 +64,11 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using Complex = std::complex<double>;
 
-/// The energy's rounding level relative to the sum of |terms| that make it (FaceResiduals::energy):
+/// The energy's rounding level relative to the sum of |terms| that make it (residualEnergy):
 /// a few ε per operation, accumulated over the faces (typically ~ε √F, here bounded generously).
 constexpr double kRoundingLevel = 1e-14;
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
-
-/// B_ii: half the 3D length of the boundary edges (edges of one face) at each vertex.
-std::vector<double> boundaryMass(const segment::Mesh& mesh) {
-  const std::vector<std::uint8_t> edgeFaces = segment::edgeFaceCounts(mesh);
-  std::vector<double> mass(mesh.vertexCount(), 0.0);
-  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      if (edgeFaces[3 * f + std::size_t(k)] != 1) continue;
-      const std::uint32_t a = mesh.faces[f][k], b = mesh.faces[f][(k + 1) % 3];
-      const double half = 0.5 * norm(mesh.positions[b] - mesh.positions[a]);
-      mass[a] += half;
-      mass[b] += half;
-    }
-  }
-  return mass;
-}
 
 /// Removes u's B-mean (the component along 1) and scales it to uᴴ B u = 1.
 /// \throw SolverError if nothing is left.
@@ -103,41 +89,73 @@ void deflateAndNormalize(const std::vector<double>& mass, double totalMass, Eige
 
 /// The conformal energy as a sum of face residuals, E(U) = Σ_f |c_f1 (U_1 − U_0) + c_f2 (U_2 − U_0)|²
 /// with c_fk = W_k / √(8 A_f) (W_k the complex edge opposite corner k in the face's own frame, see
-/// lscm.cpp; c_f0 = −c_f1 − c_f2). Unlike Uᴴ H U = E_D − A, whose terms are as large as the
-/// Dirichlet energy, this has no cancellation: a near-isometry's energy (≈ 1e-10 E_D on a fine
-/// scroll sheet) keeps its digits.
-struct FaceResiduals {
-  std::vector<std::array<Complex, 2>> c;
-
-  explicit FaceResiduals(const segment::Mesh& mesh) : c(mesh.faceCount()) {
-    for (std::size_t f = 0; f < mesh.faceCount(); ++f) {
-      const auto& face = mesh.faces[f];
-      const Vec3d e1 = mesh.positions[face[1]] - mesh.positions[face[0]];
-      const Vec3d e2 = mesh.positions[face[2]] - mesh.positions[face[0]];
-      const double l = norm(e1), x = dot(e2, e1) / l, y = norm(cross(e1, e2)) / l;
-      const double scale = 1.0 / std::sqrt(4.0 * l * y);  // 1 / √(8 A); lscm() rejected degenerate faces
-      c[f] = {Complex(-x, -y) * scale, Complex(l, 0.0) * scale};
+/// lscm.cpp; c_f0 = −c_f1 − c_f2; SpectralSetup::residuals). Unlike Uᴴ H U = E_D − A, whose terms
+/// are as large as the Dirichlet energy, this has no cancellation: a near-isometry's energy (≈ 1e-10
+/// E_D on a fine scroll sheet) keeps its digits. Returns E(u) and a bound of its rounding:
+/// 1e-14 Σ_f 2 |r_f| (|c_f1 d_1| + |c_f2 d_2|) (≈ 50 ε per term). Summed by fixed blocks of faces in
+/// parallel, the blocks' sums in order: the same bits for any thread count.
+std::pair<double, double> residualEnergy(const segment::Mesh& mesh, const SpectralSetup& setup,
+                                         const Eigen::VectorXcd& u) {
+  constexpr std::size_t kBlock = 8192;
+  const std::size_t faces = setup.residuals.size(), blocks = (faces + kBlock - 1) / kBlock;
+  std::vector<std::pair<double, double>> partial(blocks, {0.0, 0.0});
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    for (std::size_t block = r.begin(); block != r.end(); ++block) {
+      double total = 0.0, rounding = 0.0;
+      for (std::size_t f = block * kBlock; f < std::min(faces, (block + 1) * kBlock); ++f) {
+        const auto& face = mesh.faces[f];
+        const auto& c = setup.residuals[f];
+        const Complex u0 = u[face[0]], d1 = u[face[1]] - u0, d2 = u[face[2]] - u0;
+        const Complex a = c[0] * d1, b = c[1] * d2;
+        const Complex res = a + b;
+        total += std::norm(res);
+        rounding += 2.0 * std::abs(res) * (std::abs(a) + std::abs(b));
+      }
+      partial[block] = {total, rounding};
     }
+  });
+  double total = 0.0, rounding = 0.0;
+  for (const auto& [t, e] : partial) {
+    total += t;
+    rounding += e;
   }
-  /// E(u) and a bound of its rounding: 1e-14 Σ_f 2 |r_f| (|c_f1 d_1| + |c_f2 d_2|) (≈ 50 ε per term).
-  std::pair<double, double> energy(const segment::Mesh& mesh, const Eigen::VectorXcd& u) const {
-    double total = 0.0, rounding = 0.0;
-    for (std::size_t f = 0; f < c.size(); ++f) {
-      const auto& face = mesh.faces[f];
-      const Complex u0 = u[face[0]], d1 = u[face[1]] - u0, d2 = u[face[2]] - u0;
-      const Complex a = c[f][0] * d1, b = c[f][1] * d2;
-      const Complex r = a + b;
-      total += std::norm(r);
-      rounding += 2.0 * std::abs(r) * (std::abs(a) + std::abs(b));
-    }
-    return {total, kRoundingLevel * rounding};
-  }
-};
+  return {total, kRoundingLevel * rounding};
+}
 
 }  // namespace
 
-LscmResult solveSpectral(const segment::Mesh& mesh, PinnedLscm& pinned, const LscmOptions& options,
-                         const Progress& progress) {
+SpectralSetup prepareSpectral(const segment::Mesh& mesh, const std::vector<BoundaryLoop>& loops) {
+  SpectralSetup setup;
+  setup.mass.assign(mesh.vertexCount(), 0.0);
+  for (const BoundaryLoop& loop : loops) {
+    const std::size_t count = loop.vertices.size();
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::uint32_t a = loop.vertices[k], b = loop.vertices[(k + 1) % count];
+      const double half = 0.5 * norm(mesh.positions[b] - mesh.positions[a]);
+      setup.mass[a] += half;
+      setup.mass[b] += half;
+    }
+  }
+  for (const double b : setup.mass) setup.totalMass += b;
+  if (!(setup.totalMass > 0.0)) throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
+  setup.residuals.resize(mesh.faceCount());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.faceCount(), 4096),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t f = r.begin(); f != r.end(); ++f) {
+                        const auto& face = mesh.faces[f];
+                        const Vec3d e1 = mesh.positions[face[1]] - mesh.positions[face[0]];
+                        const Vec3d e2 = mesh.positions[face[2]] - mesh.positions[face[0]];
+                        const double l = norm(e1), x = dot(e2, e1) / l, y = norm(cross(e1, e2)) / l;
+                        // 1 / √(8 A); lscm() rejected degenerate faces.
+                        const double scale = 1.0 / std::sqrt(4.0 * l * y);
+                        setup.residuals[f] = {Complex(-x, -y) * scale, Complex(l, 0.0) * scale};
+                      }
+                    });
+  return setup;
+}
+
+LscmResult solveSpectral(const segment::Mesh& mesh, const SpectralSetup& setup, PinnedLscm& pinned,
+                         const LscmOptions& options, const Progress& progress) {
   const Clock::time_point start = Clock::now();
   const std::array<std::uint32_t, 2> reference = pinned.basePins();
   LscmResult result;
@@ -145,30 +163,27 @@ LscmResult solveSpectral(const segment::Mesh& mesh, PinnedLscm& pinned, const Ls
   result.pinStrategy = LscmPins::Spectral;
   result.spectral.ran = true;
   const std::size_t n = mesh.vertexCount();
-  const std::vector<double> mass = boundaryMass(mesh);
-  double totalMass = 0.0;
-  for (const double b : mass) totalMass += b;
-  if (!(totalMass > 0.0)) throw TopologyError("lscm: the mesh is closed (no boundary edge); cut it open first");
+  const std::vector<double>& mass = setup.mass;
+  const double totalMass = setup.totalMass;
   const LscmSystem& sys = pinned.system();
   const std::size_t nf = sys.freeCount;
-  const FaceResiduals residuals(mesh);
   progress.report(0.5, "lscm: solving");
   // The start: the pinned map of the reference pair, scaled to U_b = 1 (U_r = 0). It is also the
   // null-space direction of the grounded form's border: H_{-r} g = s e_b with s = E(g).
   Eigen::VectorXcd g = Eigen::VectorXcd::Zero(Eigen::Index(n)), u;
   {
-    const LscmResult start = pinned.solve(reference);
+    const LscmResult start = pinned.solveAll({reference}, true).front();  // also the coupling, used below
     const double d = norm(mesh.positions[reference[1]] - mesh.positions[reference[0]]);
     for (std::size_t v = 0; v < n; ++v) g[Eigen::Index(v)] = Complex(start.uv[v].x, start.uv[v].y) / d;
   }
-  const auto [s, sRounding] = residuals.energy(mesh, g);
+  const auto [s, sRounding] = residualEnergy(mesh, setup, g);
   const bool developable = !(s > sRounding);
   const Eigen::VectorXcd zb = pinned.coupling().col(1);  // H_ff⁻¹ h, h = H_fb
   const Eigen::VectorXcd h = sys.pinColumns.col(1);
   const std::uint32_t b = reference[1];
   u = g;
   deflateAndNormalize(mass, totalMass, u);
-  double lambda = residuals.energy(mesh, u).first;  // uᴴ B u = 1
+  double lambda = residualEnergy(mesh, setup, u).first;  // uᴴ B u = 1
   const int maxIterations = std::max(1, options.spectralMaxIterations);
   Eigen::VectorXcd w = Eigen::VectorXcd::Zero(Eigen::Index(nf));
   for (int k = 1; k <= maxIterations; ++k) {
@@ -190,7 +205,7 @@ LscmResult solveSpectral(const segment::Mesh& mesh, PinnedLscm& pinned, const Ls
     }
     if (!u.allFinite()) throw SolverError("lscm: the spectral iterate is not finite (degenerate input)");
     deflateAndNormalize(mass, totalMass, u);
-    const auto [next, rounding] = residuals.energy(mesh, u);
+    const auto [next, rounding] = residualEnergy(mesh, setup, u);
     const double change = std::abs(next - lambda);
     lambda = next;
     result.spectral.iterations = k;

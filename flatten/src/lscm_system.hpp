@@ -10,6 +10,7 @@
 #include <limits>
 #include <vector>
 
+#include "flatten_topology.hpp"
 #include "sparse_cholesky.hpp"
 #include "unfurl/core/math.hpp"
 #include "unfurl/core/progress.hpp"
@@ -54,16 +55,23 @@ LscmSystem assembleLscm(const segment::Mesh& mesh, const Incidence& inc, const s
 
 /// LSCM's pinned solves on one factorization (lscm_pinned.cpp): the system with the `base` pair
 /// eliminated is assembled and factored once; solve() gives the pinned map of any pair on it (the
-/// base pair's directly, another pair's as a constrained solve: two more back-substitutions). Each
+/// base pair's directly, another pair's as a constrained solve: two more right-hand sides). Each
 /// pair's pins[0] is placed at (0, 0) and pins[1] at (d, 0), d their 3D distance.
 /// Not thread-safe (one factorization, back-substitutions reuse CHOLMOD's workspace).
 class PinnedLscm {
 public:
-  /// \throw SolverError if the factorization fails; CancelledError.
+  /// Assembles the system (reporting "lscm: assembling" progress up to 0.25). \throw CancelledError.
   PinnedLscm(const segment::Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
              const std::array<std::uint32_t, 2>& base, const Progress& progress);
+  /// Analyzes and factors it; before any solve. \throw SolverError if the factorization fails.
+  void factor(const Progress& progress);
   /// uv, pins, energy and solveSeconds of the pair's map. \throw SolverError if it is not finite.
   LscmResult solve(const std::array<std::uint32_t, 2>& pins);
+  /// The same for several pairs, with one back-substitution for all of them (a right-hand side
+  /// per free pin, the coupling and the base pair's map; what an earlier call solved is kept).
+  /// Each result's solveSeconds includes an equal share of the shared back-substitution.
+  /// `withCoupling`: solve coupling() in the same back-substitution even if every pair is the base.
+  std::vector<LscmResult> solveAll(const std::vector<std::array<std::uint32_t, 2>>& pairs, bool withCoupling = false);
 
   const std::array<std::uint32_t, 2>& basePins() const noexcept { return m_base; }
   const LscmSystem& system() const noexcept { return m_system; }
@@ -75,14 +83,28 @@ public:
   double factorSeconds() const noexcept { return m_factorSeconds; }  ///< analysis + factorization
 
 private:
+  LscmResult placeBase() const;
+  LscmResult placePair(const std::array<std::uint32_t, 2>& pins, const Eigen::MatrixXcd& w) const;
+
   const segment::Mesh& m_mesh;
   std::array<std::uint32_t, 2> m_base;
   std::array<Vec2d, 2> m_baseUv;
   LscmSystem m_system;
   SparseCholesky m_cholesky;
   Eigen::MatrixXcd m_coupling;
+  Eigen::VectorXcd m_baseSolution;  // H_ff⁻¹ F: the base pair's map over the free vertices
   double m_assemblySeconds = 0.0, m_factorSeconds = 0.0;
 };
+
+/// What the spectral iteration needs of the mesh alone (computed while the system is factored):
+/// the boundary mass B and the faces' residual coefficients of the conformal energy.
+struct SpectralSetup {
+  std::vector<double> mass;  ///< B_ii: half the 3D length of the boundary edges at vertex i
+  double totalMass = 0.0;
+  std::vector<std::array<std::complex<double>, 2>> residuals;  ///< per face (lscm_spectral.cpp)
+};
+/// \throw TopologyError if the mesh has no boundary edge.
+SpectralSetup prepareSpectral(const segment::Mesh& mesh, const std::vector<BoundaryLoop>& loops);
 
 /// Spectral conformal parameterization (see lscm_spectral.cpp): the map with the lowest conformal
 /// energy for a unit boundary mass, placed with `reference[0]` at the origin and `reference[1]` on
@@ -90,7 +112,7 @@ private:
 /// spectral and the timings; pinStrategy = Spectral, converged = spectral.converged.
 /// \throw SolverError if the iterate is not finite; CancelledError.
 /// The reference pair is `pinned`'s base pair, whose factorization the iteration uses.
-LscmResult solveSpectral(const segment::Mesh& mesh, PinnedLscm& pinned, const LscmOptions& options,
-                         const Progress& progress);
+LscmResult solveSpectral(const segment::Mesh& mesh, const SpectralSetup& setup, PinnedLscm& pinned,
+                         const LscmOptions& options, const Progress& progress);
 
 }  // namespace unfurl::flatten::detail

@@ -346,7 +346,7 @@ TEST(LscmFromAngles, BadAnglesThrowInvalidInputError) {
 }
 
 TEST(Lscm, OneAndTwoThreadsGiveBitIdenticalResults) {
-  // Large enough for several parallel tasks in every loop.
+  // Large enough for several parallel tasks in every loop (and several blocks of every sum).
   const Mesh mesh = saddlePatch(110, 90, 1.0);
   LscmResult one, two;
   {
