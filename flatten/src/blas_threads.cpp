@@ -115,6 +115,7 @@ Nesting& nesting() {
 }
 
 thread_local ScopedBlasRequest* t_request = nullptr;
+thread_local int t_scopes = 0;  // ScopedBlasThreads open on this thread
 
 }  // namespace
 
@@ -128,6 +129,7 @@ ScopedBlasThreads::ScopedBlasThreads(int threads) {
   Nesting& n = nesting();
   const std::lock_guard<std::mutex> lock(n.mutex);
   m_previous = b.get();
+  ++t_scopes;
   if (n.depth++ == 0) n.original = m_previous;
   if (m_previous != threads) b.set(threads);
   m_threads = threads;
@@ -145,8 +147,15 @@ ScopedBlasThreads::~ScopedBlasThreads() {
   const Blas& b = blas();
   Nesting& n = nesting();
   const std::lock_guard<std::mutex> lock(n.mutex);
-  const int restore = --n.depth == 0 ? n.original : m_previous;
-  if (b.get() != restore) b.set(restore);
+  // The last scope out restores the count from before the first; a scope nested on the same
+  // thread restores its outer one's. A scope that ends while another thread's is still open
+  // leaves the count alone: it is that scope's now (concurrent solves ask for the same count).
+  --t_scopes;
+  if (--n.depth == 0) {
+    if (b.get() != n.original) b.set(n.original);
+  } else if (t_scopes > 0 && b.get() != m_previous) {
+    b.set(m_previous);
+  }
   if (m_serial && --n.serialDepth == 0) b.setOmpLevels(n.originalLevels);
 }
 

@@ -70,6 +70,7 @@
 #include <vector>
 
 #include "flatten_topology.hpp"
+#include "blas_threads.hpp"
 #include "lscm_pins.hpp"
 #include "lscm_system.hpp"
 #include "sparse_cholesky.hpp"
@@ -362,32 +363,40 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
   }
   beside.wait();
   if (candidates.front().pins != base) throw SolverError("lscm: Best's first candidate is not Farthest3d's pair");
-  // The pinned candidates in one back-substitution; then the spectral iteration, while the pinned
-  // maps' metrics are computed beside it.
+  // The pinned candidates in one back-substitution, and their metrics, beside the spectral
+  // iteration (which starts from the base pair's map: solved first).
   const std::size_t count = candidates.size(), pinnedCount = spectral ? count - 1 : count;
   std::vector<std::array<std::uint32_t, 2>> pairs;
   for (std::size_t i = 0; i < pinnedCount; ++i) pairs.push_back(candidates[i].pins);
   progress.report(0.5, "lscm: solving");
-  std::vector<LscmResult> results = pinned.solveAll(pairs);
+  std::vector<LscmResult> results;
   std::vector<DistortionMetrics> metrics(count);
-  tbb::task_group measuring;
-  if (choose) {
-    measuring.run([&] {
-      for (std::size_t i = 0; i < pinnedCount; ++i) metrics[i] = computeMetrics(mesh, results[i].uv, MetricsOptions{false});
+  const auto solvePinned = [&] {
+    results = pinned.solveAll(pairs);
+    if (!choose) return;
+    for (std::size_t i = 0; i < pinnedCount; ++i) metrics[i] = computeMetrics(mesh, results[i].uv, MetricsOptions{false});
+  };
+  if (!spectral) {
+    solvePinned();
+  } else {
+    pinned.solveShared();
+    const int blasRequest = detail::blasThreadsRequested();
+    beside.run([&] {
+      const detail::ScopedBlasRequest request(blasRequest);
+      solvePinned();
     });
-  }
-  try {
-    if (spectral) {
-      LscmResult s = detail::solveSpectral(mesh, setup, pinned, options, progress.sub(0.5 + 0.5 * double(pinnedCount) / double(count), 1.0));
-      measuring.wait();
-      results.push_back(std::move(s));
+    LscmResult map;
+    try {
+      map = detail::solveSpectral(mesh, setup, pinned, options,
+                                  progress.sub(0.5 + 0.5 * double(pinnedCount) / double(count), 1.0));
+    } catch (...) {
+      beside.wait();
+      throw;
     }
-  } catch (...) {
-    measuring.wait();
-    throw;
+    beside.wait();
+    results.push_back(std::move(map));
+    if (choose) metrics.back() = computeMetrics(mesh, results.back().uv, MetricsOptions{false});
   }
-  measuring.wait();
-  if (choose && spectral) metrics.back() = computeMetrics(mesh, results.back().uv, MetricsOptions{false});
   LscmResult best;
   std::vector<LscmCandidate> solved;
   LscmSpectralSolve spectralSolve;

@@ -113,6 +113,11 @@ const Eigen::MatrixXcd& PinnedLscm::coupling() {
   return m_coupling;
 }
 
+void PinnedLscm::solveShared() {
+  if (m_baseSolution.size() > 0 && m_coupling.size() > 0) return;
+  solveAll({m_base}, true);
+}
+
 std::vector<LscmResult> PinnedLscm::solveAll(const std::vector<std::array<std::uint32_t, 2>>& pairs,
                                              bool withCoupling) {
   const Clock::time_point t = Clock::now();

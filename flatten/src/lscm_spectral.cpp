@@ -172,7 +172,8 @@ LscmResult solveSpectral(const segment::Mesh& mesh, const SpectralSetup& setup, 
   // null-space direction of the grounded form's border: H_{-r} g = s e_b with s = E(g).
   Eigen::VectorXcd g = Eigen::VectorXcd::Zero(Eigen::Index(n)), u;
   {
-    const LscmResult start = pinned.solveAll({reference}, true).front();  // also the coupling, used below
+    pinned.solveShared();  // the start and the coupling, used below
+    const LscmResult start = pinned.solve(reference);
     const double d = norm(mesh.positions[reference[1]] - mesh.positions[reference[0]]);
     for (std::size_t v = 0; v < n; ++v) g[Eigen::Index(v)] = Complex(start.uv[v].x, start.uv[v].y) / d;
   }

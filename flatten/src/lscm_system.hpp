@@ -57,7 +57,7 @@ LscmSystem assembleLscm(const segment::Mesh& mesh, const Incidence& inc, const s
 /// eliminated is assembled and factored once; solve() gives the pinned map of any pair on it (the
 /// base pair's directly, another pair's as a constrained solve: two more right-hand sides). Each
 /// pair's pins[0] is placed at (0, 0) and pins[1] at (d, 0), d their 3D distance.
-/// Not thread-safe (one factorization, back-substitutions reuse CHOLMOD's workspace).
+/// Not thread-safe, except as solveAll() and solveFree() say.
 class PinnedLscm {
 public:
   /// Assembles the system (reporting "lscm: assembling" progress up to 0.25). \throw CancelledError.
@@ -70,12 +70,17 @@ public:
   /// The same for several pairs, with one back-substitution for all of them (a right-hand side
   /// per free pin, the coupling and the base pair's map; what an earlier call solved is kept).
   /// Each result's solveSeconds includes an equal share of the shared back-substitution.
-  /// `withCoupling`: solve coupling() in the same back-substitution even if every pair is the base.
-  std::vector<LscmResult> solveAll(const std::vector<std::array<std::uint32_t, 2>>& pairs, bool withCoupling = false);
+  /// After solveShared() it changes nothing shared: calls may then run concurrently (and with
+  /// solveFree()).
+  std::vector<LscmResult> solveAll(const std::vector<std::array<std::uint32_t, 2>>& pairs) {
+    return solveAll(pairs, false);
+  }
+  /// The base pair's map and the coupling, in one back-substitution (if not solved yet).
+  void solveShared();
 
   const std::array<std::uint32_t, 2>& basePins() const noexcept { return m_base; }
   const LscmSystem& system() const noexcept { return m_system; }
-  /// H_ff⁻¹ b (b over the free vertices). \throw SolverError if it is not finite.
+  /// H_ff⁻¹ b (b over the free vertices); thread-safe. \throw SolverError if it is not finite.
   Eigen::VectorXcd solveFree(const Eigen::VectorXcd& b) const;
   /// Z = H_ff⁻¹ H_fp (free vertices × the base pins), computed on first use.
   const Eigen::MatrixXcd& coupling();
@@ -83,6 +88,7 @@ public:
   double factorSeconds() const noexcept { return m_factorSeconds; }  ///< analysis + factorization
 
 private:
+  std::vector<LscmResult> solveAll(const std::vector<std::array<std::uint32_t, 2>>& pairs, bool withCoupling);
   LscmResult placeBase() const;
   LscmResult placePair(const std::array<std::uint32_t, 2>& pins, const Eigen::MatrixXcd& w) const;
 

@@ -50,6 +50,7 @@
 #include <cholmod.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <limits>
@@ -214,7 +215,7 @@ struct SparseCholesky::Impl {
   Eigen::Index patternNonzeros = 0;
   std::uint64_t pattern = 0;  // patternHash of the analyzed pattern
   double analyzeSeconds = 0.0, factorizeSeconds = 0.0;
-  int blasThreads = 0;  // of the last factorization or solve
+  std::atomic<int> blasThreads{0};  // of the last factorization or solve (solves may run concurrently)
   std::size_t analyses = 0;
   std::size_t factorEntries = 0;
 
@@ -397,7 +398,10 @@ struct SparseCholesky::Impl {
       throw SolverError("sparse Cholesky: right-hand side has " + std::to_string(rows) + " rows, the matrix " +
                         std::to_string(size));
     }
-    cholmod_common* c = common.get();
+    // A common of its own: CHOLMOD's solve keeps its workspace there and only reads the factor
+    // (supernodal, or simplicial LL' as analyze() asks), so solves may run on several threads.
+    CholmodCommon own;
+    cholmod_common* c = own.get();
     Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x(rows, cols);
     if (rows == 0 || cols == 0) return x;
     cholmod_dense b = viewDense(data, rows, cols);

@@ -7,8 +7,10 @@
 // unknowns of problems that are complex-linear, like LSCM); an instance solves with the kind of
 // matrix it factored last.
 //
-// Not thread-safe: one instance per thread. CHOLMOD's supernodal factorization and solve use the
-// BLAS, whose thread count is set around each call (blas_threads.hpp).
+// Thread safety: analyze() and factorize() need the instance to themselves; solve() may be called
+// from several threads at once between factorizations (each call has its own CHOLMOD workspace).
+// CHOLMOD's supernodal factorization and solve use the BLAS, whose thread count is set around each
+// call (blas_threads.hpp).
 
 #include <Eigen/SparseCore>
 #include <complex>
