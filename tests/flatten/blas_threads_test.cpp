@@ -7,6 +7,9 @@
 
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <cstring>
 #include <vector>
@@ -92,6 +95,46 @@ TEST(BlasThreads, ScopedSetterSetsTheCountAndRestoresThePreviousOne) {
       EXPECT_EQ(blas.get(), outside);
     }
   }
+  blas.set(embedder);
+}
+
+// Scopes on two threads that end in the order they began (not nested): the count stays while
+// the other thread's scope is open, and the last one out restores the count from before.
+TEST(BlasThreads, ConcurrentScopesKeepTheCountUntilTheLastEnds) {
+  const OpenBlas blas;
+  SKIP_WITHOUT_THREADED_OPENBLAS(blas);
+  const int embedder = blas.get();
+  blas.set(2);
+  std::mutex mutex;
+  std::condition_variable changed;
+  int stage = 0;  // 1: the other thread's scope is open; 2: this thread's scope ended
+  const auto waitFor = [&](int s) {
+    std::unique_lock<std::mutex> lock(mutex);
+    changed.wait(lock, [&] { return stage >= s; });
+  };
+  const auto advance = [&](int s) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      stage = s;
+    }
+    changed.notify_all();
+  };
+  int duringOther = 0;
+  std::thread other;
+  {
+    const ScopedBlasThreads first(1);
+    other = std::thread([&] {
+      const ScopedBlasThreads second(1);
+      advance(1);
+      waitFor(2);
+      duringOther = blas.get();  // after the first scope ended
+    });
+    waitFor(1);
+  }
+  advance(2);
+  other.join();
+  EXPECT_EQ(duringOther, 1);
+  EXPECT_EQ(blas.get(), 2);
   blas.set(embedder);
 }
 
