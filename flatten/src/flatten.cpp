@@ -52,6 +52,7 @@ struct ComponentResult {
   std::array<double, 3> reconstructionPhases{};  ///< assembly, factorization, solve
   std::vector<double> energyHistory;
   std::string isometricStart, isometricSolver, isometricStop, lscmPins;
+  int isometricFactorizations = 0;
   LscmSpectralSolve spectral;  ///< of the lscm() run, if it solved the spectral map
 };
 
@@ -168,6 +169,7 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
     r.energy = sr.energy;
     r.energyHistory = std::move(sr.energyHistory);
     r.isometricStop = slimStopName(sr.stop);
+    r.isometricFactorizations = sr.factorizations;
   } else {
     IsometricOptions io = options.isometric;
     io.progress = progress.sub(0.3, 1.0);
@@ -178,6 +180,7 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
     r.energy = ir.energy;
     r.energyHistory = std::move(ir.energyHistory);
     r.isometricStop = ir.converged ? "converged" : ir.lineSearchStalled ? "stalled" : "max-iterations";
+    r.isometricFactorizations = 1;  // its fixed Laplacian
   }
   r.reconstructionSeconds = secondsSince(t1);
   return r;
@@ -469,6 +472,7 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
     join(result.isometricStart, cr.isometricStart);
     join(result.isometricSolver, cr.isometricSolver);
     join(result.isometricStop, cr.isometricStop);
+    result.isometricFactorizations += cr.isometricFactorizations;
     join(result.lscmPins, cr.lscmPins);
     if (cr.spectral.ran) {
       LscmSpectralSolve& sp = result.lscmSpectral;

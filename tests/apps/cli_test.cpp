@@ -366,6 +366,35 @@ TEST(CliFlatten, JsonHasTheContractKeysAndMetricsAgreeOnTheWrittenObj) {
   EXPECT_NEAR(mj["scale"].get<double>(), 1.0, 1e-9);  // already area-normalized
 }
 
+TEST(CliFlatten, JsonSaysHowManyFactorizationsRan) {
+  test::TempDir dir;
+  segment::writeObj(dir / "cap.obj", test::makeSphericalCap(10, 12.0, 5.0));
+  const auto flatten = [&](const std::string& method) {
+    const RunResult r = runCli("flatten " + shellQuote((dir / "cap.obj").string()) + " --method " + method + " -o " +
+                               shellQuote((dir / (method + ".obj")).string()) + " --json");
+    EXPECT_EQ(r.code, 0) << r.err;
+    return nlohmann::json::parse(r.out);
+  };
+  // ABF++: Newton systems, of them chord steps; factored afresh at least once, never more than solved.
+  const auto abf = flatten("abfpp");
+  ASSERT_TRUE(abf["abf_newton"].is_object()) << abf.dump();
+  const int systems = abf["abf_newton"]["systems"], chords = abf["abf_newton"]["chord_systems"];
+  EXPECT_GE(systems, 1);
+  EXPECT_GE(chords, 0);
+  EXPECT_LT(chords, systems);
+  EXPECT_TRUE(abf["isometric_factorizations"].is_null());
+  // SLIM: one factorization per SlimOptions::factorizationReuse (4) iterations, rounded up.
+  const auto iso = flatten("isometric");
+  ASSERT_EQ(iso["isometric_solver"], "slim");
+  const int iterations = iso["iterations"], factorizations = iso["isometric_factorizations"];
+  EXPECT_GE(factorizations, 1);
+  EXPECT_LE(factorizations, iterations);
+  EXPECT_TRUE(iso["abf_newton"].is_null() || iso["abf_newton"]["systems"].get<int>() >= 1);
+  const auto lscm = flatten("lscm");
+  EXPECT_TRUE(lscm["abf_newton"].is_null());
+  EXPECT_TRUE(lscm["isometric_factorizations"].is_null());
+}
+
 TEST(CliFlatten, LscmPinChoiceSpectralIsAcceptedAndReported) {
   test::TempDir dir;
   segment::writeObj(dir / "cap.obj", test::makeSphericalCap(10, 12.0, 5.0));

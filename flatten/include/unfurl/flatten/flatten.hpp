@@ -151,6 +151,9 @@ struct FlattenResult {
   /// LSCM's pin choice (lscmPinsName of the kept pair) when free-boundary LSCM ran (Method::Lscm, a
   /// fallback, or an lscm start). Empty when not applicable.
   std::string isometricStart, isometricSolver, isometricStop, lscmPins;
+  /// Numeric factorizations of the isometric solver, summed over components (SLIM: one per
+  /// SlimOptions::factorizationReuse iterations; the constant proxy: 1); 0 when it did not run.
+  int isometricFactorizations = 0;
   /// The spectral LSCM solve when one ran (LscmPins::Spectral, or Best's spectral candidate), over
   /// components: converged if every one did, iterations and seconds summed, eigenvalue and change
   /// the largest. An unconverged one also adds a note; when its map was kept (Method::Lscm),
