@@ -135,13 +135,12 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["isometric_start"] = result.isometricStart.empty() ? Json(nullptr) : Json(result.isometricStart);
   j["isometric_solver"] = result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricSolver);
   j["isometric_stop"] = result.isometricStop.empty() ? Json(nullptr) : Json(result.isometricStop);
-  j["isometric_factorizations"] =
-      result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricFactorizations);
+  j["isometric_factorizations"] = result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricFactorizations);
   // ABF/ABF++: the Newton systems solved, and how many of them were chord steps on an earlier
   // factorization (the others were factored afresh).
-  j["abf_newton"] = result.abfPhases.systems > 0 ? Json{{"systems", result.abfPhases.systems},
-                                                         {"chord_systems", result.abfPhases.chordSystems}}
-                                                  : Json(nullptr);
+  j["abf_newton"] = result.abfPhases.systems > 0
+                        ? Json{{"systems", result.abfPhases.systems}, {"chord_systems", result.abfPhases.chordSystems}}
+                        : Json(nullptr);
   j["lscm_pins"] = result.lscmPins.empty() ? Json(nullptr) : Json(result.lscmPins);
   j["lscm_spectral"] = result.lscmSpectral.ran ? Json{{"converged", result.lscmSpectral.converged},
                                                       {"iterations", result.lscmSpectral.iterations},

@@ -69,8 +69,8 @@
 #include <string>
 #include <vector>
 
-#include "flatten_topology.hpp"
 #include "blas_threads.hpp"
+#include "flatten_topology.hpp"
 #include "lscm_pins.hpp"
 #include "lscm_system.hpp"
 #include "sparse_cholesky.hpp"
@@ -374,7 +374,8 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
   const auto solvePinned = [&] {
     results = pinned.solveAll(pairs);
     if (!choose) return;
-    for (std::size_t i = 0; i < pinnedCount; ++i) metrics[i] = computeMetrics(mesh, results[i].uv, MetricsOptions{false});
+    for (std::size_t i = 0; i < pinnedCount; ++i)
+      metrics[i] = computeMetrics(mesh, results[i].uv, MetricsOptions{false});
   };
   if (!spectral) {
     solvePinned();

@@ -7,11 +7,11 @@
 
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <mutex>
 #include <thread>
-#include <cmath>
-#include <cstring>
 #include <vector>
 
 #include "sparse_cholesky.hpp"

@@ -39,7 +39,7 @@ TEST(Topology, EdgeFaceCountsEqualTheCountOfSortedEdges) {
   const auto last = std::uint32_t(mesh.positions.size() - 1);
   mesh.faces.push_back({0, 1, last});      // a boundary edge of the grid, with a second face
   mesh.faces.push_back({1, 0, last - 1});  // and a third
-  mesh.faces.push_back({2, 1, 8});  // reversed orientation: still counts for {1, 2} and {1, 8}
+  mesh.faces.push_back({2, 1, 8});         // reversed orientation: still counts for {1, 2} and {1, 8}
   std::vector<std::uint64_t> keys;
   for (const Face& t : mesh.faces) {
     for (int k = 0; k < 3; ++k) {
