@@ -363,8 +363,9 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
   }
   beside.wait();
   if (candidates.front().pins != base) throw SolverError("lscm: Best's first candidate is not Farthest3d's pair");
-  // The pinned candidates in one back-substitution, and their metrics, beside the spectral
-  // iteration (which starts from the base pair's map: solved first).
+  // The base pair's map and the coupling first (one back-substitution: the spectral iteration
+  // starts from them); then the other pairs' columns (one more) and every pinned map's metrics on
+  // the second core, beside the spectral iteration. Progress is reported from this thread only.
   const std::size_t count = candidates.size(), pinnedCount = spectral ? count - 1 : count;
   std::vector<std::array<std::uint32_t, 2>> pairs;
   for (std::size_t i = 0; i < pinnedCount; ++i) pairs.push_back(candidates[i].pins);
