@@ -63,4 +63,9 @@ if(UNFURL_BUILD_TESTS)
   set_tests_properties(bench_flatten_growth_reports_the_exponent_and_the_allocation PROPERTIES LABELS bench
     PASS_REGULAR_EXPRESSION "Large allocations: .*\n +[0-9]+ +[0-9]+ lscm +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9]+ +-?[0-9.]+ "
     FAIL_REGULAR_EXPRESSION "failed:|READ BACK DIFFERS")
+  add_test(NAME bench_flatten_growth_stages_list_when_each_stage_began
+    COMMAND bench_flatten_growth --sizes 2000 --methods lscm --stages)
+  set_tests_properties(bench_flatten_growth_stages_list_when_each_stage_began PROPERTIES LABELS bench
+    PASS_REGULAR_EXPRESSION "stages \\(seconds from the start\\): checking topology [0-9.]+; .*lscm: factorizing [0-9.]+; lscm: solving [0-9.]+; .*[0-9.]+ end"
+    FAIL_REGULAR_EXPRESSION "failed:")
 endif()

@@ -5,12 +5,13 @@
 // (log time / log faces: 1 is linear), writes it as CSV and draws both on log-log axes into a PNG.
 //
 //   build/bench/bench_flatten_growth [--sizes 1e5,3e5,1e6,3e6,1e7] [--methods abfpp,lscm,isometric,obj]
-//                                    [--csv growth.csv] [--plot growth.png] [--blas-threads N]
+//                                    [--csv growth.csv] [--plot growth.png] [--blas-threads N] [--stages]
 //   build/bench/bench_flatten_growth --replot growth.csv --plot growth.png [--title TEXT]
 //
 // Memory: the mesh itself is 12 bytes per face + 24 per vertex (printed); the rest of the peak is
 // the method's (the factor of its sparse system dominates: bench_flatten prints ABF++'s phases).
-// Run it twice, with and without GLIBC_TUNABLES=glibc.malloc.hugetlb=1, to compare the library's
+// --stages prints when each progress stage of a flattening began (LSCM: assembling, analyzing,
+// factorizing, solving). Run it twice, with and without GLIBC_TUNABLES=glibc.malloc.hugetlb=1, to compare the library's
 // default allocation with what the unfurl tools use (apps/huge_pages.hpp).
 
 #include <sys/resource.h>
@@ -26,6 +27,7 @@
 #include <filesystem>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "flatten_bench_support.hpp"
@@ -46,6 +48,7 @@ struct Row {
   int iterations = 0, converged = 0;
   double fileMb = 0;  // obj
   char error[160] = {0};
+  char stages[640] = {0};  // --stages: when each progress stage began, seconds from the start
 };
 
 double secondsSince(std::chrono::steady_clock::time_point t) {
@@ -53,7 +56,7 @@ double secondsSince(std::chrono::steady_clock::time_point t) {
 }
 
 /// One measurement in a child process: `method` is a flattening method name or "obj".
-Row runIsolated(const segment::Mesh& mesh, const std::string& method, int blasThreads) {
+Row runIsolated(const segment::Mesh& mesh, const std::string& method, int blasThreads, bool stages) {
   return bench::runInChild<Row>([&](Row& row) {
     if (method == "obj") {
       const std::filesystem::path path =
@@ -70,8 +73,21 @@ Row runIsolated(const segment::Mesh& mesh, const std::string& method, int blasTh
       options.method = flatten::methodFromName(method);
       options.blasThreads = blasThreads;
       const auto t0 = std::chrono::steady_clock::now();
+      std::string timeline, last;
+      if (stages) {
+        options.progress = Progress([&](double, std::string_view stage) {
+          if (stage != last) {
+            last = stage;
+            char at[32];
+            std::snprintf(at, sizeof at, " %.2f; ", secondsSince(t0));
+            timeline += last + at;
+          }
+          return true;
+        });
+      }
       const flatten::FlattenResult r = flatten::flatten(mesh, options);
       row.seconds = secondsSince(t0);
+      std::snprintf(row.stages, sizeof row.stages, "%s", timeline.c_str());
       row.iterations = r.iterations;
       row.converged = r.converged;
       const flatten::DistortionMetrics m = flatten::computeMetrics(mesh, r.map.uv, {false});
@@ -256,12 +272,17 @@ int main(int argc, char** argv) {
   std::string sizeList = "1e5,3e5,1e6,3e6,1e7", methodList = "abfpp,lscm,isometric,obj", csvPath, plotPath, replot,
               title;
   int blasThreads = 0;
+  bool stages = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--stages") {
+      stages = true;
+      continue;
+    }
     if (a == "-h" || a == "--help") {
       std::printf(
           "usage: bench_flatten_growth [--sizes LIST] [--methods LIST] [--csv FILE] [--plot FILE.png] "
-          "[--blas-threads N]\n"
+          "[--blas-threads N] [--stages]\n"
           "       bench_flatten_growth --replot FILE.csv --plot FILE.png [--title TEXT]\n");
       return 0;
     }
@@ -308,7 +329,7 @@ int main(int argc, char** argv) {
     faces.push_back(double(mesh.faceCount()));
     const double meshMb = (12.0 * double(mesh.faceCount()) + 24.0 * double(mesh.vertexCount())) / 1e6;
     for (std::size_t m = 0; m < methods.size(); ++m) {
-      const Row r = runIsolated(mesh, methods[m], blasThreads);
+      const Row r = runIsolated(mesh, methods[m], blasThreads, stages);
       rows[m].push_back(r);
       if (r.error[0]) {
         std::printf("%10zu %9.0f %-10s failed: %s\n", mesh.faceCount(), meshMb, methods[m].c_str(), r.error);
@@ -329,6 +350,7 @@ int main(int argc, char** argv) {
         std::printf("%10zu %9.0f %-10s %9.2f %8.2f %7.2f %9.0f %6s %6s %10.6f %9.4f %6ld %5d %s\n", mesh.faceCount(),
                     meshMb, methods[m].c_str(), r.seconds, r.userSeconds, r.systemSeconds, r.rssMb, kt, km, r.l2,
                     r.linf, r.flips, r.iterations, r.converged ? "" : "(not converged)");
+        if (r.stages[0]) std::printf("%10s stages (seconds from the start): %s%.2f end\n", "", r.stages, r.seconds);
       }
       std::fflush(stdout);
     }
