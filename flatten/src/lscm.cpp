@@ -67,6 +67,7 @@
 #include <limits>
 #include <numeric>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "blas_threads.hpp"
@@ -299,7 +300,7 @@ namespace {
 /// The shared pipeline of both variants once the per-face weights are known: solves for each
 /// candidate pin pair and keeps the best (see LscmOptions::pinChoice). `choose`: whether Best
 /// means all candidates (lscm) or Farthest3d only (lscmFromAngles).
-LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::vector<FaceWeights>& weights,
+LscmResult solveWithWeights(const Mesh& mesh, Incidence inc, std::vector<FaceWeights> weights,
                             const LscmOptions& options, Clock::time_point start, double setupSeconds, bool choose) {
   const Progress& progress = options.progress;
   if (const std::size_t components = segment::faceComponents(mesh); components != 1) {
@@ -349,6 +350,8 @@ LscmResult solveWithWeights(const Mesh& mesh, const Incidence& inc, const std::v
   // Farthest3d's, the first pinned candidate's).
   const Progress factoring = progress.sub(0.0, 0.5);
   detail::PinnedLscm pinned(mesh, inc, weights, base, factoring);
+  inc = Incidence{};  // assembled: 12 bytes per corner no longer needed (360 MB at 10 M faces)
+  weights = {};
   detail::SpectralSetup setup;
   tbb::task_group beside;
   beside.run([&] {
@@ -495,7 +498,7 @@ LscmResult lscm(const Mesh& mesh, const LscmOptions& options) {
   const Clock::time_point start = Clock::now();
   requireFaces(mesh);
   options.progress.report(0.0, "lscm: assembling");
-  const Incidence inc = detail::buildIncidence(mesh);
+  Incidence inc = detail::buildIncidence(mesh);
 
   const std::size_t faceCount = mesh.faceCount();
   std::vector<FaceWeights> weights(faceCount);
@@ -523,7 +526,7 @@ LscmResult lscm(const Mesh& mesh, const LscmOptions& options) {
     throw InvalidInputError("lscm: face " + std::to_string(badFace - bad.begin()) +
                             " is degenerate (zero or non-finite area)");
   }
-  return solveWithWeights(mesh, inc, weights, options, start, secondsSince(start), true);
+  return solveWithWeights(mesh, std::move(inc), std::move(weights), options, start, secondsSince(start), true);
 }
 
 LscmResult lscmFromAngles(const Mesh& mesh, const std::vector<double>& angles, const LscmOptions& options) {
@@ -535,7 +538,7 @@ LscmResult lscmFromAngles(const Mesh& mesh, const std::vector<double>& angles, c
                             " angles given, expected 3 per face (" + std::to_string(3 * faceCount) + ")");
   }
   options.progress.report(0.0, "lscm: assembling");
-  const Incidence inc = detail::buildIncidence(mesh);
+  Incidence inc = detail::buildIncidence(mesh);
 
   std::vector<FaceWeights> weights(faceCount);
   std::vector<char> bad(faceCount, 0);
@@ -586,7 +589,7 @@ LscmResult lscmFromAngles(const Mesh& mesh, const std::vector<double>& angles, c
                             std::to_string(angles[3 * f]) + ", " + std::to_string(angles[3 * f + 1]) + ", " +
                             std::to_string(angles[3 * f + 2]) + "): each must lie in (0, pi)");
   }
-  return solveWithWeights(mesh, inc, weights, options, start, secondsSince(start), false);
+  return solveWithWeights(mesh, std::move(inc), std::move(weights), options, start, secondsSince(start), false);
 }
 
 double conformalEnergy(const Mesh& mesh, const std::vector<Vec2d>& uv) {
