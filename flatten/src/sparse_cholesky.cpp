@@ -75,8 +75,9 @@ constexpr double kSupernodalSwitchReferenceBlas = 250.0;
 /// merged one has at most this share of explicit zeros, for merged sizes below nrelax[1] = 16
 /// columns, below nrelax[2] = 48, and above (CHOLMOD's defaults 0.8, 0.1, 0.05). Fewer zeros
 /// cost less than the larger dense blocks gain on these mesh systems (2-core machine, OpenBLAS):
-/// the 10 M-face sheet's LSCM factorization 42.3 → 37.4 s and 8.9 → 8.7 GB; 1 M faces: LSCM 2.7 →
-/// 2.5 s, SLIM 25.1 → 24.7 s, ABF++ unchanged within noise.
+/// the 10 M-face sheet's LSCM factorization 42.5–44.8 → 37.1 s (back-to-back runs) and 0.15 GB
+/// less; 1 M faces: LSCM's factorization 2.7 → 2.5 s, SLIM 25.1 → 24.7 s, ABF++ unchanged within
+/// noise.
 constexpr double kZeroRelaxation[3] = {0.5, 0.05, 0.02};
 
 /// The ordering's cost model (see the top of the file): METIS's seconds per entry of the ordered
@@ -241,8 +242,8 @@ struct SparseCholesky::Impl {
   }
 
   /// The fill-reducing order of the b × b block graph of `m` (lower triangle), expanded to the
-  /// unknowns: perm[b k + r] = b P[k] + r, P the order CHOLMOD's default strategy picks for the
-  /// block graph. \pre m.rows() is a multiple of b.
+  /// unknowns: perm[b k + r] = b P[k] + r, P the order the strategy at the top of the file picks
+  /// for the block graph. \pre m.rows() is a multiple of b.
   template <typename Scalar>
   std::vector<int> blockOrder(const Eigen::SparseMatrix<Scalar>& m, int b, double factorizations) {
     const Eigen::Index blocks = m.rows() / b;
