@@ -173,28 +173,28 @@ std::vector<LscmResult> PinnedLscm::solveAll(const std::vector<std::array<std::u
 
 LscmResult PinnedLscm::solve(const std::array<std::uint32_t, 2>& pins) { return solveAll({pins}).front(); }
 
+std::vector<Vec2d> PinnedLscm::fullMap(const Eigen::VectorXcd& free, const std::array<Vec2d, 2>& baseUv) const {
+  std::vector<Vec2d> uv(m_mesh.vertexCount());
+  for (std::size_t v = 0; v < uv.size(); ++v) {
+    const std::uint32_t k = m_system.freeIndex[v];
+    uv[v] = k == kNoVertex ? baseUv[v == m_base[0] ? 0 : 1] : Vec2d{free[k].real(), free[k].imag()};
+  }
+  return uv;
+}
+
 LscmResult PinnedLscm::placeBase() const {
-  const LscmSystem& sys = m_system;
-  const std::size_t n = m_mesh.vertexCount();
   LscmResult r;
   r.pins = m_base;
-  r.uv.resize(n);
-  const Eigen::VectorXcd& x = m_baseSolution;
-  r.energy = pinnedEnergy(sys, x);
-  for (std::size_t v = 0; v < n; ++v) {
-    const std::uint32_t k = sys.freeIndex[v];
-    r.uv[v] = k == kNoVertex ? m_baseUv[v == m_base[0] ? 0 : 1] : Vec2d{x[k].real(), x[k].imag()};
-  }
+  r.energy = pinnedEnergy(m_system, m_baseSolution);
+  r.uv = fullMap(m_baseSolution, m_baseUv);
   return r;
 }
 
 LscmResult PinnedLscm::placePair(const std::array<std::uint32_t, 2>& pins, const Eigen::MatrixXcd& w) const {
   // Another pair on the same factorization (see the top of this file); w = H_ff⁻¹ C_fᵀ.
   const LscmSystem& sys = m_system;
-  const std::size_t n = m_mesh.vertexCount();
   LscmResult r;
   r.pins = pins;
-  r.uv.resize(n);
   const Eigen::MatrixXcd& z = m_coupling;
   const std::array<Vec2d, 2> uv = pinValues(m_mesh, pins);
   const auto baseSlot = [this](std::uint32_t v) { return v == m_base[0] ? 0 : 1; };
@@ -220,11 +220,7 @@ LscmResult PinnedLscm::placePair(const std::array<std::uint32_t, 2>& pins, const
   // Uᴴ H U over the whole map (the constraints' values carry no energy of their own).
   r.energy = std::max(0.0, hermitianForm(sys.lower, y) + 2.0 * std::real(y.dot(sys.pinColumns * basePins)) +
                                std::real(basePins.dot(sys.pinBlock * basePins)));
-  for (std::size_t v = 0; v < n; ++v) {
-    const std::uint32_t k = sys.freeIndex[v];
-    const Complex u = k == kNoVertex ? basePins[baseSlot(std::uint32_t(v))] : y[k];
-    r.uv[v] = Vec2d{u.real(), u.imag()};
-  }
+  r.uv = fullMap(y, {Vec2d{basePins[0].real(), basePins[0].imag()}, Vec2d{basePins[1].real(), basePins[1].imag()}});
   r.uv[pins[0]] = uv[0];  // exactly where the constraints put them
   r.uv[pins[1]] = uv[1];
   return r;

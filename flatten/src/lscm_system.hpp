@@ -89,6 +89,8 @@ public:
 
 private:
   std::vector<LscmResult> solveAll(const std::vector<std::array<std::uint32_t, 2>>& pairs, bool withCoupling);
+  /// Every vertex's uv: the free vertices' from `free`, the base pair's from `baseUv`.
+  std::vector<Vec2d> fullMap(const Eigen::VectorXcd& free, const std::array<Vec2d, 2>& baseUv) const;
   LscmResult placeBase() const;
   LscmResult placePair(const std::array<std::uint32_t, 2>& pins, const Eigen::MatrixXcd& w) const;
 
