@@ -4,8 +4,9 @@
 
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <string>
+
+#include "unfurl/core/huge_pages.hpp"
 
 namespace unfurl::cli {
 namespace {
@@ -25,16 +26,6 @@ constexpr bool kSanitizerAllocator = false;
 constexpr bool kSanitizerAllocator = false;
 #endif
 
-/// The kernel's transparent huge page mode: "always", "madvise", "never" or "" (unknown).
-std::string thpMode() {
-  std::ifstream in("/sys/kernel/mm/transparent_hugepage/enabled");
-  std::string line;
-  if (!std::getline(in, line)) return "";
-  const std::size_t open = line.find('['), close = line.find(']');
-  if (open == std::string::npos || close == std::string::npos || close < open) return "";
-  return line.substr(open + 1, close - open - 1);
-}
-
 bool optedOut() {
   const char* v = std::getenv("UNFURL_HUGE_PAGES");
   return v && std::strcmp(v, "0") == 0;
@@ -48,7 +39,7 @@ bool tunableSet() {
 }  // namespace
 
 void useHugePagesForLargeAllocations(char** argv) {
-  if (kSanitizerAllocator || optedOut() || tunableSet() || thpMode() != "madvise") return;
+  if (kSanitizerAllocator || optedOut() || tunableSet() || unfurl::transparentHugePageMode() != "madvise") return;
   const char* old = std::getenv("GLIBC_TUNABLES");
   const std::string previous = old ? old : "";
   const std::string tunables = previous.empty() ? kTunable : previous + ":" + kTunable;
@@ -65,7 +56,7 @@ void useHugePagesForLargeAllocations(char** argv) {
 std::string largeAllocationPages() {
   if (kSanitizerAllocator) return "the sanitizer's allocator";
   if (tunableSet()) return std::string("transparent huge pages (GLIBC_TUNABLES=") + std::getenv("GLIBC_TUNABLES") + ")";
-  const std::string mode = thpMode();
+  const std::string& mode = unfurl::transparentHugePageMode();
   if (mode == "always") return "transparent huge pages (the kernel's mode is always)";
   if (optedOut()) return "4 KiB pages (UNFURL_HUGE_PAGES=0)";
   if (mode.empty()) return "4 KiB pages (no transparent huge pages on this system)";

@@ -9,7 +9,8 @@
 // are read when a process starts, so the tools re-execute themselves once with it added to
 // GLIBC_TUNABLES, when the kernel's THP mode is "madvise" (with "always" the kernel does it
 // already; with "never" nothing can). UNFURL_HUGE_PAGES=0 keeps the process as it is. A library
-// user gets the same with GLIBC_TUNABLES=glibc.malloc.hugetlb=1 in the environment.
+// user gets the same with GLIBC_TUNABLES=glibc.malloc.hugetlb=1 in the environment; without it the
+// library still advises the largest blocks, its sparse factorizations' (unfurl/core/huge_pages.hpp).
 
 #include <string>
 

@@ -3,6 +3,7 @@ unfurl_module(NAME unfurl_core
     src/atomic_file.cpp
     src/dependency_info.cpp
     src/error.cpp
+    src/huge_pages.cpp
     src/image_png.cpp
     src/log.cpp
     src/pixel_font.cpp

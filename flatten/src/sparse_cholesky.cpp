@@ -41,6 +41,16 @@
 // by a symbol only they export: blas_threads.hpp), and 250 otherwise. The choice is deterministic
 // for a given installation (no timing involved).
 //
+// Huge pages: CHOLMOD allocates its factor, workspace and solutions through SuiteSparse's
+// process-wide allocator (SuiteSparse_config.malloc_func etc.). Where the kernel's THP mode is
+// "madvise", the first CholmodCommon wraps those functions once: each wrapper calls the function
+// that was there before (glibc's, or one the embedding program set) and marks the block for huge
+// pages (unfurl::adviseHugePages) before CHOLMOD writes it; free is left alone. Measured with
+// 4 KiB pages by default (no glibc tunable), the bumpy sheet: ABF++ at 1 M faces 14.0 s → 11.3 s,
+// LSCM at 10 M faces 91.8 s → 75.8 s (docs/SCALING.md). A program that sets its own SuiteSparse
+// allocator after that replaces the wrappers (nothing breaks: the advice stops); every CHOLMOD call
+// of this library happens after the wrapping (std::call_once in the CholmodCommon constructor).
+//
 // BLAS threads: every factorization and solve sets the BLAS thread count for its duration
 // (ScopedBlasThreads) to what the calling thread's ScopedBlasRequest asks (FlattenOptions::
 // blasThreads; automatic without one) and restores the previous count after.
@@ -54,12 +64,14 @@
 #include <chrono>
 #include <cstdint>
 #include <limits>
+#include <mutex>
 #include <string>
 #include <type_traits>
 #include <vector>
 
 #include "blas_threads.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/core/huge_pages.hpp"
 
 namespace unfurl::flatten::detail {
 namespace {
@@ -97,10 +109,47 @@ bool metisWorthTrying(double fl, double lnz, double anz, double orderedEntries, 
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
+// SuiteSparse's allocator functions as they were before the huge-page wrappers were installed.
+void* (*g_previousMalloc)(size_t) = nullptr;
+void* (*g_previousCalloc)(size_t, size_t) = nullptr;
+void* (*g_previousRealloc)(void*, size_t) = nullptr;
+
+void* adviseMalloc(size_t bytes) {
+  void* block = g_previousMalloc(bytes);
+  adviseHugePages(block, bytes);
+  return block;
+}
+void* adviseCalloc(size_t count, size_t size) {
+  void* block = g_previousCalloc(count, size);
+  if (block) adviseHugePages(block, count * size);  // no overflow: the allocation succeeded
+  return block;
+}
+void* adviseRealloc(void* old, size_t bytes) {
+  void* block = g_previousRealloc(old, bytes);
+  adviseHugePages(block, bytes);
+  return block;
+}
+
+/// Wraps SuiteSparse's allocator once per process (see the top of this file).
+void installHugePageAdvice() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    if (!hugePageAdviceApplies()) return;
+    g_previousMalloc = SuiteSparse_config.malloc_func;
+    g_previousCalloc = SuiteSparse_config.calloc_func;
+    g_previousRealloc = SuiteSparse_config.realloc_func;
+    if (!g_previousMalloc || !g_previousCalloc || !g_previousRealloc) return;
+    SuiteSparse_config.malloc_func = adviseMalloc;
+    SuiteSparse_config.calloc_func = adviseCalloc;
+    SuiteSparse_config.realloc_func = adviseRealloc;
+  });
+}
+
 /// Owns a cholmod_common: cholmod_start on construction, cholmod_finish on destruction.
 class CholmodCommon {
 public:
   CholmodCommon() {
+    installHugePageAdvice();
     if (!cholmod_start(&m_common)) throw SolverError("CHOLMOD: cholmod_start failed");
     m_common.print = 0;  // report through exceptions, never on stdout
     m_common.error_handler = nullptr;
@@ -403,8 +452,9 @@ struct SparseCholesky::Impl {
     // (supernodal, or simplicial LL' as analyze() asks), so solves may run on several threads.
     CholmodCommon own;
     cholmod_common* c = own.get();
-    Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x(rows, cols);
+    Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x(rows, cols);  // not yet written
     if (rows == 0 || cols == 0) return x;
+    adviseHugePages(x.data(), sizeof(Scalar) * static_cast<std::size_t>(x.size()));
     cholmod_dense b = viewDense(data, rows, cols);
     const ScopedBlasThreads scopedBlas(resolveBlasThreads(blasThreadsRequested()));
     noteBlasThreads(scopedBlas.threads());

@@ -7,3 +7,4 @@ unfurl_test(core_tiled_tiff_test LABEL core SOURCES tiled_tiff_test.cpp LIBS unf
 unfurl_test(core_tiled_exr_test LABEL core SOURCES tiled_exr_test.cpp LIBS unfurl_core Imath::Imath)
 unfurl_test(core_math_test LABEL core SOURCES math_test.cpp LIBS unfurl_core)
 unfurl_test(core_tiff_messages_test LABEL core SOURCES tiff_messages_test.cpp LIBS unfurl_core TIFF::TIFF)
+unfurl_test(core_huge_pages_test LABEL core SOURCES huge_pages_test.cpp LIBS unfurl_core)

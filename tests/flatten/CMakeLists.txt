@@ -5,7 +5,7 @@ foreach(t ${_flatten_tests})
 endforeach()
 # sparse_cholesky is internal: its test sees the module's private headers and Eigen.
 target_include_directories(flatten_sparse_cholesky_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
-target_link_libraries(flatten_sparse_cholesky_test PRIVATE Eigen3::Eigen)
+target_link_libraries(flatten_sparse_cholesky_test PRIVATE Eigen3::Eigen unfurl_cholmod)
 target_include_directories(flatten_untangle_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)
 # BLAS thread control is internal too; its flatten() case uses the bench's scroll sheet.
 unfurl_test(flatten_blas_threads_test LABEL flatten SOURCES blas_threads_test.cpp

@@ -1,11 +1,16 @@
 #include "sparse_cholesky.hpp"
 
+#include <cholmod.h>
 #include <gtest/gtest.h>
 
 #include <Eigen/SparseCholesky>
+#include <cstdint>
+#include <cstdio>
 #include <vector>
 
+#include "test_support.hpp"
 #include "unfurl/core/error.hpp"
+#include "unfurl/core/huge_pages.hpp"
 
 namespace {
 
@@ -235,5 +240,33 @@ INSTANTIATE_TEST_SUITE_P(AllKinds, SparseCholeskyKinds,
                            }
                            return std::string("Unknown");
                          });
+
+// CHOLMOD's blocks go through SuiteSparse's allocator, which the first SparseCholesky wraps so that
+// large blocks are advised for huge pages: a block CHOLMOD allocates afterwards is marked.
+TEST(SparseCholesky, CholmodsLargeBlocksAreAdvisedForHugePagesAfterTheFirstUse) {
+  if (unfurl::transparentHugePageMode() != "madvise" || !unfurl::hugePageAdviceApplies()) {
+    std::printf("[ skipped ] huge-page advice does not apply here (mode \"%s\", or UNFURL_HUGE_PAGES=0)\n",
+                unfurl::transparentHugePageMode().c_str());
+    return;
+  }
+  SparseCholesky chol;
+  const SpMat a = gridLaplacian(12, 9, 1.0);
+  chol.analyze(lowerOf(a));
+  chol.factorize(lowerOf(a));
+  const Eigen::VectorXd b = testVector(a.rows(), 0.3);
+  EXPECT_LT((a * chol.solve(b) - b).cwiseAbs().maxCoeff(), 1e-10);
+
+  cholmod_common common;
+  ASSERT_TRUE(cholmod_start(&common));
+  const std::size_t rows = std::size_t(2) << 20;  // 16 MiB of doubles
+  cholmod_dense* dense = cholmod_allocate_dense(rows, 1, rows, CHOLMOD_REAL, &common);
+  ASSERT_NE(dense, nullptr);
+  constexpr std::uintptr_t kPage = std::uintptr_t(2) << 20;
+  const auto first = (reinterpret_cast<std::uintptr_t>(dense->x) + kPage - 1) & ~(kPage - 1);
+  EXPECT_TRUE(unfurl::test::advisedForHugePages(reinterpret_cast<const void*>(first)))
+      << unfurl::test::vmFlagsAt(reinterpret_cast<const void*>(first));
+  cholmod_free_dense(&dense, &common);
+  cholmod_finish(&common);
+}
 
 }  // namespace

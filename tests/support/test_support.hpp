@@ -98,6 +98,13 @@ private:
 void writeFile(const std::filesystem::path& path, std::string_view bytes);
 std::string readFile(const std::filesystem::path& path);
 /// Every regular file under `root` (e.g. a zarr store), by path relative to it, with its bytes.
+/// The VmFlags line of /proc/self/smaps for the mapping that holds address p ("" if none or not
+/// Linux): e.g. "rd wr mr mw me ac hg" — "hg" marks memory advised for huge pages.
+std::string vmFlagsAt(const void* p);
+
+/// Whether the mapping that holds p is advised for transparent huge pages (VmFlags "hg").
+bool advisedForHugePages(const void* p);
+
 std::map<std::string, std::string> storeFiles(const std::filesystem::path& root);
 
 /// A planar grid in z = 0 over [0, nx·h] × [0, ny·h] with (nx+1)(ny+1) vertices, 2·nx·ny
