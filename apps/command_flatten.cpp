@@ -136,6 +136,7 @@ int runFlatten(const std::vector<std::string>& arguments) {
   j["isometric_solver"] = result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricSolver);
   j["isometric_stop"] = result.isometricStop.empty() ? Json(nullptr) : Json(result.isometricStop);
   j["isometric_factorizations"] = result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricFactorizations);
+  j["isometric_newton_steps"] = result.isometricSolver.empty() ? Json(nullptr) : Json(result.isometricNewtonSteps);
   // ABF/ABF++: the Newton systems solved, and how many of them were chord steps on an earlier
   // factorization (the others were factored afresh).
   j["abf_newton"] = result.abfPhases.systems > 0

@@ -106,8 +106,8 @@ int main(int argc, char** argv) {
   if (!lscmOnly)
     std::printf(
         "Isometric (symmetric Dirichlet). old = ABF++ start + constant-proxy descent (the earlier default);\n"
-        "new = automatic flip-free start + SLIM (refactored every 4th iteration; the constant proxy, marked, only "
-        "above slimMaxFaces). libigl SLIM: 20 "
+        "new = automatic flip-free start + SLIM (refactored every 4th iteration), projected Newton steps in its slow\n"
+        "tail (the constant proxy, marked, only above slimMaxFaces). libigl SLIM: 20 "
         "iterations, harmonic start, quoted from issue 19,\n"
         "measured on this machine kind.\n\n");
   if (!lscmOnly)
@@ -149,7 +149,7 @@ int main(int argc, char** argv) {
       if (n.error.empty()) {
         std::snprintf(newText, sizeof newText, "%.6f / %.3f %zu %.2f %s %d %s%s", n.l2, n.linf, n.flips, n.seconds,
                       n.converged ? "y" : "n", n.iterations, n.start.c_str(),
-                      n.solver == "slim" ? "" : " (constant-proxy)");
+                      n.solver == "constant-proxy" ? " (constant-proxy)" : "");
       } else {
         std::snprintf(newText, sizeof newText, "error: %.80s", n.error.c_str());
       }

@@ -52,7 +52,7 @@ struct ComponentResult {
   std::array<double, 3> reconstructionPhases{};  ///< assembly, factorization, solve
   std::vector<double> energyHistory;
   std::string isometricStart, isometricSolver, isometricStop, lscmPins;
-  int isometricFactorizations = 0;
+  int isometricFactorizations = 0, isometricNewtonSteps = 0;
   LscmSpectralSolve spectral;  ///< of the lscm() run, if it solved the spectral map
 };
 
@@ -170,6 +170,8 @@ ComponentResult flattenIsometricComponent(const segment::Mesh& mesh, const Flatt
     r.energyHistory = std::move(sr.energyHistory);
     r.isometricStop = slimStopName(sr.stop);
     r.isometricFactorizations = sr.factorizations;
+    r.isometricNewtonSteps = sr.newtonIterations;
+    if (sr.newtonIterations > 0) r.isometricSolver = "slim+newton";
   } else {
     IsometricOptions io = options.isometric;
     io.progress = progress.sub(0.3, 1.0);
@@ -473,6 +475,7 @@ FlattenResult flatten(const segment::Mesh& given, const FlattenOptions& options)
     join(result.isometricSolver, cr.isometricSolver);
     join(result.isometricStop, cr.isometricStop);
     result.isometricFactorizations += cr.isometricFactorizations;
+    result.isometricNewtonSteps += cr.isometricNewtonSteps;
     join(result.lscmPins, cr.lscmPins);
     if (cr.spectral.ran) {
       LscmSpectralSolve& sp = result.lscmSpectral;

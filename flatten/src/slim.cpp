@@ -25,6 +25,7 @@
 
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -182,11 +183,12 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   if (!(options.maxIterations >= 0) || !(options.flipStepFraction > 0.0 && options.flipStepFraction < 1.0) ||
       !(options.backtrackFactor > 0.0 && options.backtrackFactor < 1.0) || options.maxBacktracks < 0 ||
       !(options.relativeEnergyTolerance >= 0.0) || options.relativeEnergyWindow < 1 || options.factorizationReuse < 1 ||
-      !(options.absoluteEnergyTolerance >= 0.0) || !(options.armijoConstant >= 0.0 && options.armijoConstant < 1.0)) {
+      !(options.absoluteEnergyTolerance >= 0.0) || !(options.armijoConstant >= 0.0 && options.armijoConstant < 1.0) ||
+      !(options.newtonSwitchTolerance >= 0.0) || !(options.newtonRegularization > 0.0)) {
     throw InvalidInputError(
         "slim: invalid options (need maxIterations >= 0, flipStepFraction and backtrackFactor in (0, 1), "
         "maxBacktracks >= 0, tolerances >= 0, relativeEnergyWindow >= 1, factorizationReuse >= 1, armijoConstant in "
-        "[0, 1))");
+        "[0, 1), newtonRegularization > 0)");
   }
   std::vector<char> referenced(n, 0);
   for (std::size_t f = 0; f < faceCount; ++f) {
@@ -316,6 +318,77 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   std::vector<Vec2d> direction(n, Vec2d{0.0, 0.0});
   Eigen::VectorXd rhs(size), current(size);
   detail::SparseCholesky cholesky;
+  bool newton = false;  // SLIM steps until the tail (see slim.hpp), projected Newton steps after
+  int newtonStart = 0;  // the first Newton iteration
+
+  // The Newton system: H (lower, the same slots) and ∇E (rhs, unscaled by the total area).
+  std::vector<std::array<double, 16>> faceHessian;  // allocated when the first Newton step comes
+  std::vector<detail::Jacobian2> faceGradient;
+  const auto assembleNewton = [&](bool withHessian) {
+    faceGradient.resize(faceCount);
+    if (withHessian) faceHessian.resize(faceCount);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t f = r.begin(); f != r.end(); ++f) {
+                          const Jac j = jacobianAt(uv, f);
+                          faceGradient[f] = detail::symmetricDirichletGradient(j);
+                          if (withHessian) detail::symmetricDirichletHessianPsd(j, faceHessian[f].data());
+                        }
+                      });
+    double* values = lower.valuePtr();
+    if (withHessian) std::fill(values, values + lower.nonZeros(), 0.0);
+    rhs.setZero();
+    for (std::size_t f = 0; f < faceCount; ++f) {  // face order: the same sums on any thread count
+      const Face& face = mesh.faces[f];
+      const Frame& fr = frames[f];
+      const double* h = faceHessian[f].data();
+      const Jac& g = faceGradient[f];
+      const int* slot = &slots[36 * f];
+      // ∂(a, b, c, d)/∂u_i = (g_i.x, g_i.y, 0, 0), ∂/∂v_i = (0, 0, g_i.x, g_i.y).
+      for (int i = 0; i < 3; ++i) {
+        const std::uint32_t ri = index[face[i]];
+        if (ri == kNone) continue;
+        const Vec2d gi = fr.g[i];
+        rhs[Eigen::Index(2 * ri)] += fr.area * (g.a * gi.x + g.b * gi.y);
+        rhs[Eigen::Index(2 * ri + 1)] += fr.area * (g.c * gi.x + g.d * gi.y);
+        for (int jj = 0; jj < 3 && withHessian; ++jj) {
+          if (index[face[jj]] == kNone) continue;
+          const Vec2d gj = fr.g[jj];
+          for (int a = 0; a < 2; ++a) {
+            for (int b = 0; b < 2; ++b) {
+              const int s = slot[((i * 3 + jj) * 2 + a) * 2 + b];
+              if (s < 0) continue;
+              // Bᵀ P B for rows (2a, 2a + 1) and columns (2b, 2b + 1) of P.
+              const double* ra = h + 8 * a;
+              const double v = gi.x * (ra[2 * b] * gj.x + ra[2 * b + 1] * gj.y) +
+                               gi.y * (ra[4 + 2 * b] * gj.x + ra[4 + 2 * b + 1] * gj.y);
+              values[s] += fr.area * v;
+            }
+          }
+        }
+      }
+    }
+  };
+  // Factors H + μ I, μ = newtonRegularization × mean diagonal (× 1000 per failed attempt).
+  const auto factorNewton = [&]() {
+    const int* outer = lower.outerIndexPtr();
+    double* values = lower.valuePtr();
+    double trace = 0.0;
+    for (Eigen::Index col = 0; col < size; ++col) trace += values[outer[col]];  // diagonal first
+    double mu = options.newtonRegularization * std::max(trace / double(size), 1e-300);
+    for (int attempt = 0;; ++attempt) {
+      for (Eigen::Index col = 0; col < size; ++col) values[outer[col]] += mu;
+      try {
+        cholesky.factorize(lower);
+        ++result.factorizations;
+        return;
+      } catch (const SolverError&) {
+        if (attempt == 3) throw;
+      }
+      for (Eigen::Index col = 0; col < size; ++col) values[outer[col]] -= mu;
+      mu *= 1000.0;
+    }
+  };
   bool stopped = false;
   if (energy < options.absoluteEnergyTolerance) {
     result.stop = SlimStop::AbsoluteEnergy;
@@ -326,48 +399,56 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     stopped = true;
   }
   for (int iteration = 1; iteration <= options.maxIterations && !stopped; ++iteration) {
-    progress.report(0.05 + 0.95 * double(iteration - 1) / double(options.maxIterations), "slim: iterating");
-    // Local step.
+    progress.report(0.05 + 0.95 * double(iteration - 1) / double(options.maxIterations),
+                    newton ? "slim: newton steps" : "slim: iterating");
     auto t0 = Clock::now();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t f = r.begin(); f != r.end(); ++f) local[f] = localStep(jacobianAt(uv, f));
-                      });
-    // Global step: values and right-hand side, face by face (fixed order).
-    double* values = lower.valuePtr();
-    std::fill(values, values + lower.nonZeros(), 0.0);
-    rhs.setZero();
-    for (std::size_t f = 0; f < faceCount; ++f) {
-      const Face& face = mesh.faces[f];
-      const Frame& fr = frames[f];
-      const LocalStep& ls = local[f];
-      const double mm[2][2] = {{ls.m00, ls.m01}, {ls.m01, ls.m11}};
-      const int* slot = &slots[36 * f];
-      for (int i = 0; i < 3; ++i) {
-        const std::uint32_t ri = index[face[i]];
-        if (ri == kNone) continue;
-        // A M R g_i
-        const Vec2d g = fr.g[i];
-        const Vec2d rg{ls.cs * g.x - ls.sn * g.y, ls.sn * g.x + ls.cs * g.y};
-        double bx = fr.area * (mm[0][0] * rg.x + mm[0][1] * rg.y);
-        double by = fr.area * (mm[1][0] * rg.x + mm[1][1] * rg.y);
-        for (int j = 0; j < 3; ++j) {
-          const double k = fr.area * dot(g, fr.g[j]);
-          if (index[face[j]] == kNone) {  // the pin: its column to the right-hand side
-            const Vec2d up = uv[face[j]];
-            bx -= k * (mm[0][0] * up.x + mm[0][1] * up.y);
-            by -= k * (mm[1][0] * up.x + mm[1][1] * up.y);
-            continue;
-          }
-          for (int a = 0; a < 2; ++a) {
-            for (int b = 0; b < 2; ++b) {
-              const int s = slot[((i * 3 + j) * 2 + a) * 2 + b];
-              if (s >= 0) values[s] += k * mm[a][b];
+    // A factorization serves factorizationReuse iterations, SLIM's as well as Newton's (counted
+    // from the first Newton step); between, the kept one preconditions the current gradient.
+    const bool refactor = (iteration - (newton ? newtonStart : 1)) % options.factorizationReuse == 0;
+    if (newton) {
+      assembleNewton(refactor);
+    } else {
+      // Local step.
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t f = r.begin(); f != r.end(); ++f) local[f] = localStep(jacobianAt(uv, f));
+                        });
+      // Global step: values and right-hand side, face by face (fixed order).
+      double* values = lower.valuePtr();
+      std::fill(values, values + lower.nonZeros(), 0.0);
+      rhs.setZero();
+      for (std::size_t f = 0; f < faceCount; ++f) {
+        const Face& face = mesh.faces[f];
+        const Frame& fr = frames[f];
+        const LocalStep& ls = local[f];
+        const double mm[2][2] = {{ls.m00, ls.m01}, {ls.m01, ls.m11}};
+        const int* slot = &slots[36 * f];
+        for (int i = 0; i < 3; ++i) {
+          const std::uint32_t ri = index[face[i]];
+          if (ri == kNone) continue;
+          // A M R g_i
+          const Vec2d g = fr.g[i];
+          const Vec2d rg{ls.cs * g.x - ls.sn * g.y, ls.sn * g.x + ls.cs * g.y};
+          double bx = fr.area * (mm[0][0] * rg.x + mm[0][1] * rg.y);
+          double by = fr.area * (mm[1][0] * rg.x + mm[1][1] * rg.y);
+          for (int j = 0; j < 3; ++j) {
+            const double k = fr.area * dot(g, fr.g[j]);
+            if (index[face[j]] == kNone) {  // the pin: its column to the right-hand side
+              const Vec2d up = uv[face[j]];
+              bx -= k * (mm[0][0] * up.x + mm[0][1] * up.y);
+              by -= k * (mm[1][0] * up.x + mm[1][1] * up.y);
+              continue;
+            }
+            for (int a = 0; a < 2; ++a) {
+              for (int b = 0; b < 2; ++b) {
+                const int s = slot[((i * 3 + j) * 2 + a) * 2 + b];
+                if (s >= 0) values[s] += k * mm[a][b];
+              }
             }
           }
+          rhs[Eigen::Index(2 * ri)] += bx;
+          rhs[Eigen::Index(2 * ri + 1)] += by;
         }
-        rhs[Eigen::Index(2 * ri)] += bx;
-        rhs[Eigen::Index(2 * ri + 1)] += by;
       }
     }
     result.localSeconds += secondsSince(t0);
@@ -377,22 +458,28 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     // is still the current gradient (up to the factor 2), so d is a descent direction
     // preconditioned by the earlier weights.
     t0 = Clock::now();
-    const bool refactor = (iteration - 1) % options.factorizationReuse == 0;
-    if (refactor) {
-      // (u, v) per vertex: ordered by vertex; the scroll sheets take 16-17 iterations, i.e. about
-      // 16 / factorizationReuse factorizations of this pattern.
-      if (!cholesky.analyzed()) cholesky.analyze(lower, 2, std::max(1.0, 16.0 / options.factorizationReuse));
+    // (u, v) per vertex: ordered by vertex; the scroll sheets take 16-17 iterations, i.e. about
+    // 16 / factorizationReuse factorizations of this pattern.
+    if (!cholesky.analyzed()) cholesky.analyze(lower, 2, std::max(1.0, 16.0 / options.factorizationReuse));
+    if (refactor && newton) {
+      factorNewton();
+    } else if (refactor) {
       cholesky.factorize(lower);
       ++result.factorizations;
     }
     result.factorSeconds += secondsSince(t0);
     t0 = Clock::now();
-    for (std::size_t row = 0; row < m; ++row) {
-      const Vec2d u = uv[unknownVertex[row]];
-      current[Eigen::Index(2 * row)] = u.x;
-      current[Eigen::Index(2 * row + 1)] = u.y;
+    Eigen::VectorXd residual;  // SLIM: K u − b; Newton: ∇E (unscaled); the step is −K⁻¹ residual
+    if (newton) {
+      residual = rhs;
+    } else {
+      for (std::size_t row = 0; row < m; ++row) {
+        const Vec2d u = uv[unknownVertex[row]];
+        current[Eigen::Index(2 * row)] = u.x;
+        current[Eigen::Index(2 * row + 1)] = u.y;
+      }
+      residual = lower.selfadjointView<Eigen::Lower>() * current - rhs;
     }
-    const Eigen::VectorXd residual = lower.selfadjointView<Eigen::Lower>() * current - rhs;
     const Eigen::VectorXd step = cholesky.solve(residual);
     result.solveSeconds += secondsSince(t0);
     if (!step.allFinite()) throw SolverError("slim: the global step's solution is not finite");
@@ -435,6 +522,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     for (std::size_t v = 0; v < n; ++v) uv[v] += t * direction[v];
     energy = trial;
     result.iterations = iteration;
+    if (newton) ++result.newtonIterations;
     result.energyHistory.push_back(energy);
     if (options.onIteration) options.onIteration(iteration, uv);
     if (energy < options.absoluteEnergyTolerance) {
@@ -449,6 +537,10 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
       if (before - energy < double(window) * options.relativeEnergyTolerance * (before + 4.0)) {
         result.stop = SlimStop::RelativeEnergy;
         break;
+      }
+      if (!newton && before - energy < double(window) * options.newtonSwitchTolerance * (before + 4.0)) {
+        newton = true;
+        newtonStart = iteration + 1;
       }
     }
     if (iteration == options.maxIterations) result.stop = SlimStop::MaxIterations;

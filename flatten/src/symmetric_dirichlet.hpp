@@ -1,11 +1,12 @@
 #pragma once
 // Internal: what the two symmetric-Dirichlet solvers (isometric.cpp: the constant-proxy gradient
 // iterations; slim.cpp: SLIM's reweighted local/global steps) share — the per-face energy written to
-// stay accurate near an isometry, its gradient, the flip-free step bound and a sum over faces that
-// gives the same bits on any number of threads.
+// stay accurate near an isometry, its gradient and projected Hessian, the flip-free step bound and a sum over faces
+// that gives the same bits on any number of threads.
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -37,6 +38,36 @@ inline Jacobian2 symmetricDirichletGradient(const Jacobian2& j) {
   const double norm2 = j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d;
   const double s = 2.0 * (1.0 + 1.0 / (det * det)), w = 2.0 * norm2 / (det * det * det);
   return {s * j.a - w * j.d, s * j.b + w * j.c, s * j.c + w * j.b, s * j.d - w * j.a};
+}
+
+/// The Hessian of ‖J‖² (1 + det⁻²) with respect to (a, b, c, d), projected onto the positive
+/// semidefinite matrices (negative eigenvalues set to 0: the projected-Newton model of Teran et al.
+/// 2005). With s = ‖J‖², D = det J, ∇s = 2 (a, b, c, d), ∇D = (d, −c, −b, a) and ∇²D the constant
+/// matrix with ∂²D/∂a∂d = 1, ∂²D/∂b∂c = −1:
+///   ∇² = 2 (1 + D⁻²) I − 2 D⁻³ (∇s ∇Dᵀ + ∇D ∇sᵀ) + 6 s D⁻⁴ ∇D ∇Dᵀ − 2 s D⁻³ ∇²D.
+/// `h` is row-major 4 × 4.
+inline void symmetricDirichletHessianPsd(const Jacobian2& j, double h[16]) {
+  const double x[4] = {j.a, j.b, j.c, j.d};
+  const double det = j.a * j.d - j.b * j.c, s = j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d;
+  const double gd[4] = {j.d, -j.c, -j.b, j.a};
+  const double i2 = 1.0 / (det * det), i3 = i2 / det, i4 = i2 * i2;
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) {
+      m(r, c) = -2.0 * i3 * (2.0 * x[r] * gd[c] + gd[r] * 2.0 * x[c]) + 6.0 * s * i4 * gd[r] * gd[c];
+    }
+    m(r, r) += 2.0 * (1.0 + i2);
+  }
+  m(0, 3) -= 2.0 * s * i3;
+  m(3, 0) -= 2.0 * s * i3;
+  m(1, 2) += 2.0 * s * i3;
+  m(2, 1) += 2.0 * s * i3;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(m);
+  const Eigen::Vector4d lambda = eig.eigenvalues().cwiseMax(0.0);
+  const Eigen::Matrix4d p = eig.eigenvectors() * lambda.asDiagonal() * eig.eigenvectors().transpose();
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) h[4 * r + c] = p(r, c);
+  }
 }
 
 /// Sums f(face) over faces: sums of `chunk` faces in parallel, combined in chunk order (the same

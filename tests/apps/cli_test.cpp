@@ -383,12 +383,18 @@ TEST(CliFlatten, JsonSaysHowManyFactorizationsRan) {
   EXPECT_GE(chords, 0);
   EXPECT_LT(chords, systems);
   EXPECT_TRUE(abf["isometric_factorizations"].is_null());
-  // SLIM: one factorization per SlimOptions::factorizationReuse (4) iterations, rounded up.
+  EXPECT_TRUE(abf["isometric_newton_steps"].is_null());
+  // SLIM: one factorization per SlimOptions::factorizationReuse (4) iterations, its SLIM steps and
+  // the projected Newton steps of its tail counted apart; the solver's name says whether Newton steps ran.
   const auto iso = flatten("isometric");
-  ASSERT_EQ(iso["isometric_solver"], "slim");
   const int iterations = iso["iterations"], factorizations = iso["isometric_factorizations"];
+  const int newtonSteps = iso["isometric_newton_steps"];
+  EXPECT_EQ(iso["isometric_solver"], newtonSteps > 0 ? "slim+newton" : "slim");
+  EXPECT_GE(newtonSteps, 0);
+  EXPECT_LE(newtonSteps, iterations);
   EXPECT_GE(factorizations, 1);
-  EXPECT_LE(factorizations, iterations);
+  EXPECT_LE(factorizations, iterations + 1);  // + the one of a last, rejected step
+  EXPECT_GE(factorizations, (newtonSteps + 3) / 4);
   EXPECT_TRUE(iso["abf_newton"].is_null() || iso["abf_newton"]["systems"].get<int>() >= 1);
   const auto lscm = flatten("lscm");
   EXPECT_TRUE(lscm["abf_newton"].is_null());

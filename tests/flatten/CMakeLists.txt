@@ -18,3 +18,6 @@ target_link_libraries(flatten_flatten_test PRIVATE TBB::tbb)
 # Developable fixtures: patches of the phantom's spiral sheet.
 target_link_libraries(flatten_flatten_test PRIVATE unfurl_phantom)
 target_link_libraries(flatten_mass_spring_test PRIVATE unfurl_phantom)
+# The symmetric Dirichlet energy's derivatives are internal: checked against finite differences.
+unfurl_test(flatten_symmetric_dirichlet_test LABEL flatten SOURCES symmetric_dirichlet_test.cpp LIBS unfurl_flatten Eigen3::Eigen TBB::tbb)
+target_include_directories(flatten_symmetric_dirichlet_test PRIVATE ${PROJECT_SOURCE_DIR}/flatten/src)

@@ -129,7 +129,7 @@ TEST(Slim, EveryIterationIsFlipFreeAndLowersTheEnergyOnABumpyMesh) {
 
 TEST(Slim, EveryIterationIsFlipFreeAndLowersTheEnergyOnSharedMeshes) {
   UNFURL_REQUIRE_SHARED_DATA(data);
-  for (const char* name : {"cgal_three_peaks.off", "cgal_lion-head.off"}) {
+  for (const char* name : {"cgal_three_peaks.off", "cgal_lion-head.off", "igl_camel_b.obj"}) {
     SCOPED_TRACE(name);
     const auto path = data / "meshes" / "disk" / name;
     if (!fs::exists(path)) GTEST_SKIP() << path << " not found";
@@ -185,6 +185,7 @@ TEST(Slim, ReusedFactorizationsReachSlimsEnergyWithFewerFactorizations) {
   const TutteResult start = tutteMap(mesh);
   SlimOptions exact;
   exact.factorizationReuse = 1;
+  exact.newtonSwitchTolerance = 0.0;  // SLIM's steps only
   const SlimResult reference = expectMonotoneFlipFree(mesh, start.uv, exact);
   ASSERT_TRUE(reference.converged);
   EXPECT_EQ(reference.factorizations, reference.iterations);
@@ -192,16 +193,73 @@ TEST(Slim, ReusedFactorizationsReachSlimsEnergyWithFewerFactorizations) {
     SCOPED_TRACE(k);
     SlimOptions options;
     options.factorizationReuse = k;
+    options.newtonSwitchTolerance = 0.0;
     const SlimResult r = expectMonotoneFlipFree(mesh, start.uv, options);
     EXPECT_TRUE(r.converged) << slimStopName(r.stop);
     expectStopAgrees(r, options);
     // Iterations 1, k + 1, 2k + 1, ... factor (the run may stop on a line-search test before).
     EXPECT_EQ(r.factorizations, (r.iterations + k - 1) / k);
+    EXPECT_EQ(r.newtonIterations, 0);
     EXPECT_NEAR(r.energy, reference.energy, 1e-3 * reference.energy);
     EXPECT_NEAR(computeMetrics(mesh, r.uv).l2, computeMetrics(mesh, reference.uv).l2, 1e-4);
   }
   SlimOptions bad;
   bad.factorizationReuse = 0;
+  EXPECT_THROW(flattenSlim(mesh, start.uv, bad), InvalidInputError);
+}
+
+// A strongly bumped strip: SLIM's steps crawl near the minimum (70 iterations to its stopping
+// rule). The projected Newton steps that take over in the tail converge within 40 iterations, where
+// SLIM alone has not, every iterate flip-free and lower, to SLIM's minimum or below it.
+TEST(Slim, ProjectedNewtonTailConvergesWhereSlimAloneCrawls) {
+  segment::Mesh mesh = bumpyGrid(40, 8);
+  for (Vec3d& p : mesh.positions) p.z *= 2.5;
+  const TutteResult start = tutteMap(mesh);
+  SlimOptions slimOnly;
+  slimOnly.newtonSwitchTolerance = 0.0;
+  slimOnly.maxIterations = 40;
+  const SlimResult crawl = flattenSlim(mesh, start.uv, slimOnly);
+  EXPECT_FALSE(crawl.converged);
+  EXPECT_EQ(crawl.stop, SlimStop::MaxIterations);
+  EXPECT_EQ(crawl.newtonIterations, 0);
+  slimOnly.maxIterations = 3000;
+  const SlimResult slim = flattenSlim(mesh, start.uv, slimOnly);
+  ASSERT_TRUE(slim.converged) << slimStopName(slim.stop);
+
+  SlimOptions options;
+  options.maxIterations = 40;
+  const SlimResult r = expectMonotoneFlipFree(mesh, start.uv, options);
+  EXPECT_TRUE(r.converged) << slimStopName(r.stop) << " after " << r.iterations;
+  expectStopAgrees(r, options);
+  EXPECT_GT(r.newtonIterations, 0);
+  EXPECT_LT(r.newtonIterations, r.iterations);  // SLIM's steps first
+  EXPECT_LE(r.factorizations, r.iterations + 1);
+  EXPECT_LT(r.energy, crawl.energy);
+  EXPECT_LE(r.energy, slim.energy * (1.0 + 1e-6));
+}
+
+// On a developable patch the minimum is an isometry (E = 0). SLIM's rule stops once E_SD = E + 4
+// barely falls (E ≈ 3e-6 here); the Newton tail gets a thousand times closer to the isometry.
+TEST(Slim, ProjectedNewtonTailTakesADevelopablePatchCloserToAnIsometry) {
+  const segment::Mesh mesh = test::makeCylinderPatch(30, 10, 5.0, 5.5, 3.0);
+  const TutteResult start = tutteMap(mesh);
+  SlimOptions slimOnly;
+  slimOnly.newtonSwitchTolerance = 0.0;
+  const SlimResult slim = flattenSlim(mesh, start.uv, slimOnly);
+  ASSERT_TRUE(slim.converged);
+  SlimOptions options;
+  const SlimResult r = expectMonotoneFlipFree(mesh, start.uv, options);
+  EXPECT_TRUE(r.converged) << slimStopName(r.stop);
+  expectStopAgrees(r, options);
+  EXPECT_GT(r.newtonIterations, 0);
+  EXPECT_LT(r.energy, 1e-3 * slim.energy);
+  EXPECT_LT(r.energy, 1e-9);
+  const DistortionMetrics m = computeMetrics(mesh, r.uv);
+  EXPECT_NEAR(m.l2, 1.0, 1e-5);
+  EXPECT_NEAR(m.linf, 1.0, 1e-5);
+  EXPECT_EQ(m.flips, 0u);
+  SlimOptions bad;
+  bad.newtonRegularization = 0.0;
   EXPECT_THROW(flattenSlim(mesh, start.uv, bad), InvalidInputError);
 }
 

@@ -146,7 +146,8 @@ struct FlattenResult {
   std::vector<double> energyHistory;  ///< ABF/ABF++ energy per iteration (first component)
   std::vector<std::string> notes;     ///< human-readable remarks (reorientation, packing, repairs...)
   /// What ran, per component joined by ",": Isometric's start ("tutte-cotan", "tutte-uniform",
-  /// "lscm", "abfpp"), solver ("slim", "constant-proxy") and how it stopped (slimStopName; for the
+  /// "lscm", "abfpp"), solver ("slim", "slim+newton" when projected Newton steps finished SLIM's
+  /// tail, "constant-proxy") and how it stopped (slimStopName; for the
   /// constant proxy "converged", "stalled" or "max-iterations");
   /// LSCM's pin choice (lscmPinsName of the kept pair) when free-boundary LSCM ran (Method::Lscm, a
   /// fallback, or an lscm start). Empty when not applicable.
@@ -154,6 +155,9 @@ struct FlattenResult {
   /// Numeric factorizations of the isometric solver, summed over components (SLIM: one per
   /// SlimOptions::factorizationReuse iterations; the constant proxy: 1); 0 when it did not run.
   int isometricFactorizations = 0;
+  /// Of the isometric solver's iterations, those that took a projected Newton step (SlimResult::
+  /// newtonIterations), summed over components; 0 when none ran.
+  int isometricNewtonSteps = 0;
   /// The spectral LSCM solve when one ran (LscmPins::Spectral, or Best's spectral candidate), over
   /// components: converged if every one did, iterations and seconds summed, eigenvalue and change
   /// the largest. An unconverged one also adds a note; when its map was kept (Method::Lscm),

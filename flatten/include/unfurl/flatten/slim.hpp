@@ -28,6 +28,15 @@
 //    E(U + t d) ≤ E(U) + armijoConstant · t · ∇E·d holds. So every iterate is flip-free and
 //    lowers E.
 //
+// Projected Newton in the tail: SLIM's steps make fast progress from a poor start but slow to a
+// crawl near the minimum on strongly curved meshes (igl's camel: 500 iterations from E 0.222 to
+// 0.0894, still falling). Once E_SD's mean relative decrease over the window falls below
+// newtonSwitchTolerance, each iteration instead solves H d = −∇E, H = Σ_T A_T Bᵀ P(∇²f_T) B on the
+// same pattern (B: ∂J/∂uv of the face; P: the 4 × 4 Hessian of f = ‖J‖² (1 + det⁻²) with its
+// negative eigenvalues set to 0, so H is semidefinite and d a descent direction), damped by
+// newtonRegularization, refactored every iteration, with the same flip-free line search. Every
+// iterate stays flip-free and lowers E; near the minimum the steps converge quadratically.
+//
 // Stopping rule: after an accepted step, converged when the full symmetric Dirichlet energy
 // E_SD = E + 4 (mean ‖J‖² + ‖J⁻¹‖², the energy SLIM papers and libigl report, ≥ 4) fell by less
 // than relativeEnergyTolerance relatively per iteration, on average over the last
@@ -64,6 +73,14 @@ struct SlimOptions {
   /// step along −K⁻¹ ∇E with the kept factorization (see above): a back-substitution instead of a
   /// factorization for a little less progress per iteration.
   int factorizationReuse = 4;
+  /// Projected Newton in SLIM's slow tail: once E_SD's mean relative decrease over the window
+  /// falls below this (but not below relativeEnergyTolerance), every further iteration takes a
+  /// projected Newton step instead (see above). 0: SLIM steps only.
+  double newtonSwitchTolerance = 1e-4;
+  /// The Newton system's damping: this × the mean of its diagonal is added to the diagonal (the
+  /// per-face projected Hessians sum to a matrix that is only semidefinite along the rotation).
+  /// Multiplied by 1000 and retried, up to 3 times, if the factorization still fails.
+  double newtonRegularization = 1e-8;
   double flipStepFraction = 0.9;  ///< first trial step = min(1, this × largest flip-free step)
   double armijoConstant = 1e-4;   ///< sufficient decrease: E(t) ≤ E(0) + c t ∇E·d
   double backtrackFactor = 0.5;   ///< step multiplier per backtracking step
@@ -94,7 +111,8 @@ struct SlimResult {
   SlimStop stop = SlimStop::MaxIterations;
   std::size_t flipLimitedSteps = 0;  ///< iterations whose first trial step was cut by the flip bound
   std::size_t backtracks = 0;        ///< backtracking steps, summed
-  int factorizations = 0;            ///< numeric factorizations of the global step's matrix
+  int factorizations = 0;            ///< numeric factorizations of the global step's or Newton matrix
+  int newtonIterations = 0;          ///< accepted iterations that took a projected Newton step
   double minSignedArea = 0.0;        ///< smallest signed uv face area of the result (> 0)
   double seconds = 0.0, localSeconds = 0.0, factorSeconds = 0.0, solveSeconds = 0.0, lineSearchSeconds = 0.0;
 };
