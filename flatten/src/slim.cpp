@@ -23,6 +23,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Dense>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <array>
@@ -321,48 +322,72 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   bool newton = false;  // SLIM steps until the tail (see slim.hpp), projected Newton steps after
   int newtonStart = 0;  // the first Newton iteration
 
-  // The Newton system: H (lower, the same slots) and ∇E (rhs, unscaled by the total area).
-  std::vector<std::array<double, 16>> faceHessian;  // allocated when the first Newton step comes
-  std::vector<detail::Jacobian2> faceGradient;
+  // The Newton system: H (lower, the same slots) and ∇E (rhs, unscaled by the total area) over the
+  // free unknowns, and the pin's parts: its gradient, its 2 × 2 block and its coupling to the free
+  // unknowns (see the step below). Faces go in blocks: their gradients and projected Hessians in
+  // parallel, then added face by face in face order (the same sums on any thread count).
+  constexpr std::size_t kNewtonBlock = 16 * kChunk;
+  std::vector<std::array<double, 16>> blockHessian;  // allocated when the first Newton step comes
+  std::vector<detail::Jacobian2> blockGradient;
+  Eigen::Vector2d pinGradient = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d pinBlock = Eigen::Matrix2d::Zero();
+  std::vector<Eigen::Triplet<double>> pinCouplingEntries;
   const auto assembleNewton = [&](bool withHessian) {
-    faceGradient.resize(faceCount);
-    if (withHessian) faceHessian.resize(faceCount);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t f = r.begin(); f != r.end(); ++f) {
-                          const Jac j = jacobianAt(uv, f);
-                          faceGradient[f] = detail::symmetricDirichletGradient(j);
-                          if (withHessian) detail::symmetricDirichletHessianPsd(j, faceHessian[f].data());
-                        }
-                      });
+    blockGradient.resize(std::min(faceCount, kNewtonBlock));
+    if (withHessian) blockHessian.resize(std::min(faceCount, kNewtonBlock));
     double* values = lower.valuePtr();
-    if (withHessian) std::fill(values, values + lower.nonZeros(), 0.0);
+    if (withHessian) {
+      std::fill(values, values + lower.nonZeros(), 0.0);
+      pinBlock.setZero();
+      pinCouplingEntries.clear();
+    }
     rhs.setZero();
-    for (std::size_t f = 0; f < faceCount; ++f) {  // face order: the same sums on any thread count
-      const Face& face = mesh.faces[f];
-      const Frame& fr = frames[f];
-      const double* h = faceHessian[f].data();
-      const Jac& g = faceGradient[f];
-      const int* slot = &slots[36 * f];
-      // ∂(a, b, c, d)/∂u_i = (g_i.x, g_i.y, 0, 0), ∂/∂v_i = (0, 0, g_i.x, g_i.y).
-      for (int i = 0; i < 3; ++i) {
-        const std::uint32_t ri = index[face[i]];
-        if (ri == kNone) continue;
-        const Vec2d gi = fr.g[i];
-        rhs[Eigen::Index(2 * ri)] += fr.area * (g.a * gi.x + g.b * gi.y);
-        rhs[Eigen::Index(2 * ri + 1)] += fr.area * (g.c * gi.x + g.d * gi.y);
-        for (int jj = 0; jj < 3 && withHessian; ++jj) {
-          if (index[face[jj]] == kNone) continue;
-          const Vec2d gj = fr.g[jj];
-          for (int a = 0; a < 2; ++a) {
-            for (int b = 0; b < 2; ++b) {
-              const int s = slot[((i * 3 + jj) * 2 + a) * 2 + b];
-              if (s < 0) continue;
-              // Bᵀ P B for rows (2a, 2a + 1) and columns (2b, 2b + 1) of P.
-              const double* ra = h + 8 * a;
-              const double v = gi.x * (ra[2 * b] * gj.x + ra[2 * b + 1] * gj.y) +
-                               gi.y * (ra[4 + 2 * b] * gj.x + ra[4 + 2 * b + 1] * gj.y);
-              values[s] += fr.area * v;
+    pinGradient.setZero();
+    for (std::size_t first = 0; first < faceCount; first += kNewtonBlock) {
+      const std::size_t last = std::min(faceCount, first + kNewtonBlock);
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(first, last, kChunk),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t f = r.begin(); f != r.end(); ++f) {
+                            const Jac j = jacobianAt(uv, f);
+                            blockGradient[f - first] = detail::symmetricDirichletGradient(j);
+                            if (withHessian) detail::symmetricDirichletHessianPsd(j, blockHessian[f - first].data());
+                          }
+                        });
+      for (std::size_t f = first; f < last; ++f) {
+        const Face& face = mesh.faces[f];
+        const Frame& fr = frames[f];
+        const double* h = withHessian ? blockHessian[f - first].data() : nullptr;
+        const Jac& g = blockGradient[f - first];
+        const int* slot = &slots[36 * f];
+        // ∂(a, b, c, d)/∂u_i = (g_i.x, g_i.y, 0, 0), ∂/∂v_i = (0, 0, g_i.x, g_i.y).
+        for (int i = 0; i < 3; ++i) {
+          const std::uint32_t ri = index[face[i]];
+          const Vec2d gi = fr.g[i];
+          const Eigen::Vector2d gradient{fr.area * (g.a * gi.x + g.b * gi.y), fr.area * (g.c * gi.x + g.d * gi.y)};
+          if (ri == kNone) {
+            pinGradient += gradient;
+          } else {
+            rhs[Eigen::Index(2 * ri)] += gradient[0];
+            rhs[Eigen::Index(2 * ri + 1)] += gradient[1];
+          }
+          for (int jj = 0; jj < 3 && withHessian; ++jj) {
+            const std::uint32_t rj = index[face[jj]];
+            if (ri == kNone && rj != kNone) continue;  // the coupling is kept once, as (free, pin)
+            const Vec2d gj = fr.g[jj];
+            for (int a = 0; a < 2; ++a) {
+              for (int b = 0; b < 2; ++b) {
+                // Bᵀ P B for rows (2a, 2a + 1) and columns (2b, 2b + 1) of P.
+                const double* ra = h + 8 * a;
+                const double v = fr.area * (gi.x * (ra[2 * b] * gj.x + ra[2 * b + 1] * gj.y) +
+                                            gi.y * (ra[4 + 2 * b] * gj.x + ra[4 + 2 * b + 1] * gj.y));
+                if (ri == kNone) {
+                  pinBlock(a, b) += v;
+                } else if (rj == kNone) {
+                  pinCouplingEntries.emplace_back(int(2 * ri) + a, b, v);
+                } else if (const int sl = slot[((i * 3 + jj) * 2 + a) * 2 + b]; sl >= 0) {
+                  values[sl] += v;
+                }
+              }
             }
           }
         }
@@ -370,6 +395,8 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     }
   };
   // Factors H + μ I, μ = newtonRegularization × mean diagonal (× 1000 per failed attempt).
+  Eigen::MatrixXd pinResponse;  // (H_ff + μ I)⁻¹ H_fp, and the pin's Schur complement, per factorization
+  Eigen::LDLT<Eigen::Matrix2d> pinSchur;
   const auto factorNewton = [&]() {
     const int* outer = lower.outerIndexPtr();
     double* values = lower.valuePtr();
@@ -381,6 +408,10 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
       try {
         cholesky.factorize(lower);
         ++result.factorizations;
+        Eigen::SparseMatrix<double> coupling(size, 2);
+        coupling.setFromTriplets(pinCouplingEntries.begin(), pinCouplingEntries.end());
+        pinResponse = cholesky.solve(Eigen::MatrixXd(coupling));
+        pinSchur.compute(pinBlock + mu * Eigen::Matrix2d::Identity() - coupling.transpose() * pinResponse);
         return;
       } catch (const SolverError&) {
         if (attempt == 3) throw;
@@ -480,7 +511,23 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
       }
       residual = lower.selfadjointView<Eigen::Lower>() * current - rhs;
     }
-    const Eigen::VectorXd step = cholesky.solve(residual);
+    Eigen::VectorXd step = cholesky.solve(residual);  // the step is −step
+    if (newton) {
+      // The pinned vertex fixes the translation, but only its few faces resist moving everything
+      // else against it: the Newton system restricted to the free unknowns is nearly singular
+      // along that translation, and its step would drag the rest of the map away from the pin,
+      // distorting the pin's faces. So the step is that of the whole (damped) system, pin
+      // included — its 2 × 2 Schur complement gives the pin's step d_p — shifted by −d_p (a
+      // translation: the energy does not change) to keep the pin in place.
+      Eigen::SparseMatrix<double> coupling(size, 2);
+      coupling.setFromTriplets(pinCouplingEntries.begin(), pinCouplingEntries.end());
+      const Eigen::Vector2d dp = pinSchur.solve(-pinGradient + coupling.transpose() * step);
+      step += pinResponse * dp;
+      for (std::size_t row = 0; row < m; ++row) {
+        step[Eigen::Index(2 * row)] += dp[0];
+        step[Eigen::Index(2 * row + 1)] += dp[1];
+      }
+    }
     result.solveSeconds += secondsSince(t0);
     if (!step.allFinite()) throw SolverError("slim: the global step's solution is not finite");
     for (std::size_t row = 0; row < m; ++row) {

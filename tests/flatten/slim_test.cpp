@@ -238,6 +238,35 @@ TEST(Slim, ProjectedNewtonTailConvergesWhereSlimAloneCrawls) {
   EXPECT_LE(r.energy, slim.energy * (1.0 + 1e-6));
 }
 
+// The pinned vertex (the translation gauge) has only a few faces, which alone resist moving the
+// rest of the map against it: Newton steps on the free unknowns alone would drag the map away from
+// the pin and distort its faces (measured before the fix, on this nearly developable grid with a
+// stronger damping, which makes the drift larger: their energy 290 times the map's mean; on the
+// 1 M-face sheet with the default damping the worst face's stretch rose from 1.015 to 1.08). With
+// the whole system's step they stay as good as the rest.
+TEST(Slim, ProjectedNewtonStepsLeaveThePinnedVertexsFacesUndistorted) {
+  segment::Mesh mesh = bumpyGrid(200, 150);
+  for (Vec3d& p : mesh.positions) p.z *= 0.15;  // nearly developable: every face can be nearly isometric
+  const TutteResult start = tutteMap(mesh);
+  SlimOptions slimOnly;
+  slimOnly.newtonSwitchTolerance = 0.0;
+  const SlimResult slim = flattenSlim(mesh, start.uv, slimOnly);
+  SlimOptions options;
+  options.newtonRegularization = 1e-5;
+  const SlimResult r = flattenSlim(mesh, start.uv, options);
+  ASSERT_GT(r.newtonIterations, 0);
+  EXPECT_TRUE(r.converged) << slimStopName(r.stop);
+  EXPECT_LT(r.energy, slim.energy);
+  segment::Mesh pinFaces = mesh;  // the faces around the pin, mesh.faces[0][0]
+  pinFaces.faces.clear();
+  for (const auto& f : mesh.faces) {
+    if (f[0] == mesh.faces[0][0] || f[1] == mesh.faces[0][0] || f[2] == mesh.faces[0][0]) pinFaces.faces.push_back(f);
+  }
+  ASSERT_FALSE(pinFaces.faces.empty());
+  EXPECT_LT(symmetricDirichletEnergy(pinFaces, r.uv), 10.0 * r.energy);
+  EXPECT_LE(computeMetrics(mesh, r.uv).linf, computeMetrics(mesh, slim.uv).linf);
+}
+
 // On a developable patch the minimum is an isometry (E = 0). SLIM's rule stops once E_SD = E + 4
 // barely falls (E ≈ 3e-6 here); the Newton tail gets a thousand times closer to the isometry.
 TEST(Slim, ProjectedNewtonTailTakesADevelopablePatchCloserToAnIsometry) {

@@ -34,8 +34,11 @@
 // newtonSwitchTolerance, each iteration instead solves H d = −∇E, H = Σ_T A_T Bᵀ P(∇²f_T) B on the
 // same pattern (B: ∂J/∂uv of the face; P: the 4 × 4 Hessian of f = ‖J‖² (1 + det⁻²) with its
 // negative eigenvalues set to 0, so H is semidefinite and d a descent direction), damped by
-// newtonRegularization, refactored every iteration, with the same flip-free line search. Every
-// iterate stays flip-free and lowers E; near the minimum the steps converge quadratically.
+// newtonRegularization, with the same flip-free line search; a factorization serves
+// factorizationReuse iterations, as SLIM's do. The pinned vertex (the translation gauge) has only
+// a few faces, which alone would resist a Newton step that moves the rest of the map against it, so
+// the step is the whole system's, the pin's 2 × 2 Schur complement included, shifted to keep the pin
+// in place (a translation). Every iterate stays flip-free and lowers E.
 //
 // Stopping rule: after an accepted step, converged when the full symmetric Dirichlet energy
 // E_SD = E + 4 (mean ‖J‖² + ‖J⁻¹‖², the energy SLIM papers and libigl report, ≥ 4) fell by less
