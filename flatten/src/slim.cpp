@@ -489,8 +489,8 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     // is still the current gradient (up to the factor 2), so d is a descent direction
     // preconditioned by the earlier weights.
     t0 = Clock::now();
-    // (u, v) per vertex: ordered by vertex; the scroll sheets take 16-17 iterations, i.e. about
-    // 16 / factorizationReuse factorizations of this pattern.
+    // (u, v) per vertex: ordered by vertex; the scroll sheets take 8 iterations (SLIM alone took
+    // 16-17), i.e. a few factorizations of this pattern: the count METIS's cost is judged against.
     if (!cholesky.analyzed()) cholesky.analyze(lower, 2, std::max(1.0, 16.0 / options.factorizationReuse));
     if (refactor && newton) {
       factorNewton();
