@@ -241,9 +241,10 @@ TEST(Slim, ProjectedNewtonTailConvergesWhereSlimAloneCrawls) {
 // The pinned vertex (the translation gauge) has only a few faces, which alone resist moving the
 // rest of the map against it: Newton steps on the free unknowns alone would drag the map away from
 // the pin and distort its faces (measured before the fix, on this nearly developable grid with a
-// stronger damping, which makes the drift larger: their energy 290 times the map's mean; on the
-// 1 M-face sheet with the default damping the worst face's stretch rose from 1.015 to 1.08). With
-// the whole system's step they stay as good as the rest.
+// stronger damping, which makes the drift larger: their energy 290 times the map's mean; the
+// bumpy scroll sheet's worst face stretch rose from 1.015 to 1.113 at 10 M faces with the default
+// damping, to 1.08 at 1 M faces with this one). With the whole system's step they stay as good as
+// the rest.
 TEST(Slim, ProjectedNewtonStepsLeaveThePinnedVertexsFacesUndistorted) {
   segment::Mesh mesh = bumpyGrid(200, 150);
   for (Vec3d& p : mesh.positions) p.z *= 0.15;  // nearly developable: every face can be nearly isometric
