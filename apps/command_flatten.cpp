@@ -47,7 +47,8 @@ Json repairJson(const segment::RepairResult& r) {
 int runFlatten(const std::vector<std::string>& arguments) {
   std::vector<OptionSpec> specs = {
       {"method", 'm', "NAME",
-       "abf, abfpp (default), lscm, mm (mass-spring) or isometric (Tutte/LSCM start, then SLIM)"},
+       "abf, abfpp (default), lscm, mm (mass-spring) or isometric (Tutte/LSCM start, then SLIM, finished "
+       "by projected Newton steps)"},
       {"max-iterations", 0, "N", "ABF/ABF++ Newton iterations at most (default 30)"},
       {"gradient-tolerance", 0, "T", "ABF/ABF++ stop when the gradient norm is below T (default 1e-10)"},
       {"uniform-weights", 0, "", "ABF/ABF++ energy weights 1 instead of the optimal-angle weights"},
