@@ -26,11 +26,6 @@ constexpr bool kSanitizerAllocator = false;
 constexpr bool kSanitizerAllocator = false;
 #endif
 
-bool optedOut() {
-  const char* v = std::getenv("UNFURL_HUGE_PAGES");
-  return v && std::strcmp(v, "0") == 0;
-}
-
 bool tunableSet() {
   const char* t = std::getenv("GLIBC_TUNABLES");
   return t && std::strstr(t, "glibc.malloc.hugetlb") != nullptr;
@@ -39,7 +34,7 @@ bool tunableSet() {
 }  // namespace
 
 void useHugePagesForLargeAllocations(char** argv) {
-  if (kSanitizerAllocator || optedOut() || tunableSet() || unfurl::transparentHugePageMode() != "madvise") return;
+  if (kSanitizerAllocator || tunableSet() || !unfurl::hugePageAdviceApplies()) return;
   const char* old = std::getenv("GLIBC_TUNABLES");
   const std::string previous = old ? old : "";
   const std::string tunables = previous.empty() ? kTunable : previous + ":" + kTunable;
@@ -58,7 +53,7 @@ std::string largeAllocationPages() {
   if (tunableSet()) return std::string("transparent huge pages (GLIBC_TUNABLES=") + std::getenv("GLIBC_TUNABLES") + ")";
   const std::string& mode = unfurl::transparentHugePageMode();
   if (mode == "always") return "transparent huge pages (the kernel's mode is always)";
-  if (optedOut()) return "4 KiB pages (UNFURL_HUGE_PAGES=0)";
+  if (unfurl::hugePagesOptedOut()) return "4 KiB pages (UNFURL_HUGE_PAGES=0)";
   if (mode.empty()) return "4 KiB pages (no transparent huge pages on this system)";
   return "4 KiB pages (the kernel's transparent huge page mode is " + mode + ")";
 }

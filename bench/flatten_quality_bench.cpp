@@ -47,7 +47,7 @@ struct Run {
   double l2 = 0, linf = 0, seconds = 0;
   std::size_t flips = 0;
   bool converged = false;
-  int iterations = 0;
+  int iterations = 0, newtonSteps = 0;
   std::string start, solver, stop, pins, error;
   flatten::LscmSpectralSolve spectral;
 };
@@ -64,6 +64,7 @@ Run run(const segment::Mesh& mesh, const flatten::FlattenOptions& options) {
     r.flips = m.flips;
     r.converged = f.converged;
     r.iterations = f.iterations;
+    r.newtonSteps = f.isometricNewtonSteps;
     r.start = f.isometricStart;
     r.solver = f.isometricSolver;
     r.stop = f.isometricStop;
@@ -111,8 +112,8 @@ int main(int argc, char** argv) {
         "iterations, harmonic start, quoted from issue 19,\n"
         "measured on this machine kind.\n\n");
   if (!lscmOnly)
-    std::printf("%-34s %7s | %-28s | %-44s | %-14s | %s\n", "mesh", "faces", "old L2 / Linf flips s conv",
-                "new L2 / Linf flips s conv iters start", "libigl L2/Linf", "new/libigl L2, Linf");
+    std::printf("%-34s %7s | %-28s | %-47s | %-14s | %s\n", "mesh", "faces", "old L2 / Linf flips s conv",
+                "new L2 / Linf flips s conv iters/newton start", "libigl L2/Linf", "new/libigl L2, Linf");
   struct LscmRow {
     std::string name;
     std::size_t faces = 0;
@@ -147,8 +148,8 @@ int main(int argc, char** argv) {
         std::snprintf(oldText, sizeof oldText, "error");
       }
       if (n.error.empty()) {
-        std::snprintf(newText, sizeof newText, "%.6f / %.3f %zu %.2f %s %d %s%s", n.l2, n.linf, n.flips, n.seconds,
-                      n.converged ? "y" : "n", n.iterations, n.start.c_str(),
+        std::snprintf(newText, sizeof newText, "%.6f / %.3f %zu %.2f %s %d/%d %s%s", n.l2, n.linf, n.flips, n.seconds,
+                      n.converged ? "y" : "n", n.iterations, n.newtonSteps, n.start.c_str(),
                       n.solver == "constant-proxy" ? " (constant-proxy)" : "");
       } else {
         std::snprintf(newText, sizeof newText, "error: %.80s", n.error.c_str());
@@ -159,7 +160,7 @@ int main(int argc, char** argv) {
         if (n.error.empty())
           std::snprintf(ratio, sizeof ratio, "%.3f, %.3f", n.l2 / q->second.slimL2, n.linf / q->second.slimLinf);
       }
-      std::printf("%-34s %7zu | %-28s | %-44s | %-14s | %s\n", name.c_str(), mesh.faceCount(), oldText, newText, quoted,
+      std::printf("%-34s %7zu | %-28s | %-47s | %-14s | %s\n", name.c_str(), mesh.faceCount(), oldText, newText, quoted,
                   ratio);
       std::fflush(stdout);
     }

@@ -395,7 +395,9 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     }
   };
   // Factors H + μ I, μ = newtonRegularization × mean diagonal (× 1000 per failed attempt).
-  Eigen::MatrixXd pinResponse;  // (H_ff + μ I)⁻¹ H_fp, and the pin's Schur complement, per factorization
+  // Per factorization: H_fp, (H_ff + μ I)⁻¹ H_fp and the pin's Schur complement.
+  Eigen::SparseMatrix<double> pinCoupling;
+  Eigen::MatrixXd pinResponse;
   Eigen::LDLT<Eigen::Matrix2d> pinSchur;
   const auto factorNewton = [&]() {
     const int* outer = lower.outerIndexPtr();
@@ -408,10 +410,10 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
       try {
         cholesky.factorize(lower);
         ++result.factorizations;
-        Eigen::SparseMatrix<double> coupling(size, 2);
-        coupling.setFromTriplets(pinCouplingEntries.begin(), pinCouplingEntries.end());
-        pinResponse = cholesky.solve(Eigen::MatrixXd(coupling));
-        pinSchur.compute(pinBlock + mu * Eigen::Matrix2d::Identity() - coupling.transpose() * pinResponse);
+        pinCoupling.resize(size, 2);
+        pinCoupling.setFromTriplets(pinCouplingEntries.begin(), pinCouplingEntries.end());
+        pinResponse = cholesky.solve(Eigen::MatrixXd(pinCoupling));
+        pinSchur.compute(pinBlock + mu * Eigen::Matrix2d::Identity() - pinCoupling.transpose() * pinResponse);
         return;
       } catch (const SolverError&) {
         if (attempt == 3) throw;
@@ -519,9 +521,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
       // distorting the pin's faces. So the step is that of the whole (damped) system, pin
       // included — its 2 × 2 Schur complement gives the pin's step d_p — shifted by −d_p (a
       // translation: the energy does not change) to keep the pin in place.
-      Eigen::SparseMatrix<double> coupling(size, 2);
-      coupling.setFromTriplets(pinCouplingEntries.begin(), pinCouplingEntries.end());
-      const Eigen::Vector2d dp = pinSchur.solve(-pinGradient + coupling.transpose() * step);
+      const Eigen::Vector2d dp = pinSchur.solve(-pinGradient + pinCoupling.transpose() * step);
       step += pinResponse * dp;
       for (std::size_t row = 0; row < m; ++row) {
         step[Eigen::Index(2 * row)] += dp[0];
@@ -537,14 +537,13 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
 
     // Line search.
     t0 = Clock::now();
-    const double slope =
-        detail::deterministicSum(faceCount, kChunk,
-                                 [&](std::size_t f) {
-                                   const Jac g = detail::symmetricDirichletGradient(jacobianAt(uv, f));
-                                   const Jac jd = jacobianAt(direction, f);
-                                   return frames[f].area * (g.a * jd.a + g.b * jd.b + g.c * jd.c + g.d * jd.d);
-                                 }) /
-        totalArea;
+    // ∇E·d: Newton assembled ∇E (rhs; the pin does not move); SLIM's K u − b is the proxy's.
+    const double slope = newton ? -rhs.dot(step) / totalArea
+                                : detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) {
+                                    const Jac g = detail::symmetricDirichletGradient(jacobianAt(uv, f));
+                                    const Jac jd = jacobianAt(direction, f);
+                                    return frames[f].area * (g.a * jd.a + g.b * jd.b + g.c * jd.c + g.d * jd.d);
+                                  }) / totalArea;
     if (!(slope < 0.0)) {
       result.stop = SlimStop::Stationary;
       result.lineSearchSeconds += secondsSince(t0);

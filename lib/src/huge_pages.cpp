@@ -23,11 +23,12 @@ const std::string& transparentHugePageMode() {
   return mode;
 }
 
-bool hugePageAdviceApplies() {
-  const char* optOut = std::getenv("UNFURL_HUGE_PAGES");
-  if (optOut && std::strcmp(optOut, "0") == 0) return false;
-  return transparentHugePageMode() == "madvise";
+bool hugePagesOptedOut() {
+  const char* v = std::getenv("UNFURL_HUGE_PAGES");
+  return v && std::strcmp(v, "0") == 0;
 }
+
+bool hugePageAdviceApplies() { return !hugePagesOptedOut() && transparentHugePageMode() == "madvise"; }
 
 void adviseHugePages(void* data, std::size_t bytes) noexcept {
 #if defined(__linux__) && defined(MADV_HUGEPAGE)

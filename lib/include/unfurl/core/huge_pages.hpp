@@ -24,8 +24,12 @@ inline constexpr std::size_t kHugePageAdviceMinBytes = std::size_t(4) << 20;
 /// kernel without THP). Read once; thread-safe.
 const std::string& transparentHugePageMode();
 
+/// Whether UNFURL_HUGE_PAGES is "0" in the environment: no huge-page advice, and the tools keep
+/// glibc's default allocation. Thread-safe (reads the environment).
+bool hugePagesOptedOut();
+
 /// Whether adviseHugePages does anything in this process now: the mode is "madvise" and
-/// UNFURL_HUGE_PAGES is not "0". Thread-safe (reads the environment).
+/// !hugePagesOptedOut(). Thread-safe.
 bool hugePageAdviceApplies();
 
 /// Marks the whole 2 MiB pages inside [data, data + bytes) for transparent huge pages, when
