@@ -41,12 +41,12 @@ AbfResult solveAnglesAbf(const segment::Mesh& mesh, const AbfOptions& options) {
             const std::size_t c = 3 * f + k;
             add(c, c, hessian[c]);
             add(triBase + f, c, 1.0);
-            if (const auto row = s.planarityRow(s.cornerVertex[c]); row >= 0)
+            if (const auto row = s.planarityRow(s.cornerVertex(c)); row >= 0)
               add(vertexBase + std::size_t(row), c, 1.0);
-            if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 2) % 3]); row >= 0) {
+            if (const auto row = s.wheelRow(s.cornerVertex(3 * f + (k + 2) % 3)); row >= 0) {
               add(vertexBase + std::size_t(row), c, s.cotAlpha[c]);
             }
-            if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 1) % 3]); row >= 0) {
+            if (const auto row = s.wheelRow(s.cornerVertex(3 * f + (k + 1) % 3)); row >= 0) {
               add(vertexBase + std::size_t(row), c, -s.cotAlpha[c]);
             }
           }

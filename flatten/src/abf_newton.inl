@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "unfurl/core/error.hpp"
 
@@ -30,16 +32,21 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
   AbfTimings timings;
   timings.setup = since(start);
   // Everything of an iteration but the solve step is evaluation: the loop's time minus the step's.
-  const auto solveTimed = [&](const std::vector<double>& h, bool chord) {
+  // The Hessian diagonal (floor: as abfHessianDiagonal) is computed for each solve and released
+  // after it, not kept through the evaluations (one array per corner less at the peak).
+  const auto solveTimed = [&](double floor, bool chord) {
+    abfHessianDiagonal(system, floor, hessian);
     const auto t = Clock::now();
     ++timings.systems;
     if (chord) ++timings.chordSystems;
     try {
-      solveStep(system, h, dAlpha, dLambdaTri, dLambda2, timings, chord);
+      solveStep(system, hessian, dAlpha, dLambdaTri, dLambda2, timings, chord);
     } catch (...) {
+      std::vector<double>().swap(hessian);
       timings.evaluation -= since(t);
       throw;
     }
+    std::vector<double>().swap(hessian);
     timings.evaluation -= since(t);
   };
   const auto phase = Clock::now();
@@ -55,11 +62,12 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
     if (options.exactHessian && previous < options.exactHessianBelow) {
       abfHessianDiagonal(system, 0.0, hessian);
       const bool usable = std::none_of(hessian.begin(), hessian.end(), isTiny);
+      std::vector<double>().swap(hessian);
       // 1a. A chord step (ABF++): the earlier factorization with the new system, kept only if it
       //     lowers the residual by chordReduction at least.
       if (usable && chordCapable && options.chordSteps && timings.systems > 0) {
         try {
-          solveTimed(hessian, true);
+          solveTimed(0.0, true);
           const double applied = applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
           gradient = evaluateAbf(system);
           accepted = std::isfinite(gradient) && gradient < options.chordReduction * previous;
@@ -73,7 +81,7 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
       }
       if (usable && !accepted) {
         try {
-          solveTimed(hessian, false);
+          solveTimed(0.0, false);
           const double applied = applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
           gradient = evaluateAbf(system);
           accepted = std::isfinite(gradient) && gradient < previous;
@@ -90,8 +98,7 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
     //    2w): robust, linear convergence. (A line search on the residual was tried and hurt: the
     //    residual norm is no merit function for these iterations.)
     if (!accepted) {
-      abfHessianDiagonal(system, options.hessianFloor, hessian);
-      solveTimed(hessian, false);
+      solveTimed(options.hessianFloor, false);
       applyAbfStep(system, dAlpha, dLambdaTri, dLambda2, options.minAngle, 1.0);
       gradient = evaluateAbf(system);
     }
@@ -110,7 +117,8 @@ AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, con
   result.assemblySeconds = timings.assembly;
   result.factorizationSeconds = timings.analysis + timings.factorization + timings.solve;
   result.phases = timings;
-  finishAbfResult(system, result);
+  for (std::vector<double>* scratch : {&dAlpha, &dLambdaTri, &dLambda2}) std::vector<double>().swap(*scratch);
+  finishAbfResult(std::move(system), result);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

@@ -44,7 +44,7 @@ void faceJacobian(const AbfSystem& s, std::size_t f, FaceBlock& block, std::arra
   m.fill(0.0);
   std::array<int, 3> planSlot{-1, -1, -1}, wheelSlot{-1, -1, -1};
   for (int k = 0; k < 3; ++k) {
-    const std::int64_t row = s.planarityRow(s.cornerVertex[3 * f + k]);
+    const std::int64_t row = s.planarityRow(s.cornerVertex(3 * f + k));
     if (row < 0) continue;
     planSlot[k] = block.count;
     block.rows[std::size_t(block.count++)] = row;
@@ -162,8 +162,11 @@ public:
     }
     timings.assembly += secondsSince(start);
     if (!m_cholesky.analyzed()) {
-      // 2 unknowns per interior vertex: ordered by vertex; the sheets take 2 Newton systems.
+      // 2 unknowns per interior vertex: ordered by vertex; the sheets take 2 Newton systems. Then
+      // assembled in the factor's order (no permuted copy of the matrix per factorization).
       m_cholesky.analyze(m_matrix, 2, 2.0);
+      Eigen::SparseMatrix<double> reordered = m_cholesky.reorder(m_matrix);
+      m_matrix.swap(reordered);
       timings.analysis += m_cholesky.analyzeSeconds();
     }
     if (!chord || !m_factored) {
@@ -179,19 +182,24 @@ public:
   }
 
 private:
+  // The block's entries into the matrix (its lower triangle, in the factor's order once reordered:
+  // the block is symmetric) and the right-hand side (in the unknowns' own order).
   void scatter(const FaceBlock& block, double* values, Eigen::VectorXd& rhs) const {
     const auto* outer = m_matrix.outerIndexPtr();
     const auto* inner = m_matrix.innerIndexPtr();
+    const std::vector<int>& position = m_cholesky.reorderedIndex();
+    std::array<std::int32_t, 6> at;
     for (int r = 0; r < block.count; ++r) {
       const std::int64_t row = block.rows[std::size_t(r)];
+      at[std::size_t(r)] = position.empty() ? std::int32_t(row) : position[std::size_t(row)];
       rhs[Eigen::Index(row)] += block.b[std::size_t(r)];
+    }
+    for (int r = 0; r < block.count; ++r) {
       for (int c = 0; c < block.count; ++c) {
-        const std::int64_t col = block.rows[std::size_t(c)];
+        const std::int32_t row = at[std::size_t(r)], col = at[std::size_t(c)];
         if (row < col) continue;  // lower triangle only
-        const auto* begin = inner + outer[col];
-        const auto* end = inner + outer[col + 1];
-        const auto* at = std::lower_bound(begin, end, std::int32_t(row));
-        values[at - inner] += block.a[std::size_t(r) * 6 + std::size_t(c)];
+        const auto* slot = std::lower_bound(inner + outer[col], inner + outer[col + 1], row);
+        values[slot - inner] += block.a[std::size_t(r) * 6 + std::size_t(c)];
       }
     }
   }
@@ -210,6 +218,9 @@ AbfResult solveAnglesAbfPlusPlus(const segment::Mesh& mesh, const AbfOptions& op
       [&](const AbfSystem& s, const std::vector<double>& hessian, std::vector<double>& dAlpha,
           std::vector<double>& dLambdaTriOut, std::vector<double>& dLambda2, AbfTimings& timings, bool chord) {
         if (!reduced) reduced = std::make_unique<ReducedSystem>(mesh, s);
+        // The previous step is not needed any more: not kept through the factorization.
+        std::vector<double>().swap(dAlpha);
+        std::vector<double>().swap(dLambdaTriOut);
         if (s.interiorVertices > 0) {
           reduced->assembleAndSolve(s, hessian, dLambda2, timings, chord);
         } else {
@@ -226,12 +237,12 @@ AbfResult solveAnglesAbfPlusPlus(const segment::Mesh& mesh, const AbfOptions& op
                               for (int k = 0; k < 3; ++k) {
                                 const std::size_t c = 3 * f + k;
                                 double q = 0.0;
-                                if (const auto row = s.planarityRow(s.cornerVertex[c]); row >= 0)
+                                if (const auto row = s.planarityRow(s.cornerVertex(c)); row >= 0)
                                   q += dLambda2[std::size_t(row)];
-                                if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 2) % 3]); row >= 0) {
+                                if (const auto row = s.wheelRow(s.cornerVertex(3 * f + (k + 2) % 3)); row >= 0) {
                                   q += dLambda2[std::size_t(row)] * s.cotAlpha[c];
                                 }
-                                if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 1) % 3]); row >= 0) {
+                                if (const auto row = s.wheelRow(s.cornerVertex(3 * f + (k + 1) % 3)); row >= 0) {
                                   q -= dLambda2[std::size_t(row)] * s.cotAlpha[c];
                                 }
                                 d[k] = 1.0 / hessian[c];

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/math.hpp"
@@ -34,7 +35,7 @@ AbfSystem buildAbfSystem(const segment::Mesh& mesh, const AbfOptions& options) {
     if (interior[v]) s.interiorIndex[v] = std::int32_t(s.interiorVertices++);
   }
   const std::size_t corners = 3 * s.faces;
-  s.cornerVertex.resize(corners);
+  s.meshFaces = &mesh.faces;
   std::vector<double> beta(corners);
   parallelFaces(s.faces, [&](std::size_t f) {
     const auto& t = mesh.faces[f];
@@ -42,7 +43,6 @@ AbfSystem buildAbfSystem(const segment::Mesh& mesh, const AbfOptions& options) {
       const Vec3d p = mesh.positions[t[k]];
       const Vec3d a = mesh.positions[t[(k + 1) % 3]] - p, b = mesh.positions[t[(k + 2) % 3]] - p;
       beta[3 * f + k] = std::atan2(norm(cross(a, b)), dot(a, b));
-      s.cornerVertex[3 * f + k] = t[k];
     }
   });
   for (std::size_t c = 0; c < corners; ++c) {
@@ -55,16 +55,15 @@ AbfSystem buildAbfSystem(const segment::Mesh& mesh, const AbfOptions& options) {
   // Optimal angles: scale the 3D angles around each interior vertex to sum to 2π.
   std::vector<double> angleSum(s.interiorVertices, 0.0);
   for (std::size_t c = 0; c < corners; ++c) {
-    const std::int32_t i = s.interiorIndex[s.cornerVertex[c]];
+    const std::int32_t i = s.interiorIndex[s.cornerVertex(c)];
     if (i >= 0) angleSum[std::size_t(i)] += beta[c];
   }
   s.phi.resize(corners);
-  s.weight.resize(corners);
   for (std::size_t c = 0; c < corners; ++c) {
-    const std::int32_t i = s.interiorIndex[s.cornerVertex[c]];
+    const std::int32_t i = s.interiorIndex[s.cornerVertex(c)];
     s.phi[c] = i >= 0 ? beta[c] * (2.0 * kPi / angleSum[std::size_t(i)]) : beta[c];
-    s.weight[c] = options.optimalAngleWeights ? 1.0 / (s.phi[c] * s.phi[c]) : 1.0;
   }
+  s.optimalAngleWeights = options.optimalAngleWeights;
   s.alpha = s.phi;
   s.lambdaTri.assign(s.faces, 0.0);
   s.lambda2.assign(2 * s.interiorVertices, 0.0);
@@ -75,7 +74,7 @@ double evaluateAbf(AbfSystem& s) {
   const std::size_t corners = 3 * s.faces;
   s.gradAlpha.resize(corners);
   s.cTri.resize(s.faces);
-  s.logSinAlpha.resize(corners);
+  std::vector<double> logSinAlpha(corners);  // for the wheel constraints below
   s.cotAlpha.resize(corners);
   parallelFaces(s.faces, [&](std::size_t f) {
     double sum = 0.0;
@@ -84,19 +83,19 @@ double evaluateAbf(AbfSystem& s) {
       const double a = s.alpha[c];
       const double sine = std::sin(a);
       s.cotAlpha[c] = std::cos(a) / sine;
-      s.logSinAlpha[c] = std::log(sine);
+      logSinAlpha[c] = std::log(sine);
       sum += a;
     }
     s.cTri[f] = sum - kPi;
     for (int k = 0; k < 3; ++k) {
       const std::size_t c = 3 * f + k;
-      double g = 2.0 * s.weight[c] * (s.alpha[c] - s.phi[c]) + s.lambdaTri[f];
-      if (const auto row = s.planarityRow(s.cornerVertex[c]); row >= 0) g += s.lambda2[std::size_t(row)];
+      double g = 2.0 * s.weight(c) * (s.alpha[c] - s.phi[c]) + s.lambdaTri[f];
+      if (const auto row = s.planarityRow(s.cornerVertex(c)); row >= 0) g += s.lambda2[std::size_t(row)];
       // Corner k is "next" for the wheel at corner k−1's vertex, "prev" for the wheel at k+1's.
-      if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 2) % 3]); row >= 0) {
+      if (const auto row = s.wheelRow(s.cornerVertex(3 * f + (k + 2) % 3)); row >= 0) {
         g += s.lambda2[std::size_t(row)] * s.cotAlpha[c];
       }
-      if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 1) % 3]); row >= 0) {
+      if (const auto row = s.wheelRow(s.cornerVertex(3 * f + (k + 1) % 3)); row >= 0) {
         g -= s.lambda2[std::size_t(row)] * s.cotAlpha[c];
       }
       s.gradAlpha[c] = g;
@@ -108,9 +107,9 @@ double evaluateAbf(AbfSystem& s) {
   for (std::size_t f = 0; f < s.faces; ++f) {
     for (int k = 0; k < 3; ++k) {
       const std::size_t c = 3 * f + k;
-      if (const auto row = s.planarityRow(s.cornerVertex[c]); row >= 0) {
+      if (const auto row = s.planarityRow(s.cornerVertex(c)); row >= 0) {
         s.c2[std::size_t(row)] += s.alpha[c];
-        s.c2[std::size_t(row) + 1] += s.logSinAlpha[3 * f + (k + 1) % 3] - s.logSinAlpha[3 * f + (k + 2) % 3];
+        s.c2[std::size_t(row) + 1] += logSinAlpha[3 * f + (k + 1) % 3] - logSinAlpha[3 * f + (k + 2) % 3];
       }
     }
   }
@@ -128,7 +127,7 @@ double abfEnergy(const AbfSystem& s) {
   double e = 0.0;
   for (std::size_t c = 0; c < s.alpha.size(); ++c) {
     const double d = s.alpha[c] - s.phi[c];
-    e += s.weight[c] * d * d;
+    e += s.weight(c) * d * d;
   }
   return e;
 }
@@ -138,13 +137,13 @@ void abfHessianDiagonal(const AbfSystem& s, double floor, std::vector<double>& h
   parallelFaces(s.faces, [&](std::size_t f) {
     for (int k = 0; k < 3; ++k) {
       const std::size_t c = 3 * f + k;
-      const double base = 2.0 * s.weight[c];
+      const double base = 2.0 * s.weight(c);
       const double inv2 = 1.0 + s.cotAlpha[c] * s.cotAlpha[c];  // 1 / sin²α
       double h = base;
       // d/dα (±λ cot α) = ∓λ / sin²α.
-      if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 2) % 3]); row >= 0)
+      if (const auto row = s.wheelRow(s.cornerVertex(3 * f + (k + 2) % 3)); row >= 0)
         h -= s.lambda2[std::size_t(row)] * inv2;
-      if (const auto row = s.wheelRow(s.cornerVertex[3 * f + (k + 1) % 3]); row >= 0)
+      if (const auto row = s.wheelRow(s.cornerVertex(3 * f + (k + 1) % 3)); row >= 0)
         h += s.lambda2[std::size_t(row)] * inv2;
       hessian[c] = floor > 0.0 ? std::max(h, floor * base) : h;
     }
@@ -173,9 +172,9 @@ void undoAbfStep(AbfSystem& s, const std::vector<double>& dAlpha, const std::vec
   for (std::size_t i = 0; i < s.lambda2.size(); ++i) s.lambda2[i] -= applied * dLambda2[i];
 }
 
-void finishAbfResult(const AbfSystem& s, AbfResult& result) {
-  result.angles = s.alpha;
-  result.optimalAngles = s.phi;
+void finishAbfResult(AbfSystem&& s, AbfResult& result) {
+  result.angles = std::move(s.alpha);
+  result.optimalAngles = std::move(s.phi);
   result.maxTriangleResidual = 0.0;
   for (double v : s.cTri) result.maxTriangleResidual = std::max(result.maxTriangleResidual, std::abs(v));
   result.maxVertexResidual = result.maxWheelResidual = 0.0;

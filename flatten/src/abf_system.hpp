@@ -20,10 +20,10 @@ namespace unfurl::flatten::detail {
 struct AbfSystem {
   std::size_t faces = 0;
   std::size_t interiorVertices = 0;
-  std::vector<std::int32_t> interiorIndex;  ///< per vertex: index among interior vertices, or −1
-  std::vector<std::uint32_t> cornerVertex;  ///< per corner
-  std::vector<double> phi;                  ///< optimal angles, per corner
-  std::vector<double> weight;               ///< energy weight w, per corner
+  std::vector<std::int32_t> interiorIndex;                ///< per vertex: index among interior vertices, or −1
+  const std::vector<segment::Face>* meshFaces = nullptr;  ///< the mesh's (the system lives while it does)
+  std::vector<double> phi;                                ///< optimal angles, per corner
+  bool optimalAngleWeights = true;                        ///< AbfOptions::optimalAngleWeights: w = 1/φ², else 1
 
   // Iterate.
   std::vector<double> alpha;      ///< per corner
@@ -34,7 +34,14 @@ struct AbfSystem {
   std::vector<double> gradAlpha;  ///< ∂L/∂α per corner
   std::vector<double> cTri;       ///< per face: Σ α − π
   std::vector<double> c2;         ///< per interior vertex: 2i = Σ α − 2π, 2i+1 = wheel
-  std::vector<double> logSinAlpha, cotAlpha;
+  std::vector<double> cotAlpha;   ///< per corner
+  // Large meshes: every per-corner array is 24 bytes a face (240 MB at 10 M faces), so what is
+  // cheap to recompute or look up (the weights, log sin α, the corners' vertices) is not kept.
+
+  /// The vertex of corner c.
+  std::uint32_t cornerVertex(std::size_t c) const { return (*meshFaces)[c / 3][c % 3]; }
+  /// Energy weight w of corner c.
+  double weight(std::size_t c) const { return optimalAngleWeights ? 1.0 / (phi[c] * phi[c]) : 1.0; }
 
   /// Interior row index of the planarity / wheel constraint of vertex v, or −1.
   std::int64_t planarityRow(std::uint32_t v) const {
@@ -53,7 +60,7 @@ using AbfTimings = AbfPhaseSeconds;
 /// and weights; α = φ, multipliers 0. \throw InvalidInputError for a degenerate corner angle.
 AbfSystem buildAbfSystem(const segment::Mesh& mesh, const AbfOptions& options);
 
-/// Fills gradAlpha, cTri, c2, logSinAlpha, cotAlpha for the current iterate (TBB parallel,
+/// Fills gradAlpha, cTri, c2, cotAlpha for the current iterate (TBB parallel,
 /// deterministic). Returns ‖(gradAlpha, cTri, c2)‖∞.
 double evaluateAbf(AbfSystem& system);
 
@@ -82,8 +89,8 @@ template <typename SolveStep>
 AbfResult runAbfNewton(const segment::Mesh& mesh, const AbfOptions& options, const char* stage, bool chordCapable,
                        SolveStep&& solveStep);
 
-/// Final bookkeeping: constraint residual maxima, angles, φ.
-void finishAbfResult(const AbfSystem& system, AbfResult& result);
+/// Final bookkeeping: constraint residual maxima, angles and φ (moved out of the system: large).
+void finishAbfResult(AbfSystem&& system, AbfResult& result);
 
 }  // namespace unfurl::flatten::detail
 

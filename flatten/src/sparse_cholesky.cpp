@@ -51,6 +51,13 @@
 // allocator after that replaces the wrappers (nothing breaks: the advice stops); every CHOLMOD call
 // of this library happens after the wrapping (std::call_once in the CholmodCommon constructor).
 //
+// The matrix in the factor's order (reorder()): given a lower triangle in another order, CHOLMOD's
+// supernodal factorization first builds tril(P A Pᵀ) — two transposes, a copy of the matrix held
+// beside it and the factor. A caller that assembles into the reordered matrix instead (reorder()
+// returns it; the analysis is redone for it in its natural order, without a postorder, which
+// would mark it permuted again) is factored in place. ABF++ at 10 M faces: the copy was 0.9 GB of
+// the 15.8 GB peak (docs/SCALING.md).
+//
 // BLAS threads: every factorization and solve sets the BLAS thread count for its duration
 // (ScopedBlasThreads) to what the calling thread's ScopedBlasRequest asks (FlattenOptions::
 // blasThreads; automatic without one) and restores the previous count after.
@@ -268,6 +275,9 @@ struct SparseCholesky::Impl {
   std::atomic<int> blasThreads{0};  // of the last factorization or solve (solves may run concurrently)
   std::size_t analyses = 0;
   std::size_t factorEntries = 0;
+  // After reorder(): the analyzed matrix is P A Pᵀ; order[k] is the unknown of A at position k,
+  // position its inverse. Empty: the identity.
+  std::vector<int> order, position;
 
   void noteBlasThreads(int threads) {
     blasThreads = threads;
@@ -355,16 +365,10 @@ struct SparseCholesky::Impl {
     return perm;
   }
 
-  template <typename Scalar>
-  void analyze(const Eigen::SparseMatrix<Scalar>& m, int blockSize, double factorizations) {
-    const Clock::time_point start = Clock::now();
+  /// The settings of every symbolic analysis of the matrix to factor (not of the block graph).
+  void configureAnalysis() {
     cholmod_common* c = common.get();
-    factor.reset();
-    factored = false;
-    std::vector<int> perm;
-    if (blockSize > 1 && m.rows() % blockSize == 0 && m.rows() > 0) perm = blockOrder(m, blockSize, factorizations);
     c->nmethods = 1;
-    c->method[0].ordering = perm.empty() ? CHOLMOD_AMD : CHOLMOD_GIVEN;
     c->postorder = 1;
     for (int k = 0; k < 3; ++k) c->zrelax[k] = kZeroRelaxation[k];
     c->final_ll = 1;  // simplicial LL' (not LDL'): a non-positive pivot is reported as CHOLMOD_NOT_POSDEF
@@ -377,6 +381,20 @@ struct SparseCholesky::Impl {
       case FactorizationKind::Supernodal: c->supernodal = CHOLMOD_SUPERNODAL; break;
       case FactorizationKind::Simplicial: c->supernodal = CHOLMOD_SIMPLICIAL; break;
     }
+  }
+
+  template <typename Scalar>
+  void analyze(const Eigen::SparseMatrix<Scalar>& m, int blockSize, double factorizations) {
+    const Clock::time_point start = Clock::now();
+    cholmod_common* c = common.get();
+    factor.reset();
+    factored = false;
+    order.clear();
+    position.clear();
+    std::vector<int> perm;
+    if (blockSize > 1 && m.rows() % blockSize == 0 && m.rows() > 0) perm = blockOrder(m, blockSize, factorizations);
+    configureAnalysis();
+    c->method[0].ordering = perm.empty() ? CHOLMOD_AMD : CHOLMOD_GIVEN;
     cholmod_sparse a = viewLower(m);
     const auto analyzeWith = [&]() {
       cholmod_factor* l = perm.empty() ? cholmod_analyze(&a, c) : cholmod_analyze_p(&a, perm.data(), nullptr, 0, c);
@@ -399,6 +417,83 @@ struct SparseCholesky::Impl {
     pattern = patternHash(m);
     ++analyses;
     analyzeSeconds = secondsSince(start);
+  }
+
+  /// P A Pᵀ (lower, rows sorted in each column) for the analyzed A = `m` and P its factor's order,
+  /// then the analysis of that matrix in its own (natural) order: see the header. The entries go
+  /// by row of the result first, then by column, which leaves the rows of each column sorted.
+  Eigen::SparseMatrix<double> reorder(const Eigen::SparseMatrix<double>& m) {
+    if (!samePattern(m) || !order.empty()) {
+      throw SolverError("sparse Cholesky: reorder() needs the matrix the last analyze() was given");
+    }
+    const Clock::time_point start = Clock::now();
+    const auto n = std::size_t(m.rows());
+    const auto nnz = std::size_t(m.nonZeros());
+    const int* perm = static_cast<const int*>(factor->Perm);
+    std::vector<int> newOrder(perm, perm + n), newPosition(n);
+    for (std::size_t k = 0; k < n; ++k) newPosition[std::size_t(perm[k])] = int(k);
+    const int* outer = m.outerIndexPtr();
+    const int* inner = m.innerIndexPtr();
+    const double* values = m.valuePtr();
+    const auto forEachEntry = [&](const auto& visit) {  // visit(row, column, value) in P A Pᵀ's lower part
+      for (std::size_t j = 0; j < n; ++j) {
+        for (int p = outer[j]; p < outer[j + 1]; ++p) {
+          const int a = newPosition[std::size_t(inner[p])], b = newPosition[j];
+          visit(std::max(a, b), std::min(a, b), values[p]);
+        }
+      }
+    };
+    std::vector<int> rowStart(n + 1, 0);
+    forEachEntry([&](int row, int, double) { ++rowStart[std::size_t(row) + 1]; });
+    for (std::size_t r = 0; r < n; ++r) rowStart[r + 1] += rowStart[r];
+    std::vector<int> byRowColumn(nnz);
+    std::vector<double> byRowValue(nnz);
+    {
+      std::vector<int> next(rowStart.begin(), rowStart.end() - 1);
+      forEachEntry([&](int row, int column, double value) {
+        const auto q = std::size_t(next[std::size_t(row)]++);
+        byRowColumn[q] = column;
+        byRowValue[q] = value;
+      });
+    }
+    Eigen::SparseMatrix<double> b(m.rows(), m.cols());
+    b.resizeNonZeros(Eigen::Index(nnz));
+    int* bOuter = b.outerIndexPtr();
+    std::fill(bOuter, bOuter + n + 1, 0);
+    for (std::size_t q = 0; q < nnz; ++q) ++bOuter[std::size_t(byRowColumn[q]) + 1];
+    for (std::size_t j = 0; j < n; ++j) bOuter[j + 1] += bOuter[j];
+    {
+      std::vector<int> next(bOuter, bOuter + n);
+      int* bInner = b.innerIndexPtr();
+      double* bValues = b.valuePtr();
+      for (std::size_t r = 0; r < n; ++r) {
+        for (auto q = std::size_t(rowStart[r]); q < std::size_t(rowStart[r + 1]); ++q) {
+          const auto t = std::size_t(next[std::size_t(byRowColumn[q])]++);
+          bInner[t] = int(r);
+          bValues[t] = byRowValue[q];
+        }
+      }
+    }
+    // Already postordered: the natural order, and no postorder (it would mark the factor as
+    // permuted again, and factorize() would copy the matrix).
+    factor.reset();
+    factored = false;
+    cholmod_common* c = common.get();
+    configureAnalysis();
+    c->method[0].ordering = CHOLMOD_NATURAL;
+    c->postorder = 0;
+    cholmod_sparse view = viewLower(b);
+    cholmod_factor* l = cholmod_analyze(&view, c);
+    if (!l || c->status < CHOLMOD_OK) {
+      if (l) cholmod_free_factor(&l, c);
+      throwCholmodFailure(*c, "symbolic analysis of the reordered matrix");
+    }
+    factor = FactorPtr(l, FactorDeleter{c});
+    order = std::move(newOrder);
+    position = std::move(newPosition);
+    pattern = patternHash(b);
+    analyzeSeconds += secondsSince(start);
+    return b;
   }
 
   template <typename Scalar>
@@ -455,6 +550,15 @@ struct SparseCholesky::Impl {
     Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> x(rows, cols);  // not yet written
     if (rows == 0 || cols == 0) return x;
     adviseHugePages(x.data(), sizeof(Scalar) * static_cast<std::size_t>(x.size()));
+    Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> permuted;  // b in the reordered unknowns
+    if (!order.empty()) {
+      permuted.resize(rows, cols);
+      for (Eigen::Index j = 0; j < cols; ++j) {
+        const Scalar* column = data + static_cast<std::size_t>(j * rows);
+        for (Eigen::Index k = 0; k < rows; ++k) permuted(k, j) = column[order[std::size_t(k)]];
+      }
+      data = permuted.data();
+    }
     cholmod_dense b = viewDense(data, rows, cols);
     const ScopedBlasThreads scopedBlas(resolveBlasThreads(blasThreadsRequested()));
     noteBlasThreads(scopedBlas.threads());
@@ -463,7 +567,11 @@ struct SparseCholesky::Impl {
     const Scalar* r = static_cast<const Scalar*>(result->x);
     for (Eigen::Index j = 0; j < cols; ++j) {
       const Scalar* column = r + static_cast<std::size_t>(j) * result->d;
-      for (Eigen::Index i = 0; i < rows; ++i) x(i, j) = column[i];
+      if (order.empty()) {
+        for (Eigen::Index i = 0; i < rows; ++i) x(i, j) = column[i];
+      } else {
+        for (Eigen::Index k = 0; k < rows; ++k) x(order[std::size_t(k)], j) = column[k];
+      }
     }
     return x;
   }
@@ -484,6 +592,13 @@ void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& lower) {
   Eigen::SparseMatrix<double> copy;
   m_impl->factorize(Impl::compressed(lower, copy));
 }
+
+Eigen::SparseMatrix<double> SparseCholesky::reorder(const Eigen::SparseMatrix<double>& lower) {
+  Eigen::SparseMatrix<double> copy;
+  return m_impl->reorder(Impl::compressed(lower, copy));
+}
+
+const std::vector<int>& SparseCholesky::reorderedIndex() const noexcept { return m_impl->position; }
 
 Eigen::VectorXd SparseCholesky::solve(const Eigen::VectorXd& b) const { return m_impl->solve(b.data(), b.rows(), 1); }
 

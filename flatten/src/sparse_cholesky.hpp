@@ -16,6 +16,7 @@
 #include <complex>
 #include <cstddef>
 #include <memory>
+#include <vector>
 
 namespace unfurl::flatten::detail {
 
@@ -41,6 +42,17 @@ public:
   /// Numeric factorization; `lower` must have the analyzed pattern (analyze() first, or it is
   /// called). \throw SolverError("not positive definite at column k") if it is not SPD.
   void factorize(const Eigen::SparseMatrix<double>& lower);
+  /// After analyze(lower): moves the analysis to the matrix in its fill-reducing order, P A Pᵀ
+  /// (lower triangle, sorted; the values of `lower`), and returns that matrix. From then on
+  /// factorize() takes the reordered matrix and reads it in place — otherwise CHOLMOD builds a
+  /// permuted copy of the matrix for each factorization, the matrix's size again at the peak —
+  /// and solve() still takes and returns vectors in the original order. The caller assembles into
+  /// the returned matrix (reorderedIndex() maps its unknowns) and drops its own. The factor is the
+  /// same (same supernodes, nnz(L)). \throw SolverError if `lower` is not the analyzed pattern.
+  Eigen::SparseMatrix<double> reorder(const Eigen::SparseMatrix<double>& lower);
+  /// Position of each unknown of the analyzed matrix in the reordered one (empty before reorder()
+  /// and after another analyze(): the identity).
+  const std::vector<int>& reorderedIndex() const noexcept;
   /// Solves A x = b with the last factorization (one or several right-hand sides as columns).
   Eigen::VectorXd solve(const Eigen::VectorXd& b) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& b) const;

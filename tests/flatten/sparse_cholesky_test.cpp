@@ -59,6 +59,25 @@ double relativeDifference(const Eigen::MatrixXd& x, const Eigen::MatrixXd& refer
   return (x - reference).cwiseAbs().maxCoeff() / reference.cwiseAbs().maxCoeff();
 }
 
+/// Two unknowns per vertex of an nx × ny grid coupled by a 2 × 2 block (the layout of ABF++'s and
+/// SLIM's systems), full symmetric.
+SpMat blockGrid(int nx, int ny, double shift) {
+  const SpMat grid = gridLaplacian(nx, ny, shift);
+  Eigen::Matrix2d block;
+  block << 2.0, 0.5, 0.5, 1.0;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int k = 0; k < grid.outerSize(); ++k) {
+    for (SpMat::InnerIterator it(grid, k); it; ++it) {
+      for (int a = 0; a < 2; ++a) {
+        for (int b = 0; b < 2; ++b) t.emplace_back(2 * it.row() + a, 2 * it.col() + b, it.value() * block(a, b));
+      }
+    }
+  }
+  SpMat a(2 * grid.rows(), 2 * grid.cols());
+  a.setFromTriplets(t.begin(), t.end());
+  return a;
+}
+
 class SparseCholeskyKinds : public ::testing::TestWithParam<FactorizationKind> {};
 
 TEST_P(SparseCholeskyKinds, SolvesLaplacianPlusIdentityLikeEigenLdlt) {
@@ -109,22 +128,10 @@ TEST_P(SparseCholeskyKinds, RefactorizationWithNewValuesReusesTheAnalysis) {
   EXPECT_LT(relativeDifference(solver.solve(b3), reference3.solve(b3)), 1e-10);
 }
 
-// Two unknowns per grid vertex coupled by a 2 × 2 block (the layout of ABF++'s and SLIM's systems):
-// ordered on the vertex graph, the factorization solves the same system with a similar fill.
+// Ordered on the vertex graph of a block matrix, the factorization solves the same system with a
+// similar fill.
 TEST_P(SparseCholeskyKinds, BlockOrderingSolvesTheSameSystemWithSimilarFill) {
-  const SpMat grid = gridLaplacian(40, 30, 1.0);
-  Eigen::Matrix2d block;
-  block << 2.0, 0.5, 0.5, 1.0;
-  std::vector<Eigen::Triplet<double>> t;
-  for (int k = 0; k < grid.outerSize(); ++k) {
-    for (SpMat::InnerIterator it(grid, k); it; ++it) {
-      for (int a = 0; a < 2; ++a) {
-        for (int b = 0; b < 2; ++b) t.emplace_back(2 * it.row() + a, 2 * it.col() + b, it.value() * block(a, b));
-      }
-    }
-  }
-  SpMat a(2 * grid.rows(), 2 * grid.cols());
-  a.setFromTriplets(t.begin(), t.end());
+  const SpMat a = blockGrid(40, 30, 1.0);
   const Eigen::VectorXd b = testVector(a.rows(), 0.5);
   Eigen::SimplicialLDLT<SpMat> reference(a);
   ASSERT_EQ(reference.info(), Eigen::Success);
@@ -146,6 +153,71 @@ TEST_P(SparseCholeskyKinds, BlockOrderingSolvesTheSameSystemWithSimilarFill) {
   const Eigen::VectorXd bo = testVector(odd.rows(), 0.0);
   Eigen::SimplicialLDLT<SpMat> referenceOdd(odd);
   EXPECT_LT(relativeDifference(fallback.solve(bo), referenceOdd.solve(bo)), 1e-10);
+}
+
+// reorder(): the matrix in the factor's order is P A Pᵀ, factors to the same factor and solves the
+// same system, in the original order of the unknowns; values assembled into it later refactor it.
+TEST_P(SparseCholeskyKinds, ReorderedMatrixHasTheSameFactorAndSolvesInTheOriginalOrder) {
+  const SpMat a = blockGrid(40, 30, 1.0);
+  const SpMat lower = lowerOf(a);
+  SparseCholesky plain(GetParam()), reordered(GetParam());
+  plain.analyze(lower, 2);
+  plain.factorize(lower);
+  reordered.analyze(lower, 2);
+  EXPECT_TRUE(reordered.reorderedIndex().empty());
+  SpMat b = reordered.reorder(lower);
+  const std::vector<int>& position = reordered.reorderedIndex();
+  ASSERT_EQ(position.size(), std::size_t(a.rows()));
+  std::vector<bool> taken(position.size(), false);
+  for (int p : position) {
+    ASSERT_TRUE(p >= 0 && p < int(position.size()) && !taken[std::size_t(p)]);
+    taken[std::size_t(p)] = true;
+  }
+  ASSERT_EQ(b.nonZeros(), lower.nonZeros());
+  for (int j = 0; j < b.outerSize(); ++j) {  // lower triangle, rows sorted in each column
+    for (int q = b.outerIndexPtr()[j]; q < b.outerIndexPtr()[j + 1]; ++q) {
+      EXPECT_GE(b.innerIndexPtr()[q], j);
+      if (q > b.outerIndexPtr()[j]) {
+        EXPECT_GT(b.innerIndexPtr()[q], b.innerIndexPtr()[q - 1]);
+      }
+    }
+  }
+  for (int j = 0; j < lower.outerSize(); ++j) {
+    for (SpMat::InnerIterator it(lower, j); it; ++it) {
+      const int r = position[std::size_t(it.row())], c = position[std::size_t(j)];
+      EXPECT_EQ(b.coeff(std::max(r, c), std::min(r, c)), it.value());
+    }
+  }
+  reordered.factorize(b);
+  EXPECT_EQ(reordered.analyzeCount(), 1u);
+  EXPECT_EQ(reordered.factorNonzeros(), plain.factorNonzeros());
+  EXPECT_EQ(reordered.supernodal(), plain.supernodal());
+  const Eigen::MatrixXd rhs = Eigen::MatrixXd::NullaryExpr(a.rows(), 2, [](Eigen::Index i, Eigen::Index j) {
+    return std::sin(0.37 * double(i) + double(j)) + 0.1 * double(i % 7);
+  });
+  EXPECT_LT(relativeDifference(reordered.solve(rhs), plain.solve(rhs)), 1e-12);
+  EXPECT_LT((a * reordered.solve(Eigen::VectorXd(rhs.col(0))) - rhs.col(0)).norm() / rhs.col(0).norm(), 1e-12);
+
+  // New values in the reordered pattern (a larger shift on the diagonal): refactored, not reanalyzed.
+  const SpMat a2 = blockGrid(40, 30, 4.0);
+  for (int j = 0; j < a2.outerSize(); ++j) {
+    for (SpMat::InnerIterator it(a2, j); it; ++it) {
+      const int r = position[std::size_t(it.row())], c = position[std::size_t(j)];
+      if (r >= c) b.coeffRef(r, c) = it.value();
+    }
+  }
+  reordered.factorize(b);
+  EXPECT_EQ(reordered.analyzeCount(), 1u);
+  Eigen::SimplicialLDLT<SpMat> reference(a2);
+  EXPECT_LT(relativeDifference(reordered.solve(rhs), reference.solve(rhs)), 1e-10);
+
+  // Only the analyzed matrix can be reordered, once; the original pattern is analyzed again.
+  EXPECT_THROW(reordered.reorder(lowerOf(blockGrid(10, 10, 1.0))), unfurl::SolverError);
+  EXPECT_THROW(reordered.reorder(b), unfurl::SolverError);
+  reordered.factorize(lower);
+  EXPECT_EQ(reordered.analyzeCount(), 2u);
+  EXPECT_TRUE(reordered.reorderedIndex().empty());
+  EXPECT_LT(relativeDifference(reordered.solve(rhs), plain.solve(rhs)), 1e-10);
 }
 
 TEST_P(SparseCholeskyKinds, NonPositiveDefiniteMatrixThrowsSolverErrorNamingTheColumn) {
@@ -240,6 +312,51 @@ INSTANTIATE_TEST_SUITE_P(AllKinds, SparseCholeskyKinds,
                            }
                            return std::string("Unknown");
                          });
+
+// Bytes CHOLMOD allocates (SuiteSparse's allocator counted) while `run` runs.
+std::size_t g_cholmodBytes = 0;
+void* (*g_countedMalloc)(size_t) = nullptr;
+void* (*g_countedCalloc)(size_t, size_t) = nullptr;
+void* (*g_countedRealloc)(void*, size_t) = nullptr;
+template <typename Run>
+std::size_t cholmodBytesAllocatedBy(Run&& run) {
+  g_countedMalloc = SuiteSparse_config.malloc_func;
+  g_countedCalloc = SuiteSparse_config.calloc_func;
+  g_countedRealloc = SuiteSparse_config.realloc_func;
+  SuiteSparse_config.malloc_func = [](size_t n) {
+    g_cholmodBytes += n;
+    return g_countedMalloc(n);
+  };
+  SuiteSparse_config.calloc_func = [](size_t n, size_t size) {
+    g_cholmodBytes += n * size;
+    return g_countedCalloc(n, size);
+  };
+  SuiteSparse_config.realloc_func = [](void* p, size_t n) {
+    g_cholmodBytes += n;
+    return g_countedRealloc(p, n);
+  };
+  g_cholmodBytes = 0;
+  run();
+  SuiteSparse_config.malloc_func = g_countedMalloc;
+  SuiteSparse_config.calloc_func = g_countedCalloc;
+  SuiteSparse_config.realloc_func = g_countedRealloc;
+  return g_cholmodBytes;
+}
+
+// The point of reorder(): a supernodal factorization of a matrix in another order makes a permuted
+// copy of it (two, one after the other, for a lower triangle); of the reordered one, none.
+TEST(SparseCholesky, SupernodalFactorizationOfTheReorderedMatrixMakesNoCopyOfIt) {
+  const SpMat lower = lowerOf(blockGrid(60, 50, 1.0));
+  SparseCholesky plain(FactorizationKind::Supernodal), reordered(FactorizationKind::Supernodal);
+  plain.analyze(lower, 2);
+  reordered.analyze(lower, 2);
+  const SpMat b = reordered.reorder(lower);
+  const std::size_t copied = cholmodBytesAllocatedBy([&] { plain.factorize(lower); });
+  const std::size_t inPlace = cholmodBytesAllocatedBy([&] { reordered.factorize(b); });
+  const auto matrixBytes = std::size_t(lower.nonZeros()) * (sizeof(double) + sizeof(int));
+  EXPECT_GE(copied, inPlace + 2 * matrixBytes) << copied << " vs " << inPlace << " bytes";
+  EXPECT_GE(inPlace, sizeof(double) * reordered.factorNonzeros());  // the factor itself is counted
+}
 
 // CHOLMOD's blocks go through SuiteSparse's allocator, which the first SparseCholesky wraps so that
 // large blocks are advised for huge pages: a block CHOLMOD allocates afterwards is marked.
