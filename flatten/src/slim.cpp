@@ -493,7 +493,16 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     t0 = Clock::now();
     // (u, v) per vertex: ordered by vertex; the scroll sheets take 8 iterations (SLIM alone took
     // 16-17), i.e. a few factorizations of this pattern: the count METIS's cost is judged against.
-    if (!cholesky.analyzed()) cholesky.analyze(lower, 2, std::max(1.0, 16.0 / options.factorizationReuse));
+    if (!cholesky.analyzed()) {
+      cholesky.analyze(lower, 2, std::max(1.0, 16.0 / options.factorizationReuse));
+      // Assembled in the factor's order from now on: no permuted copy of the matrix per factorization.
+      std::vector<int> newSlot;
+      Eigen::SparseMatrix<double> reordered = cholesky.reorder(lower, &newSlot);
+      lower.swap(reordered);
+      for (int& slot : slots) {
+        if (slot >= 0) slot = newSlot[std::size_t(slot)];
+      }
+    }
     if (refactor && newton) {
       factorNewton();
     } else if (refactor) {
@@ -511,7 +520,13 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
         current[Eigen::Index(2 * row)] = u.x;
         current[Eigen::Index(2 * row + 1)] = u.y;
       }
-      residual = lower.selfadjointView<Eigen::Lower>() * current - rhs;
+      // K u − b, K in the factor's order.
+      const std::vector<int>& position = cholesky.reorderedIndex();
+      Eigen::VectorXd reordered(size);
+      for (Eigen::Index i = 0; i < size; ++i) reordered[position[std::size_t(i)]] = current[i];
+      const Eigen::VectorXd product = lower.selfadjointView<Eigen::Lower>() * reordered;
+      residual.resize(size);
+      for (Eigen::Index i = 0; i < size; ++i) residual[i] = product[position[std::size_t(i)]] - rhs[i];
     }
     Eigen::VectorXd step = cholesky.solve(residual);  // the step is −step
     if (newton) {

@@ -54,9 +54,10 @@
 // The matrix in the factor's order (reorder()): given a lower triangle in another order, CHOLMOD's
 // supernodal factorization first builds tril(P A Pᵀ) — two transposes, a copy of the matrix held
 // beside it and the factor. A caller that assembles into the reordered matrix instead (reorder()
-// returns it; the analysis is redone for it in its natural order, without a postorder, which
-// would mark it permuted again) is factored in place. ABF++ at 10 M faces: the copy was 0.9 GB of
-// the 15.8 GB peak (docs/SCALING.md).
+// returns it, and marks the symbolic factor, already in the permuted indices, as being in the
+// natural order) is factored in place. ABF++ at 10 M faces: the copy was 0.9 GB of the 15.8 GB
+// peak (docs/SCALING.md); reorder() costs about as much time as the two transposes of one
+// factorization (0.26 s for 1 M unknowns).
 //
 // BLAS threads: every factorization and solve sets the BLAS thread count for its duration
 // (ScopedBlasThreads) to what the calling thread's ScopedBlasRequest asks (FlattenOptions::
@@ -420,9 +421,9 @@ struct SparseCholesky::Impl {
   }
 
   /// P A Pᵀ (lower, rows sorted in each column) for the analyzed A = `m` and P its factor's order,
-  /// then the analysis of that matrix in its own (natural) order: see the header. The entries go
-  /// by row of the result first, then by column, which leaves the rows of each column sorted.
-  Eigen::SparseMatrix<double> reorder(const Eigen::SparseMatrix<double>& m) {
+  /// and the factor's order made the natural one: see the header. The entries go by row of the
+  /// result first, then by column, which leaves the rows of each column sorted.
+  Eigen::SparseMatrix<double> reorder(const Eigen::SparseMatrix<double>& m, std::vector<int>* newSlot) {
     if (!samePattern(m) || !order.empty()) {
       throw SolverError("sparse Cholesky: reorder() needs the matrix the last analyze() was given");
     }
@@ -435,27 +436,28 @@ struct SparseCholesky::Impl {
     const int* outer = m.outerIndexPtr();
     const int* inner = m.innerIndexPtr();
     const double* values = m.valuePtr();
-    const auto forEachEntry = [&](const auto& visit) {  // visit(row, column, value) in P A Pᵀ's lower part
+    // visit(row, column, entry of m) for the entries of P A Pᵀ's lower part
+    const auto forEachEntry = [&](const auto& visit) {
       for (std::size_t j = 0; j < n; ++j) {
         for (int p = outer[j]; p < outer[j + 1]; ++p) {
           const int a = newPosition[std::size_t(inner[p])], b = newPosition[j];
-          visit(std::max(a, b), std::min(a, b), values[p]);
+          visit(std::max(a, b), std::min(a, b), p);
         }
       }
     };
     std::vector<int> rowStart(n + 1, 0);
-    forEachEntry([&](int row, int, double) { ++rowStart[std::size_t(row) + 1]; });
+    forEachEntry([&](int row, int, int) { ++rowStart[std::size_t(row) + 1]; });
     for (std::size_t r = 0; r < n; ++r) rowStart[r + 1] += rowStart[r];
-    std::vector<int> byRowColumn(nnz);
-    std::vector<double> byRowValue(nnz);
+    std::vector<int> byRowColumn(nnz), byRowEntry(nnz);
     {
       std::vector<int> next(rowStart.begin(), rowStart.end() - 1);
-      forEachEntry([&](int row, int column, double value) {
+      forEachEntry([&](int row, int column, int p) {
         const auto q = std::size_t(next[std::size_t(row)]++);
         byRowColumn[q] = column;
-        byRowValue[q] = value;
+        byRowEntry[q] = p;
       });
     }
+    if (newSlot) newSlot->assign(nnz, -1);
     Eigen::SparseMatrix<double> b(m.rows(), m.cols());
     b.resizeNonZeros(Eigen::Index(nnz));
     int* bOuter = b.outerIndexPtr();
@@ -470,25 +472,20 @@ struct SparseCholesky::Impl {
         for (auto q = std::size_t(rowStart[r]); q < std::size_t(rowStart[r + 1]); ++q) {
           const auto t = std::size_t(next[std::size_t(byRowColumn[q])]++);
           bInner[t] = int(r);
-          bValues[t] = byRowValue[q];
+          bValues[t] = values[byRowEntry[q]];
+          if (newSlot) (*newSlot)[std::size_t(byRowEntry[q])] = int(t);
         }
       }
     }
-    // Already postordered: the natural order, and no postorder (it would mark the factor as
-    // permuted again, and factorize() would copy the matrix).
-    factor.reset();
-    factored = false;
-    cholmod_common* c = common.get();
-    configureAnalysis();
-    c->method[0].ordering = CHOLMOD_NATURAL;
-    c->postorder = 0;
-    cholmod_sparse view = viewLower(b);
-    cholmod_factor* l = cholmod_analyze(&view, c);
-    if (!l || c->status < CHOLMOD_OK) {
-      if (l) cholmod_free_factor(&l, c);
-      throwCholmodFailure(*c, "symbolic analysis of the reordered matrix");
-    }
-    factor = FactorPtr(l, FactorDeleter{c});
+    // The analysis of A in its order P is the analysis of P A Pᵀ in the natural order: the symbolic
+    // factor (supernodes, their rows, column counts) is already in the permuted indices. Only its
+    // order changes — to the identity, marked natural, so that factorize() reads the matrix as
+    // given — instead of analyzing the reordered matrix again (which takes as long as the
+    // permutation above, and without postordering gives the same factor).
+    cholmod_factor* l = factor.get();
+    int* identity = static_cast<int*>(l->Perm);
+    for (std::size_t k = 0; k < n; ++k) identity[k] = int(k);
+    l->ordering = CHOLMOD_NATURAL;
     order = std::move(newOrder);
     position = std::move(newPosition);
     pattern = patternHash(b);
@@ -593,9 +590,10 @@ void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& lower) {
   m_impl->factorize(Impl::compressed(lower, copy));
 }
 
-Eigen::SparseMatrix<double> SparseCholesky::reorder(const Eigen::SparseMatrix<double>& lower) {
+Eigen::SparseMatrix<double> SparseCholesky::reorder(const Eigen::SparseMatrix<double>& lower,
+                                                    std::vector<int>* newSlot) {
   Eigen::SparseMatrix<double> copy;
-  return m_impl->reorder(Impl::compressed(lower, copy));
+  return m_impl->reorder(Impl::compressed(lower, copy), newSlot);
 }
 
 const std::vector<int>& SparseCholesky::reorderedIndex() const noexcept { return m_impl->position; }

@@ -48,8 +48,10 @@ public:
   /// permuted copy of the matrix for each factorization, the matrix's size again at the peak —
   /// and solve() still takes and returns vectors in the original order. The caller assembles into
   /// the returned matrix (reorderedIndex() maps its unknowns) and drops its own. The factor is the
-  /// same (same supernodes, nnz(L)). \throw SolverError if `lower` is not the analyzed pattern.
-  Eigen::SparseMatrix<double> reorder(const Eigen::SparseMatrix<double>& lower);
+  /// same (the analysis is kept: it was already in the permuted indices). With `newSlot`, (*newSlot)[k] is where entry
+  /// k of `lower`'s values went, for a caller that keeps value positions. \throw SolverError if `lower` is not the
+  /// analyzed pattern.
+  Eigen::SparseMatrix<double> reorder(const Eigen::SparseMatrix<double>& lower, std::vector<int>* newSlot = nullptr);
   /// Position of each unknown of the analyzed matrix in the reordered one (empty before reorder()
   /// and after another analyze(): the identity).
   const std::vector<int>& reorderedIndex() const noexcept;

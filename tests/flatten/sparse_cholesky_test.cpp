@@ -165,8 +165,16 @@ TEST_P(SparseCholeskyKinds, ReorderedMatrixHasTheSameFactorAndSolvesInTheOrigina
   plain.factorize(lower);
   reordered.analyze(lower, 2);
   EXPECT_TRUE(reordered.reorderedIndex().empty());
-  SpMat b = reordered.reorder(lower);
+  std::vector<int> newSlot;
+  SpMat b = reordered.reorder(lower, &newSlot);
   const std::vector<int>& position = reordered.reorderedIndex();
+  ASSERT_EQ(newSlot.size(), std::size_t(lower.nonZeros()));  // where each value went: a permutation
+  std::vector<bool> filled(newSlot.size(), false);
+  for (std::size_t k = 0; k < newSlot.size(); ++k) {
+    ASSERT_TRUE(newSlot[k] >= 0 && newSlot[k] < int(newSlot.size()) && !filled[std::size_t(newSlot[k])]);
+    filled[std::size_t(newSlot[k])] = true;
+    EXPECT_EQ(b.valuePtr()[newSlot[k]], lower.valuePtr()[k]);
+  }
   ASSERT_EQ(position.size(), std::size_t(a.rows()));
   std::vector<bool> taken(position.size(), false);
   for (int p : position) {
