@@ -66,7 +66,7 @@ public:
   Eigen::MatrixXcd solve(const Eigen::MatrixXcd& b) const;
 
   bool analyzed() const noexcept;
-  double analyzeSeconds() const noexcept;       ///< of the last analyze()
+  double analyzeSeconds() const noexcept;       ///< of the last analyze(), with reorder() after it
   double factorizeSeconds() const noexcept;     ///< of the last factorize()
   std::size_t factorNonzeros() const noexcept;  ///< nnz(L) of the last factorization
   std::size_t analyzeCount() const noexcept;    ///< symbolic analyses done so far
