@@ -48,6 +48,12 @@ using segment::Mesh;
 constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
 /// Faces per parallel task; reductions use chunks of exactly this many faces (fixed order).
 constexpr std::size_t kChunk = 4096;
+
+/// A face's lower-triangle entries (see the pattern in flattenSlim): (i, i, a ≥ b) at 3 i + a + b,
+/// and for corners i ≠ j the one of (i, j) and (j, i) whose row vertex comes later in the unknowns
+/// at 9 + 4 (i + j − 1) + 2 a + b (i + j − 1 numbers the three corner pairs).
+constexpr int kFaceSlots = 21;
+constexpr int faceSlot(int i, int j, int a, int b) { return i == j ? 3 * i + a + b : 9 + 4 * (i + j - 1) + 2 * a + b; }
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
@@ -249,10 +255,12 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
   const std::size_t m = unknownVertex.size();
   const auto size = Eigen::Index(2 * m);
 
-  // The fixed pattern (lower triangle) and, per face, the value slot of each of its 36 entries
-  // (corner i, corner j, component a, component b), −1 for the upper triangle or the pin.
+  // The fixed pattern (lower triangle) and, per face, the value slot of each entry of its 6 × 6
+  // block (corner i, corner j, component a, component b) in the lower triangle: row 2 r_i + a ≥
+  // column 2 r_j + b, both corners free. 21 slots a face (faceSlot; −1 where a corner is the pin):
+  // 4 bytes × 21 × 10 M faces = 0.84 GB at the largest sheets (36 slots took 1.44 GB).
   Eigen::SparseMatrix<double> lower(size, size);
-  std::vector<int> slots(36 * faceCount, -1);
+  std::vector<int> slots(kFaceSlots * faceCount, -1);
   {
     std::vector<Eigen::Triplet<double>> triplets;
     triplets.reserve(21 * faceCount);
@@ -267,7 +275,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
           for (int a = 0; a < 2; ++a) {
             for (int b = 0; b < 2; ++b) {
               const int row = int(2 * ri) + a, col = int(2 * rj) + b;
-              if (row >= col) visit(((i * 3 + j) * 2 + a) * 2 + b, row, col);
+              if (row >= col) visit(faceSlot(i, j, a, b), row, col);
             }
           }
         }
@@ -283,7 +291,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
     for (std::size_t f = 0; f < faceCount; ++f) {
       forEachEntry(f, [&](int k, int row, int col) {
         const int* p = std::lower_bound(inner + outer[col], inner + outer[col + 1], row);
-        slots[36 * f + std::size_t(k)] = int(p - inner);
+        slots[kFaceSlots * f + std::size_t(k)] = int(p - inner);
       });
     }
   }
@@ -358,7 +366,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
         const Frame& fr = frames[f];
         const double* h = withHessian ? blockHessian[f - first].data() : nullptr;
         const Jac& g = blockGradient[f - first];
-        const int* slot = &slots[36 * f];
+        const int* slot = &slots[kFaceSlots * f];
         // ∂(a, b, c, d)/∂u_i = (g_i.x, g_i.y, 0, 0), ∂/∂v_i = (0, 0, g_i.x, g_i.y).
         for (int i = 0; i < 3; ++i) {
           const std::uint32_t ri = index[face[i]];
@@ -384,8 +392,8 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
                   pinBlock(a, b) += v;
                 } else if (rj == kNone) {
                   pinCouplingEntries.emplace_back(int(2 * ri) + a, b, v);
-                } else if (const int sl = slot[((i * 3 + jj) * 2 + a) * 2 + b]; sl >= 0) {
-                  values[sl] += v;
+                } else if (2 * ri + std::uint32_t(a) >= 2 * rj + std::uint32_t(b)) {
+                  values[slot[faceSlot(i, jj, a, b)]] += v;
                 }
               }
             }
@@ -455,7 +463,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
         const Frame& fr = frames[f];
         const LocalStep& ls = local[f];
         const double mm[2][2] = {{ls.m00, ls.m01}, {ls.m01, ls.m11}};
-        const int* slot = &slots[36 * f];
+        const int* slot = &slots[kFaceSlots * f];
         for (int i = 0; i < 3; ++i) {
           const std::uint32_t ri = index[face[i]];
           if (ri == kNone) continue;
@@ -472,10 +480,12 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
               by -= k * (mm[1][0] * up.x + mm[1][1] * up.y);
               continue;
             }
+            const std::uint32_t rj = index[face[j]];
             for (int a = 0; a < 2; ++a) {
               for (int b = 0; b < 2; ++b) {
-                const int s = slot[((i * 3 + j) * 2 + a) * 2 + b];
-                if (s >= 0) values[s] += k * mm[a][b];
+                if (2 * ri + std::uint32_t(a) >= 2 * rj + std::uint32_t(b)) {
+                  values[slot[faceSlot(i, j, a, b)]] += k * mm[a][b];
+                }
               }
             }
           }
