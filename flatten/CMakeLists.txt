@@ -18,6 +18,7 @@ unfurl_module(NAME unfurl_flatten
     src/metrics_json.cpp
     src/slim.cpp
     src/sparse_cholesky.cpp
+    src/symmetric_dirichlet.cpp
     src/tutte.cpp
     src/untangle.cpp
     src/uv_map.cpp

@@ -58,45 +58,10 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-struct Frame {
-  Vec2d g[3];   ///< barycentric gradients of the corners
-  double area;  ///< 3D area (0: degenerate)
-};
-
+using Frame = detail::FaceFrame;
 using Jac = detail::Jacobian2;
-
-Jac jacobian(const Frame& fr, Vec2d u0, Vec2d u1, Vec2d u2) {
-  const Vec2d e1 = u1 - u0, e2 = u2 - u0;
-  const Vec2d g1 = fr.g[1], g2 = fr.g[2];
-  return {e1.x * g1.x + e2.x * g2.x, e1.x * g1.y + e2.x * g2.y, e1.y * g1.x + e2.y * g2.x, e1.y * g1.y + e2.y * g2.y};
-}
-
-std::vector<Frame> faceFrames(const Mesh& mesh) {
-  const std::size_t faceCount = mesh.faceCount();
-  std::vector<Frame> frames(faceCount);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, faceCount, kChunk),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      for (std::size_t f = r.begin(); f != r.end(); ++f) {
-                        const Face& face = mesh.faces[f];
-                        const Vec3d q0 = mesh.positions[face[0]];
-                        const Vec3d a = mesh.positions[face[1]] - q0, b = mesh.positions[face[2]] - q0;
-                        const double l = std::sqrt(dot(a, a));
-                        const Vec3d n = cross(a, b);
-                        const double twiceArea = std::sqrt(dot(n, n));
-                        Frame& fr = frames[f];
-                        if (!(l > 0.0) || !(twiceArea > 0.0) || !std::isfinite(twiceArea)) {
-                          fr = Frame{{{0.0, 0.0}, {0.0, 0.0}, {0.0, 0.0}}, 0.0};
-                          continue;
-                        }
-                        const double x = dot(a, b) / l, y = twiceArea / l;
-                        fr.area = 0.5 * twiceArea;
-                        fr.g[1] = {1.0 / l, -x / (l * y)};
-                        fr.g[2] = {0.0, 1.0 / y};
-                        fr.g[0] = Vec2d{0.0, 0.0} - fr.g[1] - fr.g[2];
-                      }
-                    });
-  return frames;
-}
+using detail::faceFrames;
+using detail::jacobian;
 
 /// The local step's per-face output: M = W² (symmetric: m00, m01, m11) and R (cos, sin).
 struct LocalStep {
@@ -127,52 +92,6 @@ const char* slimStopName(SlimStop stop) noexcept {
     case SlimStop::LineSearchStalled: return "line-search-stalled";
   }
   return "unknown";
-}
-
-double symmetricDirichletEnergy(const Mesh& mesh, const std::vector<Vec2d>& uv, double* optimalScale) {
-  if (uv.size() != mesh.vertexCount()) {
-    throw InvalidInputError("symmetricDirichletEnergy: " + std::to_string(uv.size()) + " uv for " +
-                            std::to_string(mesh.vertexCount()) + " vertices");
-  }
-  const std::vector<Frame> frames = faceFrames(mesh);
-  const std::size_t faceCount = mesh.faceCount();
-  const double totalArea = detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) { return frames[f].area; });
-  if (!(totalArea > 0.0)) return kInf;
-  const auto jac = [&](std::size_t f) {
-    const Face& face = mesh.faces[f];
-    return jacobian(frames[f], uv[face[0]], uv[face[1]], uv[face[2]]);
-  };
-  const auto positive = [&](std::size_t f) {
-    const Face& face = mesh.faces[f];
-    return cross(uv[face[1]] - uv[face[0]], uv[face[2]] - uv[face[0]]) > 0.0;
-  };
-  if (!optimalScale) {
-    return detail::deterministicSum(faceCount, kChunk,
-                                    [&](std::size_t f) {
-                                      if (frames[f].area == 0.0) return 0.0;
-                                      return positive(f) ? frames[f].area * detail::symmetricDirichletExcess(jac(f))
-                                                         : kInf;
-                                    }) /
-           totalArea;
-  }
-  // Σ A ‖J‖² and Σ A ‖J⁻¹‖² (= Σ A ‖J‖² / det²); E(s) = (s² a + b / s² − 4 ΣA) / ΣA.
-  const double a = detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) {
-    if (frames[f].area == 0.0) return 0.0;
-    const Jac j = jac(f);
-    return positive(f) ? frames[f].area * (j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d) : kInf;
-  });
-  const double b = detail::deterministicSum(faceCount, kChunk, [&](std::size_t f) {
-    if (frames[f].area == 0.0) return 0.0;
-    const Jac j = jac(f);
-    const double det = j.a * j.d - j.b * j.c;
-    return positive(f) ? frames[f].area * (j.a * j.a + j.b * j.b + j.c * j.c + j.d * j.d) / (det * det) : kInf;
-  });
-  if (!std::isfinite(a) || !std::isfinite(b) || !(a > 0.0)) {
-    *optimalScale = 1.0;
-    return kInf;
-  }
-  *optimalScale = std::pow(b / a, 0.25);
-  return std::max(0.0, (2.0 * std::sqrt(a) * std::sqrt(b) - 4.0 * totalArea) / totalArea);
 }
 
 SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, const SlimOptions& options) {

@@ -1,8 +1,9 @@
 #pragma once
 // Internal: what the two symmetric-Dirichlet solvers (isometric.cpp: the constant-proxy gradient
-// iterations; slim.cpp: SLIM's reweighted local/global steps) share — the per-face energy written to
-// stay accurate near an isometry, its gradient and projected Hessian, the flip-free step bound and a sum over faces
-// that gives the same bits on any number of threads.
+// iterations; slim.cpp: SLIM's reweighted local/global steps) share — the faces' frames and
+// Jacobians, the per-face energy written to stay accurate near an isometry, its gradient and
+// projected Hessian, the flip-free step bound and a sum over faces that gives the same bits on
+// any number of threads (symmetric_dirichlet.cpp: the frames and the mesh's energy).
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -22,6 +23,23 @@ namespace unfurl::flatten::detail {
 struct Jacobian2 {
   double a, b, c, d;  ///< [[a, b], [c, d]]
 };
+
+/// A face's 3D triangle in a 2D frame of its plane (x0 = (0, 0), x1 = (l, 0), x2 = (x, y), y > 0):
+/// the barycentric gradients g1, g2 (the rows of [x1 − x0, x2 − x0]⁻¹) and g0 = −g1 − g2.
+struct FaceFrame {
+  Vec2d g[3];   ///< barycentric gradients of the corners
+  double area;  ///< 3D area (0: degenerate)
+};
+
+/// Every face's frame (TBB parallel); a degenerate face gets area 0 and zero gradients.
+std::vector<FaceFrame> faceFrames(const segment::Mesh& mesh);
+
+/// J = Σ_i U_i g_iᵀ for the corners' uv U_i.
+inline Jacobian2 jacobian(const FaceFrame& fr, Vec2d u0, Vec2d u1, Vec2d u2) {
+  const Vec2d e1 = u1 - u0, e2 = u2 - u0;
+  const Vec2d g1 = fr.g[1], g2 = fr.g[2];
+  return {e1.x * g1.x + e2.x * g2.x, e1.x * g1.y + e2.x * g2.y, e1.y * g1.x + e2.y * g2.x, e1.y * g1.y + e2.y * g2.y};
+}
 
 /// ‖J‖² + ‖J⁻¹‖² − 4 for det J > 0, written as a sum of non-negative terms so it stays accurate
 /// near an isometry: (‖J‖² − 2 det)(1 + det⁻²) + 2 (det − 1)² / det, with
