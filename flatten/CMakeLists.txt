@@ -19,6 +19,7 @@ unfurl_module(NAME unfurl_flatten
     src/slim.cpp
     src/sparse_cholesky.cpp
     src/symmetric_dirichlet.cpp
+    src/symmetric_permutation.cpp
     src/tutte.cpp
     src/untangle.cpp
     src/uv_map.cpp

@@ -78,6 +78,7 @@
 #include <vector>
 
 #include "blas_threads.hpp"
+#include "symmetric_permutation.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/huge_pages.hpp"
 
@@ -420,63 +421,18 @@ struct SparseCholesky::Impl {
     analyzeSeconds = secondsSince(start);
   }
 
-  /// P A Pᵀ (lower, rows sorted in each column) for the analyzed A = `m` and P its factor's order,
-  /// and the factor's order made the natural one: see the header. The entries go by row of the
-  /// result first, then by column, which leaves the rows of each column sorted.
+  /// P A Pᵀ for the analyzed A = `m` and P its factor's order, and the factor's order made the
+  /// natural one: see the header.
   Eigen::SparseMatrix<double> reorder(const Eigen::SparseMatrix<double>& m, std::vector<int>* newSlot) {
     if (!samePattern(m) || !order.empty()) {
       throw SolverError("sparse Cholesky: reorder() needs the matrix the last analyze() was given");
     }
     const Clock::time_point start = Clock::now();
     const auto n = std::size_t(m.rows());
-    const auto nnz = std::size_t(m.nonZeros());
     const int* perm = static_cast<const int*>(factor->Perm);
     std::vector<int> newOrder(perm, perm + n), newPosition(n);
     for (std::size_t k = 0; k < n; ++k) newPosition[std::size_t(perm[k])] = int(k);
-    const int* outer = m.outerIndexPtr();
-    const int* inner = m.innerIndexPtr();
-    const double* values = m.valuePtr();
-    // visit(row, column, entry of m) for the entries of P A Pᵀ's lower part
-    const auto forEachEntry = [&](const auto& visit) {
-      for (std::size_t j = 0; j < n; ++j) {
-        for (int p = outer[j]; p < outer[j + 1]; ++p) {
-          const int a = newPosition[std::size_t(inner[p])], b = newPosition[j];
-          visit(std::max(a, b), std::min(a, b), p);
-        }
-      }
-    };
-    std::vector<int> rowStart(n + 1, 0);
-    forEachEntry([&](int row, int, int) { ++rowStart[std::size_t(row) + 1]; });
-    for (std::size_t r = 0; r < n; ++r) rowStart[r + 1] += rowStart[r];
-    std::vector<int> byRowColumn(nnz), byRowEntry(nnz);
-    {
-      std::vector<int> next(rowStart.begin(), rowStart.end() - 1);
-      forEachEntry([&](int row, int column, int p) {
-        const auto q = std::size_t(next[std::size_t(row)]++);
-        byRowColumn[q] = column;
-        byRowEntry[q] = p;
-      });
-    }
-    if (newSlot) newSlot->assign(nnz, -1);
-    Eigen::SparseMatrix<double> b(m.rows(), m.cols());
-    b.resizeNonZeros(Eigen::Index(nnz));
-    int* bOuter = b.outerIndexPtr();
-    std::fill(bOuter, bOuter + n + 1, 0);
-    for (std::size_t q = 0; q < nnz; ++q) ++bOuter[std::size_t(byRowColumn[q]) + 1];
-    for (std::size_t j = 0; j < n; ++j) bOuter[j + 1] += bOuter[j];
-    {
-      std::vector<int> next(bOuter, bOuter + n);
-      int* bInner = b.innerIndexPtr();
-      double* bValues = b.valuePtr();
-      for (std::size_t r = 0; r < n; ++r) {
-        for (auto q = std::size_t(rowStart[r]); q < std::size_t(rowStart[r + 1]); ++q) {
-          const auto t = std::size_t(next[std::size_t(byRowColumn[q])]++);
-          bInner[t] = int(r);
-          bValues[t] = values[byRowEntry[q]];
-          if (newSlot) (*newSlot)[std::size_t(byRowEntry[q])] = int(t);
-        }
-      }
-    }
+    Eigen::SparseMatrix<double> b = permuteSymmetricLower(m, newPosition, newSlot);
     // The analysis of A in its order P is the analysis of P A Pᵀ in the natural order: the symbolic
     // factor (supernodes, their rows, column counts) is already in the permuted indices. Only its
     // order changes — to the identity, marked natural, so that factorize() reads the matrix as

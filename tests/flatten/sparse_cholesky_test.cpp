@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "symmetric_permutation.hpp"
 #include "test_support.hpp"
 #include "unfurl/core/error.hpp"
 #include "unfurl/core/huge_pages.hpp"
@@ -226,6 +227,27 @@ TEST_P(SparseCholeskyKinds, ReorderedMatrixHasTheSameFactorAndSolvesInTheOrigina
   EXPECT_EQ(reordered.analyzeCount(), 2u);
   EXPECT_TRUE(reordered.reorderedIndex().empty());
   EXPECT_LT(relativeDifference(reordered.solve(rhs), plain.solve(rhs)), 1e-10);
+}
+
+// A known answer: unknowns 0, 1, 2 go to 2, 0, 1; B[p(i)][p(j)] = A[i][j], lower, rows sorted.
+TEST(SymmetricPermutation, PermutesALowerTriangleAndSaysWhereEachValueWent) {
+  SpMat a(3, 3);
+  a.insert(0, 0) = 4.0;
+  a.insert(1, 0) = 1.0;
+  a.insert(1, 1) = 5.0;
+  a.insert(2, 1) = 2.0;
+  a.insert(2, 2) = 6.0;
+  a.makeCompressed();
+  std::vector<int> newSlot;
+  const SpMat b = unfurl::flatten::detail::permuteSymmetricLower(a, {2, 0, 1}, &newSlot);
+  const std::vector<int> outer(b.outerIndexPtr(), b.outerIndexPtr() + 4),
+      inner(b.innerIndexPtr(), b.innerIndexPtr() + 5);
+  const std::vector<double> values(b.valuePtr(), b.valuePtr() + 5);
+  EXPECT_EQ(outer, (std::vector<int>{0, 3, 4, 5}));
+  EXPECT_EQ(inner, (std::vector<int>{0, 1, 2, 1, 2}));
+  EXPECT_EQ(values, (std::vector<double>{5.0, 2.0, 1.0, 6.0, 4.0}));
+  EXPECT_EQ(newSlot, (std::vector<int>{4, 2, 0, 1, 3}));
+  EXPECT_THROW(unfurl::flatten::detail::permuteSymmetricLower(a, {0, 1}), unfurl::SolverError);
 }
 
 TEST_P(SparseCholeskyKinds, NonPositiveDefiniteMatrixThrowsSolverErrorNamingTheColumn) {
