@@ -56,8 +56,8 @@
 // beside it and the factor. A caller that assembles into the reordered matrix instead (reorder()
 // returns it, and marks the symbolic factor, already in the permuted indices, as being in the
 // natural order) is factored in place. ABF++ at 10 M faces: the copy was 0.9 GB of the 15.8 GB
-// peak (docs/SCALING.md); reorder() costs about as much time as the two transposes of one
-// factorization (0.26 s for 1 M unknowns).
+// peak (docs/SCALING.md). reorder() takes 0.3 s for 1 M unknowns (a 2 × 2-block grid), once; the
+// transposes it saves took 0.1 s per factorization.
 //
 // BLAS threads: every factorization and solve sets the BLAS thread count for its duration
 // (ScopedBlasThreads) to what the calling thread's ScopedBlasRequest asks (FlattenOptions::
@@ -436,8 +436,8 @@ struct SparseCholesky::Impl {
     // The analysis of A in its order P is the analysis of P A Pᵀ in the natural order: the symbolic
     // factor (supernodes, their rows, column counts) is already in the permuted indices. Only its
     // order changes — to the identity, marked natural, so that factorize() reads the matrix as
-    // given — instead of analyzing the reordered matrix again (which takes as long as the
-    // permutation above, and without postordering gives the same factor).
+    // given — instead of analyzing the reordered matrix again (without postordering: the same
+    // factor, for about the time of the permutation once more).
     cholmod_factor* l = factor.get();
     int* identity = static_cast<int*>(l->Perm);
     for (std::size_t k = 0; k < n; ++k) identity[k] = int(k);
