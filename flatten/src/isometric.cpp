@@ -61,19 +61,9 @@ constexpr std::size_t kVertexGrain = 4096;
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
-struct FaceFrame {
-  Vec2d g1, g2;  ///< rows of E⁻¹ (g0 = −g1 − g2)
-  double area;   ///< 3D area
-};
-
+using detail::FaceFrame;
 using Jacobian = detail::Jacobian2;
-
-Jacobian jacobian(const FaceFrame& fr, Vec2d u0, Vec2d u1, Vec2d u2) {
-  const Vec2d e1 = u1 - u0, e2 = u2 - u0;
-  // J = [e1, e2] [g1ᵀ; g2ᵀ]
-  return {e1.x * fr.g1.x + e2.x * fr.g2.x, e1.x * fr.g1.y + e2.x * fr.g2.y, e1.y * fr.g1.x + e2.y * fr.g2.x,
-          e1.y * fr.g1.y + e2.y * fr.g2.y};
-}
+using detail::jacobian;
 
 /// ‖J − R‖², R the rotation closest to J: ‖J‖² − 2r + 2 with r = hypot(a + d, c − b); as
 /// ‖J‖² = (r² + s²) / 2, s² = (a − d)² + (b + c)², this is (r − 2)² / 2 + s² / 2 (no cancellation).
@@ -147,30 +137,7 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
                         " connected components; flatten each one separately");
   }
 
-  // Face frames.
-  std::vector<FaceFrame> frames(faceCount);
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, faceCount, kChunk), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t f = r.begin(); f != r.end(); ++f) {
-          const Face& face = mesh.faces[f];
-          const Vec3d q0 = mesh.positions[face[0]], q1 = mesh.positions[face[1]], q2 = mesh.positions[face[2]];
-          const Vec3d a = q1 - q0, b = q2 - q0;
-          const double l = std::sqrt(dot(a, a));
-          const Vec3d nrm = cross(a, b);
-          const double twiceArea = std::sqrt(dot(nrm, nrm));
-          FaceFrame& fr = frames[f];
-          fr.area = 0.5 * twiceArea;
-          if (!(l > 0.0) || !(twiceArea > 0.0) || !std::isfinite(twiceArea)) {
-            fr.g1 = fr.g2 = {0.0, 0.0};
-            fr.area = 0.0;
-            continue;
-          }
-          const double x = dot(a, b) / l, y = twiceArea / l;
-          // E = [[l, x], [0, y]], E⁻¹ = [[1/l, −x/(l y)], [0, 1/y]]
-          fr.g1 = {1.0 / l, -x / (l * y)};
-          fr.g2 = {0.0, 1.0 / y};
-        }
-      });
+  const std::vector<FaceFrame> frames = detail::faceFrames(mesh);
   double totalArea = 0.0;
   for (const FaceFrame& fr : frames) totalArea += fr.area;
   if (!(totalArea > 0.0) || !std::isfinite(totalArea)) throw InvalidInputError("isometric: the mesh has zero area");
@@ -218,12 +185,7 @@ IsometricResult flattenIsometric(const Mesh& mesh, const std::vector<Vec2d>& ini
   }
   const std::size_t m = unknownVertex.size();
 
-  const auto gradient = [&frames](std::size_t f, int k) -> Vec2d {
-    const FaceFrame& fr = frames[f];
-    if (k == 1) return fr.g1;
-    if (k == 2) return fr.g2;
-    return Vec2d{0.0, 0.0} - fr.g1 - fr.g2;
-  };
+  const auto gradient = [&frames](std::size_t f, int k) -> Vec2d { return frames[f].g[k]; };
 
   IsometricResult result;
   result.uv = initialUv;

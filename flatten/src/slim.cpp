@@ -54,6 +54,11 @@ constexpr std::size_t kChunk = 4096;
 /// at 9 + 4 (i + j − 1) + 2 a + b (i + j − 1 numbers the three corner pairs).
 constexpr int kFaceSlots = 21;
 constexpr int faceSlot(int i, int j, int a, int b) { return i == j ? 3 * i + a + b : 9 + 4 * (i + j - 1) + 2 * a + b; }
+/// Whether the entry (row 2 ri + a, column 2 rj + b) of two free vertices' block is in the lower
+/// triangle, i.e. has a slot.
+constexpr bool lowerEntry(std::uint32_t ri, int a, std::uint32_t rj, int b) {
+  return 2 * std::uint64_t(ri) + std::uint64_t(a) >= 2 * std::uint64_t(rj) + std::uint64_t(b);
+}
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
@@ -194,7 +199,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
           for (int a = 0; a < 2; ++a) {
             for (int b = 0; b < 2; ++b) {
               const int row = int(2 * ri) + a, col = int(2 * rj) + b;
-              if (row >= col) visit(faceSlot(i, j, a, b), row, col);
+              if (lowerEntry(ri, a, rj, b)) visit(faceSlot(i, j, a, b), row, col);
             }
           }
         }
@@ -311,7 +316,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
                   pinBlock(a, b) += v;
                 } else if (rj == kNone) {
                   pinCouplingEntries.emplace_back(int(2 * ri) + a, b, v);
-                } else if (2 * ri + std::uint32_t(a) >= 2 * rj + std::uint32_t(b)) {
+                } else if (lowerEntry(ri, a, rj, b)) {
                   values[slot[faceSlot(i, jj, a, b)]] += v;
                 }
               }
@@ -402,7 +407,7 @@ SlimResult flattenSlim(const Mesh& mesh, const std::vector<Vec2d>& initialUv, co
             const std::uint32_t rj = index[face[j]];
             for (int a = 0; a < 2; ++a) {
               for (int b = 0; b < 2; ++b) {
-                if (2 * ri + std::uint32_t(a) >= 2 * rj + std::uint32_t(b)) {
+                if (lowerEntry(ri, a, rj, b)) {
                   values[slot[faceSlot(i, j, a, b)]] += k * mm[a][b];
                 }
               }
